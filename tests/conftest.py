@@ -1,0 +1,32 @@
+"""Makes the repository importable as the package `curved_glass_reflections`.
+
+The repository root is the add-on package; its directory name is whatever the
+clone is called, so a link with the add-on's id is made in a temporary folder.
+"""
+
+import os
+import pathlib
+import sys
+import tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PACKAGE = "curved_glass_reflections"
+
+_link_dir = pathlib.Path(tempfile.gettempdir()) / f"cgr-import-{os.getuid()}-{abs(hash(str(ROOT)))}"
+_link_dir.mkdir(exist_ok=True)
+_link = _link_dir / PACKAGE
+if not _link.exists():
+    try:
+        _link.symlink_to(ROOT, target_is_directory=True)
+    except FileExistsError:
+        pass
+if str(_link_dir) not in sys.path:
+    sys.path.insert(0, str(_link_dir))
+
+
+def have_bpy():
+    try:
+        import bpy  # noqa: F401
+    except ImportError:
+        return False
+    return True
