@@ -251,7 +251,7 @@ def build(scene=None, radius_cm=80.0, emission_only=False, glass_segments=96):
     if em:
         C.make_world(scene, "Paper Room World", (0.0, 0.0, 0.0), strength=0.0)
     else:
-        light = C.light_object("Room Light", coll, 'POINT', (-0.8, 0.6, 2.2), 300.0,
+        light = C.light_object("Room Light", coll, 'POINT', (-0.8, 0.6, 2.2), 150.0,
                                color=(1.0, 0.95, 0.85))
         light.data.shadow_soft_size = 0.1
         objects.append(light)

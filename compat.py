@@ -1,0 +1,54 @@
+"""Differences between the supported Blender versions, in one place."""
+
+import bpy
+
+VERSION = bpy.app.version
+
+
+def eevee_engine_id():
+    """'BLENDER_EEVEE_NEXT' in 4.2-4.5, 'BLENDER_EEVEE' from 5.0."""
+    items = bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items.keys()
+    return "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in items else "BLENDER_EEVEE"
+
+
+def linear_colorspace():
+    """The name of the scene-linear Rec.709 colour space of the running config."""
+    names = bpy.types.ColorManagedInputColorspaceSettings.bl_rna.properties["name"].enum_items.keys()
+    for name in ("Linear Rec.709", "Linear", "scene_linear"):
+        if name in names:
+            return name
+    return names[0]
+
+
+def buffer_to_array(buffer, count):
+    """A gpu.types.Buffer as a flat float32 array.
+
+    Before 5.0 the buffer protocol of a multi-dimensional Buffer exports
+    wrong strides, so the buffer is flattened before numpy sees it.
+    """
+    import numpy as np
+
+    buffer.dimensions = count
+    return np.asarray(buffer, dtype=np.float32)
+
+
+def corner_normals(mesh):
+    """Per-corner normals as a flat float32 array (Mesh.corner_normals, 4.1+)."""
+    import numpy as np
+
+    out = np.empty(len(mesh.loops) * 3, dtype=np.float32)
+    mesh.corner_normals.foreach_get("vector", out)
+    return out
+
+
+def set_blended_transparency(material):
+    """Let EEVEE show what lies behind a transparent material."""
+    if hasattr(material, "surface_render_method"):
+        material.surface_render_method = "BLENDED"
+    if hasattr(material, "blend_method"):
+        try:
+            material.blend_method = "BLEND"
+        except (TypeError, AttributeError):
+            pass
+    if hasattr(material, "use_transparency_overlap"):
+        material.use_transparency_overlap = True

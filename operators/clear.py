@@ -1,0 +1,29 @@
+import bpy
+
+from ..scene import pipeline
+from .common import poll_selection, selected_glass
+
+
+class CURVED_GLASS_OT_clear(bpy.types.Operator):
+    """Remove the reflection panes, cameras, image and material from the selected glass, restoring it as it was"""
+
+    bl_idname = "curved_glass.clear"
+    bl_label = "Clear Glass Reflections"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return poll_selection(cls, context, need_facetized=True)
+
+    def execute(self, context):
+        targets = selected_glass(context)
+        if not targets:
+            self.report({"ERROR"}, "None of the selected objects has reflections to clear")
+            return {"CANCELLED"}
+        for obj in targets:
+            pipeline.clear_glass(obj)
+        self.report({"INFO"}, f"Cleared {len(targets)} glass object(s)")
+        return {"FINISHED"}
+
+
+classes = (CURVED_GLASS_OT_clear,)

@@ -1,0 +1,23 @@
+"""Shared by the operators: which objects they act on, and how they report."""
+
+
+def selected_meshes(context):
+    return [obj for obj in context.selected_objects if obj.type == "MESH"]
+
+
+def selected_glass(context):
+    return [obj for obj in context.selected_objects if obj.type == "MESH" and obj.curved_glass.is_facetized]
+
+
+def poll_selection(cls, context, need_facetized=False):
+    if not context.selected_objects:
+        cls.poll_message_set("Select the glass object first")
+        return False
+    found = selected_glass(context) if need_facetized else selected_meshes(context)
+    if not found:
+        cls.poll_message_set(
+            "The selected glass is not facetized yet: run Facetize first" if need_facetized
+            else "Select a mesh object: only meshes can be glass"
+        )
+        return False
+    return True

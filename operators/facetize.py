@@ -1,0 +1,86 @@
+import bpy
+from bpy.props import EnumProperty, FloatProperty, IntProperty
+
+from ..core.facets import MAX_FACETS
+from ..render.gpu_context import GPUUnavailable
+from ..scene import pipeline
+from ..scene.properties import METHOD_ITEMS, PROJECTION_ITEMS
+from .common import selected_meshes
+
+SETTINGS = ("facets", "method", "tolerance", "projection", "resolution")
+
+
+class CURVED_GLASS_OT_facetize(bpy.types.Operator):
+    """Cut the selected glass into flat panes, each with a mirrored camera, and show its reflections"""
+
+    bl_idname = "curved_glass.facetize"
+    bl_label = "Facetize Glass"
+    bl_options = {"REGISTER", "UNDO"}
+
+    facets: IntProperty(name="Panes", description="Number of flat panes; 0 chooses automatically",
+                        default=0, min=0, max=MAX_FACETS)
+    method: EnumProperty(name="Division", items=METHOD_ITEMS, default="STRIPS")
+    tolerance: FloatProperty(name="Tolerance", description="Degrees the glass may bend away from its pane",
+                             default=1.0, min=0.01, max=45.0)
+    projection: EnumProperty(name="Projection", items=PROJECTION_ITEMS, default="WINDOW")
+    resolution: IntProperty(name="Resolution", description="Pixels along each pane's long side",
+                            default=256, min=1, max=16384)
+
+    @classmethod
+    def poll(cls, context):
+        if not any(obj.type == "MESH" for obj in context.selected_objects):
+            cls.poll_message_set("Select a mesh object to use as glass")
+            return False
+        return True
+
+    def invoke(self, context, event):
+        obj = context.active_object
+        if obj is not None and obj.type == "MESH":
+            for key in SETTINGS:
+                setattr(self, key, getattr(obj.curved_glass, key))
+        return self.execute(context)
+
+    def execute(self, context):
+        targets = selected_meshes(context)
+        if not targets:
+            self.report({"ERROR"}, "Select a mesh object to use as glass")
+            return {"CANCELLED"}
+        if self.resolution < 8 or self.resolution > 4096:
+            self.report({"ERROR"}, f"Resolution must be between 8 and 4096 pixels, not {self.resolution}")
+            return {"CANCELLED"}
+        depsgraph = context.evaluated_depsgraph_get()
+        scene = context.scene
+        values = {key: getattr(self, key) for key in SETTINGS}
+        try:
+            pipeline.scene_eye(scene, depsgraph)
+            plans = [(obj, pipeline.plan_facets(obj, depsgraph, self.facets, self.method, self.tolerance,
+                                                self.resolution)) for obj in targets]
+        except pipeline.GlassError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        done = []
+        try:
+            for obj, plan in plans:
+                pipeline.apply_facetize(obj, scene, plan, values)
+                done.append(obj)
+        except Exception as error:
+            for obj in done:
+                pipeline.clear_glass(obj)
+            self.report({"ERROR"}, f"Facetize failed, nothing was changed: {error}")
+            return {"CANCELLED"}
+        message = ", ".join(f"{obj.name}: {len(plan.facets)} panes" for obj, plan in plans)
+        try:
+            depsgraph = context.evaluated_depsgraph_get()
+            for obj, _plan in plans:
+                pipeline.update_glass(obj, scene, depsgraph)
+        except GPUUnavailable as error:
+            self.report({"WARNING"}, f"Facetized ({message}), but reflections could not be drawn: {error}")
+            return {"FINISHED"}
+        except pipeline.GlassError as error:
+            self.report({"WARNING"}, f"Facetized ({message}); update failed: {error}")
+            return {"FINISHED"}
+        self.report({"INFO"}, f"Facetized {message}")
+        return {"FINISHED"}
+
+
+classes = (CURVED_GLASS_OT_facetize,)

@@ -1,0 +1,47 @@
+import time
+
+import bpy
+
+from ..render.gpu_context import GPUUnavailable
+from ..scene import pipeline
+from ..scene.glass_objects import glass_objects
+
+
+class CURVED_GLASS_OT_update(bpy.types.Operator):
+    """Redraw the reflections of all glass in the scene, for the current frame and camera"""
+
+    bl_idname = "curved_glass.update"
+    bl_label = "Update Reflections"
+    bl_options = {"REGISTER"}
+
+    @classmethod
+    def poll(cls, context):
+        if context.scene is None or not glass_objects(context.scene):
+            cls.poll_message_set("No facetized glass in this scene: run Facetize first")
+            return False
+        return True
+
+    def execute(self, context):
+        scene = context.scene
+        if not glass_objects(scene):
+            self.report({"ERROR"}, "No facetized glass in this scene: run Facetize first")
+            return {"CANCELLED"}
+        start = time.perf_counter()
+        try:
+            results = pipeline.update_all(scene, context.evaluated_depsgraph_get())
+        except GPUUnavailable as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        scene.curved_glass.last_update_ms = (time.perf_counter() - start) * 1000.0
+        failed = {name: error for name, error in results.items() if error}
+        if failed and len(failed) == len(results):
+            self.report({"ERROR"}, "; ".join(failed.values()))
+            return {"CANCELLED"}
+        for error in failed.values():
+            self.report({"WARNING"}, error)
+        self.report({"INFO"}, f"Updated {len(results) - len(failed)} glass object(s) "
+                              f"in {scene.curved_glass.last_update_ms:.0f} ms")
+        return {"FINISHED"}
+
+
+classes = (CURVED_GLASS_OT_update,)

@@ -1,0 +1,144 @@
+"""Sidebar panels: glass list, settings, actions, stats and preview.
+
+draw() only reads properties and the cached stats in scene/runtime.py;
+nothing is computed here.
+"""
+
+import bpy
+
+from ..scene.glass_objects import glass_objects
+from ..scene.runtime import RUNTIME
+
+
+class CURVED_GLASS_UL_glass(bpy.types.UIList):
+    bl_idname = "CURVED_GLASS_UL_glass"
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
+        settings = item.curved_glass
+        stats = RUNTIME.stats.get(item.name)
+        row = layout.row(align=True)
+        row.label(text=item.name, icon="MESH_DATA")
+        row.label(text=f"{len(settings.facet_data)} panes")
+        if stats is not None and stats.error:
+            row.label(text="", icon="ERROR")
+        else:
+            row.label(text="", icon="CHECKMARK" if stats is not None and stats.status else "DOT")
+        row.label(text="", icon="PLAY" if context.scene.curved_glass.live else "PAUSE")
+
+    def filter_items(self, context, data, propname):
+        # The list shows the scene's objects, filtered to the managed glass.
+        objects = getattr(data, propname)
+        flags = [self.bitflag_filter_item if o.type == "MESH" and o.curved_glass.is_facetized else 0
+                 for o in objects]
+        return flags, []
+
+
+class _GlassTab:
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Glass"
+
+
+class CURVED_GLASS_PT_main(_GlassTab, bpy.types.Panel):
+    bl_idname = "CURVED_GLASS_PT_main"
+    bl_label = "Curved Glass Reflections"
+
+    def draw(self, context):
+        layout = self.layout
+        scene = context.scene
+        obj = context.active_object
+        if scene.camera is None:
+            layout.label(text="Add a scene camera: reflections are seen from it", icon="ERROR")
+        if RUNTIME.gpu_fallback:
+            layout.label(text="No GPU drawing available here", icon="ERROR")
+        layout.prop(scene.curved_glass, "live", toggle=True, icon="PLAY" if not scene.curved_glass.live else "PAUSE")
+        items = glass_objects(scene)
+        if items:
+            layout.template_list(CURVED_GLASS_UL_glass.bl_idname, "", scene, "objects",
+                                 scene.curved_glass, "active_glass_index", rows=3)
+        if obj is None or obj.type != "MESH":
+            layout.label(text="Select a mesh to use as glass", icon="INFO")
+            return
+        settings = obj.curved_glass
+        col = layout.column(align=True)
+        col.prop(settings, "facets")
+        col.prop(settings, "tolerance")
+        col.prop(settings, "method")
+        col.prop(settings, "projection")
+        col.prop(settings, "resolution")
+        row = layout.row(align=True)
+        op = row.operator("curved_glass.facetize", icon="MOD_WIREFRAME")
+        op.facets, op.method, op.tolerance = settings.facets, settings.method, settings.tolerance
+        op.projection, op.resolution = settings.projection, settings.resolution
+        row.operator("curved_glass.clear", text="", icon="X")
+        if not settings.is_facetized:
+            layout.label(text="Not facetized yet: press Facetize", icon="INFO")
+            return
+        layout.operator("curved_glass.update", icon="FILE_REFRESH")
+        layout.operator("curved_glass.render_animation", icon="RENDER_ANIMATION")
+
+
+class CURVED_GLASS_PT_look(_GlassTab, bpy.types.Panel):
+    bl_idname = "CURVED_GLASS_PT_look"
+    bl_label = "Look"
+    bl_parent_id = CURVED_GLASS_PT_main.bl_idname
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH" and obj.curved_glass.is_facetized
+
+    def draw(self, context):
+        settings = context.active_object.curved_glass
+        col = self.layout.column()
+        col.prop(settings, "enabled")
+        col.prop(settings, "reflectivity")
+        col.prop(settings, "ior")
+        col.prop(settings, "use_fresnel")
+        col.prop(settings, "tint")
+        col.prop(settings, "draw_mode")
+        if settings.draw_mode == "VIEWPORT":
+            col.prop(settings, "viewport_shading")
+
+
+class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
+    bl_idname = "CURVED_GLASS_PT_stats"
+    bl_label = "Stats"
+    bl_parent_id = CURVED_GLASS_PT_main.bl_idname
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH" and obj.curved_glass.is_facetized
+
+    def draw(self, context):
+        obj = context.active_object
+        stats = RUNTIME.stats.get(obj.name)
+        col = self.layout.column(align=True)
+        col.label(text=f"Panes: {len(obj.curved_glass.facet_data)}")
+        if stats is None:
+            col.label(text="Not updated in this session yet")
+            return
+        col.label(text=f"Last update: draw {stats.draw_ms:.1f} / readback {stats.readback_ms:.1f} "
+                       f"/ upload {stats.upload_ms:.1f} ms")
+        col.label(text=f"Re-rendered: {stats.rendered} of {stats.facets} panes")
+        col.label(text=f"Texture memory: {stats.texture_bytes / 2**20:.1f} MiB")
+        if stats.error:
+            col.label(text=stats.error, icon="ERROR")
+        image = obj.curved_glass.image
+        if image is not None:
+            self.layout.template_ID_preview(obj.curved_glass, "image", hide_buttons=True)
+
+
+classes = (CURVED_GLASS_UL_glass, CURVED_GLASS_PT_main, CURVED_GLASS_PT_look, CURVED_GLASS_PT_stats)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+
+
+def unregister():
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

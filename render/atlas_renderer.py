@@ -1,0 +1,172 @@
+"""Drawing every facet's virtual camera into its tile of one atlas, on the GPU.
+
+One offscreen buffer holds the whole atlas, so an update is one readback and
+one upload. Values are linear scene radiance: the reflection image is a float
+image in the scene-linear colour space, and the view transform of the final
+render (Filmic, AgX, Standard) is applied once, by the render, as for every
+other texture in the scene.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import gpu
+import mathutils
+import numpy as np
+
+from .. import compat
+from . import shaders
+from .gpu_context import ensure_gpu
+
+
+@dataclass
+class TileView:
+    tile: object  # core.atlas.Tile
+    camera: object  # core.projection.VirtualCamera
+
+
+@dataclass
+class RenderTimings:
+    draw_ms: float = 0.0
+    readback_ms: float = 0.0
+    upload_ms: float = 0.0
+    rendered: int = 0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def total_ms(self):
+        return self.draw_ms + self.readback_ms + self.upload_ms
+
+
+class OffscreenPool:
+    """Offscreen buffers by size, reused between updates."""
+
+    def __init__(self):
+        self._buffers = {}
+
+    def get(self, width, height):
+        key = (width, height)
+        buffer = self._buffers.get(key)
+        if buffer is None:
+            if len(self._buffers) > 8:
+                self.release()
+            buffer = gpu.types.GPUOffScreen(width, height, format="RGBA32F")
+            self._buffers[key] = buffer
+        return buffer
+
+    def release(self):
+        for buffer in self._buffers.values():
+            buffer.free()
+        self._buffers.clear()
+
+
+_white = None
+
+
+def _white_texture():
+    global _white
+    if _white is None:
+        _white = gpu.types.GPUTexture((1, 1), format="RGBA8", data=gpu.types.Buffer("FLOAT", 4, [1.0] * 4))
+    return _white
+
+
+def _scene_block(view_projection, clip_plane, lighting):
+    data = np.zeros(shaders.SCENE_FLOATS, dtype=np.float32)
+    # std140 mat4 is column-major.
+    data[0:16] = np.asarray(view_projection, dtype=np.float32).T.ravel()
+    data[16:20] = clip_plane
+    data[20:23] = lighting.ambient[:3]
+    n = shaders.MAX_LIGHTS
+    for i, (p, c) in enumerate(zip(lighting.positions[:n], lighting.colors[:n])):
+        data[24 + 4 * i : 28 + 4 * i] = p
+        data[24 + 4 * n + 4 * i : 28 + 4 * n + 4 * i] = c
+    data[24 + 8 * n] = min(len(lighting.positions), n)
+    return gpu.types.GPUUniformBuf(data.tobytes())
+
+
+class ImageTextures:
+    """GPU textures for the images materials use, fetched once per update."""
+
+    def __init__(self):
+        self._textures = {}
+
+    def get(self, image):
+        if image is None:
+            return _white_texture()
+        key = image.name_full
+        texture = self._textures.get(key)
+        if texture is None:
+            try:
+                texture = gpu.texture.from_image(image)
+            except Exception:
+                texture = _white_texture()
+            self._textures[key] = texture
+        return texture
+
+
+def draw_items(shader, items, textures):
+    opaque = [item for item in items if item.alpha >= 1.0]
+    glass = [item for item in items if item.alpha < 1.0]
+    for group, blended in ((opaque, False), (glass, True)):
+        if blended:
+            gpu.state.blend_set("ALPHA")
+            gpu.state.depth_mask_set(False)
+        for item in group:
+            shader.uniform_float("model", item.matrix)
+            for slot, batch in item.batches:
+                look = item.looks[min(slot, len(item.looks) - 1)]
+                rgba = list(look.base_color)
+                rgba[3] *= item.alpha
+                shader.uniform_float("base_color", rgba)
+                shader.uniform_float("emission", look.emission)
+                shader.uniform_float("flags", (1.0 if look.image is not None else 0.0, 1.0 if look.unlit else 0.0, 0, 0))
+                shader.uniform_sampler("image", textures.get(look.image))
+                batch.draw(shader)
+        if blended:
+            gpu.state.blend_set("NONE")
+            gpu.state.depth_mask_set(True)
+
+
+def render_atlas(width, height, views, items, lighting, background, pool):
+    """Draw each TileView into its tile; returns (pixels (H, W, 4) float32, timings).
+
+    Tiles without a view are left at the background colour; the caller keeps
+    their previous content where it wants to.
+    """
+    ensure_gpu()
+    timings = RenderTimings()
+    start = time.perf_counter()
+    offscreen = pool.get(width, height)
+    shader = shaders.surface_shader()
+    textures = ImageTextures()
+    with offscreen.bind():
+        framebuffer = gpu.state.active_framebuffer_get()
+        framebuffer.clear(color=(*background[:3], 1.0), depth=1.0)
+        gpu.state.depth_test_set("LESS_EQUAL")
+        # Depth writes are off by default: without them the last face drawn wins.
+        gpu.state.depth_mask_set(True)
+        gpu.state.face_culling_set("NONE")
+        shader.bind()
+        for view in views:
+            t = view.tile
+            gpu.state.viewport_set(t.x, t.y, t.width, t.height)
+            cam = view.camera
+            view_projection = cam.projection_matrix() @ cam.view_matrix()
+            block = _scene_block(view_projection, cam.clip_plane, lighting)
+            shader.uniform_block("scene", block)
+            draw_items(shader, items, textures)
+        gpu.state.viewport_set(0, 0, width, height)
+        gpu.state.depth_test_set("NONE")
+        gpu.state.depth_mask_set(False)
+        gpu.state.blend_set("NONE")
+    # The draw calls are queued; the readback waits for them to finish.
+    timings.draw_ms = (time.perf_counter() - start) * 1000.0
+    start = time.perf_counter()
+    pixels = compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
+    timings.readback_ms = (time.perf_counter() - start) * 1000.0
+    timings.rendered = len(views)
+    return pixels, timings
+
+
+def matrix(array):
+    return mathutils.Matrix(np.asarray(array, dtype=np.float64).tolist())

@@ -1,0 +1,272 @@
+"""What the FAST draw mode draws: the evaluated scene as cached GPU batches.
+
+Batches are cached per object and rebuilt only when that object's evaluated
+mesh changes (a cheap fingerprint of its vertices), so an animation that only
+moves objects reuses every batch.
+"""
+
+import math
+from dataclasses import dataclass
+
+import mathutils
+import numpy as np
+from gpu_extras.batch import batch_for_shader
+
+from .. import compat
+
+DRAWABLE_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META", "CURVES"}
+
+
+@dataclass
+class SurfaceLook:
+    base_color: tuple = (0.8, 0.8, 0.8, 1.0)
+    emission: tuple = (0.0, 0.0, 0.0, 0.0)
+    image: object = None
+    unlit: bool = False
+
+
+def _linked_image(socket):
+    if socket is None or not socket.is_linked:
+        return None
+    node = socket.links[0].from_node
+    if node.type == "TEX_IMAGE" and node.image is not None:
+        return node.image
+    return None
+
+
+def _socket(node, *names):
+    for name in names:
+        socket = node.inputs.get(name)
+        if socket is not None:
+            return socket
+    return None
+
+
+def _output_surface_node(material):
+    tree = material.node_tree
+    if tree is None:
+        return None
+    outputs = [n for n in tree.nodes if n.type == "OUTPUT_MATERIAL"]
+    active = [n for n in outputs if n.is_active_output] or outputs
+    if not active:
+        return None
+    surface = active[0].inputs.get("Surface")
+    if surface is None or not surface.is_linked:
+        return None
+    return surface.links[0].from_node
+
+
+def surface_look(material):
+    """The base colour, emission and image texture a material shows."""
+    if material is None:
+        return SurfaceLook()
+    node = _output_surface_node(material) if material.use_nodes else None
+    if node is None:
+        return SurfaceLook(base_color=tuple(material.diffuse_color))
+    if node.type == "EMISSION":
+        color = _socket(node, "Color")
+        strength = _socket(node, "Strength")
+        s = strength.default_value if strength is not None else 1.0
+        rgba = tuple(c * s for c in color.default_value[:3]) + (1.0,)
+        return SurfaceLook(base_color=rgba, image=_linked_image(color), unlit=True)
+    if node.type == "BSDF_PRINCIPLED":
+        base = _socket(node, "Base Color")
+        alpha = _socket(node, "Alpha")
+        emission = _socket(node, "Emission Color", "Emission")
+        strength = _socket(node, "Emission Strength")
+        s = strength.default_value if strength is not None else 1.0
+        rgba = tuple(base.default_value[:3]) + (alpha.default_value if alpha is not None else 1.0,)
+        emit = tuple(c * s for c in emission.default_value[:3]) + (0.0,) if emission is not None else (0, 0, 0, 0)
+        image = _linked_image(base)
+        emission_image = _linked_image(emission) if s > 0 else None
+        if image is None and emission_image is not None and max(base.default_value[:3]) == 0:
+            # Emission-only Principled: its texture drives the emission.
+            return SurfaceLook(base_color=(s, s, s, rgba[3]), image=emission_image, unlit=True)
+        if image is not None:
+            rgba = (1.0, 1.0, 1.0, rgba[3])
+        return SurfaceLook(base_color=rgba, emission=emit, image=image)
+    color = _socket(node, "Color", "Base Color")
+    if color is not None and hasattr(color, "default_value") and len(color.default_value) >= 3:
+        image = _linked_image(color)
+        rgba = (1.0, 1.0, 1.0, 1.0) if image is not None else tuple(color.default_value[:3]) + (1.0,)
+        return SurfaceLook(base_color=rgba, image=image)
+    return SurfaceLook(base_color=tuple(material.diffuse_color))
+
+
+def _fingerprint(mesh):
+    count = len(mesh.vertices)
+    co = np.empty(count * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    weights = np.arange(1, co.size + 1, dtype=np.float64) % 97.0
+    return (count, len(mesh.polygons), len(mesh.loops), float(co.astype(np.float64) @ weights))
+
+
+def _mesh_arrays(mesh):
+    mesh.calc_loop_triangles()
+    tri_count = len(mesh.loop_triangles)
+    loops = np.empty(tri_count * 3, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("loops", loops)
+    verts = np.empty(tri_count * 3, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("vertices", verts)
+    mat = np.empty(tri_count, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("material_index", mat)
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    normals = compat.corner_normals(mesh).reshape(-1, 3)
+    uv_layer = mesh.uv_layers.active
+    for layer in mesh.uv_layers:
+        if layer.active_render:
+            uv_layer = layer
+    if uv_layer is not None and len(uv_layer.data):
+        uv = np.empty(len(mesh.loops) * 2, dtype=np.float32)
+        uv_layer.data.foreach_get("uv", uv)
+        uv = uv.reshape(-1, 2)
+    else:
+        uv = np.zeros((len(mesh.loops), 2), dtype=np.float32)
+    return co.reshape(-1, 3), verts, loops, mat, normals, uv
+
+
+class BatchCache:
+    """GPU batches per object, split by material slot."""
+
+    def __init__(self):
+        self._entries = {}
+
+    def clear(self):
+        self._entries.clear()
+
+    def __len__(self):
+        return len(self._entries)
+
+    def batches(self, evaluated_object, shader):
+        key = evaluated_object.original.name_full if evaluated_object.original else evaluated_object.name_full
+        mesh = evaluated_object.data if evaluated_object.type == "MESH" else None
+        owned = None
+        if mesh is None:
+            owned = evaluated_object.to_mesh()
+            mesh = owned
+        try:
+            if mesh is None or len(mesh.polygons) == 0:
+                return []
+            fingerprint = _fingerprint(mesh)
+            entry = self._entries.get(key)
+            if entry is not None and entry[0] == fingerprint:
+                return entry[1]
+            co, verts, loops, mat, normals, uv = _mesh_arrays(mesh)
+            result = []
+            for slot in np.unique(mat):
+                pick = np.repeat(mat == slot, 3)
+                batch = batch_for_shader(
+                    shader,
+                    "TRIS",
+                    {"pos": co[verts[pick]], "nor": normals[loops[pick]], "uv": uv[loops[pick]]},
+                )
+                result.append((int(slot), batch))
+            self._entries[key] = (fingerprint, result)
+            return result
+        finally:
+            if owned is not None:
+                evaluated_object.to_mesh_clear()
+
+
+@dataclass
+class DrawItem:
+    batches: list  # (slot, batch)
+    matrix: object  # mathutils.Matrix
+    looks: list  # SurfaceLook per material slot
+    alpha: float  # < 1 for other glass, drawn without recursion
+    owner: str  # original object name, for exclusion and dirty tracking
+    bounds: np.ndarray  # (8, 3) world-space bounding box corners
+
+
+@dataclass
+class Lighting:
+    ambient: tuple
+    positions: list
+    colors: list
+
+
+def scene_lighting(scene, depsgraph):
+    """Up to four lights, converted to what a diffuse surface receives.
+
+    Point, spot and area power P [W] gives a radiance of albedo * P / (4 pi^2 r^2)
+    per unit cosine; a sun of strength S [W/m^2] gives albedo * S / pi; a
+    uniform world colour C gives albedo * C.
+    """
+    ambient = (0.0, 0.0, 0.0)
+    world = scene.world
+    if world is not None:
+        ambient = tuple(world.color)
+        node = _output_world_background(world)
+        if node is not None:
+            color = node.inputs["Color"].default_value
+            strength = node.inputs["Strength"].default_value
+            ambient = tuple(c * strength for c in color[:3])
+    positions, colors = [], []
+    for inst in depsgraph.object_instances:
+        obj = inst.object
+        if obj.type != "LIGHT" or len(positions) >= 4:
+            continue
+        light = obj.data
+        m = inst.matrix_world
+        if light.type == "SUN":
+            direction = (m.to_3x3() @ mathutils.Vector((0, 0, 1))).normalized()
+            positions.append((*direction, 0.0))
+            scale = light.energy / math.pi
+        else:
+            positions.append((*m.translation, 1.0))
+            scale = light.energy / (4.0 * math.pi * math.pi)
+        colors.append(tuple(c * scale for c in light.color) + (0.0,))
+    return Lighting(ambient, positions, colors)
+
+
+def _output_world_background(world):
+    if not world.use_nodes or world.node_tree is None:
+        return None
+    for node in world.node_tree.nodes:
+        if node.type == "OUTPUT_WORLD" and node.inputs["Surface"].is_linked:
+            src = node.inputs["Surface"].links[0].from_node
+            if src.type == "BACKGROUND":
+                return src
+    return None
+
+
+def world_color(scene):
+    lighting_world = scene.world
+    if lighting_world is None:
+        return (0.0, 0.0, 0.0)
+    node = _output_world_background(lighting_world)
+    if node is not None:
+        color = node.inputs["Color"].default_value
+        strength = node.inputs["Strength"].default_value
+        return tuple(c * strength for c in color[:3])
+    return tuple(lighting_world.color)
+
+
+def _world_bounds(obj, matrix):
+    corners = np.array([tuple(c) for c in obj.bound_box], dtype=np.float64)
+    m = np.array(matrix, dtype=np.float64)
+    return corners @ m[:3, :3].T + m[:3, 3]
+
+
+def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha):
+    """Every drawable instance of the evaluated scene, except skipped objects.
+
+    glass_alpha maps other glass objects to the opacity they are drawn with.
+    """
+    items = []
+    for inst in depsgraph.object_instances:
+        obj = inst.object
+        if obj.type not in DRAWABLE_TYPES:
+            continue
+        original = obj.original if obj.original else obj
+        name = original.name
+        if name in skip_names:
+            continue
+        batches = cache.batches(obj, shader)
+        if not batches:
+            continue
+        looks = [surface_look(slot.material) for slot in obj.material_slots] or [SurfaceLook()]
+        matrix = inst.matrix_world.copy()
+        items.append(DrawItem(batches, matrix, looks, glass_alpha.get(name, 1.0), name, _world_bounds(obj, matrix)))
+    return items

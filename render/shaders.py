@@ -1,0 +1,102 @@
+"""The project's own shader for drawing the surroundings into reflections."""
+
+import gpu
+
+SCENE_STRUCT = """
+struct SceneParams {
+  mat4 view_projection;
+  vec4 clip_plane;
+  vec4 ambient;
+  vec4 light_position[4];
+  vec4 light_color[4];
+  vec4 counts;
+};
+"""
+MAX_LIGHTS = 4
+# Floats in one SceneParams block (std140: everything is vec4-aligned).
+SCENE_FLOATS = 16 + 4 + 4 + 4 * MAX_LIGHTS + 4 * MAX_LIGHTS + 4
+
+VERTEX = """
+void main()
+{
+  vec4 world = model * vec4(pos, 1.0);
+  world_pos = world.xyz;
+  world_nor = transpose(inverse(mat3(model))) * nor;
+  tex_uv = uv;
+  gl_Position = scene.view_projection * world;
+}
+"""
+
+FRAGMENT = """
+void main()
+{
+  /* Everything on the far side of the facet plane is behind the glass. */
+  if (dot(vec4(world_pos, 1.0), scene.clip_plane) < 0.0) {
+    discard;
+  }
+  vec4 base = base_color;
+  if (flags.x > 0.5) {
+    base *= texture(image, tex_uv);
+  }
+  vec3 color = emission.rgb;
+  if (flags.y > 0.5) {
+    color += base.rgb;
+  }
+  else {
+    vec3 n = normalize(world_nor);
+    vec3 irradiance = scene.ambient.rgb;
+    for (int i = 0; i < int(scene.counts.x); i++) {
+      vec4 light = scene.light_position[i];
+      vec3 l;
+      float falloff = 1.0;
+      if (light.w > 0.5) {
+        vec3 d = light.xyz - world_pos;
+        float r2 = max(dot(d, d), 1e-8);
+        l = d * inversesqrt(r2);
+        falloff = 1.0 / r2;
+      }
+      else {
+        l = normalize(light.xyz);
+      }
+      /* Two-sided, as thin walls and leaves are in a renderer. */
+      irradiance += scene.light_color[i].rgb * falloff * abs(dot(n, l));
+    }
+    color += base.rgb * irradiance;
+  }
+  frag_color = vec4(color, base.a);
+}
+"""
+
+_shader = None
+
+
+def surface_shader():
+    """The lit/unlit, textured/plain surface shader, built once per session."""
+    global _shader
+    if _shader is None:
+        info = gpu.types.GPUShaderCreateInfo()
+        info.typedef_source(SCENE_STRUCT)
+        info.uniform_buf(0, "SceneParams", "scene")
+        info.push_constant("MAT4", "model")
+        info.push_constant("VEC4", "base_color")
+        info.push_constant("VEC4", "emission")
+        info.push_constant("VEC4", "flags")
+        info.sampler(0, "FLOAT_2D", "image")
+        info.vertex_in(0, "VEC3", "pos")
+        info.vertex_in(1, "VEC3", "nor")
+        info.vertex_in(2, "VEC2", "uv")
+        interface = gpu.types.GPUStageInterfaceInfo("cgr_surface_interface")
+        interface.smooth("VEC3", "world_pos")
+        interface.smooth("VEC3", "world_nor")
+        interface.smooth("VEC2", "tex_uv")
+        info.vertex_out(interface)
+        info.fragment_out(0, "VEC4", "frag_color")
+        info.vertex_source(VERTEX)
+        info.fragment_source(FRAGMENT)
+        _shader = gpu.shader.create_from_info(info)
+    return _shader
+
+
+def release():
+    global _shader
+    _shader = None

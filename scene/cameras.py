@@ -1,0 +1,69 @@
+"""One Blender camera per facet, matching the virtual camera it stands for.
+
+Rendering a facet camera with any engine, at its tile's resolution, shows
+exactly that facet's reflection texture.
+"""
+
+import bpy
+import mathutils
+
+from ..core.projection import blender_camera_settings
+from .glass_objects import FACET_CAMERA_KEY, GLASS_OWNER_KEY
+
+
+def collection_name(glass):
+    return f"{glass.name} Reflection Cameras"
+
+
+def ensure_collection(glass, scene):
+    settings = glass.curved_glass
+    collection = settings.collection
+    if collection is None:
+        collection = bpy.data.collections.new(collection_name(glass))
+        settings.collection = collection
+    if collection.name not in scene.collection.children:
+        scene.collection.children.link(collection)
+    return collection
+
+
+def facet_camera_object(glass, index, collection):
+    name = f"{glass.name} Facet {index:03d}"
+    data = bpy.data.cameras.new(name)
+    data.display_size = 0.1
+    cam = bpy.data.objects.new(name, data)
+    cam[FACET_CAMERA_KEY] = index
+    cam[GLASS_OWNER_KEY] = glass.name
+    cam.hide_render = True
+    collection.objects.link(cam)
+    return cam
+
+
+def place_camera(cam, virtual_camera, tile_width, tile_height):
+    cam.matrix_world = mathutils.Matrix(virtual_camera.matrix_world.tolist())
+    values = blender_camera_settings(virtual_camera, tile_width, tile_height)
+    data = cam.data
+    for key, value in values.items():
+        if getattr(data, key) != value:
+            setattr(data, key, value)
+
+
+def remove_cameras(glass):
+    settings = glass.curved_glass
+    for item in settings.facet_data:
+        cam = item.camera
+        if cam is not None:
+            data = cam.data
+            bpy.data.objects.remove(cam)
+            if data is not None and data.users == 0:
+                bpy.data.cameras.remove(data)
+    collection = settings.collection
+    if collection is not None:
+        for cam in list(collection.objects):
+            if FACET_CAMERA_KEY in cam.keys():
+                data = cam.data
+                bpy.data.objects.remove(cam)
+                if data is not None and data.users == 0:
+                    bpy.data.cameras.remove(data)
+        if len(collection.objects) == 0 and len(collection.children) == 0:
+            bpy.data.collections.remove(collection)
+        settings.collection = None

@@ -1,0 +1,162 @@
+"""Keeping reflections current: frame changes, viewport edits, file loads.
+
+Blender renders F12 and animations in a job thread, and GPU calls off the
+main thread crash. Handlers therefore only draw on the main thread; renders
+that need reflections per frame go through curved_glass.render_animation
+(UI) or `blender -b`, where frames change on the main thread.
+"""
+
+import threading
+import traceback
+
+import bpy
+from bpy.app.handlers import persistent
+
+from .glass_objects import FACET_CAMERA_KEY, glass_objects
+from .runtime import RUNTIME
+
+THROTTLE_SECONDS = 0.1
+_pending = False
+_updating = False
+
+
+def _on_main_thread():
+    return threading.current_thread() is threading.main_thread()
+
+
+def run_live_update(scene, depsgraph):
+    """Update all live glass; never raises (handlers must not throw)."""
+    global _updating
+    if _updating or not _on_main_thread():
+        return
+    from .pipeline import update_all
+    from ..render.gpu_context import GPUUnavailable
+
+    _updating = True
+    try:
+        update_all(scene, depsgraph)
+    except GPUUnavailable as error:
+        RUNTIME.gpu_fallback = True
+        for obj in glass_objects(scene):
+            RUNTIME.stats_for(obj.name).error = str(error)
+    except Exception as error:  # a handler must never raise into Blender
+        traceback.print_exc()
+        for obj in glass_objects(scene):
+            RUNTIME.stats_for(obj.name).error = f"Update failed: {error}"
+    finally:
+        _updating = False
+
+
+@persistent
+def on_frame_change(scene, depsgraph=None):
+    if not scene.curved_glass.live:
+        return
+    if depsgraph is None:
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+    run_live_update(scene, depsgraph)
+
+
+def _is_own_update(update, glass_names):
+    idblock = update.id
+    if isinstance(idblock, (bpy.types.Image, bpy.types.Material, bpy.types.Camera)):
+        return True
+    if isinstance(idblock, bpy.types.Object):
+        if FACET_CAMERA_KEY in idblock.keys():
+            return True
+        # Our UV writes touch the glass's geometry; only its moves matter.
+        if idblock.name in glass_names and not update.is_updated_transform:
+            return True
+    if isinstance(idblock, bpy.types.Mesh):
+        return True
+    return False
+
+
+@persistent
+def on_depsgraph_update(scene, depsgraph=None):
+    global _pending
+    if _updating or _pending or not scene.curved_glass.live or depsgraph is None:
+        return
+    names = {obj.name for obj in glass_objects(scene)}
+    if not names:
+        return
+    if all(_is_own_update(update, names) for update in depsgraph.updates):
+        return
+    request_update()
+
+
+def _timer_update():
+    global _pending
+    _pending = False
+    try:
+        context = bpy.context
+        scene = context.scene
+        if scene is not None and scene.curved_glass.live:
+            run_live_update(scene, context.evaluated_depsgraph_get())
+    except Exception:
+        traceback.print_exc()
+    return None
+
+
+def request_update():
+    """Schedule one throttled live update (viewport edits, setting changes)."""
+    global _pending
+    if _pending:
+        return
+    _pending = True
+    if bpy.app.timers.is_registered(_timer_update):
+        return
+    bpy.app.timers.register(_timer_update, first_interval=THROTTLE_SECONDS)
+
+
+@persistent
+def on_load(*_args):
+    # Caches name objects of the file that was open; a new file starts afresh.
+    RUNTIME.reset()
+
+
+@persistent
+def on_undo(*_args):
+    RUNTIME.last_uv.clear()
+    if RUNTIME.batch_cache is not None:
+        RUNTIME.batch_cache.clear()
+
+
+@persistent
+def on_save(*_args):
+    """Pack reflection atlases so a saved file shows its last reflection anywhere."""
+    for image in bpy.data.images:
+        if image.get("curved_glass_atlas") and image.has_data:
+            try:
+                image.pack()
+            except RuntimeError:
+                pass
+
+
+_HANDLERS = (
+    (bpy.app.handlers.frame_change_post, on_frame_change),
+    (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
+    (bpy.app.handlers.load_post, on_load),
+    (bpy.app.handlers.undo_post, on_undo),
+    (bpy.app.handlers.redo_post, on_undo),
+    (bpy.app.handlers.save_pre, on_save),
+)
+
+
+def register():
+    for handler_list, function in _HANDLERS:
+        if function not in handler_list:
+            handler_list.append(function)
+
+
+def unregister():
+    global _pending
+    for handler_list, function in _HANDLERS:
+        while function in handler_list:
+            handler_list.remove(function)
+    if bpy.app.timers.is_registered(_timer_update):
+        bpy.app.timers.unregister(_timer_update)
+    _pending = False
+    from ..render import shaders
+
+    RUNTIME.reset()
+    shaders.release()

@@ -1,0 +1,185 @@
+"""Settings and state the add-on stores on objects and scenes (saved in .blend)."""
+
+import bpy
+from bpy.props import (
+    BoolProperty,
+    CollectionProperty,
+    EnumProperty,
+    FloatProperty,
+    FloatVectorProperty,
+    IntProperty,
+    IntVectorProperty,
+    PointerProperty,
+    StringProperty,
+)
+
+from ..core.facets import MAX_FACETS
+
+METHOD_ITEMS = (
+    ("STRIPS", "Strips", "Vertical bands of equal width across the curve, for cylindrical glass (the paper's method)"),
+    ("CLUSTER", "Clusters", "Patches of nearly flat glass, for domes and doubly curved shells"),
+)
+PROJECTION_ITEMS = (
+    ("WINDOW", "Window", "Exact: each pane's reflection image covers exactly that pane"),
+    ("PAPER", "Paper", "As published: reflection images aimed at each pane's centre, kept level"),
+)
+DRAW_MODE_ITEMS = (
+    ("FAST", "Fast", "Draw the surroundings with simple shading from their base colours and the scene's lights"),
+    ("VIEWPORT", "Viewport", "Draw the surroundings as the 3D Viewport shows them (slower)"),
+)
+SHADING_ITEMS = (
+    ("SOLID", "Solid", "Viewport solid shading"),
+    ("MATERIAL", "Material", "Viewport material preview"),
+    ("RENDERED", "Rendered", "The render engine's look"),
+)
+
+
+class CGR_FacetItem(bpy.types.PropertyGroup):
+    camera: PointerProperty(type=bpy.types.Object, name="Camera")
+    tile: IntVectorProperty(name="Tile", size=4, description="x, y, width, height in the atlas")
+    centre: FloatVectorProperty(name="Centre", size=3, subtype="TRANSLATION")
+    normal: FloatVectorProperty(name="Normal", size=3, subtype="DIRECTION")
+    visible: BoolProperty(name="Visible", default=True)
+
+
+class CGR_MaterialBackup(bpy.types.PropertyGroup):
+    material: PointerProperty(type=bpy.types.Material)
+    link: StringProperty(default="DATA")
+
+
+def _glass_setting_changed(self, context):
+    from . import handlers
+
+    handlers.request_update()
+
+
+class CGR_GlassSettings(bpy.types.PropertyGroup):
+    enabled: BoolProperty(
+        name="Reflections",
+        description="Show live reflections on this glass",
+        default=True,
+        update=_glass_setting_changed,
+    )
+    facets: IntProperty(
+        name="Panes",
+        description="How many flat panes approximate the curved glass. 0 picks the fewest panes "
+        "that stay within the tolerance. More panes look smoother but take longer to update",
+        default=0,
+        min=0,
+        soft_max=64,
+        max=MAX_FACETS,
+    )
+    method: EnumProperty(name="Division", items=METHOD_ITEMS, default="STRIPS",
+                         description="How the glass is cut into flat panes")
+    tolerance: FloatProperty(
+        name="Tolerance",
+        description="With automatic panes: how far, in degrees, the real glass may bend away from "
+        "its flat pane. Smaller is more accurate and uses more panes",
+        default=1.0,
+        min=0.01,
+        max=45.0,
+        subtype="NONE",
+    )
+    projection: EnumProperty(name="Projection", items=PROJECTION_ITEMS, default="WINDOW",
+                             description="How each pane's reflection image is framed")
+    resolution: IntProperty(
+        name="Resolution",
+        description="Pixels along the long side of each pane's reflection image. "
+        "Higher is sharper and slower",
+        default=256,
+        min=8,
+        max=4096,
+    )
+    draw_mode: EnumProperty(name="Draw", items=DRAW_MODE_ITEMS, default="FAST",
+                            description="How the surroundings are drawn into the reflections")
+    viewport_shading: EnumProperty(name="Shading", items=SHADING_ITEMS, default="SOLID",
+                                   description="The viewport look used by the Viewport draw mode")
+    reflectivity: FloatProperty(
+        name="Reflectivity",
+        description="Strength of the reflection. 1 is physically plausible glass",
+        default=1.0,
+        min=0.0,
+        soft_max=2.0,
+        max=10.0,
+        update=_glass_setting_changed,
+    )
+    ior: FloatProperty(
+        name="IOR",
+        description="Index of refraction of the glass; it sets how much the glass reflects "
+        "head-on (1.52 is common float glass)",
+        default=1.52,
+        min=1.0,
+        max=3.0,
+    )
+    tint: FloatVectorProperty(
+        name="Tint",
+        description="Colour of the light passing through the glass",
+        subtype="COLOR",
+        size=3,
+        min=0.0,
+        max=1.0,
+        default=(0.92, 0.96, 0.95),
+    )
+    use_fresnel: BoolProperty(
+        name="Fresnel",
+        description="Reflect more at grazing angles, as real glass does. Off shows the bare mirror image",
+        default=True,
+    )
+
+    # State, written by the add-on.
+    facet_data: CollectionProperty(type=CGR_FacetItem)
+    material_backup: CollectionProperty(type=CGR_MaterialBackup)
+    image: PointerProperty(type=bpy.types.Image)
+    material: PointerProperty(type=bpy.types.Material)
+    collection: PointerProperty(type=bpy.types.Collection)
+    atlas_size: IntVectorProperty(size=2, default=(0, 0))
+    owns_uv_map: BoolProperty(default=False)
+    previous_active_uv: IntProperty(default=-1)
+    previous_render_uv: IntProperty(default=-1)
+    status: StringProperty(name="Status", default="")
+    last_draw_ms: FloatProperty(default=0.0)
+    last_readback_ms: FloatProperty(default=0.0)
+    last_upload_ms: FloatProperty(default=0.0)
+    last_rendered: IntProperty(default=0)
+
+    @property
+    def is_facetized(self):
+        return len(self.facet_data) > 0
+
+
+class CGR_SceneSettings(bpy.types.PropertyGroup):
+    live: BoolProperty(
+        name="Live",
+        description="Keep reflections up to date while the animation plays and while you edit",
+        default=False,
+        update=_glass_setting_changed,
+    )
+    active_glass_index: IntProperty(name="Glass", default=0, update=lambda self, ctx: _select_listed_glass(ctx))
+    last_update_ms: FloatProperty(default=0.0)
+
+
+def _select_listed_glass(context):
+    # The glass list shows scene.objects filtered, so the index is into scene.objects.
+    scene = context.scene
+    index = scene.curved_glass.active_glass_index
+    if 0 <= index < len(scene.objects):
+        obj = scene.objects[index]
+        if context.view_layer.objects.get(obj.name) is not None:
+            context.view_layer.objects.active = obj
+
+
+classes = (CGR_FacetItem, CGR_MaterialBackup, CGR_GlassSettings, CGR_SceneSettings)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.Object.curved_glass = PointerProperty(type=CGR_GlassSettings)
+    bpy.types.Scene.curved_glass = PointerProperty(type=CGR_SceneSettings)
+
+
+def unregister():
+    del bpy.types.Scene.curved_glass
+    del bpy.types.Object.curved_glass
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

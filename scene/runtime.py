@@ -1,0 +1,54 @@
+"""Session state that is not saved: GPU caches and the stats the panel shows.
+
+Nothing here holds a Python reference to Blender data, only names, so undo,
+redo and file loads cannot leave it pointing at freed memory.
+"""
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class GlassStats:
+    facets: int = 0
+    rendered: int = 0
+    draw_ms: float = 0.0
+    readback_ms: float = 0.0
+    upload_ms: float = 0.0
+    texture_bytes: int = 0
+    status: str = ""
+    error: str = ""
+
+
+@dataclass
+class Runtime:
+    batch_cache: object = None
+    offscreens: object = None
+    stats: dict = field(default_factory=dict)  # glass name -> GlassStats
+    last_uv: dict = field(default_factory=dict)  # glass name -> bytes of the last UVs written
+    gpu_fallback: bool = False
+
+    def caches(self):
+        from ..render.atlas_renderer import OffscreenPool
+        from ..render.scene_batches import BatchCache
+
+        if self.batch_cache is None:
+            self.batch_cache = BatchCache()
+        if self.offscreens is None:
+            self.offscreens = OffscreenPool()
+        return self.batch_cache, self.offscreens
+
+    def stats_for(self, name):
+        return self.stats.setdefault(name, GlassStats())
+
+    def reset(self):
+        if self.batch_cache is not None:
+            self.batch_cache.clear()
+        if self.offscreens is not None:
+            self.offscreens.release()
+        self.batch_cache = None
+        self.offscreens = None
+        self.stats.clear()
+        self.last_uv.clear()
+
+
+RUNTIME = Runtime()
