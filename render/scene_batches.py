@@ -67,8 +67,10 @@ def surface_look(material):
         color = _socket(node, "Color")
         strength = _socket(node, "Strength")
         s = strength.default_value if strength is not None else 1.0
-        rgba = tuple(c * s for c in color.default_value[:3]) + (1.0,)
-        return SurfaceLook(base_color=rgba, image=_linked_image(color), unlit=True)
+        image = _linked_image(color)
+        # A linked texture replaces the socket's own colour.
+        rgba = (s, s, s, 1.0) if image is not None else tuple(c * s for c in color.default_value[:3]) + (1.0,)
+        return SurfaceLook(base_color=rgba, image=image, unlit=True)
     if node.type == "BSDF_PRINCIPLED":
         base = _socket(node, "Base Color")
         alpha = _socket(node, "Alpha")

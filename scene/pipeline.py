@@ -21,6 +21,7 @@ import numpy as np
 from .. import compat
 from ..core import atlas, facets, projection
 from ..render import atlas_renderer, scene_batches, shaders
+from ..render.gpu_context import ensure_gpu
 from . import cameras, material, mesh_io
 from .glass_objects import FACET_CAMERA_KEY, glass_objects
 from .runtime import RUNTIME
@@ -223,6 +224,7 @@ def _glass_opacity(obj):
 
 def update_glass(obj, scene, depsgraph):
     """Re-render the reflections of one facetized glass; returns its GlassStats."""
+    ensure_gpu()
     settings = obj.curved_glass
     stats = RUNTIME.stats_for(obj.name)
     mesh = obj.data

@@ -4,6 +4,7 @@ The repository root is the add-on package; its directory name is whatever the
 clone is called, so a link with the add-on's id is made in a temporary folder.
 """
 
+import hashlib
 import os
 import pathlib
 import sys
@@ -12,7 +13,8 @@ import tempfile
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGE = "curved_glass_reflections"
 
-_link_dir = pathlib.Path(tempfile.gettempdir()) / f"cgr-import-{os.getuid()}-{abs(hash(str(ROOT)))}"
+_digest = hashlib.sha1(str(ROOT).encode()).hexdigest()[:12]
+_link_dir = pathlib.Path(tempfile.gettempdir()) / f"cgr-import-{os.getuid()}-{_digest}"
 _link_dir.mkdir(exist_ok=True)
 _link = _link_dir / PACKAGE
 if not _link.exists():
@@ -30,3 +32,18 @@ def have_bpy():
     except ImportError:
         return False
     return True
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def addon():
+    """The add-on registered once for the whole run (bpy module only)."""
+    if not have_bpy():
+        pytest.skip("needs the bpy module")
+    import curved_glass_reflections
+
+    curved_glass_reflections.register()
+    yield curved_glass_reflections
+    curved_glass_reflections.unregister()

@@ -302,7 +302,7 @@ run_logged "apt-get install $PACKAGES (chroot)" in_chroot /usr/bin/apt-get insta
     --no-install-recommends $PACKAGES
 in_chroot /usr/bin/apt-get clean >>"$LOG" 2>&1 || true
 
-version=$(cd / && "$BIN/blender" -b --version 2>>"$LOG" | grep -m1 '^Blender ' || true)
+version=$( (cd / && "$BIN/blender" -b --version 2>>"$LOG") | grep -m1 '^Blender ' || true)
 [ -n "$version" ] || die "blender was installed but '$BIN/blender -b --version' printed no version (see $LOG)"
 printf '%s\n%s\nprovisioned %s in %ss\n' "$MARKER_CONTENT" "$version" \
     "$(date -u +%FT%TZ)" "$(($(date +%s) - start))" >"$MARKER"

@@ -8,7 +8,9 @@ isolated user configuration and enabled there.
 The executable comes from ``tools/provision_blender.sh`` ($BLENDER, or a
 Debian chroot with the distribution's Blender provisioned under ``.cache``).
 When that fails the whole tier is skipped, unless CGR_REQUIRE_REAL_BLENDER=1,
-in which case it fails.
+in which case it fails. The session's isolated user config lives in a
+/tmp/cgr-real-blender-* folder, removed at exit unless
+CGR_KEEP_REAL_BLENDER_TMP=1.
 
 Helpers for other tests in this directory:
 
@@ -33,6 +35,7 @@ session after build + install + enable; the install result is in
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import os
 import shutil
@@ -164,6 +167,8 @@ def get_session() -> BlenderSession:
         _SESSION_ERROR = str(exc)
         raise
     workdir = Path(tempfile.mkdtemp(prefix="cgr-real-blender-", dir=_tmp_base()))
+    if os.environ.get("CGR_KEEP_REAL_BLENDER_TMP") != "1":
+        atexit.register(shutil.rmtree, workdir, ignore_errors=True)
     _SESSION = BlenderSession(
         blender=blender, xvfb_run=_find_xvfb_run(blender),
         workdir=workdir, env=_isolated_env(workdir),

@@ -30,7 +30,7 @@ def test_zip_contents(installed_addon):
         names = set(zf.namelist())
     assert "blender_manifest.toml" in names
     assert "__init__.py" in names
-    leaked = sorted(n for n in names if n.startswith(("tests/", "tools/", ".venv/", ".cache/", ".git/")))
+    leaked = sorted(n for n in names if n.startswith(("tests/", "tools/", ".venv/", ".cache/", ".git/", ".pytest_cache/")))
     assert not leaked, f"development files in the package: {leaked}"
 
 
