@@ -52,3 +52,16 @@ def set_blended_transparency(material):
             pass
     if hasattr(material, "use_transparency_overlap"):
         material.use_transparency_overlap = True
+
+
+def uses_nodes(idblock):
+    """Whether a material or world is node based (always, from 5.0)."""
+    if idblock.node_tree is None:
+        return False
+    return VERSION >= (5, 0, 0) or idblock.use_nodes
+
+
+def enable_nodes(idblock):
+    """Make a new material or world node based (the default from 5.0)."""
+    if VERSION < (5, 0, 0):
+        idblock.use_nodes = True

@@ -23,9 +23,9 @@ class Tile:
     width: int
     height: int
 
-    def margin(self, gutter=GUTTER):
-        """Frustum widening per side, as a fraction of the inner tile size."""
-        return (gutter / max(self.width - 2 * gutter, 1), gutter / max(self.height - 2 * gutter, 1))
+    def raster(self, gutter=GUTTER):
+        """(width, height, gutter): what a facet camera's frustum is fitted to."""
+        return (self.width, self.height, gutter)
 
 
 @dataclass

@@ -103,11 +103,26 @@ def _clip_plane_towards(eye_side_normal, centre):
     return np.append(eye_side_normal, -float(eye_side_normal @ centre))
 
 
-def window_camera(eye, facet, margin=(0.0, 0.0), far=1000.0):
+def raster_extent(half_x, half_y, raster):
+    """Half extents of a frustum that holds (half_x, half_y) in a pixel raster.
+
+    raster is (width, height, gutter) in pixels. Pixels stay square: the
+    rectangle fills the inner raster (without the gutter) along its tighter
+    axis, and the frustum grows to the raster's full size, so the gutter holds
+    real content around the rectangle.
+    """
+    if raster is None:
+        return half_x, half_y
+    width, height, gutter = raster
+    texel = max(2.0 * half_x / max(width - 2 * gutter, 1), 2.0 * half_y / max(height - 2 * gutter, 1))
+    return 0.5 * width * texel, 0.5 * height * texel
+
+
+def window_camera(eye, facet, raster=None, far=1000.0):
     """The exact 'window' camera of a facet, seen from a real eye.
 
-    margin widens the frustum by a fraction of the rectangle's full width and
-    height on each side, for atlas gutters and curvature correction.
+    raster (width, height, gutter) fits the frustum to a tile of that many
+    pixels, with square pixels and a gutter of real reflection around it.
     """
     c, n = facet.centre, facet.normal
     distance = _facing_side(eye, c, n)
@@ -121,8 +136,7 @@ def window_camera(eye, facet, margin=(0.0, 0.0), far=1000.0):
     depth = abs(distance)
     centre_x = float((c - virtual_eye) @ x_axis) / depth
     centre_y = float((c - virtual_eye) @ y_axis) / depth
-    half_x = facet.half_size[0] * (1.0 + 2.0 * margin[0]) / depth
-    half_y = facet.half_size[1] * (1.0 + 2.0 * margin[1]) / depth
+    half_x, half_y = raster_extent(facet.half_size[0] / depth, facet.half_size[1] / depth, raster)
     return VirtualCamera(
         matrix_world=matrix,
         left=centre_x - half_x,
@@ -183,7 +197,7 @@ def paper_view_coordinates(virtual_eye, gaze, rotation, points):
     return view[:, :2]
 
 
-def paper_camera(eye, facet, margin=(0.0, 0.0), far=1000.0, up=WORLD_UP):
+def paper_camera(eye, facet, raster=None, far=1000.0, up=WORLD_UP):
     """The paper's camera: at E', looking at the facet centre, up along +Z."""
     c, n = facet.centre, facet.normal
     distance = _facing_side(eye, c, n)
@@ -194,8 +208,9 @@ def paper_camera(eye, facet, margin=(0.0, 0.0), far=1000.0, up=WORLD_UP):
     rotation = paper_rotation(to_eye / gaze_distance, up)
     corners = facet.corners()
     alpha_beta = paper_view_coordinates(virtual_eye, c, rotation, corners)
-    half_alpha = float(np.max(np.abs(alpha_beta[:, 0]))) * (1.0 + 2.0 * margin[0])
-    half_beta = float(np.max(np.abs(alpha_beta[:, 1]))) * (1.0 + 2.0 * margin[1])
+    half_alpha, half_beta = raster_extent(
+        float(np.max(np.abs(alpha_beta[:, 0]))), float(np.max(np.abs(alpha_beta[:, 1]))), raster
+    )
     matrix = np.eye(4)
     matrix[:3, :3] = rotation
     matrix[:3, 3] = virtual_eye
@@ -225,10 +240,10 @@ def paper_uv(camera, points):
     return np.stack((alpha_beta[:, 0] / half_alpha, alpha_beta[:, 1] / half_beta), axis=1) * 0.5 + 0.5
 
 
-def facet_camera(projection, eye, facet, margin=(0.0, 0.0), far=1000.0):
+def facet_camera(projection, eye, facet, raster=None, far=1000.0):
     if projection == "PAPER":
-        return paper_camera(eye, facet, margin, far)
-    return window_camera(eye, facet, margin, far)
+        return paper_camera(eye, facet, raster, far)
+    return window_camera(eye, facet, raster, far)
 
 
 def blender_camera_settings(camera, width, height):

@@ -18,13 +18,13 @@ class CURVED_GLASS_OT_facetize(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     facets: IntProperty(name="Panes", description="Number of flat panes; 0 chooses automatically",
-                        default=0, min=0, max=MAX_FACETS)
+                        default=0, min=0, soft_max=MAX_FACETS)
     method: EnumProperty(name="Division", items=METHOD_ITEMS, default="STRIPS")
     tolerance: FloatProperty(name="Tolerance", description="Degrees the glass may bend away from its pane",
                              default=1.0, min=0.01, max=45.0)
     projection: EnumProperty(name="Projection", items=PROJECTION_ITEMS, default="WINDOW")
     resolution: IntProperty(name="Resolution", description="Pixels along each pane's long side",
-                            default=256, min=1, max=16384)
+                            default=256, min=0, soft_min=8, soft_max=4096)
 
     @classmethod
     def poll(cls, context):
@@ -44,6 +44,9 @@ class CURVED_GLASS_OT_facetize(bpy.types.Operator):
         targets = selected_meshes(context)
         if not targets:
             self.report({"ERROR"}, "Select a mesh object to use as glass")
+            return {"CANCELLED"}
+        if self.facets > MAX_FACETS:
+            self.report({"ERROR"}, f"At most {MAX_FACETS} panes per glass object, not {self.facets}")
             return {"CANCELLED"}
         if self.resolution < 8 or self.resolution > 4096:
             self.report({"ERROR"}, f"Resolution must be between 8 and 4096 pixels, not {self.resolution}")

@@ -60,7 +60,7 @@ def surface_look(material):
     """The base colour, emission and image texture a material shows."""
     if material is None:
         return SurfaceLook()
-    node = _output_surface_node(material) if material.use_nodes else None
+    node = _output_surface_node(material) if compat.uses_nodes(material) else None
     if node is None:
         return SurfaceLook(base_color=tuple(material.diffuse_color))
     if node.type == "EMISSION":
@@ -223,7 +223,7 @@ def scene_lighting(scene, depsgraph):
 
 
 def _output_world_background(world):
-    if not world.use_nodes or world.node_tree is None:
+    if not compat.uses_nodes(world):
         return None
     for node in world.node_tree.nodes:
         if node.type == "OUTPUT_WORLD" and node.inputs["Surface"].is_linked:

@@ -43,7 +43,7 @@ def _math(nodes, links, operation, a=None, b=None, name=None, location=(0, 0)):
 
 def build_material(name, image, settings):
     material = bpy.data.materials.new(name)
-    material.use_nodes = True
+    compat.enable_nodes(material)
     tree = material.node_tree
     nodes, links = tree.nodes, tree.links
     nodes.clear()

@@ -222,22 +222,25 @@ def _glass_opacity(obj):
     return 0.25
 
 
-def update_glass(obj, scene, depsgraph):
-    """Re-render the reflections of one facetized glass; returns its GlassStats."""
-    ensure_gpu()
+@dataclass
+class FacetViews:
+    """The virtual cameras of one glass for the current eye, and its UVs."""
+
+    glass: mesh_io.GlassMesh
+    facets: list
+    layout: atlas.AtlasLayout
+    views: list  # atlas_renderer.TileView, facet index -> view or None
+    loop_uv: np.ndarray
+
+
+def facet_views(obj, scene, depsgraph):
+    """Refit the facets to the glass as it is now and mirror the eye across each."""
     settings = obj.curved_glass
-    stats = RUNTIME.stats_for(obj.name)
-    mesh = obj.data
-    facet_index = mesh_io.read_facet_index(mesh)
+    facet_index = mesh_io.read_facet_index(obj.data)
     if facet_index is None or facet_index.max() + 1 != len(settings.facet_data):
         raise GlassError(f"'{obj.name}' was edited since it was facetized: facetize it again")
     eye = scene_eye(scene, depsgraph)
     width, height = settings.atlas_size
-    image = settings.image
-    if image is None or tuple(image.size) != (width, height):
-        image = _ensure_image(obj, width, height)
-        if settings.material is not None:
-            material.set_image(settings.material, image)
     glass = mesh_io.GlassMesh(obj, depsgraph)
     fitted = facets.fit_facets(glass.surface, facet_index)
     layout = atlas.AtlasLayout(width, height, [_tile(item) for item in settings.facet_data])
@@ -245,24 +248,43 @@ def update_glass(obj, scene, depsgraph):
     loop_uv = np.zeros((len(loop_facet), 2), dtype=np.float64)
     far = _far_distance(scene)
     views = []
-    collection = None
-    for index, (facet, item) in enumerate(zip(fitted, settings.facet_data)):
+    for index, facet in enumerate(fitted):
         tile = layout.tiles[index]
         try:
-            cam = projection.facet_camera(settings.projection, eye, facet, tile.margin(), far)
+            cam = projection.facet_camera(settings.projection, eye, facet, tile.raster(), far)
         except projection.DegenerateView:
+            views.append(None)
             continue
         views.append(atlas_renderer.TileView(tile, cam))
         picked = loop_facet == index
         loop_uv[picked] = layout.to_atlas_uv(index, cam.project(glass.loop_positions[picked]))
+    loop_uv = np.nan_to_num(loop_uv, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
+    return FacetViews(glass, fitted, layout, views, loop_uv)
+
+
+def update_glass(obj, scene, depsgraph):
+    """Re-render the reflections of one facetized glass; returns its GlassStats."""
+    ensure_gpu()
+    settings = obj.curved_glass
+    stats = RUNTIME.stats_for(obj.name)
+    planned = facet_views(obj, scene, depsgraph)
+    width, height = planned.layout.width, planned.layout.height
+    image = settings.image
+    if image is None or tuple(image.size) != (width, height):
+        image = _ensure_image(obj, width, height)
+        if settings.material is not None:
+            material.set_image(settings.material, image)
+    collection = None
+    for index, (view, item) in enumerate(zip(planned.views, settings.facet_data)):
+        if view is None:
+            continue
         if item.camera is None or item.camera.name not in bpy.data.objects:
             collection = collection or cameras.ensure_collection(obj, scene)
             item.camera = cameras.facet_camera_object(obj, index, collection)
-        cameras.place_camera(item.camera, cam, tile.width, tile.height)
-    loop_uv = np.nan_to_num(loop_uv, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
-    uv_bytes = loop_uv.tobytes()
+        cameras.place_camera(item.camera, view.camera, view.tile.width, view.tile.height)
+    uv_bytes = planned.loop_uv.tobytes()
     if RUNTIME.last_uv.get(obj.name) != uv_bytes:
-        mesh_io.write_uvs(mesh, loop_uv)
+        mesh_io.write_uvs(obj.data, planned.loop_uv)
         RUNTIME.last_uv[obj.name] = uv_bytes
 
     cache, pool = RUNTIME.caches()
@@ -272,17 +294,18 @@ def update_glass(obj, scene, depsgraph):
     items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
+    views = [view for view in planned.views if view is not None]
     pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool)
     start = time.perf_counter()
     image.pixels.foreach_set(pixels.ravel())
     image.update()
     timings.upload_ms = (time.perf_counter() - start) * 1000.0
 
-    stats.facets = len(fitted)
+    stats.facets = len(planned.facets)
     stats.rendered = timings.rendered
     stats.draw_ms, stats.readback_ms, stats.upload_ms = timings.draw_ms, timings.readback_ms, timings.upload_ms
     stats.texture_bytes = width * height * 16
-    stats.status = f"{timings.rendered}/{len(fitted)} facets in {timings.total_ms:.1f} ms"
+    stats.status = f"{timings.rendered}/{len(planned.facets)} facets in {timings.total_ms:.1f} ms"
     stats.error = ""
     return stats
 

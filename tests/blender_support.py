@@ -69,7 +69,8 @@ def psnr(a, b, mask):
 
 def emission_material(name, color=(1, 1, 1), strength=1.0):
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    if bpy.app.version < (5, 0, 0):
+        mat.use_nodes = True
     nodes = mat.node_tree.nodes
     nodes.clear()
     out = nodes.new("ShaderNodeOutputMaterial")
@@ -82,7 +83,8 @@ def emission_material(name, color=(1, 1, 1), strength=1.0):
 
 def mirror_material(name="Perfect Mirror"):
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    if bpy.app.version < (5, 0, 0):
+        mat.use_nodes = True
     nodes = mat.node_tree.nodes
     nodes.clear()
     out = nodes.new("ShaderNodeOutputMaterial")

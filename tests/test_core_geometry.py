@@ -283,3 +283,20 @@ def test_atlas_refuses_oversize():
         atlas.pack([(100, 100)] * 4, max_size=150)
     with pytest.raises(atlas.AtlasError):
         atlas.tile_size((1, 1), 0)
+
+
+@pytest.mark.parametrize("kind", ["WINDOW", "PAPER"])
+def test_tile_frustum_has_square_pixels_and_a_gutter(kind):
+    surface = panel_surface(0.8)
+    eye = np.array((0.3, -2.0, 0.4))
+    for facet in facets.fit_facets(surface, facets.divide(surface, 7)):
+        w, h = atlas.tile_size(facet.half_size, 100)
+        cam = projection.facet_camera(kind, eye, facet, (w, h, atlas.GUTTER))
+        assert np.isclose((cam.right - cam.left) / w, (cam.top - cam.bottom) / h)
+        pixels = cam.project(facet.corners()) * (w, h)
+        g = atlas.GUTTER
+        assert pixels.min() >= g - 1e-6
+        assert pixels[:, 0].max() <= w - g + 1e-6 and pixels[:, 1].max() <= h - g + 1e-6
+        # The rectangle fills the inner tile along at least one axis.
+        filled = (np.ptp(pixels[:, 0]) / (w - 2 * g), np.ptp(pixels[:, 1]) / (h - 2 * g))
+        assert max(filled) > 0.999 if kind == "WINDOW" else max(filled) > 0.9
