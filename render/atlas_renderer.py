@@ -44,7 +44,7 @@ class OffscreenPool:
     def __init__(self):
         self._buffers = {}
 
-    def get(self, width, height):
+    def acquire(self, width, height):
         key = (width, height)
         buffer = self._buffers.get(key)
         if buffer is None:
@@ -136,7 +136,7 @@ def render_atlas(width, height, views, items, lighting, background, pool):
     ensure_gpu()
     timings = RenderTimings()
     start = time.perf_counter()
-    offscreen = pool.get(width, height)
+    offscreen = pool.acquire(width, height)
     shader = shaders.surface_shader()
     textures = ImageTextures()
     with offscreen.bind():

@@ -108,6 +108,40 @@ def request_update():
     bpy.app.timers.register(_timer_update, first_interval=THROTTLE_SECONDS)
 
 
+_prerendering = False
+
+
+@persistent
+def on_render_start(scene, *_args):
+    """Batch renders: draw the frame range's reflections while a GPU context exists.
+
+    In background mode the render runs on the main thread, and from its
+    second frame on no GPU context is current in frame handlers. In the UI the
+    render runs in a job thread, where nothing may be drawn: there the
+    'Render Animation with Reflections' operator is the way.
+    """
+    global _prerendering, _updating
+    if not bpy.app.background or not _on_main_thread() or _prerendering or not scene.curved_glass.live:
+        return
+    if not glass_objects(scene):
+        return
+    from .pipeline import prerender_frames
+
+    _prerendering = _updating = True
+    try:
+        frames = range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1))
+        prerender_frames(scene, frames)
+    except Exception:
+        traceback.print_exc()
+    finally:
+        _prerendering = _updating = False
+
+
+@persistent
+def on_render_end(*_args):
+    RUNTIME.prerendered.clear()
+
+
 @persistent
 def on_load(*_args):
     # Caches name objects of the file that was open; a new file starts afresh.
@@ -139,6 +173,9 @@ _HANDLERS = (
     (bpy.app.handlers.undo_post, on_undo),
     (bpy.app.handlers.redo_post, on_undo),
     (bpy.app.handlers.save_pre, on_save),
+    (bpy.app.handlers.render_init, on_render_start),
+    (bpy.app.handlers.render_complete, on_render_end),
+    (bpy.app.handlers.render_cancel, on_render_end),
 )
 
 

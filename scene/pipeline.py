@@ -262,31 +262,22 @@ def facet_views(obj, scene, depsgraph):
     return FacetViews(glass, fitted, layout, views, loop_uv)
 
 
-def update_glass(obj, scene, depsgraph):
-    """Re-render the reflections of one facetized glass; returns its GlassStats."""
+@dataclass
+class GlassFrame:
+    """One update's results for one glass: everything apply_frame writes."""
+
+    pixels: np.ndarray  # (H, W, 4) float32 atlas
+    loop_uv: np.ndarray  # (loops, 2) float32
+    cameras: list  # (facet index, VirtualCamera, tile) for the views drawn
+    timings: object  # atlas_renderer.RenderTimings
+    facet_count: int
+
+
+def render_glass(obj, scene, depsgraph):
+    """Draw the reflections of one glass on the GPU; writes nothing to Blender data."""
     ensure_gpu()
-    settings = obj.curved_glass
-    stats = RUNTIME.stats_for(obj.name)
     planned = facet_views(obj, scene, depsgraph)
     width, height = planned.layout.width, planned.layout.height
-    image = settings.image
-    if image is None or tuple(image.size) != (width, height):
-        image = _ensure_image(obj, width, height)
-        if settings.material is not None:
-            material.set_image(settings.material, image)
-    collection = None
-    for index, (view, item) in enumerate(zip(planned.views, settings.facet_data)):
-        if view is None:
-            continue
-        if item.camera is None or item.camera.name not in bpy.data.objects:
-            collection = collection or cameras.ensure_collection(obj, scene)
-            item.camera = cameras.facet_camera_object(obj, index, collection)
-        cameras.place_camera(item.camera, view.camera, view.tile.width, view.tile.height)
-    uv_bytes = planned.loop_uv.tobytes()
-    if RUNTIME.last_uv.get(obj.name) != uv_bytes:
-        mesh_io.write_uvs(obj.data, planned.loop_uv)
-        RUNTIME.last_uv[obj.name] = uv_bytes
-
     cache, pool = RUNTIME.caches()
     shader = shaders.surface_shader()
     skip = {obj.name} | {o.name for o in scene.objects if FACET_CAMERA_KEY in o.keys()}
@@ -296,18 +287,49 @@ def update_glass(obj, scene, depsgraph):
     background = scene_batches.world_color(scene)
     views = [view for view in planned.views if view is not None]
     pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool)
+    placed = [(i, v.camera, v.tile) for i, v in enumerate(planned.views) if v is not None]
+    return GlassFrame(pixels, planned.loop_uv, placed, timings, len(planned.facets))
+
+
+def apply_frame(obj, scene, frame):
+    """Write a GlassFrame into Blender: atlas pixels, UVs and facet cameras (CPU only)."""
+    settings = obj.curved_glass
+    height, width = frame.pixels.shape[:2]
+    image = settings.image
+    if image is None or tuple(image.size) != (width, height):
+        image = _ensure_image(obj, width, height)
+        if settings.material is not None:
+            material.set_image(settings.material, image)
+    collection = None
+    for index, virtual_camera, tile in frame.cameras:
+        item = settings.facet_data[index]
+        if item.camera is None or item.camera.name not in bpy.data.objects:
+            collection = collection or cameras.ensure_collection(obj, scene)
+            item.camera = cameras.facet_camera_object(obj, index, collection)
+        cameras.place_camera(item.camera, virtual_camera, tile.width, tile.height)
+    uv_bytes = frame.loop_uv.tobytes()
+    if RUNTIME.last_uv.get(obj.name) != uv_bytes:
+        mesh_io.write_uvs(obj.data, frame.loop_uv)
+        RUNTIME.last_uv[obj.name] = uv_bytes
     start = time.perf_counter()
-    image.pixels.foreach_set(pixels.ravel())
+    image.pixels.foreach_set(frame.pixels.ravel())
     image.update()
+    timings = frame.timings
     timings.upload_ms = (time.perf_counter() - start) * 1000.0
 
-    stats.facets = len(planned.facets)
+    stats = RUNTIME.stats_for(obj.name)
+    stats.facets = frame.facet_count
     stats.rendered = timings.rendered
     stats.draw_ms, stats.readback_ms, stats.upload_ms = timings.draw_ms, timings.readback_ms, timings.upload_ms
     stats.texture_bytes = width * height * 16
-    stats.status = f"{timings.rendered}/{len(planned.facets)} facets in {timings.total_ms:.1f} ms"
+    stats.status = f"{timings.rendered}/{frame.facet_count} facets in {timings.total_ms:.1f} ms"
     stats.error = ""
     return stats
+
+
+def update_glass(obj, scene, depsgraph):
+    """Re-render the reflections of one facetized glass; returns its GlassStats."""
+    return apply_frame(obj, scene, render_glass(obj, scene, depsgraph))
 
 
 def _far_distance(scene):
@@ -317,15 +339,55 @@ def _far_distance(scene):
 
 
 def update_all(scene, depsgraph):
-    """Update every enabled glass of the scene; returns {name: error or None}."""
+    """Update every enabled glass of the scene; returns {name: error or None}.
+
+    During a batch animation render the frames were drawn ahead of time (see
+    prerender_frames): they are only uploaded here, which needs no GPU.
+    """
     results = {}
+    frame = scene.frame_current
     for obj in glass_objects(scene):
         if not obj.curved_glass.enabled:
             continue
         try:
-            update_glass(obj, scene, depsgraph)
+            ahead = RUNTIME.prerendered.get((obj.name, frame))
+            if ahead is not None:
+                apply_frame(obj, scene, ahead)
+            else:
+                update_glass(obj, scene, depsgraph)
             results[obj.name] = None
         except GlassError as error:
             RUNTIME.stats_for(obj.name).error = str(error)
             results[obj.name] = str(error)
     return results
+
+
+def prerender_frames(scene, frames, budget_bytes=2 * 2**30):
+    """Draw the reflections of a frame range now, for a render that follows.
+
+    Blender's batch animation render leaves no GPU context between frames,
+    so the frames are drawn while one exists (when the render starts) and
+    each is uploaded when its frame comes. Returns how many frames were
+    drawn; it stops early, with a warning, past the memory budget.
+    """
+    original = scene.frame_current
+    used = 0
+    done = 0
+    try:
+        for frame in frames:
+            scene.frame_set(frame)
+            depsgraph = bpy.context.evaluated_depsgraph_get()
+            for obj in glass_objects(scene):
+                if not obj.curved_glass.enabled:
+                    continue
+                result = render_glass(obj, scene, depsgraph)
+                used += result.pixels.nbytes + result.loop_uv.nbytes
+                RUNTIME.prerendered[(obj.name, frame)] = result
+            done += 1
+            if used > budget_bytes:
+                print(f"curved_glass: reflections drawn ahead for {done} frames only (memory); "
+                      "render longer animations with `--command curved_glass render` or bake them")
+                break
+    finally:
+        scene.frame_set(original)
+    return done

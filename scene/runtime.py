@@ -26,6 +26,7 @@ class Runtime:
     stats: dict = field(default_factory=dict)  # glass name -> GlassStats
     last_uv: dict = field(default_factory=dict)  # glass name -> bytes of the last UVs written
     gpu_fallback: bool = False
+    prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> pipeline.GlassFrame
 
     def caches(self):
         from ..render.atlas_renderer import OffscreenPool
@@ -49,6 +50,7 @@ class Runtime:
         self.offscreens = None
         self.stats.clear()
         self.last_uv.clear()
+        self.prerendered.clear()
 
 
 RUNTIME = Runtime()

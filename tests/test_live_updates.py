@@ -1,0 +1,79 @@
+"""Reflections follow the animation: frame changes, and animation renders."""
+
+import os
+import pathlib
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from blender_support import fresh_file, image_pixels, select_only  # noqa: E402
+
+
+def apple_room(addon, resolution=64):
+    from curved_glass_reflections import sample_scenes
+
+    fresh_file()
+    built = sample_scenes.build("paper_room", radius_cm=80.0, emission_only=True, glass_segments=48)
+    scene = bpy.context.scene
+    select_only(built["glass"])
+    assert bpy.ops.curved_glass.facetize(facets=12, resolution=resolution) == {"FINISHED"}
+    return scene, built
+
+
+ENGINE = os.environ.get("CGR_ENGINE", "BLENDER_WORKBENCH")
+
+
+def atlas(glass):
+    return image_pixels(glass.curved_glass.image).copy()
+
+
+def test_live_frame_changes_follow_the_falling_apple(addon):
+    scene, built = apple_room(addon)
+    glass = built["glass"]
+    scene.curved_glass.live = True
+    scene.frame_set(1)
+    high = atlas(glass)
+    scene.frame_set(14)
+    low = atlas(glass)
+    assert np.abs(high - low).max() > 0.2, "the apple moved, so its reflection must"
+    scene.frame_set(1)
+    assert np.array_equal(atlas(glass), high), "the same frame gives the same reflection"
+    scene.curved_glass.live = False
+    scene.frame_set(14)
+    assert np.array_equal(atlas(glass), high), "with live off, frame changes leave the reflection alone"
+
+
+def test_animation_render_matches_single_frames(addon, tmp_path):
+    scene, built = apple_room(addon, resolution=48)
+    scene.curved_glass.live = True
+    scene.render.engine = ENGINE
+    scene.cycles.samples = 2
+    scene.cycles.use_denoising = False
+    scene.display.shading.light = "FLAT"
+    scene.display.shading.color_type = "TEXTURE"
+    scene.render.resolution_x, scene.render.resolution_y = 96, 72
+    scene.render.image_settings.file_format = "PNG"
+    scene.frame_start, scene.frame_end = 1, 4
+    sequence = tmp_path / "seq" / "frame_"
+    scene.render.filepath = str(sequence)
+    bpy.ops.render.render(animation=True)
+    frames = sorted((tmp_path / "seq").glob("frame_*.png"))
+    assert len(frames) == 4
+    # Frame 3 rendered alone.
+    scene.frame_set(3)
+    alone = tmp_path / "alone.png"
+    scene.render.filepath = str(alone)
+    bpy.ops.render.render(write_still=True)
+
+    def pixels(path):
+        image = bpy.data.images.load(str(path))
+        try:
+            return image_pixels(image).copy()
+        finally:
+            bpy.data.images.remove(image)
+
+    third = pixels(frames[2])
+    assert np.array_equal(pixels(alone), third)
+    assert not np.array_equal(pixels(frames[0]), third), "frames differ as the apple falls"
