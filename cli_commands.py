@@ -1,9 +1,222 @@
-"""The subcommands behind `blender -b --command curved_glass` (see cli.py)."""
+"""The subcommands behind `blender -b --command curved_glass <subcommand> ...`.
+
+Under the bpy module the same commands run through `main(argv)`; the script
+tools/cgr.py is that entry point for a plain Python with the bpy module.
+Every command prints one clear line and returns non-zero on bad input.
+"""
 
 import argparse
+import os
 import sys
+import time
+
+PROG = "curved_glass"
+
+
+class CommandError(Exception):
+    """A problem the user can fix, reported as one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise CommandError(f"{self.prog}: {message} (see --help)")
+
+
+def parse_frames(text, scene=None):
+    """'A-B' or 'N' to a range; checked against the scene's range when given."""
+    try:
+        if "-" in text.strip("-"):
+            first, last = (int(part) for part in text.split("-", 1))
+        else:
+            first = last = int(text)
+    except ValueError:
+        raise CommandError(f"--frames must look like 1-24 or 12, not {text!r}") from None
+    if last < first:
+        raise CommandError(f"--frames {text} is reversed: the first frame must not exceed the last")
+    if scene is not None and (first < scene.frame_start or last > scene.frame_end):
+        raise CommandError(
+            f"--frames {text} lies outside the scene's range {scene.frame_start}-{scene.frame_end}"
+        )
+    return range(first, last + 1)
+
+
+def writable_folder(path):
+    path = os.path.abspath(path)
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as error:
+        raise CommandError(f"cannot create the output folder {path}: {error.strerror}") from None
+    if not os.access(path, os.W_OK):
+        raise CommandError(f"the output folder {path} is not writable")
+    return path
+
+
+def open_blend(path):
+    import bpy
+
+    if not os.path.isfile(path):
+        raise CommandError(f"no such file: {path}")
+    try:
+        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(path))
+    except RuntimeError as error:
+        raise CommandError(f"cannot open {path}: {str(error).splitlines()[0]}") from None
+    return bpy.context.scene
+
+
+def _progress(done, total, label):
+    print(f"{PROG}: {label} {done}/{total}", flush=True)
+
+
+def command_sample(args):
+    import bpy
+
+    from . import sample_scenes
+
+    if args.name not in sample_scenes.SCENES:
+        raise CommandError(f"unknown sample {args.name!r}; choose from {', '.join(sorted(sample_scenes.SCENES))}")
+    out = os.path.abspath(args.out)
+    if not out.endswith(".blend"):
+        raise CommandError(f"--out must name a .blend file, not {args.out}")
+    writable_folder(os.path.dirname(out) or ".")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    options = {}
+    if args.name == "paper_room":
+        options["radius_cm"] = float("inf") if args.radius_cm <= 0 else args.radius_cm
+    built = sample_scenes.build(args.name, bpy.context.scene, **options)
+    scene = bpy.context.scene
+    if args.facetize:
+        _facetize_sample(scene, built, args.facets, args.resolution)
+    temporary = out + ".partial.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=temporary, check_existing=False, copy=True)
+    os.replace(temporary, out)
+    print(f"{PROG}: wrote {args.name} to {out}")
+    return 0
+
+
+def _facetize_sample(scene, built, facets, resolution):
+    import bpy
+
+    glass = built["glass"]
+    glass = glass if isinstance(glass, list) else [glass]
+    for obj in bpy.context.view_layer.objects:
+        obj.select_set(obj in glass)
+    bpy.context.view_layer.objects.active = glass[0]
+    result = bpy.ops.curved_glass.facetize(facets=facets, resolution=resolution)
+    if result != {"FINISHED"}:
+        raise CommandError("facetize failed on the sample scene")
+    scene.curved_glass.live = True
+
+
+def command_render(args):
+    import bpy
+
+    from .operators.render_animation import render_frames
+    from .scene.glass_objects import glass_objects
+
+    out = writable_folder(args.out)
+    scene = open_blend(args.file)
+    frames = parse_frames(args.frames, scene) if args.frames else range(scene.frame_start, scene.frame_end + 1)
+    if scene.camera is None:
+        raise CommandError(f"{args.file} has no scene camera to render from")
+    if not glass_objects(scene):
+        print(f"{PROG}: note: {args.file} has no facetized glass; rendering without reflections")
+    if args.engine:
+        scene.render.engine = args.engine
+    if args.samples and scene.render.engine == "CYCLES":
+        scene.cycles.samples = args.samples
+    scene.render.filepath = os.path.join(out, "frame_")
+    scene.render.image_settings.file_format = "PNG"
+    start = time.perf_counter()
+    written = render_frames(scene, frames, progress=lambda d, t: _progress(d, t, "rendered frame"))
+    print(f"{PROG}: wrote {len(written)} frames to {out} in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def command_bake(args):
+    from .scene import bake
+
+    out = writable_folder(args.out)
+    scene = open_blend(args.file)
+    frames = parse_frames(args.frames, scene) if args.frames else range(scene.frame_start, scene.frame_end + 1)
+    try:
+        written = bake.bake_sequence(scene, frames, out, args.format,
+                                     progress=lambda d, t: _progress(d, t, "baked frame"))
+    except bake.BakeError as error:
+        raise CommandError(str(error)) from None
+    if args.save:
+        import bpy
+
+        target = os.path.abspath(args.save)
+        temporary = target + ".partial.blend"
+        bpy.ops.wm.save_as_mainfile(filepath=temporary, check_existing=False, copy=True)
+        os.replace(temporary, target)
+        print(f"{PROG}: saved the baked scene to {target}")
+    print(f"{PROG}: baked {len(written)} frames into {out}")
+    return 0
+
+
+def command_bench(args):
+    from .bench_runner import run_bench
+
+    return run_bench(quick=args.quick, out=writable_folder(args.out))
+
+
+def build_parser():
+    parser = _Parser(prog=PROG, description="Curved Glass Reflections from the command line.")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+
+    p = sub.add_parser("sample", help="write a sample scene")
+    p.add_argument("name", help="paper_room or facade")
+    p.add_argument("--out", required=True, help="the .blend file to write")
+    p.add_argument("--radius-cm", type=float, default=80.0, help="paper_room window radius; 0 is flat")
+    p.add_argument("--facetize", action="store_true", help="facetize the glass and turn live updates on")
+    p.add_argument("--facets", type=int, default=0, help="panes with --facetize; 0 is automatic")
+    p.add_argument("--resolution", type=int, default=256, help="pixels per pane with --facetize")
+    p.set_defaults(run=command_sample)
+
+    p = sub.add_parser("render", help="render frames, updating reflections before each")
+    p.add_argument("file", help="the .blend file")
+    p.add_argument("--frames", help="A-B or N; default: the scene's range")
+    p.add_argument("--out", default="out/render", help="folder for the frames")
+    p.add_argument("--engine", help="override the file's render engine")
+    p.add_argument("--samples", type=int, help="Cycles samples")
+    p.set_defaults(run=command_render)
+
+    p = sub.add_parser("bake", help="write reflection atlases as an image sequence for render farms")
+    p.add_argument("file", help="the .blend file")
+    p.add_argument("--frames", help="A-B or N; default: the scene's range")
+    p.add_argument("--out", default="out/bake", help="folder for the image sequence")
+    p.add_argument("--format", choices=("PNG", "OPEN_EXR"), default="OPEN_EXR")
+    p.add_argument("--save", help="also save the scene, using the baked sequence, to this .blend")
+    p.set_defaults(run=command_bake)
+
+    p = sub.add_parser("bench", help="the benchmark (see bench/README.md)")
+    p.add_argument("--quick", action="store_true", help="the subset that runs in a few minutes")
+    p.add_argument("--out", default="bench", help="folder for results.json, results.md and plots")
+    p.set_defaults(run=command_bench)
+    return parser
 
 
 def main(argv):
-    print("curved_glass: command line not available yet", file=sys.stderr)
-    return 2
+    parser = build_parser()
+    try:
+        args = parser.parse_args(list(argv))
+        if getattr(args, "run", None) is None:
+            parser.print_help()
+            return 2
+        _ensure_registered()
+        return args.run(args)
+    except CommandError as error:
+        print(f"{PROG}: error: {error}", file=sys.stderr)
+        return 1
+    except SystemExit as exit_:  # --help
+        return int(exit_.code or 0)
+
+
+def _ensure_registered():
+    import bpy
+
+    if not hasattr(bpy.types.Scene, "curved_glass"):
+        from . import register
+
+        register()

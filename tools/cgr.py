@@ -1,0 +1,45 @@
+"""Run the add-on's command line under the bpy module, without a Blender binary.
+
+    python tools/cgr.py render FILE.blend --frames 1-12 --out DIR
+
+is the same as `blender -b --command curved_glass render FILE.blend ...`.
+"""
+
+import os
+import pathlib
+import sys
+import tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PACKAGE = "curved_glass_reflections"
+
+
+def import_addon():
+    """Import the repository as the add-on package, whatever the clone's name."""
+    link_dir = pathlib.Path(tempfile.gettempdir()) / f"cgr-cli-{os.getuid()}"
+    link_dir.mkdir(exist_ok=True)
+    link = link_dir / PACKAGE
+    if link.is_symlink() and pathlib.Path(os.readlink(link)) != ROOT:
+        link.unlink()
+    if not link.exists():
+        link.symlink_to(ROOT, target_is_directory=True)
+    sys.path.insert(0, str(link_dir))
+    import curved_glass_reflections
+
+    return curved_glass_reflections
+
+
+if __name__ == "__main__":
+    try:
+        import bpy  # noqa: F401
+    except ImportError:
+        sys.exit("cgr: the bpy module is missing: run `make setup` (or pip install bpy) first")
+    addon = import_addon()
+    from curved_glass_reflections import cli_commands
+
+    code = cli_commands.main(sys.argv[1:])
+    # Leave Blender as it was found: the bpy module crashes at exit with
+    # add-on classes still registered.
+    if hasattr(bpy.types.Scene, "curved_glass"):
+        addon.unregister()
+    sys.exit(code)
