@@ -78,7 +78,9 @@ def command_sample(args):
     if not out.endswith(".blend"):
         raise CommandError(f"--out must name a .blend file, not {args.out}")
     writable_folder(os.path.dirname(out) or ".")
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    # read_homefile, not read_factory_settings: the latter also resets the
+    # preferences, which unloads this very extension in a real Blender.
+    bpy.ops.wm.read_homefile(use_empty=True)
     options = {}
     if args.name == "paper_room":
         options["radius_cm"] = float("inf") if args.radius_cm <= 0 else args.radius_cm
@@ -121,13 +123,20 @@ def command_render(args):
     if not glass_objects(scene):
         print(f"{PROG}: note: {args.file} has no facetized glass; rendering without reflections")
     if args.engine:
-        scene.render.engine = args.engine
+        try:
+            scene.render.engine = args.engine
+        except TypeError:
+            engines = bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items.keys()
+            raise CommandError(f"unknown --engine {args.engine!r}; choose from {', '.join(engines)}") from None
     if args.samples and scene.render.engine == "CYCLES":
         scene.cycles.samples = args.samples
     scene.render.filepath = os.path.join(out, "frame_")
     scene.render.image_settings.file_format = "PNG"
     start = time.perf_counter()
-    written = render_frames(scene, frames, progress=lambda d, t: _progress(d, t, "rendered frame"))
+    try:
+        written = render_frames(scene, frames, progress=lambda d, t: _progress(d, t, "rendered frame"))
+    except RuntimeError as error:
+        raise CommandError(f"rendering failed: {str(error).strip().splitlines()[-1]}") from None
     print(f"{PROG}: wrote {len(written)} frames to {out} in {time.perf_counter() - start:.1f} s")
     return 0
 

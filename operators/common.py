@@ -1,12 +1,14 @@
 """Shared by the operators: which objects they act on, and how they report."""
 
+from ..scene.glass_objects import is_glass
+
 
 def selected_meshes(context):
     return [obj for obj in context.selected_objects if obj.type == "MESH"]
 
 
 def selected_glass(context):
-    return [obj for obj in context.selected_objects if obj.type == "MESH" and obj.curved_glass.is_facetized]
+    return [obj for obj in context.selected_objects if is_glass(obj)]
 
 
 def poll_selection(cls, context, need_facetized=False):

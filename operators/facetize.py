@@ -4,6 +4,7 @@ from bpy.props import EnumProperty, FloatProperty, IntProperty
 from ..core.facets import MAX_FACETS
 from ..render.gpu_context import GPUUnavailable
 from ..scene import pipeline
+from ..scene.glass_objects import is_glass
 from ..scene.properties import METHOD_ITEMS, PROJECTION_ITEMS
 from .common import selected_meshes
 
@@ -54,28 +55,32 @@ class CURVED_GLASS_OT_facetize(bpy.types.Operator):
         depsgraph = context.evaluated_depsgraph_get()
         scene = context.scene
         values = {key: getattr(self, key) for key in SETTINGS}
+        # Glass already in a set with the selection is planned again with it.
+        names = {obj.name for obj in targets}
+        for obj in list(targets):
+            if is_glass(obj):
+                for member in pipeline.set_members(obj, scene):
+                    if member.name not in names:
+                        targets.append(member)
+                        names.add(member.name)
+        targets.sort(key=lambda obj: obj.name)
+        shared = scene.curved_glass
         try:
             pipeline.scene_eye(scene, depsgraph)
-            plans = [(obj, pipeline.plan_facets(obj, depsgraph, self.facets, self.method, self.tolerance,
-                                                self.resolution)) for obj in targets]
+            plans = [pipeline.plan_facets(obj, depsgraph, self.facets, self.method, self.tolerance) for obj in targets]
+            set_plan = pipeline.plan_set(plans, self.resolution, shared.share_angle, shared.share_distance)
         except pipeline.GlassError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
-        done = []
         try:
-            for obj, plan in plans:
-                pipeline.apply_facetize(obj, scene, plan, values)
-                done.append(obj)
+            pipeline.apply_set(targets, scene, set_plan, values)
         except Exception as error:
-            for obj in done:
-                pipeline.clear_glass(obj)
             self.report({"ERROR"}, f"Facetize failed, nothing was changed: {error}")
             return {"CANCELLED"}
-        message = ", ".join(f"{obj.name}: {len(plan.facets)} panes" for obj, plan in plans)
+        groups = len(set_plan.group_facets)
+        message = (f"{len(targets)} object(s), {set_plan.facet_count} panes, {groups} reflection camera(s)")
         try:
-            depsgraph = context.evaluated_depsgraph_get()
-            for obj, _plan in plans:
-                pipeline.update_glass(obj, scene, depsgraph)
+            pipeline.update_glass(targets[0], scene, context.evaluated_depsgraph_get())
         except GPUUnavailable as error:
             self.report({"WARNING"}, f"Facetized ({message}), but reflections could not be drawn: {error}")
             return {"FINISHED"}

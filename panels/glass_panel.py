@@ -6,7 +6,7 @@ nothing is computed here.
 
 import bpy
 
-from ..scene.glass_objects import glass_objects
+from ..scene.glass_objects import glass_objects, is_glass
 from ..scene.runtime import RUNTIME
 
 
@@ -28,7 +28,7 @@ class CURVED_GLASS_UL_glass(bpy.types.UIList):
     def filter_items(self, context, data, propname):
         # The list shows the scene's objects, filtered to the managed glass.
         objects = getattr(data, propname)
-        flags = [self.bitflag_filter_item if o.type == "MESH" and o.curved_glass.is_facetized else 0
+        flags = [self.bitflag_filter_item if is_glass(o) else 0
                  for o in objects]
         return flags, []
 
@@ -86,7 +86,7 @@ class CURVED_GLASS_PT_look(_GlassTab, bpy.types.Panel):
     @classmethod
     def poll(cls, context):
         obj = context.active_object
-        return obj is not None and obj.type == "MESH" and obj.curved_glass.is_facetized
+        return is_glass(obj)
 
     def draw(self, context):
         settings = context.active_object.curved_glass
@@ -110,7 +110,7 @@ class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
     @classmethod
     def poll(cls, context):
         obj = context.active_object
-        return obj is not None and obj.type == "MESH" and obj.curved_glass.is_facetized
+        return is_glass(obj)
 
     def draw(self, context):
         obj = context.active_object

@@ -68,6 +68,11 @@ def ensure_gpu():
     _ready = True
 
 
+def is_ready():
+    """Whether drawing already works, without trying to bring the GPU up."""
+    return _ready or _can_draw()
+
+
 def gpu_available():
     try:
         ensure_gpu()

@@ -141,6 +141,7 @@ class BatchCache:
         return len(self._entries)
 
     def batches(self, evaluated_object, shader):
+        """(batches per material slot, fingerprint of the mesh they came from)."""
         key = evaluated_object.original.name_full if evaluated_object.original else evaluated_object.name_full
         mesh = evaluated_object.data if evaluated_object.type == "MESH" else None
         owned = None
@@ -149,11 +150,11 @@ class BatchCache:
             mesh = owned
         try:
             if mesh is None or len(mesh.polygons) == 0:
-                return []
+                return [], None
             fingerprint = _fingerprint(mesh)
             entry = self._entries.get(key)
             if entry is not None and entry[0] == fingerprint:
-                return entry[1]
+                return entry[1], fingerprint
             co, verts, loops, mat, normals, uv = _mesh_arrays(mesh)
             result = []
             for slot in np.unique(mat):
@@ -165,7 +166,7 @@ class BatchCache:
                 )
                 result.append((int(slot), batch))
             self._entries[key] = (fingerprint, result)
-            return result
+            return result, fingerprint
         finally:
             if owned is not None:
                 evaluated_object.to_mesh_clear()
@@ -179,6 +180,7 @@ class DrawItem:
     alpha: float  # < 1 for other glass, drawn without recursion
     owner: str  # original object name, for exclusion and dirty tracking
     bounds: np.ndarray  # (8, 3) world-space bounding box corners
+    fingerprint: tuple  # of the evaluated mesh, for dirty tracking
 
 
 @dataclass
@@ -265,10 +267,11 @@ def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha):
         name = original.name
         if name in skip_names:
             continue
-        batches = cache.batches(obj, shader)
+        batches, fingerprint = cache.batches(obj, shader)
         if not batches:
             continue
         looks = [surface_look(slot.material) for slot in obj.material_slots] or [SurfaceLook()]
         matrix = inst.matrix_world.copy()
-        items.append(DrawItem(batches, matrix, looks, glass_alpha.get(name, 1.0), name, _world_bounds(obj, matrix)))
+        items.append(DrawItem(batches, matrix, looks, glass_alpha.get(name, 1.0), name,
+                              _world_bounds(obj, matrix), fingerprint))
     return items

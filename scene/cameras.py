@@ -47,23 +47,13 @@ def place_camera(cam, virtual_camera, tile_width, tile_height):
             setattr(data, key, value)
 
 
-def remove_cameras(glass):
-    settings = glass.curved_glass
-    for item in settings.facet_data:
-        cam = item.camera
-        if cam is not None:
+def remove_collection(collection):
+    """Remove the add-on's camera collection and any facet cameras left in it."""
+    for cam in list(collection.objects):
+        if FACET_CAMERA_KEY in cam.keys():
             data = cam.data
             bpy.data.objects.remove(cam)
             if data is not None and data.users == 0:
                 bpy.data.cameras.remove(data)
-    collection = settings.collection
-    if collection is not None:
-        for cam in list(collection.objects):
-            if FACET_CAMERA_KEY in cam.keys():
-                data = cam.data
-                bpy.data.objects.remove(cam)
-                if data is not None and data.users == 0:
-                    bpy.data.cameras.remove(data)
-        if len(collection.objects) == 0 and len(collection.children) == 0:
-            bpy.data.collections.remove(collection)
-        settings.collection = None
+    if len(collection.objects) == 0 and len(collection.children) == 0:
+        bpy.data.collections.remove(collection)

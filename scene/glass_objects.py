@@ -4,12 +4,23 @@ FACET_CAMERA_KEY = "curved_glass_facet"
 GLASS_OWNER_KEY = "curved_glass_owner"
 
 
+def is_glass(obj):
+    """Whether obj is facetized glass, without touching objects that are not.
+
+    Reading obj.curved_glass creates its storage on the object, so objects
+    the add-on never facetized are checked with is_property_set first.
+    """
+    return (
+        obj is not None
+        and obj.type == "MESH"
+        and obj.is_property_set("curved_glass")
+        and obj.curved_glass.is_facetized
+    )
+
+
 def glass_objects(scene):
     """Objects of the scene that have been facetized, in a stable order."""
-    return sorted(
-        (obj for obj in scene.objects if obj.type == "MESH" and obj.curved_glass.is_facetized),
-        key=lambda obj: obj.name,
-    )
+    return sorted((obj for obj in scene.objects if is_glass(obj)), key=lambda obj: obj.name)
 
 
 def is_facet_camera(obj):

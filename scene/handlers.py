@@ -125,7 +125,14 @@ def on_render_start(scene, *_args):
         return
     if not glass_objects(scene):
         return
+    from ..render import gpu_context
     from .pipeline import prerender_frames
+
+    if not gpu_context.is_ready():
+        # Bringing the GPU up needs a render of its own, which cannot run
+        # inside this one.
+        print("curved_glass: no GPU context at render start; reflections keep their last state")
+        return
 
     _prerendering = _updating = True
     try:
@@ -144,8 +151,19 @@ def on_render_end(*_args):
 
 @persistent
 def on_load(*_args):
+    global _pending
     # Caches name objects of the file that was open; a new file starts afresh.
     RUNTIME.reset()
+    # Loading a file drops non-persistent timers: a pending update is gone,
+    # and a stale flag would block every later request_update().
+    _pending = False
+    # A batch render of this file will need the GPU from inside its render,
+    # where it cannot be brought up: bring it up now.
+    scene = bpy.context.scene
+    if bpy.app.background and scene is not None and scene.curved_glass.live and glass_objects(scene):
+        from ..render.gpu_context import gpu_available
+
+        gpu_available()
 
 
 @persistent
@@ -159,7 +177,9 @@ def on_undo(*_args):
 def on_save(*_args):
     """Pack reflection atlases so a saved file shows its last reflection anywhere."""
     for image in bpy.data.images:
-        if image.get("curved_glass_atlas") and image.has_data:
+        # Packing an already packed, unchanged image drops its data: only
+        # pack what changed since it was last packed.
+        if image.get("curved_glass_atlas") and image.has_data and (image.is_dirty or image.packed_file is None):
             try:
                 image.pack()
             except RuntimeError:

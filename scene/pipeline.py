@@ -1,15 +1,22 @@
-"""The reflection pipeline for one glass object: facetize, update, clear.
+"""The reflection pipeline: facetize, update, clear.
 
-facetize: cut the glass into facets (core.facets), lay out their tiles
-(core.atlas), and create what the add-on owns: the facet_index attribute, the
-ReflectionUV map, the atlas image, the glass material and one camera per facet.
+Glass facetized together forms a *glass set*: one atlas image, one material,
+and one virtual camera per group of coplanar facets (core.planning), so a
+curtain wall of many flat panels costs one render. A single object is a set
+of one.
+
+facetize: cut each glass into facets (core.facets), group coplanar facets,
+lay out one tile per group (core.atlas), and create what the add-on owns:
+the facet_index attribute, the ReflectionUV map, the atlas image, the glass
+material and one camera per group.
 
 update: refit the facet planes to the current (evaluated, world-space) glass,
-mirror the scene camera across each of them (core.mirror), build the virtual
-cameras (core.projection), write the texture coordinates, draw every camera
-into its tile (render.atlas_renderer) and upload the atlas.
+mirror the scene camera across each group's plane (core.mirror), build the
+virtual cameras (core.projection), cull what is not seen, size each tile's
+raster to the facet's size on screen, write the texture coordinates, draw
+only the groups whose view changed (render.atlas_renderer), and upload.
 
-clear: remove all of it and restore the object exactly.
+clear: remove all of it and restore each object exactly.
 """
 
 import time
@@ -19,11 +26,11 @@ import bpy
 import numpy as np
 
 from .. import compat
-from ..core import atlas, facets, projection
+from ..core import atlas, facets, planning, projection
 from ..render import atlas_renderer, scene_batches, shaders
 from ..render.gpu_context import ensure_gpu
 from . import cameras, material, mesh_io
-from .glass_objects import FACET_CAMERA_KEY, glass_objects
+from .glass_objects import FACET_CAMERA_KEY, glass_objects, is_glass
 from .runtime import RUNTIME
 
 
@@ -33,9 +40,23 @@ class GlassError(Exception):
 
 @dataclass
 class FacetPlan:
+    """One object's share of a set plan."""
+
+    obj_name: str
     facet_index: np.ndarray
     facets: list
-    layout: atlas.AtlasLayout
+    groups: np.ndarray = None  # set-wide group per facet
+
+
+@dataclass
+class SetPlan:
+    plans: list  # FacetPlan per object, in set order
+    group_facets: list  # core Facet per group
+    layout: atlas.AtlasLayout  # one tile per group
+
+    @property
+    def facet_count(self):
+        return sum(len(p.facets) for p in self.plans)
 
 
 def check_editable(obj):
@@ -73,11 +94,11 @@ def max_texture_size():
         return atlas.MAX_ATLAS_SIZE
 
 
-def plan_facets(obj, depsgraph, count, method, tolerance, resolution):
-    """Everything facetize will write, computed before anything is written."""
+def plan_facets(obj, depsgraph, count, method, tolerance):
+    """One object's facets, computed before anything is written."""
     check_editable(obj)
     attr = obj.data.attributes.get(mesh_io.FACET_ATTRIBUTE)
-    if attr is not None and not obj.curved_glass.is_facetized:
+    if attr is not None and not is_glass(obj):
         raise GlassError(f"'{obj.name}' already has an attribute named '{mesh_io.FACET_ATTRIBUTE}' of its own")
     if len(obj.data.polygons) == 0:
         raise GlassError(f"'{obj.name}' has no faces")
@@ -87,24 +108,50 @@ def plan_facets(obj, depsgraph, count, method, tolerance, resolution):
     try:
         facet_index = facets.divide(glass.surface, count, method, tolerance)
         fitted = facets.fit_facets(glass.surface, facet_index)
-        sizes = [atlas.tile_size(f.half_size, resolution) for f in fitted]
-        layout = atlas.pack(sizes, max_size=min(max_texture_size(), atlas.MAX_ATLAS_SIZE))
-    except (facets.FacetError, atlas.AtlasError) as error:
+    except facets.FacetError as error:
         raise GlassError(f"'{obj.name}': {error}") from error
-    return FacetPlan(facet_index, fitted, layout)
+    if not all(np.isfinite(f.half_size).all() and np.isfinite(f.centre).all() for f in fitted):
+        raise GlassError(f"'{obj.name}' is too large or degenerate to fit flat panes to")
+    return FacetPlan(obj.name, facet_index, fitted)
 
 
-def _ensure_image(obj, width, height):
-    settings = obj.curved_glass
-    image = settings.image
+def plan_set(plans, resolution, share_angle, share_distance):
+    """Group coplanar facets across a set's objects and lay out their tiles."""
+    flat = [f for plan in plans for f in plan.facets]
+    groups = planning.coplanar_groups(flat, share_angle, share_distance)
+    start = 0
+    for plan in plans:
+        plan.groups = groups[start:start + len(plan.facets)]
+        start += len(plan.facets)
+    group_facets = [planning.group_facet([f for f, g in zip(flat, groups) if g == index])
+                    for index in range(int(groups.max()) + 1)]
+    try:
+        sizes = [atlas.tile_size(f.half_size, resolution) for f in group_facets]
+        layout = atlas.pack(sizes, max_size=min(max_texture_size(), atlas.MAX_ATLAS_SIZE))
+    except atlas.AtlasError as error:
+        raise GlassError(str(error)) from error
+    return SetPlan(plans, group_facets, layout)
+
+
+def set_members(obj, scene):
+    """All glass of the scene that shares obj's atlas (obj included), in set order."""
+    image = obj.curved_glass.image
+    if image is None:
+        return [obj]
+    return [o for o in glass_objects(scene) if o.curved_glass.image == image] or [obj]
+
+
+def _ensure_image(objects, width, height):
+    image = objects[0].curved_glass.image
     if image is not None and tuple(image.size) != (width, height):
         image.scale(width, height)
     if image is None:
-        image = bpy.data.images.new(f"{obj.name} Reflection", width, height, alpha=True, float_buffer=True)
+        image = bpy.data.images.new(f"{objects[0].name} Reflection", width, height, alpha=True, float_buffer=True)
         image.colorspace_settings.name = compat.linear_colorspace()
         image.file_format = "OPEN_EXR"
-        image["curved_glass_atlas"] = obj.name
-        settings.image = image
+        image["curved_glass_atlas"] = objects[0].name
+    for obj in objects:
+        obj.curved_glass.image = image
     return image
 
 
@@ -133,48 +180,68 @@ def _restore_materials(obj):
     settings.material_backup.clear()
 
 
-def apply_facetize(obj, scene, plan, values):
-    """Write a FacetPlan onto the object; on any failure, undo all of it."""
-    settings = obj.curved_glass
-    was_facetized = settings.is_facetized
+def apply_set(objects, scene, set_plan, values):
+    """Write a SetPlan onto its objects; on any failure, undo all of it."""
+    was_facetized = [is_glass(o) for o in objects]
+    old_cameras = []
     try:
-        for key, value in values.items():
-            setattr(settings, key, value)
-        mesh = obj.data
-        mesh_io.write_facet_index(mesh, plan.facet_index)
-        if mesh.uv_layers.get(mesh_io.UV_MAP) is None:
-            settings.previous_active_uv = mesh.uv_layers.active_index
-            settings.previous_render_uv = next((i for i, l in enumerate(mesh.uv_layers) if l.active_render), -1)
-            mesh_io.ensure_uv_map(mesh)
-            settings.owns_uv_map = True
-            _restore_active_uv(mesh, settings.previous_active_uv, settings.previous_render_uv)
-        image = _ensure_image(obj, plan.layout.width, plan.layout.height)
-        settings.atlas_size = (plan.layout.width, plan.layout.height)
-        mat = settings.material or material.build_material(f"{obj.name} Reflective Glass", image, settings)
-        material.apply_settings(mat, settings)
+        for obj in objects:
+            old_cameras += [item.camera for item in obj.curved_glass.facet_data if item.camera is not None]
+            for key, value in values.items():
+                setattr(obj.curved_glass, key, value)
+        layout = set_plan.layout
+        image = _ensure_image(objects, layout.width, layout.height)
+        first = objects[0].curved_glass
+        mat = next((o.curved_glass.material for o in objects if o.curved_glass.material is not None), None)
+        if mat is None:
+            mat = material.build_material(f"{objects[0].name} Reflective Glass", image, first)
+        material.apply_settings(mat, first)
         material.set_image(mat, image)
-        _assign_material(obj, mat)
-        collection = cameras.ensure_collection(obj, scene)
-        old_cameras = [item.camera for item in settings.facet_data]
-        settings.facet_data.clear()
-        for index, (facet, tile) in enumerate(zip(plan.facets, plan.layout.tiles)):
-            item = settings.facet_data.add()
-            reused = old_cameras[index] if index < len(old_cameras) else None
-            item.camera = reused if reused is not None else cameras.facet_camera_object(obj, index, collection)
-            item.tile = (tile.x, tile.y, tile.width, tile.height)
-            item.centre = facet.centre
-            item.normal = facet.normal
-        for extra in old_cameras[len(plan.facets):]:
-            if extra is not None:
-                data = extra.data
-                bpy.data.objects.remove(extra)
-                if data.users == 0:
-                    bpy.data.cameras.remove(data)
-        RUNTIME.last_uv.pop(obj.name, None)
-        RUNTIME.stats_for(obj.name).facets = len(plan.facets)
+        collection = cameras.ensure_collection(objects[0], scene)
+        reusable = list(dict.fromkeys(old_cameras))
+        group_cameras = []
+        for index in range(len(set_plan.group_facets)):
+            cam = reusable[index] if index < len(reusable) else cameras.facet_camera_object(objects[0], index, collection)
+            cam[FACET_CAMERA_KEY] = index
+            group_cameras.append(cam)
+        for extra in reusable[len(set_plan.group_facets):]:
+            data = extra.data
+            bpy.data.objects.remove(extra)
+            if data is not None and data.users == 0:
+                bpy.data.cameras.remove(data)
+        for obj, plan in zip(objects, set_plan.plans):
+            settings = obj.curved_glass
+            mesh = obj.data
+            mesh_io.write_facet_index(mesh, plan.facet_index)
+            if mesh.uv_layers.get(mesh_io.UV_MAP) is None:
+                settings.previous_active_uv = mesh.uv_layers.active_index
+                settings.previous_render_uv = next((i for i, l in enumerate(mesh.uv_layers) if l.active_render), -1)
+                mesh_io.ensure_uv_map(mesh)
+                settings.owns_uv_map = True
+                _restore_active_uv(mesh, -1, settings.previous_render_uv)
+            # Workbench's texture colour mode reads the active UV map, so the
+            # reflection's map is made active; the render UV map is untouched
+            # and clear() gives the previous active map back.
+            mesh.uv_layers.active = mesh.uv_layers[mesh_io.UV_MAP]
+            settings.atlas_size = (layout.width, layout.height)
+            _assign_material(obj, mat)
+            settings.collection = collection
+            settings.facet_data.clear()
+            for facet, group in zip(plan.facets, plan.groups):
+                tile = layout.tiles[group]
+                item = settings.facet_data.add()
+                item.group = int(group)
+                item.camera = group_cameras[group]
+                item.tile = (tile.x, tile.y, tile.width, tile.height)
+                item.centre = facet.centre
+                item.normal = facet.normal
+            RUNTIME.last_uv.pop(obj.name, None)
+            RUNTIME.stats_for(obj.name).facets = len(plan.facets)
+        RUNTIME.previous.pop(image.name, None)
     except Exception:
-        if not was_facetized:
-            clear_glass(obj)
+        for obj, was in zip(objects, was_facetized):
+            if not was:
+                clear_glass(obj, scene)
         raise
 
 
@@ -185,10 +252,29 @@ def _restore_active_uv(mesh, active, render):
         mesh.uv_layers[render].active_render = True
 
 
-def clear_glass(obj):
-    """Remove everything the add-on made for this glass; the object is as before."""
+def clear_glass(obj, scene=None):
+    """Remove everything the add-on made for this glass; the object is as before.
+
+    Data the object shares with other glass of its set (atlas, material,
+    cameras of groups they still use) stays for them.
+    """
     settings = obj.curved_glass
-    cameras.remove_cameras(obj)
+    others = [o for o in (scene.objects if scene is not None else bpy.data.objects)
+              if o != obj and is_glass(o)
+              and o.curved_glass.image is not None and o.curved_glass.image == settings.image]
+    still_used = {item.camera for o in others for item in o.curved_glass.facet_data if item.camera is not None}
+    for item in settings.facet_data:
+        cam = item.camera
+        item.camera = None
+        if cam is not None and cam not in still_used and cam.name in bpy.data.objects:
+            data = cam.data
+            bpy.data.objects.remove(cam)
+            if data is not None and data.users == 0:
+                bpy.data.cameras.remove(data)
+    collection = settings.collection
+    settings.collection = None
+    if collection is not None and not others:
+        cameras.remove_collection(collection)
     _restore_materials(obj)
     mat = settings.material
     settings.material = None
@@ -197,6 +283,7 @@ def clear_glass(obj):
     image = settings.image
     settings.image = None
     if image is not None and image.users == 0:
+        RUNTIME.previous.pop(image.name, None)
         bpy.data.images.remove(image)
     mesh = obj.data
     attr = mesh.attributes.get(mesh_io.FACET_ATTRIBUTE)
@@ -223,113 +310,249 @@ def _glass_opacity(obj):
 
 
 @dataclass
-class FacetViews:
-    """The virtual cameras of one glass for the current eye, and its UVs."""
-
+class MemberView:
+    obj_name: str
     glass: mesh_io.GlassMesh
     facets: list
-    layout: atlas.AtlasLayout
-    views: list  # atlas_renderer.TileView, facet index -> view or None
-    loop_uv: np.ndarray
+    facet_index: np.ndarray
+    groups: np.ndarray  # group per facet
 
 
-def facet_views(obj, scene, depsgraph):
-    """Refit the facets to the glass as it is now and mirror the eye across each."""
-    settings = obj.curved_glass
-    facet_index = mesh_io.read_facet_index(obj.data)
-    if facet_index is None or facet_index.max() + 1 != len(settings.facet_data):
-        raise GlassError(f"'{obj.name}' was edited since it was facetized: facetize it again")
+@dataclass
+class SetViews:
+    """The virtual cameras of one glass set for the current eye."""
+
+    members: list  # MemberView
+    group_facets: list  # core Facet per group, refitted
+    tiles: list  # full atlas Tile per group
+    views: list  # TileView per group (the raster actually drawn), None if degenerate
+    visible: list  # bool per group
+    culled: dict  # reason -> count
+    width: int
+    height: int
+    loop_uv: dict  # obj name -> (loops, 2) float32
+
+    @property
+    def facet_count(self):
+        return sum(len(m.facets) for m in self.members)
+
+
+def scene_view_projection(scene, depsgraph):
+    cam = scene.camera.evaluated_get(depsgraph)
+    r = scene.render
+    width = max(1, int(r.resolution_x * r.resolution_percentage / 100))
+    height = max(1, int(r.resolution_y * r.resolution_percentage / 100))
+    projection_matrix = np.array(cam.calc_matrix_camera(depsgraph, x=width, y=height,
+                                                        scale_x=r.pixel_aspect_x, scale_y=r.pixel_aspect_y))
+    view = np.linalg.inv(np.array(cam.matrix_world))
+    return projection_matrix @ view, width, height
+
+
+def facet_views(obj, scene, depsgraph, culling=None, lod=None):
+    """Refit the facets of obj's set and mirror the eye across each group's plane."""
+    members = set_members(obj, scene)
+    first = members[0].curved_glass
+    scene_settings = scene.curved_glass
+    culling = scene_settings.use_culling if culling is None else culling
+    lod = scene_settings.use_lod if lod is None else lod
     eye = scene_eye(scene, depsgraph)
-    width, height = settings.atlas_size
-    glass = mesh_io.GlassMesh(obj, depsgraph)
-    fitted = facets.fit_facets(glass.surface, facet_index)
-    layout = atlas.AtlasLayout(width, height, [_tile(item) for item in settings.facet_data])
-    loop_facet = facet_index[glass.loop_face]
-    loop_uv = np.zeros((len(loop_facet), 2), dtype=np.float64)
+    width, height = first.atlas_size
+    member_views = []
+    group_count = 0
+    tiles = {}
+    for member in members:
+        settings = member.curved_glass
+        facet_index = mesh_io.read_facet_index(member.data)
+        if facet_index is None or facet_index.max() + 1 != len(settings.facet_data):
+            raise GlassError(f"'{member.name}' was edited since it was facetized: facetize it again")
+        glass = mesh_io.GlassMesh(member, depsgraph)
+        fitted = facets.fit_facets(glass.surface, facet_index)
+        groups = np.array([item.group for item in settings.facet_data], dtype=np.int64)
+        for item in settings.facet_data:
+            tiles.setdefault(item.group, _tile(item))
+        group_count = max(group_count, int(groups.max()) + 1)
+        member_views.append(MemberView(member.name, glass, fitted, facet_index, groups))
+    if len(tiles) != group_count:
+        raise GlassError(f"the glass set of '{obj.name}' is incomplete: facetize its glass again")
+    grouped = [[] for _ in range(group_count)]
+    for mv in member_views:
+        for facet, group in zip(mv.facets, mv.groups):
+            grouped[group].append(facet)
+    group_facets = [planning.group_facet(m) for m in grouped]
+    if culling or lod:
+        view_projection, screen_w, screen_h = scene_view_projection(scene, depsgraph)
     far = _far_distance(scene)
-    views = []
-    for index, facet in enumerate(fitted):
-        tile = layout.tiles[index]
+    views, visible, culled = [], [], {}
+    tile_list = [tiles[g] for g in range(group_count)]
+    for group, facet in enumerate(group_facets):
+        tile = tile_list[group]
+        seen, extent = True, float(max(tile.width, tile.height))
+        if culling or lod:
+            results = [planning.visible_on_screen(f, eye, view_projection, screen_w, screen_h) for f in grouped[group]]
+            seen = any(r[0] for r in results)
+            extent = max(r[2] for r in results)
+            if not seen:
+                reason = next(r[1] for r in results)
+                culled[reason] = culled.get(reason, 0) + 1
+        raster_w, raster_h = tile.width, tile.height
+        if lod and seen:
+            raster_w, raster_h = planning.lod_raster(tile.width, tile.height, extent, atlas.GUTTER)
+        drawn = atlas.Tile(tile.x, tile.y, raster_w, raster_h)
         try:
-            cam = projection.facet_camera(settings.projection, eye, facet, tile.raster(), far)
+            cam = projection.facet_camera(first.projection, eye, facet, drawn.raster(), far)
         except projection.DegenerateView:
             views.append(None)
+            visible.append(False)
             continue
-        views.append(atlas_renderer.TileView(tile, cam))
-        picked = loop_facet == index
-        loop_uv[picked] = layout.to_atlas_uv(index, cam.project(glass.loop_positions[picked]))
-    loop_uv = np.nan_to_num(loop_uv, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
-    return FacetViews(glass, fitted, layout, views, loop_uv)
+        views.append(atlas_renderer.TileView(drawn, cam))
+        visible.append(seen or not culling)
+    layout = atlas.AtlasLayout(width, height, [v.tile if v is not None else t for v, t in zip(views, tile_list)])
+    loop_uv = {}
+    for mv in member_views:
+        loop_facet = mv.facet_index[mv.glass.loop_face]
+        uv = np.zeros((len(loop_facet), 2), dtype=np.float64)
+        for index, group in enumerate(mv.groups):
+            view = views[group]
+            if view is None:
+                continue
+            picked = loop_facet == index
+            uv[picked] = layout.to_atlas_uv(group, view.camera.project(mv.glass.loop_positions[picked]))
+        loop_uv[mv.obj_name] = np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
+    return SetViews(member_views, group_facets, tile_list, views, visible, culled, width, height, loop_uv)
 
 
 @dataclass
 class GlassFrame:
-    """One update's results for one glass: everything apply_frame writes."""
+    """One update's results for one glass set: everything apply_frame writes."""
 
+    image_name: str
+    members: list  # object names
     pixels: np.ndarray  # (H, W, 4) float32 atlas
-    loop_uv: np.ndarray  # (loops, 2) float32
-    cameras: list  # (facet index, VirtualCamera, tile) for the views drawn
+    loop_uv: dict  # obj name -> (loops, 2) float32
+    cameras: list  # (group, VirtualCamera, drawn Tile)
     timings: object  # atlas_renderer.RenderTimings
     facet_count: int
+    group_count: int
+    culled: dict
 
 
-def render_glass(obj, scene, depsgraph):
-    """Draw the reflections of one glass on the GPU; writes nothing to Blender data."""
+def _item_state(item):
+    """What an object contributes to a reflection, as bytes for comparison."""
+    looks = tuple((tuple(look.base_color), tuple(look.emission), look.image.name if look.image else "", look.unlit)
+                  for look in item.looks)
+    return (item.owner, np.asarray(item.matrix, dtype=np.float64).tobytes(), item.fingerprint, looks, item.alpha)
+
+
+def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
+    """Draw the reflections of obj's glass set on the GPU; writes nothing to Blender data.
+
+    With dirty tracking, a group is drawn only when its camera moved or an
+    object whose bounds meet its reflection frustum changed; the others keep
+    their last pixels. Culled groups keep theirs too.
+    """
     ensure_gpu()
-    planned = facet_views(obj, scene, depsgraph)
-    width, height = planned.layout.width, planned.layout.height
+    dirty = scene.curved_glass.use_dirty if dirty is None else dirty
+    planned = facet_views(obj, scene, depsgraph, culling, lod)
+    members = set_members(obj, scene)
+    image = members[0].curved_glass.image
+    image_name = image.name if image is not None else members[0].name
     cache, pool = RUNTIME.caches()
     shader = shaders.surface_shader()
-    skip = {obj.name} | {o.name for o in scene.objects if FACET_CAMERA_KEY in o.keys()}
-    others = {g.name: _glass_opacity(g) for g in glass_objects(scene) if g.name != obj.name}
+    member_names = {m.name for m in members}
+    skip = member_names | {o.name for o in scene.objects if FACET_CAMERA_KEY in o.keys()}
+    others = {g.name: _glass_opacity(g) for g in glass_objects(scene) if g.name not in member_names}
     items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
-    views = [view for view in planned.views if view is not None]
-    pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool)
-    placed = [(i, v.camera, v.tile) for i, v in enumerate(planned.views) if v is not None]
-    return GlassFrame(pixels, planned.loop_uv, placed, timings, len(planned.facets))
+    global_key = (tuple(map(tuple, lighting.positions)), tuple(map(tuple, lighting.colors)),
+                  tuple(lighting.ambient), tuple(background))
+    previous = RUNTIME.previous.get(image_name)
+    if previous is not None and previous[0].shape[:2] != (planned.height, planned.width):
+        previous = None
+    boxes = np.array([item.bounds for item in items]) if items else np.zeros((0, 8, 3))
+    states = [_item_state(item) for item in items]
+    keys, draw = {}, []
+    for group, view in enumerate(planned.views):
+        if view is None or not planned.visible[group]:
+            continue
+        seen = planning.boxes_in_frustum(planning.frustum_planes(view.camera), boxes)
+        cam = view.camera
+        keys[group] = (global_key, cam.matrix_world.tobytes(), (cam.left, cam.right, cam.bottom, cam.top, cam.near),
+                       (view.tile.width, view.tile.height), tuple(s for s, inside in zip(states, seen) if inside))
+        if not dirty or previous is None or previous[1].get(group) != keys[group]:
+            draw.append(group)
+    pixels, timings = atlas_renderer.render_atlas(planned.width, planned.height, [planned.views[g] for g in draw],
+                                                  items, lighting, background, pool)
+    known = {}
+    if previous is not None:
+        # Groups not drawn this time keep what they showed before.
+        known = dict(previous[1])
+        for group in range(len(planned.views)):
+            if group in draw:
+                continue
+            t = planned.tiles[group]
+            pixels[t.y:t.y + t.height, t.x:t.x + t.width] = previous[0][t.y:t.y + t.height, t.x:t.x + t.width]
+    known.update({group: keys[group] for group in draw})
+    RUNTIME.previous[image_name] = (pixels.copy(), known)
+    placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
+    return GlassFrame(image_name, [m.name for m in members], pixels, planned.loop_uv, placed, timings,
+                      planned.facet_count, len(planned.views), planned.culled)
 
 
 def apply_frame(obj, scene, frame):
-    """Write a GlassFrame into Blender: atlas pixels, UVs and facet cameras (CPU only)."""
-    settings = obj.curved_glass
+    """Write a GlassFrame into Blender: atlas pixels, UVs and group cameras (CPU only)."""
+    members = [bpy.data.objects[name] for name in frame.members if name in bpy.data.objects]
     height, width = frame.pixels.shape[:2]
-    image = settings.image
-    if image is None or tuple(image.size) != (width, height):
-        image = _ensure_image(obj, width, height)
-        if settings.material is not None:
-            material.set_image(settings.material, image)
+    image = _ensure_image(members, width, height)
+    mat = members[0].curved_glass.material
+    if mat is not None:
+        material.set_image(mat, image)
+    group_cameras = {}
+    for member in members:
+        for item in member.curved_glass.facet_data:
+            if item.camera is not None and item.camera.name in bpy.data.objects:
+                group_cameras.setdefault(item.group, item.camera)
     collection = None
-    for index, virtual_camera, tile in frame.cameras:
-        item = settings.facet_data[index]
-        if item.camera is None or item.camera.name not in bpy.data.objects:
-            collection = collection or cameras.ensure_collection(obj, scene)
-            item.camera = cameras.facet_camera_object(obj, index, collection)
-        cameras.place_camera(item.camera, virtual_camera, tile.width, tile.height)
-    uv_bytes = frame.loop_uv.tobytes()
-    if RUNTIME.last_uv.get(obj.name) != uv_bytes:
-        mesh_io.write_uvs(obj.data, frame.loop_uv)
-        RUNTIME.last_uv[obj.name] = uv_bytes
+    for group, virtual_camera, tile in frame.cameras:
+        cam = group_cameras.get(group)
+        if cam is None:
+            collection = collection or cameras.ensure_collection(members[0], scene)
+            cam = cameras.facet_camera_object(members[0], group, collection)
+            for member in members:
+                for item in member.curved_glass.facet_data:
+                    if item.group == group:
+                        item.camera = cam
+        cameras.place_camera(cam, virtual_camera, tile.width, tile.height)
+    for member in members:
+        uv = frame.loop_uv.get(member.name)
+        if uv is None:
+            continue
+        uv_bytes = uv.tobytes()
+        if RUNTIME.last_uv.get(member.name) != uv_bytes:
+            mesh_io.write_uvs(member.data, uv)
+            RUNTIME.last_uv[member.name] = uv_bytes
     start = time.perf_counter()
     image.pixels.foreach_set(frame.pixels.ravel())
     image.update()
     timings = frame.timings
     timings.upload_ms = (time.perf_counter() - start) * 1000.0
+    culled = ", ".join(f"{n} {reason}" for reason, n in sorted(frame.culled.items()))
+    for member in members:
+        stats = RUNTIME.stats_for(member.name)
+        stats.facets = len(member.curved_glass.facet_data)
+        stats.groups = frame.group_count
+        stats.rendered = timings.rendered
+        stats.draw_ms, stats.readback_ms, stats.upload_ms = timings.draw_ms, timings.readback_ms, timings.upload_ms
+        stats.texture_bytes = width * height * 16
+        stats.status = (f"{timings.rendered}/{frame.group_count} cameras redrawn in {timings.total_ms:.1f} ms"
+                        + (f" (culled: {culled})" if culled else ""))
+        stats.error = ""
+    return RUNTIME.stats_for(obj.name)
 
-    stats = RUNTIME.stats_for(obj.name)
-    stats.facets = frame.facet_count
-    stats.rendered = timings.rendered
-    stats.draw_ms, stats.readback_ms, stats.upload_ms = timings.draw_ms, timings.readback_ms, timings.upload_ms
-    stats.texture_bytes = width * height * 16
-    stats.status = f"{timings.rendered}/{frame.facet_count} facets in {timings.total_ms:.1f} ms"
-    stats.error = ""
-    return stats
 
-
-def update_glass(obj, scene, depsgraph):
-    """Re-render the reflections of one facetized glass; returns its GlassStats."""
-    return apply_frame(obj, scene, render_glass(obj, scene, depsgraph))
+def update_glass(obj, scene, depsgraph, **options):
+    """Re-render the reflections of obj's glass set; returns obj's GlassStats."""
+    return apply_frame(obj, scene, render_glass(obj, scene, depsgraph, **options))
 
 
 def _far_distance(scene):
@@ -338,27 +561,41 @@ def _far_distance(scene):
     return max(clip * 2.0, 100.0)
 
 
-def update_all(scene, depsgraph):
-    """Update every enabled glass of the scene; returns {name: error or None}.
+def glass_sets(scene):
+    """The scene's glass grouped by shared atlas: one list per set."""
+    sets, seen = [], set()
+    for obj in glass_objects(scene):
+        if obj.name in seen or not obj.curved_glass.enabled:
+            continue
+        members = set_members(obj, scene)
+        seen.update(m.name for m in members)
+        sets.append(members)
+    return sets
+
+
+def update_all(scene, depsgraph, **options):
+    """Update every enabled glass set of the scene; returns {name: error or None}.
 
     During a batch animation render the frames were drawn ahead of time (see
     prerender_frames): they are only uploaded here, which needs no GPU.
     """
     results = {}
     frame = scene.frame_current
-    for obj in glass_objects(scene):
-        if not obj.curved_glass.enabled:
-            continue
+    for members in glass_sets(scene):
+        obj = members[0]
         try:
-            ahead = RUNTIME.prerendered.get((obj.name, frame))
+            image = obj.curved_glass.image
+            ahead = RUNTIME.prerendered.get((image.name if image else obj.name, frame))
             if ahead is not None:
                 apply_frame(obj, scene, ahead)
             else:
-                update_glass(obj, scene, depsgraph)
-            results[obj.name] = None
+                update_glass(obj, scene, depsgraph, **options)
+            for m in members:
+                results[m.name] = None
         except GlassError as error:
-            RUNTIME.stats_for(obj.name).error = str(error)
-            results[obj.name] = str(error)
+            for m in members:
+                RUNTIME.stats_for(m.name).error = str(error)
+                results[m.name] = str(error)
     return results
 
 
@@ -377,12 +614,10 @@ def prerender_frames(scene, frames, budget_bytes=2 * 2**30):
         for frame in frames:
             scene.frame_set(frame)
             depsgraph = bpy.context.evaluated_depsgraph_get()
-            for obj in glass_objects(scene):
-                if not obj.curved_glass.enabled:
-                    continue
-                result = render_glass(obj, scene, depsgraph)
-                used += result.pixels.nbytes + result.loop_uv.nbytes
-                RUNTIME.prerendered[(obj.name, frame)] = result
+            for members in glass_sets(scene):
+                result = render_glass(members[0], scene, depsgraph)
+                used += result.pixels.nbytes + sum(uv.nbytes for uv in result.loop_uv.values())
+                RUNTIME.prerendered[(result.image_name, frame)] = result
             done += 1
             if used > budget_bytes:
                 print(f"curved_glass: reflections drawn ahead for {done} frames only (memory); "

@@ -36,6 +36,7 @@ SHADING_ITEMS = (
 
 class CGR_FacetItem(bpy.types.PropertyGroup):
     camera: PointerProperty(type=bpy.types.Object, name="Camera")
+    group: IntProperty(name="Group", description="Coplanar facets of a glass set share a group, its camera and tile")
     tile: IntVectorProperty(name="Tile", size=4, description="x, y, width, height in the atlas")
     centre: FloatVectorProperty(name="Centre", size=3, subtype="TRANSLATION")
     normal: FloatVectorProperty(name="Normal", size=3, subtype="DIRECTION")
@@ -154,6 +155,26 @@ class CGR_SceneSettings(bpy.types.PropertyGroup):
         default=False,
         update=_glass_setting_changed,
     )
+    share_angle: FloatProperty(
+        name="Coplanar Angle",
+        description="Panes whose planes differ by less than this many degrees share one reflection camera",
+        default=0.5, min=0.0, max=10.0)
+    share_distance: FloatProperty(
+        name="Coplanar Distance",
+        description="Panes whose planes lie closer than this share one reflection camera",
+        default=0.005, min=0.0, max=1.0, subtype="DISTANCE")
+    use_culling: BoolProperty(
+        name="Skip Unseen Panes",
+        description="Do not redraw panes that face away, lie off screen or are smaller than a pixel",
+        default=True)
+    use_lod: BoolProperty(
+        name="Detail Follows Size",
+        description="Draw far and grazing panes with fewer pixels (never more than their Resolution)",
+        default=True)
+    use_dirty: BoolProperty(
+        name="Redraw Only Changes",
+        description="Redraw a pane only when something it reflects has changed",
+        default=True)
     active_glass_index: IntProperty(name="Glass", default=0, update=lambda self, ctx: _select_listed_glass(ctx))
     last_update_ms: FloatProperty(default=0.0)
 

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 @dataclass
 class GlassStats:
     facets: int = 0
+    groups: int = 0
     rendered: int = 0
     draw_ms: float = 0.0
     readback_ms: float = 0.0
@@ -26,6 +27,7 @@ class Runtime:
     stats: dict = field(default_factory=dict)  # glass name -> GlassStats
     last_uv: dict = field(default_factory=dict)  # glass name -> bytes of the last UVs written
     gpu_fallback: bool = False
+    previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key})
     prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> pipeline.GlassFrame
 
     def caches(self):
@@ -51,6 +53,7 @@ class Runtime:
         self.stats.clear()
         self.last_uv.clear()
         self.prerendered.clear()
+        self.previous.clear()
 
 
 RUNTIME = Runtime()

@@ -67,7 +67,8 @@ def test_facetize_creates_the_public_data(addon):
     attr.data.foreach_get("value", values)
     assert sorted(set(values)) == list(range(6))
     assert "ReflectionUV" in mesh.uv_layers
-    assert mesh.uv_layers.active.name == "UVMap", "the user's active UV map stays active"
+    assert mesh.uv_layers.active.name == "ReflectionUV", "Workbench shows the active UV map"
+    assert [uv.active_render for uv in mesh.uv_layers] == [True, False], "the render UV map is untouched"
     settings = glass.curved_glass
     assert len(settings.facet_data) == 6
     collection = settings.collection
@@ -118,7 +119,8 @@ def test_facet_cameras_match_blenders_own_projection(addon):
     bpy.ops.curved_glass.facetize(facets=4, resolution=64)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     planned = pipeline.facet_views(glass, scene, depsgraph)
-    for view, item in zip(planned.views, glass.curved_glass.facet_data):
+    for item in glass.curved_glass.facet_data:
+        view = planned.views[item.group]
         cam = item.camera.evaluated_get(depsgraph)
         blender = np.array(cam.calc_matrix_camera(depsgraph, x=view.tile.width, y=view.tile.height))
         ours = view.camera.projection_matrix()

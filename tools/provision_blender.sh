@@ -48,7 +48,7 @@ DEBOOTSTRAP_MARKER="$CACHE/blender-root.debootstrapped"
 LOG="$CACHE/provision.log"
 SUITE="${CGR_DEBIAN_SUITE:-trixie}"
 # python3-numpy: official Blender builds bundle numpy, the Debian package does not.
-PACKAGES="blender xvfb xauth imagemagick libgl1-mesa-dri libegl-mesa0 libglx-mesa0 python3-numpy"
+PACKAGES="blender xvfb xauth imagemagick libgl1-mesa-dri libegl1 libegl-mesa0 libglx-mesa0 python3-numpy"
 # Bump when the wrappers or the chroot layout change, to force a refresh.
 LAYOUT=4
 MARKER_CONTENT="layout=$LAYOUT suite=$SUITE packages=$PACKAGES"

@@ -24,11 +24,13 @@ Helpers for other tests in this directory:
   ``import -window root $CGR_SCREENSHOT_PNG`` (ImageMagick; DISPLAY is set)
   and quit Blender.
 * ``png_stats(path)`` decodes a PNG (8-bit, non-interlaced) with zlib and
-  returns size / colour statistics, for "is this screenshot blank" checks.
+  returns size / colour statistics, for "is this screenshot blank" checks;
+  ``decode_png(path)`` returns the decoded ``(width, height, channels, rows)``
+  for pixel comparisons.
 
 Fixtures: ``blender_bin`` (path), ``blender_session`` (the state behind the
-helpers, with ``.run``, ``.screenshot_under_xvfb`` and ``.png_stats``
-methods, so tests need not import conftest), ``installed_addon`` (the same
+helpers, with ``.run``, ``.screenshot_under_xvfb``, ``.png_stats`` and
+``.decode_png`` methods, so tests need not import conftest), ``installed_addon`` (the same
 session after build + install + enable; the install result is in
 ``.install``).
 """
@@ -92,6 +94,7 @@ class BlenderSession:
         return screenshot_under_xvfb(*args, **kwargs)
 
     png_stats = staticmethod(lambda path: png_stats(path))
+    decode_png = staticmethod(lambda path: decode_png(path))
 
 
 _SESSION: BlenderSession | None = None

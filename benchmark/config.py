@@ -1,0 +1,98 @@
+"""The three benchmark modes and their sizes.
+
+full   everything, as the tables in bench/README.md describe (tens of minutes): the
+       quick sizes with more frames, samples and cube sizes, 200k polygons and EEVEE
+quick  the same sections at smaller sizes, EEVEE left out (under 5 minutes on 2 cores)
+smoke  every code path at tiny sizes, for the test suite (well under a minute)
+"""
+
+from dataclasses import dataclass, field, replace
+
+INF = float("inf")
+
+# The paper's Table 2: (radius cm, facets, ms per frame, fps).
+PAPER_TABLE2 = (
+    (INF, 1, 134.0, 7.47),
+    (200.0, 20, 2287.0, 0.44),
+    (100.0, 36, 3977.0, 0.25),
+    (80.0, 40, 4594.0, 0.22),
+)
+# The paper's Table 3 (one facet, static environment), milliseconds.
+PAPER_TABLE3 = {
+    "ours": {"generation_ms": 64.0, "drawing_ms": 70.0},
+    "envmap": {"generation_ms": 2212.0, "drawing_ms": 47.0},
+}
+# The paper's fitted costs: f frames, x facets.
+PAPER_FIT = {"ours_ms_per_facet_frame": 113.0, "envmap_ms_per_facet_frame": 24.0, "envmap_ms_per_frame": 2236.0}
+
+TARGETS = {
+    "update_ms_r80_40": 100.0,
+    "psnr_faceted_db": 35.0,
+    "cycles_speedup": 50.0,
+}
+
+
+@dataclass
+class Mode:
+    name: str
+    size: tuple  # render resolution of every accuracy image
+    hd_size: tuple  # the resolution the Cycles time comparison is stated at
+    texture: int  # pixels along a facet's long side
+    frames: int  # timed frames per case
+    warmup: int
+    aa_samples: int  # Cycles samples of ours and of the references it is compared with
+    reference_samples: int  # the high-sample reference of the Cycles sample sweep
+    sweep: tuple  # Cycles sample counts tried against it
+    table2: tuple  # (radius, facets) cases; facets 0 is automatic
+    smooth_segments: int  # glass columns of the smooth curved glass
+    scaling_facets: tuple
+    scaling_polygons: tuple
+    scaling_resolution: tuple
+    cube_faces: tuple  # cube face sizes of the Pareto front
+    draw_repeats: int
+    eevee: bool
+    eevee_samples: int = 1
+    cube_subsamples: int = 2
+    notes: list = field(default_factory=list)
+
+
+def _table2_cases():
+    return tuple((r, f) for r, f, _ms, _fps in PAPER_TABLE2) + ((80.0, 0),)
+
+
+FULL = Mode(
+    name="full", size=(320, 240), hd_size=(1920, 1080), texture=256, frames=20, warmup=2,
+    aa_samples=64, reference_samples=1024, sweep=(1, 2, 4, 8, 16, 32, 64, 128, 256),
+    table2=_table2_cases(), smooth_segments=256,
+    scaling_facets=(1, 2, 4, 8, 16, 32, 64, 128), scaling_polygons=(2000, 10000, 50000, 200000),
+    scaling_resolution=(128, 256, 512, 1024), cube_faces=(64, 128, 256, 512), draw_repeats=10,
+    eevee=True, eevee_samples=4,
+)
+
+QUICK = Mode(
+    name="quick", size=(320, 240), hd_size=(1920, 1080), texture=256, frames=5, warmup=1,
+    aa_samples=32, reference_samples=256, sweep=(1, 2, 4, 8, 16, 32, 64),
+    table2=_table2_cases(), smooth_segments=256,
+    scaling_facets=(1, 2, 4, 8, 16, 32, 64, 128), scaling_polygons=(2000, 10000, 50000, 200000),
+    scaling_resolution=(128, 256, 512, 1024), cube_faces=(64, 128, 256), draw_repeats=5,
+    eevee=False,
+)
+
+SMOKE = Mode(
+    name="smoke", size=(96, 72), hd_size=(192, 108), texture=32, frames=2, warmup=1,
+    aa_samples=4, reference_samples=16, sweep=(1, 4),
+    table2=((INF, 1), (80.0, 8), (80.0, 0)), smooth_segments=32,
+    scaling_facets=(1, 8), scaling_polygons=(2000, 4000), scaling_resolution=(16, 32),
+    cube_faces=(16,), draw_repeats=2, eevee=False,
+)
+
+
+def mode_for(quick, smoke, environ=None):
+    """The mode; CGR_BENCH_EEVEE=1 or 0 in the environment turns the EEVEE render on or off in any mode."""
+    import os
+
+    mode = SMOKE if smoke else QUICK if quick else FULL
+    flag = (os.environ if environ is None else environ).get("CGR_BENCH_EEVEE", "").strip().lower()
+    if flag in ("1", "true", "yes", "0", "false", "no"):
+        mode = replace(mode, eevee=flag in ("1", "true", "yes"))
+    return mode

@@ -1,0 +1,118 @@
+"""Planning an update: which facets share a camera, which are seen, which changed.
+
+- coplanar_groups: facets (of one object or many) whose planes agree within an
+  angle and a distance share one virtual camera and one tile.
+- group_facet: the plane and rectangle a group's camera frames.
+- visible_on_screen: back-facing, off-screen and sub-pixel facets are culled.
+- lod_raster: the texel budget follows the facet's size on screen.
+- boxes_in_frustum: which objects a reflection camera can see, for dirty tracking.
+"""
+
+import numpy as np
+
+from .facets import Facet
+
+
+def plane_agrees(a, b, angle_deg, distance):
+    """Whether facet b lies in facet a's plane, within the tolerances."""
+    cos = float(np.clip(a.normal @ b.normal, -1.0, 1.0))
+    if np.degrees(np.arccos(cos)) > angle_deg:
+        return False
+    return abs(float((b.centre - a.centre) @ a.normal)) <= distance
+
+
+def coplanar_groups(facet_list, angle_deg=0.5, distance=0.005):
+    """Group index per facet; the first facet of a group is its reference.
+
+    Facets are taken in order and each joins the first group whose reference
+    plane it agrees with, so the result is deterministic even for panels
+    that sit right on a tolerance boundary: it depends only on the order.
+    """
+    references = []
+    groups = []
+    for facet in facet_list:
+        for index, reference in enumerate(references):
+            if plane_agrees(reference, facet, angle_deg, distance):
+                groups.append(index)
+                break
+        else:
+            references.append(facet)
+            groups.append(len(references) - 1)
+    return np.array(groups, dtype=np.int64)
+
+
+def group_facet(members):
+    """One Facet framing every member's rectangle, in the first member's plane."""
+    reference = members[0]
+    if len(members) == 1:
+        return reference
+    n, u, v = reference.normal, reference.axis_u, reference.axis_v
+    corners = np.concatenate([m.corners() for m in members])
+    offsets = corners - reference.centre
+    cu, cv = offsets @ u, offsets @ v
+    mid_u, mid_v = 0.5 * (cu.max() + cu.min()), 0.5 * (cv.max() + cv.min())
+    half = np.array((0.5 * np.ptp(cu), 0.5 * np.ptp(cv)))
+    faces = np.concatenate([m.faces for m in members])
+    return Facet(reference.centre + mid_u * u + mid_v * v, n, u, v, half, faces)
+
+
+def _clip_coordinates(view_projection, points):
+    homogeneous = np.c_[points, np.ones(len(points))] @ np.asarray(view_projection, dtype=np.float64).T
+    return homogeneous
+
+
+def visible_on_screen(facet, eye, view_projection, width, height, min_pixels=1.0):
+    """(visible, reason, pixels on screen) for a facet seen by the scene camera."""
+    if float((np.asarray(eye) - facet.centre) @ facet.normal) <= 0.0:
+        return False, "back-facing", 0.0
+    clip = _clip_coordinates(view_projection, facet.corners())
+    w = clip[:, 3:4]
+    # Entirely outside one of the six clip planes: off screen.
+    for axis in range(3):
+        if (clip[:, axis] > w[:, 0]).all() or (clip[:, axis] < -w[:, 0]).all():
+            return False, "off-screen", 0.0
+    if (w[:, 0] <= 0).all():
+        return False, "off-screen", 0.0
+    if (w[:, 0] <= 0).any():
+        return True, "", float(max(width, height))  # crosses the eye plane: large on screen
+    ndc = clip[:, :2] / w
+    px = (ndc + 1.0) * 0.5 * np.array((width, height))
+    x, y = px[:, 0], px[:, 1]
+    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    if area < min_pixels:
+        return False, "sub-pixel", float(np.sqrt(area))
+    extent = float(max(np.ptp(np.clip(x, 0, width)), np.ptp(np.clip(y, 0, height))))
+    return True, "", extent
+
+
+def lod_raster(tile_width, tile_height, screen_pixels, gutter, oversample=2.0, minimum=8):
+    """A raster inside the tile sized to the facet's extent on screen.
+
+    Steps are powers of two of the full tile, so small camera moves do not
+    change the texel budget (and the UVs) every frame.
+    """
+    inner = max(tile_width, tile_height) - 2 * gutter
+    wanted = max(minimum, screen_pixels * oversample)
+    scale = 1.0
+    while scale > 1.0 / 64 and inner * scale / 2.0 >= wanted:
+        scale /= 2.0
+    w = max(2 * gutter + 1, int(round((tile_width - 2 * gutter) * scale)) + 2 * gutter)
+    h = max(2 * gutter + 1, int(round((tile_height - 2 * gutter) * scale)) + 2 * gutter)
+    return min(w, tile_width), min(h, tile_height)
+
+
+def frustum_planes(camera):
+    """Inward planes (a, b, c, d) of a VirtualCamera's frustum, near plane included."""
+    m = camera.projection_matrix() @ camera.view_matrix()
+    rows = [m[3] + m[0], m[3] - m[0], m[3] + m[1], m[3] - m[1], m[3] + m[2], m[3] - m[2]]
+    return np.array(rows)
+
+
+def boxes_in_frustum(planes, boxes):
+    """For (N, 8, 3) world boxes, whether each may be seen inside the planes."""
+    if len(boxes) == 0:
+        return np.zeros(0, dtype=bool)
+    homogeneous = np.concatenate((boxes, np.ones(boxes.shape[:2] + (1,))), axis=2)
+    distances = np.einsum("nkc,pc->npk", homogeneous, planes)  # (N, planes, 8)
+    outside_one = (distances < 0).all(axis=2).any(axis=1)
+    return ~outside_one

@@ -1,0 +1,106 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The sidebar in the real Blender UI, under Xvfb.
+
+Blender starts with the isolated user preferences (the installed extension
+enabled) on the paper room written by ``curved_glass sample paper_room``;
+tests/real_blender/scripts/ui_sidebar.py then, one step per timer tick so
+that the UI draws in between: maximises the 3D Viewport, shows its sidebar
+on the "Glass" tab, looks through the scene camera with Solid shading and
+texture colour, selects "Glass", runs curved_glass.facetize (as the panel's
+button does) and curved_glass.update, lets the UI redraw, writes its
+findings to JSON, takes a screenshot with ImageMagick's ``import`` and quits.
+
+With CGR_UPDATE_DOCS_SCREENSHOT=1 the screenshot is also copied to
+docs/images/ui_sidebar.png (the picture the README shows); otherwise the
+test leaves the repository alone.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+SCRIPT = Path(__file__).resolve().parent / "scripts" / "ui_sidebar.py"
+DOCS_SCREENSHOT = REPO / "docs" / "images" / "ui_sidebar.png"
+
+# What the script facetizes with: automatic pane count, 256 px per pane (the
+# defaults), on frame 9, where the falling apple's reflection is in the glass.
+UI_ENV = {
+    "CGR_UI_FACETS": "0",
+    "CGR_UI_RESOLUTION": "256",
+    "CGR_UI_FRAME": "9",
+    "CGR_UI_SHADING": "SOLID",
+    # Solid/Texture shading maps the atlas with the glass's active UV map,
+    # which the add-on leaves on the mesh's own one (see test_batch.py::
+    # test_workbench_texture_mode_shows_mapped_reflection); for the picture
+    # the script makes the add-on's map the active one.
+    "CGR_UI_ACTIVE_REFLECTION_UV": "1",
+}
+
+
+def _output(proc) -> str:
+    return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
+
+
+def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
+    session = installed_addon
+    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
+
+    blend = tmp_path / "paper_room.blend"
+    proc = session.run(["-b", "--command", "curved_glass", "sample", "paper_room", "--out", blend], timeout=120)
+    assert proc.returncode == 0 and blend.is_file(), _output(proc)
+
+    png = tmp_path / "ui_sidebar.png"
+    start = time.perf_counter()
+    # No --factory-startup: the user preferences with the extension enabled
+    # load as for a user. --enable-event-simulate lets the script press keys
+    # (ESC for a splash, Ctrl+Wheel to switch tabs if it must).
+    proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=240,
+                                         extra_args=[blend, "--enable-event-simulate"], env=UI_ENV)
+    elapsed = time.perf_counter() - start
+    results_path = png.with_name(png.name + ".json")
+    assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
+    results = json.loads(results_path.read_text())
+    print(f"\nUI run {elapsed:.1f} s; facetize {results.get('facetize_s', 0):.2f} s, "
+          f"update {results.get('update_s', 0):.2f} s, GPU {results.get('gpu_renderer')}")
+    assert proc.returncode == 0, _output(proc)
+    assert not results["errors"], "the UI script failed:\n" + "\n".join(results["errors"])
+
+    # The panel: registered, in the Glass tab of the 3D Viewport's sidebar.
+    assert results["panel_registered"], results
+    assert results["panel_category"] == "Glass", results
+    assert (results["panel_space"], results["panel_region"]) == ("VIEW_3D", "UI"), results
+    # The sidebar shows it: open, on the Glass tab (Blender falls back to
+    # another tab when a region has no panel of the active category), and
+    # Blender really called the panel's draw() there.
+    assert results["sidebar_visible"], results
+    assert results["active_category"] == "Glass", results
+    assert results["panel_draw_calls"] > 0, results
+    assert ["VIEW_3D", "UI"] in results["panel_drawn_in"], results
+
+    # The operators, run from the 3D Viewport.
+    assert results["facetize"] == ["FINISHED"], results
+    assert results["update"] == ["FINISHED"], results
+    assert results["is_facetized"], results
+    assert results["facet_count"] > 1, results
+
+    # The atlas holds a drawn reflection, not a constant fill.
+    assert results["atlas_name"], results
+    assert min(results["atlas_size"]) > 0, results
+    assert results["atlas_std"] > 0.02, f"the reflection atlas is (nearly) constant: {results}"
+
+    # The screenshot.
+    assert results["import_rc"] == 0, results
+    assert png.is_file() and png.stat().st_size > 0, _output(proc)
+    stats = session.png_stats(png)
+    assert (stats.width, stats.height) == (1280, 800), stats
+    assert not stats.blank, f"the screenshot is a single colour: {stats}"
+    assert stats.distinct_colours >= 256 and stats.dominant_fraction < 0.8, stats
+
+    if os.environ.get("CGR_UPDATE_DOCS_SCREENSHOT") == "1":
+        DOCS_SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(png, DOCS_SCREENSHOT)
