@@ -64,6 +64,11 @@ class CURVED_GLASS_OT_facetize(bpy.types.Operator):
                         targets.append(member)
                         names.add(member.name)
         targets.sort(key=lambda obj: obj.name)
+        editing = [obj.name for obj in targets if obj.mode == "EDIT"]
+        if editing:
+            # Data written to a mesh in Edit Mode is lost when Edit Mode ends.
+            self.report({"ERROR"}, f"'{editing[0]}' is in Edit Mode: switch to Object Mode to facetize it")
+            return {"CANCELLED"}
         shared = scene.curved_glass
         try:
             pipeline.scene_eye(scene, depsgraph)

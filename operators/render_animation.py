@@ -4,6 +4,7 @@ import bpy
 
 from ..render.gpu_context import GPUUnavailable
 from ..scene import pipeline
+from ..scene.glass_objects import glass_objects
 
 
 def render_frames(scene, frames, progress=None, write=True):
@@ -51,6 +52,10 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
         frames = range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1))
         if len(frames) == 0:
             self.report({"ERROR"}, "The scene's frame range is empty")
+            return {"CANCELLED"}
+        editing = [obj.name for obj in glass_objects(scene) if obj.mode == "EDIT"]
+        if editing:
+            self.report({"ERROR"}, f"'{editing[0]}' is in Edit Mode: switch to Object Mode to render its reflections")
             return {"CANCELLED"}
         wm = context.window_manager
         wm.progress_begin(0, len(frames))

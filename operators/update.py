@@ -26,6 +26,10 @@ class CURVED_GLASS_OT_update(bpy.types.Operator):
         if not glass_objects(scene):
             self.report({"ERROR"}, "No facetized glass in this scene: run Facetize first")
             return {"CANCELLED"}
+        editing = [obj.name for obj in glass_objects(scene) if obj.mode == "EDIT"]
+        if editing:
+            self.report({"ERROR"}, f"'{editing[0]}' is in Edit Mode: switch to Object Mode to update its reflections")
+            return {"CANCELLED"}
         start = time.perf_counter()
         try:
             results = pipeline.update_all(scene, context.evaluated_depsgraph_get())

@@ -76,6 +76,7 @@ class CURVED_GLASS_PT_main(_GlassTab, bpy.types.Panel):
             return
         layout.operator("curved_glass.update", icon="FILE_REFRESH")
         layout.operator("curved_glass.render_animation", icon="RENDER_ANIMATION")
+        layout.operator("curved_glass.bake", text="Bake…", icon="RENDER_RESULT")
 
 
 class CURVED_GLASS_PT_look(_GlassTab, bpy.types.Panel):

@@ -18,6 +18,7 @@ from .runtime import RUNTIME
 THROTTLE_SECONDS = 0.1
 _pending = False
 _updating = False
+_skipped_for_edit_mode = False
 
 
 def _on_main_thread():
@@ -26,13 +27,18 @@ def _on_main_thread():
 
 def run_live_update(scene, depsgraph):
     """Update all live glass; never raises (handlers must not throw)."""
-    global _updating
+    global _updating, _skipped_for_edit_mode
     if _updating or not _on_main_thread():
+        return
+    if any(obj.mode == "EDIT" for obj in glass_objects(scene)):
+        # A mesh in Edit Mode cannot take its UVs; update once Edit Mode ends.
+        _skipped_for_edit_mode = True
         return
     from .pipeline import update_all
     from ..render.gpu_context import GPUUnavailable
 
     _updating = True
+    _skipped_for_edit_mode = False
     try:
         update_all(scene, depsgraph)
     except GPUUnavailable as error:
@@ -78,6 +84,9 @@ def on_depsgraph_update(scene, depsgraph=None):
         return
     names = {obj.name for obj in glass_objects(scene)}
     if not names:
+        return
+    if _skipped_for_edit_mode:
+        request_update()
         return
     if all(_is_own_update(update, names) for update in depsgraph.updates):
         return
@@ -126,7 +135,7 @@ def on_render_start(scene, *_args):
     if not glass_objects(scene):
         return
     from ..render import gpu_context
-    from .pipeline import prerender_frames
+    from .pipeline import GlassError, prerender_frames
 
     if not gpu_context.is_ready():
         # Bringing the GPU up needs a render of its own, which cannot run
@@ -138,6 +147,9 @@ def on_render_start(scene, *_args):
     try:
         frames = range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1))
         prerender_frames(scene, frames)
+    except GlassError as error:
+        # Something the user can fix: say what, without a traceback.
+        print(f"curved_glass: reflections were not drawn ahead for this render: {error}")
     except Exception:
         traceback.print_exc()
     finally:

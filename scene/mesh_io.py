@@ -64,6 +64,10 @@ def read_facet_index(mesh):
     data = np.empty(len(mesh.polygons), dtype=np.int32)
     attr.data.foreach_get("value", data)
     values[:] = data
+    # Edits that remove faces can leave a facet with none (or no faces at all):
+    # then the attribute no longer describes the facets, as when it is missing.
+    if len(values) == 0 or values.min() < 0 or len(np.unique(values)) != values.max() + 1:
+        return None
     return values
 
 

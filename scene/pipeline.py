@@ -366,7 +366,15 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None):
         if facet_index is None or facet_index.max() + 1 != len(settings.facet_data):
             raise GlassError(f"'{member.name}' was edited since it was facetized: facetize it again")
         glass = mesh_io.GlassMesh(member, depsgraph)
-        fitted = facets.fit_facets(glass.surface, facet_index)
+        # Refitting costs more than the rest of the planning: reuse the fit
+        # while the glass's world-space geometry is unchanged.
+        fit_key = (hash(glass.surface.positions.tobytes()), hash(facet_index.tobytes()))
+        cached = RUNTIME.fits.get(member.name)
+        if cached is not None and cached[0] == fit_key:
+            fitted = cached[1]
+        else:
+            fitted = facets.fit_facets(glass.surface, facet_index)
+            RUNTIME.fits[member.name] = (fit_key, fitted)
         groups = np.array([item.group for item in settings.facet_data], dtype=np.int64)
         for item in settings.facet_data:
             tiles.setdefault(item.group, _tile(item))
@@ -470,10 +478,13 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
     if previous is not None and previous[0].shape[:2] != (planned.height, planned.width):
         previous = None
     boxes = np.array([item.bounds for item in items]) if items else np.zeros((0, 8, 3))
-    states = [_item_state(item) for item in items]
+    states = [_item_state(item) for item in items] if dirty else []
     keys, draw = {}, []
     for group, view in enumerate(planned.views):
         if view is None or not planned.visible[group]:
+            continue
+        if not dirty:
+            draw.append(group)
             continue
         seen = planning.boxes_in_frustum(planning.frustum_planes(view.camera), boxes)
         cam = view.camera
@@ -492,7 +503,12 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
                 continue
             t = planned.tiles[group]
             pixels[t.y:t.y + t.height, t.x:t.x + t.width] = previous[0][t.y:t.y + t.height, t.x:t.x + t.width]
-    known.update({group: keys[group] for group in draw})
+    for group in draw:
+        # Drawn without tracking: forget the key, so tracking redraws it next time.
+        if group in keys:
+            known[group] = keys[group]
+        else:
+            known.pop(group, None)
     RUNTIME.previous[image_name] = (pixels.copy(), known)
     placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
     return GlassFrame(image_name, [m.name for m in members], pixels, planned.loop_uv, placed, timings,

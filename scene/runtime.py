@@ -27,6 +27,7 @@ class Runtime:
     stats: dict = field(default_factory=dict)  # glass name -> GlassStats
     last_uv: dict = field(default_factory=dict)  # glass name -> bytes of the last UVs written
     gpu_fallback: bool = False
+    fits: dict = field(default_factory=dict)  # glass name -> (geometry key, fitted facets)
     previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key})
     prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> pipeline.GlassFrame
 
@@ -54,6 +55,7 @@ class Runtime:
         self.last_uv.clear()
         self.prerendered.clear()
         self.previous.clear()
+        self.fits.clear()
 
 
 RUNTIME = Runtime()

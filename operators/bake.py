@@ -1,0 +1,101 @@
+import bpy
+from bpy.props import EnumProperty, IntProperty, StringProperty
+
+from ..render.gpu_context import GPUUnavailable
+from ..scene import bake, pipeline
+from ..scene.glass_objects import glass_objects
+
+
+class CURVED_GLASS_OT_bake(bpy.types.Operator):
+    """Write the reflections of a frame range as image sequences and switch the glass to them, for render farms"""
+
+    bl_idname = "curved_glass.bake"
+    bl_label = "Bake Reflections"
+    bl_options = {"REGISTER"}
+
+    directory: StringProperty(name="Folder", subtype="DIR_PATH", description="Where the image sequences go")
+    frame_start: IntProperty(name="Start", default=1)
+    frame_end: IntProperty(name="End", default=250)
+    file_format: EnumProperty(
+        name="Format",
+        items=(("OPEN_EXR", "OpenEXR", "Linear float images, exact"), ("PNG", "PNG", "8-bit sRGB, smaller")),
+        default="OPEN_EXR",
+    )
+
+    _timer = None
+    _steps = None
+
+    @classmethod
+    def poll(cls, context):
+        if context.scene is None or not glass_objects(context.scene):
+            cls.poll_message_set("No facetized glass in this scene: run Facetize first")
+            return False
+        return True
+
+    def _frames(self):
+        if self.frame_end < self.frame_start:
+            raise bake.BakeError(f"the frame range {self.frame_start}-{self.frame_end} is reversed")
+        return range(self.frame_start, self.frame_end + 1)
+
+    def invoke(self, context, event):
+        self.frame_start, self.frame_end = context.scene.frame_start, context.scene.frame_end
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        if context.window is not None and not bpy.app.background:
+            return self._start_modal(context)
+        try:
+            done = bake.bake_sequence(context.scene, self._frames(), bpy.path.abspath(self.directory),
+                                      self.file_format)
+        except (bake.BakeError, pipeline.GlassError, GPUUnavailable) as error:
+            self.report({"ERROR"}, f"Bake stopped: {error}")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Baked {len(done)} frames into {self.directory}")
+        return {"FINISHED"}
+
+    def _start_modal(self, context):
+        try:
+            self._steps = bake.iter_bake(context.scene, self._frames(), bpy.path.abspath(self.directory),
+                                         self.file_format)
+        except bake.BakeError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0, max(1, self.frame_end - self.frame_start + 1))
+        self._timer = wm.event_timer_add(0.01, window=context.window)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _finish(self, context):
+        wm = context.window_manager
+        wm.progress_end()
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
+        context.workspace.status_text_set(None)
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._steps.close()  # restores the frame; whole frames only were written
+            self._finish(context)
+            self.report({"WARNING"}, "Bake cancelled; the frames written so far are complete")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        try:
+            done, total = next(self._steps)
+        except StopIteration:
+            self._finish(context)
+            self.report({"INFO"}, f"Baked reflections into {self.directory}")
+            return {"FINISHED"}
+        except (bake.BakeError, pipeline.GlassError, GPUUnavailable) as error:
+            self._finish(context)
+            self.report({"ERROR"}, f"Bake stopped: {error}")
+            return {"CANCELLED"}
+        context.window_manager.progress_update(done)
+        context.workspace.status_text_set(f"Baking reflections: frame {done} of {total} (Esc to cancel)")
+        return {"RUNNING_MODAL"}
+
+
+classes = (CURVED_GLASS_OT_bake,)

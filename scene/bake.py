@@ -1,0 +1,142 @@
+"""Baking reflections to image sequences, so a render farm needs no GPU work.
+
+Each frame's atlas is written as <set>_<frame>.exr (linear) or .png (sRGB
+encoded), first under a hidden temporary name and then renamed, so an
+interrupted bake never leaves a half-written frame. Every frame is drawn in
+full (no dirty tracking, culling or level of detail), so it depends only on
+that frame's scene: any chunk of a frame range bakes to the same files as
+the whole range. When the bake finishes, the glass material reads the
+sequence and live updates are turned off, so any machine renders the file
+with any engine, without this add-on's GPU drawing.
+
+With the WINDOW projection the texture coordinates of planar facets do not
+depend on the eye, so one set of UVs serves every baked frame even when the
+camera moves. With PAPER they follow the eye; baking then needs a still camera.
+"""
+
+import os
+import re
+
+import bpy
+import numpy as np
+
+from .. import compat
+from . import material, pipeline
+
+
+class BakeError(Exception):
+    pass
+
+
+def sanitize(name):
+    """A file name part from a datablock name: no separators, no dots first."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._")
+    return cleaned[:80] or "glass"
+
+
+def _linear_to_srgb(x):
+    x = np.clip(x, 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+
+
+def _write_atlas(pixels, path, file_format):
+    """Write float linear pixels to path, via a temporary name beside it."""
+    height, width = pixels.shape[:2]
+    folder, name = os.path.split(path)
+    temporary = os.path.join(folder, "." + name + ".partial" + os.path.splitext(name)[1])
+    exr = file_format == "OPEN_EXR"
+    image = bpy.data.images.new("CGR bake frame", width, height, alpha=True, float_buffer=exr)
+    try:
+        data = pixels.copy()
+        if exr:
+            image.colorspace_settings.name = compat.linear_colorspace()
+        else:
+            data[..., :3] = _linear_to_srgb(data[..., :3])
+        image.pixels.foreach_set(data.ravel())
+        image.filepath_raw = temporary
+        image.file_format = file_format
+        image.save()
+        os.replace(temporary, path)
+    except (RuntimeError, OSError) as error:
+        if os.path.exists(temporary):
+            os.remove(temporary)
+        raise BakeError(f"could not write {path}: {error}") from None
+    finally:
+        bpy.data.images.remove(image)
+
+
+def check_output(folder):
+    folder = os.path.realpath(folder)
+    if not os.path.isdir(folder):
+        raise BakeError(f"the output folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise BakeError(f"the output folder {folder} is not writable")
+    return folder
+
+
+def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
+    """Bake frame by frame; yields (done, total) and finally switches the material.
+
+    Stopping the iteration early (cancel) leaves only whole frames written and
+    the scene as it was, apart from the current frame being restored.
+    """
+    frames = list(frames)
+    if not frames:
+        raise BakeError("the frame range is empty")
+    if file_format not in ("OPEN_EXR", "PNG"):
+        raise BakeError(f"unknown format {file_format!r}; use OPEN_EXR or PNG")
+    folder = check_output(folder)
+    sets = pipeline.glass_sets(scene)
+    if not sets:
+        raise BakeError("the scene has no facetized glass to bake")
+    extension = ".exr" if file_format == "OPEN_EXR" else ".png"
+    original = scene.frame_current
+    written = {}
+    try:
+        for done, frame in enumerate(frames, start=1):
+            scene.frame_set(frame)
+            depsgraph = bpy.context.evaluated_depsgraph_get()
+            for members in sets:
+                result = pipeline.render_glass(members[0], scene, depsgraph, dirty=False, culling=False, lod=False)
+                pipeline.apply_frame(members[0], scene, result)
+                base = sanitize(result.image_name)
+                path = os.path.join(folder, f"{base}_{frame:04d}{extension}")
+                _write_atlas(result.pixels, path, file_format)
+                written.setdefault(result.image_name, []).append(path)
+            yield done, len(frames)
+    finally:
+        scene.frame_set(original)
+    for members in sets:
+        paths = written.get(members[0].curved_glass.image.name)
+        if paths:
+            use_sequence(members, paths[0], max(frames), file_format)
+    scene.curved_glass.live = False
+
+
+def use_sequence(members, first_path, last_frame, file_format):
+    """Point the set's glass material at a baked sequence (frame number = file number)."""
+    sequence = bpy.data.images.load(first_path, check_existing=True)
+    sequence.source = "SEQUENCE"
+    sequence.colorspace_settings.name = compat.linear_colorspace() if file_format == "OPEN_EXR" else "sRGB"
+    sequence["curved_glass_bake"] = members[0].name
+    mat = members[0].curved_glass.material
+    node = mat.node_tree.nodes.get(material.IMAGE_NODE) if mat is not None else None
+    if node is None:
+        raise BakeError("the glass material was changed by hand: facetize the glass again")
+    node.image = sequence
+    user = node.image_user
+    user.frame_start = 1
+    user.frame_offset = 0
+    user.frame_duration = last_frame
+    user.use_auto_refresh = True
+    user.use_cyclic = False
+
+
+def bake_sequence(scene, frames, folder, file_format="OPEN_EXR", progress=None):
+    """Bake a frame range in one go; returns the list of frames baked."""
+    baked = []
+    for done, total in iter_bake(scene, frames, folder, file_format):
+        baked.append(done)
+        if progress is not None:
+            progress(done, total)
+    return baked

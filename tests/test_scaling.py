@@ -1,0 +1,229 @@
+"""Scaling: coplanar sharing, culling, level of detail, dirty tracking, baking."""
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from blender_support import fresh_file, image_pixels, mesh_object, select_only  # noqa: E402
+
+
+def camera_scene():
+    fresh_file()
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location = (0.0, -6.0, 1.6)
+    cam.rotation_euler = (math.radians(90), 0, 0)
+    scene.camera = cam
+    scene.world = bpy.data.worlds.new("World")
+    scene.world.color = (0.3, 0.4, 0.5)
+    scene.render.resolution_x, scene.render.resolution_y = 320, 240
+    return scene
+
+
+def panel(name, x, y=0.0, z=1.5, size=0.5, facing=-1.0):
+    """A square flat panel in the plane y = const, facing -Y (the camera) by default."""
+    h = size / 2
+    pts = [(x - h, y, z - h), (x + h, y, z - h), (x + h, y, z + h), (x - h, y, z + h)]
+    face = (0, 1, 2, 3) if facing < 0 else (3, 2, 1, 0)
+    return mesh_object(name, pts, [face])
+
+
+def facetize(objects, **props):
+    select_only(*objects)
+    assert bpy.ops.curved_glass.facetize(facets=1, resolution=32, **props) == {"FINISHED"}
+
+
+def stats(obj):
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    return RUNTIME.stats[obj.name]
+
+
+def test_coplanar_panels_across_objects_share_one_camera(addon):
+    scene = camera_scene()
+    wall = [panel(f"Flat.{i:02d}", x=-2 + 0.5 * i) for i in range(9)]
+    odd = panel("Tilted", x=3.0, y=0.5)
+    odd.rotation_euler = (0, 0, math.radians(20))
+    bpy.context.view_layer.update()
+    facetize(wall + [odd])
+    images = {o.curved_glass.image.name for o in wall + [odd]}
+    assert len(images) == 1, "one atlas for the set"
+    groups = {item.group for o in wall for item in o.curved_glass.facet_data}
+    assert groups == {wall[0].curved_glass.facet_data[0].group}, "the flat wall is one group"
+    assert odd.curved_glass.facet_data[0].group not in groups
+    cams = [o for o in bpy.data.objects if o.type == "CAMERA" and o != scene.camera]
+    assert len(cams) == 2
+    assert stats(wall[0]).rendered == 2
+    # UVs of the wall's panels index disjoint parts of the one shared tile.
+    spans = []
+    for o in wall:
+        uv = np.empty(len(o.data.loops) * 2, dtype=np.float32)
+        o.data.uv_layers["ReflectionUV"].data.foreach_get("uv", uv)
+        spans.append((uv[0::2].min(), uv[0::2].max()))
+    spans.sort()
+    assert all(a[1] <= b[0] + 1e-4 for a, b in zip(spans, spans[1:]))
+    # Clearing one member leaves the others working.
+    select_only(wall[0])
+    assert bpy.ops.curved_glass.clear() == {"FINISHED"}
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    assert wall[1].curved_glass.image is not None
+
+
+def test_near_tolerance_panels_group_deterministically(addon):
+    from curved_glass_reflections.core import planning
+    from curved_glass_reflections.core.facets import Facet
+
+    def facet(offset):
+        return Facet(np.array((0.0, offset, 0.0)), np.array((0.0, -1.0, 0.0)), np.array((1.0, 0, 0)),
+                     np.array((0, 0, 1.0)), np.array((0.5, 0.5)), np.array([0]))
+
+    tolerance = 0.005
+    row = [facet(0.0), facet(tolerance * (1 - 1e-9)), facet(tolerance * (1 + 1e-9)), facet(2 * tolerance * 0.99)]
+    first = planning.coplanar_groups(row, 0.5, tolerance)
+    assert list(first) == [0, 0, 1, 1]
+    for _ in range(5):
+        assert list(planning.coplanar_groups(row, 0.5, tolerance)) == list(first)
+
+
+def test_unseen_facets_are_culled_and_keep_their_tile(addon):
+    scene = camera_scene()
+    front = panel("Front", x=0.0)
+    behind = panel("Behind Camera", x=0.0, y=-8.0, facing=1.0)  # behind the eye
+    away = panel("Facing Away", x=1.2, y=0.2, facing=1.0)
+    facetize([front, behind, away])
+    s = stats(front)
+    assert s.rendered == 1
+    assert "off-screen" in s.status and "back-facing" in s.status
+    scene.curved_glass.use_culling = False
+    bpy.ops.curved_glass.update()
+    assert stats(front).rendered == 2  # the back-facing one still has a mirrored view; the other is behind the eye
+
+
+def test_far_facets_get_fewer_texels(addon):
+    from curved_glass_reflections.scene import pipeline
+
+    scene = camera_scene()
+    near = panel("Near", x=0.0, y=-4.0, size=1.0)
+    far = panel("Far", x=3.0, y=60.0, size=1.0)
+    select_only(near, far)
+    assert bpy.ops.curved_glass.facetize(facets=1, resolution=256) == {"FINISHED"}
+    views = pipeline.facet_views(near, scene, bpy.context.evaluated_depsgraph_get())
+    sizes = {}
+    for member in views.members:
+        group = int(member.groups[0])
+        sizes[member.obj_name] = views.views[group].tile.width
+    assert sizes["Far"] < sizes["Near"] <= 256 + 4
+    assert sizes["Far"] <= 64
+
+
+def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon):
+    from curved_glass_reflections import sample_scenes
+    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    fresh_file()
+    built = sample_scenes.build("paper_room", radius_cm=80.0, emission_only=True, glass_segments=48)
+    scene = bpy.context.scene
+    glass = built["glass"]
+    select_only(glass)
+    assert bpy.ops.curved_glass.facetize(facets=16, resolution=48) == {"FINISHED"}
+    runs = {}
+    for dirty in (True, False):
+        scene.curved_glass.use_dirty = dirty
+        RUNTIME.previous.clear()
+        frames, rendered = [], []
+        for frame in range(1, 19):
+            scene.frame_set(frame)
+            pipeline.update_all(scene, bpy.context.evaluated_depsgraph_get())
+            frames.append(image_pixels(glass.curved_glass.image).copy())
+            rendered.append(RUNTIME.stats[glass.name].rendered)
+        runs[dirty] = (frames, rendered)
+    for a, b in zip(runs[True][0], runs[False][0]):
+        assert np.array_equal(a, b)
+    with_tracking = runs[True][1][1:]
+    print(f"\nfacets re-rendered per frame with dirty tracking: {with_tracking} of 16 "
+          f"(mean {np.mean(with_tracking):.1f}); without: {runs[False][1][1:]}")
+    assert max(with_tracking) < 16 and min(runs[False][1]) == 16
+    assert sum(with_tracking) > 0, "the apple's facets are redrawn"
+
+
+def baked_room(addon, name="Glass"):
+    from curved_glass_reflections import sample_scenes
+
+    fresh_file()
+    built = sample_scenes.build("paper_room", radius_cm=80.0, emission_only=True, glass_segments=24)
+    built["glass"].name = name
+    select_only(built["glass"])
+    assert bpy.ops.curved_glass.facetize(facets=8, resolution=32) == {"FINISHED"}
+    return bpy.context.scene, built["glass"]
+
+
+def load_pixels(path):
+    image = bpy.data.images.load(path)
+    try:
+        return image_pixels(image).copy()
+    finally:
+        bpy.data.images.remove(image)
+
+
+def test_bake_in_chunks_equals_one_go_and_switches_the_material(addon, tmp_path):
+    from curved_glass_reflections.scene import bake, material
+
+    scene, glass = baked_room(addon, name="Glas/..\\ß 🚀")
+    whole, chunks = tmp_path / "whole", tmp_path / "chunks"
+    whole.mkdir(), chunks.mkdir()
+    bake.bake_sequence(scene, range(1, 5), str(whole))
+    scene.curved_glass.live = True
+    bake.bake_sequence(scene, range(1, 3), str(chunks))
+    bake.bake_sequence(scene, range(3, 5), str(chunks))
+    names = sorted(os.listdir(whole))
+    assert names == sorted(os.listdir(chunks)) and len(names) == 4
+    assert all(n.endswith(".exr") and "/" not in n and "\\" not in n and not n.startswith(".") for n in names)
+    for name in names:
+        assert np.array_equal(load_pixels(str(whole / name)), load_pixels(str(chunks / name)))
+    assert not np.array_equal(load_pixels(str(whole / names[0])), load_pixels(str(whole / names[-1])))
+    node = glass.curved_glass.material.node_tree.nodes[material.IMAGE_NODE]
+    assert node.image.source == "SEQUENCE" and node.image_user.use_auto_refresh
+    assert scene.curved_glass.live is False
+
+
+def test_bake_refuses_bad_input_and_never_leaves_partial_frames(addon, tmp_path, monkeypatch):
+    from curved_glass_reflections.scene import bake, material
+
+    scene, glass = baked_room(addon)
+    with pytest.raises(bake.BakeError, match="empty"):
+        bake.bake_sequence(scene, range(5, 2), str(tmp_path))
+    with pytest.raises(bake.BakeError, match="does not exist"):
+        bake.bake_sequence(scene, range(1, 3), str(tmp_path / "missing"))
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    os.chmod(locked, 0o500)
+    try:
+        if not os.access(locked, os.W_OK):  # root may write anyway
+            with pytest.raises(bake.BakeError, match="not writable"):
+                bake.bake_sequence(scene, range(1, 3), str(locked))
+    finally:
+        os.chmod(locked, 0o700)
+    # The disk fills up while the third frame is being written.
+    real_replace = os.replace
+    calls = {"n": 0}
+
+    def replace_filling_up(src, dst):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise OSError(28, "No space left on device")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(bake.os, "replace", replace_filling_up)
+    out = tmp_path / "full"
+    out.mkdir()
+    with pytest.raises(bake.BakeError, match="No space left"):
+        bake.bake_sequence(scene, range(1, 6), str(out))
+    assert sorted(os.listdir(out)) == ["Glass_Reflection_0001.exr", "Glass_Reflection_0002.exr"]
+    node = glass.curved_glass.material.node_tree.nodes[material.IMAGE_NODE]
+    assert node.image == glass.curved_glass.image, "a failed bake leaves the material on the live atlas"
