@@ -163,6 +163,10 @@ def render_atlas(width, height, views, items, lighting, background, pool):
     timings.draw_ms = (time.perf_counter() - start) * 1000.0
     start = time.perf_counter()
     pixels = compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
+    # A reflection is opaque (translucent surroundings blend over what lies
+    # behind them), and degenerate objects (zero scale) must not put NaN in it.
+    pixels = np.nan_to_num(pixels, nan=0.0, posinf=0.0, neginf=0.0)
+    pixels[..., 3] = 1.0
     timings.readback_ms = (time.perf_counter() - start) * 1000.0
     timings.rendered = len(views)
     return pixels, timings

@@ -106,14 +106,24 @@ def apply_settings(material, settings):
     """Push the glass settings (IOR, reflectivity, tint, Fresnel) into the nodes."""
     nodes = material.node_tree.nodes
     f0 = schlick_f0(settings.ior) if settings.use_fresnel else 1.0
-    nodes[ONE_MINUS_F0_NODE].inputs[1].default_value = 1.0 - f0 if settings.use_fresnel else 0.0
-    nodes[F0_NODE].inputs[1].default_value = f0
-    nodes[REFLECTIVITY_NODE].inputs[1].default_value = settings.reflectivity
-    nodes[TINT_NODE].inputs["Vector"].default_value = tuple(settings.tint)
-    material.diffuse_color = (*settings.tint, 0.3)
+    wanted = (
+        (ONE_MINUS_F0_NODE, 1, 1.0 - f0 if settings.use_fresnel else 0.0),
+        (F0_NODE, 1, f0),
+        (REFLECTIVITY_NODE, 1, settings.reflectivity),
+    )
+    # Written only when they differ: every write re-evaluates the material.
+    for name, socket, value in wanted:
+        node = nodes.get(name)
+        if node is not None and abs(node.inputs[socket].default_value - value) > 1e-7:
+            node.inputs[socket].default_value = value
+    tint = nodes.get(TINT_NODE)
+    if tint is not None and tuple(tint.inputs["Vector"].default_value) != tuple(settings.tint):
+        tint.inputs["Vector"].default_value = tuple(settings.tint)
+    if tuple(material.diffuse_color) != (*settings.tint, 0.3):
+        material.diffuse_color = (*settings.tint, 0.3)
 
 
 def set_image(material, image):
     node = material.node_tree.nodes.get(IMAGE_NODE)
-    if node is not None:
+    if node is not None and node.image != image and not (node.image and node.image.get("curved_glass_bake")):
         node.image = image

@@ -66,8 +66,8 @@ def check_editable(obj):
         raise GlassError(f"'{obj.name}' is a {obj.type.lower()}, not a mesh: only mesh glass can be facetized")
     if obj.library is not None or obj.data.library is not None:
         raise GlassError(f"'{obj.name}' is linked from another file and cannot be edited: make it local first")
-    if obj.override_library is not None and obj.data.library is not None:
-        raise GlassError(f"'{obj.name}' is a library override with linked mesh data: make the mesh local first")
+    if obj.override_library is not None:
+        raise GlassError(f"'{obj.name}' is a library override: make it local first (Object > Relations > Make Local)")
 
 
 def scene_eye(scene, depsgraph):
@@ -100,6 +100,8 @@ def plan_facets(obj, depsgraph, count, method, tolerance):
     attr = obj.data.attributes.get(mesh_io.FACET_ATTRIBUTE)
     if attr is not None and not is_glass(obj):
         raise GlassError(f"'{obj.name}' already has an attribute named '{mesh_io.FACET_ATTRIBUTE}' of its own")
+    if obj.data.uv_layers.get(mesh_io.UV_MAP) is not None and not is_glass(obj):
+        raise GlassError(f"'{obj.name}' already has a UV map named '{mesh_io.UV_MAP}' of its own: rename it first")
     if len(obj.data.polygons) == 0:
         raise GlassError(f"'{obj.name}' has no faces")
     glass = mesh_io.GlassMesh(obj, depsgraph)
@@ -176,7 +178,7 @@ def _restore_materials(obj):
         for slot, backup in zip(obj.material_slots, backups):
             slot.material = backup.material
     elif settings.material is not None and len(obj.data.materials) == 1 and obj.data.materials[0] == settings.material:
-        obj.data.materials.pop()
+        obj.data.materials.clear()
     settings.material_backup.clear()
 
 
@@ -184,6 +186,9 @@ def apply_set(objects, scene, set_plan, values):
     """Write a SetPlan onto its objects; on any failure, undo all of it."""
     was_facetized = [is_glass(o) for o in objects]
     old_cameras = []
+    # Sets merged into this one leave their atlas, material and collection.
+    previous_data = [(o.curved_glass.image, o.curved_glass.material, o.curved_glass.collection)
+                     for o in objects if is_glass(o)]
     try:
         for obj in objects:
             old_cameras += [item.camera for item in obj.curved_glass.facet_data if item.camera is not None]
@@ -238,6 +243,13 @@ def apply_set(objects, scene, set_plan, values):
             RUNTIME.last_uv.pop(obj.name, None)
             RUNTIME.stats_for(obj.name).facets = len(plan.facets)
         RUNTIME.previous.pop(image.name, None)
+        for old_image, old_material, old_collection in previous_data:
+            if old_collection is not None and old_collection != collection and old_collection.name in bpy.data.collections:
+                cameras.remove_collection(old_collection)
+            if old_material is not None and old_material != mat and old_material.users == 0:
+                bpy.data.materials.remove(old_material)
+            if old_image is not None and old_image != image and old_image.users == 0:
+                bpy.data.images.remove(old_image)
     except Exception:
         for obj, was in zip(objects, was_facetized):
             if not was:
@@ -380,20 +392,23 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None):
             tiles.setdefault(item.group, _tile(item))
         group_count = max(group_count, int(groups.max()) + 1)
         member_views.append(MemberView(member.name, glass, fitted, facet_index, groups))
-    if len(tiles) != group_count:
-        raise GlassError(f"the glass set of '{obj.name}' is incomplete: facetize its glass again")
     grouped = [[] for _ in range(group_count)]
     for mv in member_views:
         for facet, group in zip(mv.facets, mv.groups):
             grouped[group].append(facet)
-    group_facets = [planning.group_facet(m) for m in grouped]
+    # Groups left empty (their glass was cleared from the set) are skipped.
+    group_facets = [planning.group_facet(m) if m else None for m in grouped]
     if culling or lod:
         view_projection, screen_w, screen_h = scene_view_projection(scene, depsgraph)
     far = _far_distance(scene)
     views, visible, culled = [], [], {}
-    tile_list = [tiles[g] for g in range(group_count)]
+    tile_list = [tiles.get(g, atlas.Tile(0, 0, 1, 1)) for g in range(group_count)]
     for group, facet in enumerate(group_facets):
         tile = tile_list[group]
+        if facet is None:
+            views.append(None)
+            visible.append(False)
+            continue
         seen, extent = True, float(max(tile.width, tile.height))
         if culling or lod:
             results = [planning.visible_on_screen(f, eye, view_projection, screen_w, screen_h) for f in grouped[group]]
@@ -523,6 +538,7 @@ def apply_frame(obj, scene, frame):
     mat = members[0].curved_glass.material
     if mat is not None:
         material.set_image(mat, image)
+        material.apply_settings(mat, members[0].curved_glass)
     group_cameras = {}
     for member in members:
         for item in member.curved_glass.facet_data:

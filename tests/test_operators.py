@@ -267,3 +267,26 @@ def test_register_unregister_leaves_nothing_behind(addon):
         assert hasattr(bpy.types.Object, "curved_glass")
         assert hasattr(bpy.types, "CURVED_GLASS_OT_facetize")
     assert any(ours(h) for h in handler_lists)
+
+
+def test_undo_restores_the_glass_and_redo_brings_it_back(addon):
+    scene, glass = glass_scene()
+    select_only(glass)
+    bpy.context.view_layer.update()
+    bpy.ops.ed.undo_push(message="before facetize")
+    before, counts = fingerprint(glass), datablock_counts()
+    assert bpy.ops.curved_glass.facetize(facets=4, resolution=32) == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="facetized")
+    assert bpy.ops.ed.undo() == {"FINISHED"}
+    glass = bpy.data.objects["Glass"]
+    assert fingerprint(glass) == before
+    assert datablock_counts() == counts
+    # The live handler must not act on freed data after the undo.
+    bpy.context.scene.curved_glass.live = True
+    bpy.context.scene.frame_set(2)
+    assert bpy.ops.ed.redo() == {"FINISHED"}
+    glass = bpy.data.objects["Glass"]
+    assert len(glass.curved_glass.facet_data) == 4
+    bpy.context.scene.curved_glass.live = True
+    bpy.context.scene.frame_set(3)
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
