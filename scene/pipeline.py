@@ -187,8 +187,9 @@ def apply_set(objects, scene, set_plan, values):
     was_facetized = [is_glass(o) for o in objects]
     old_cameras = []
     # Sets merged into this one leave their atlas, material and collection.
-    previous_data = [(o.curved_glass.image, o.curved_glass.material, o.curved_glass.collection)
-                     for o in objects if is_glass(o)]
+    leftovers = {tuple(d.name if d is not None else None
+                       for d in (o.curved_glass.image, o.curved_glass.material, o.curved_glass.collection))
+                 for o in objects if is_glass(o)}
     try:
         for obj in objects:
             old_cameras += [item.camera for item in obj.curved_glass.facet_data if item.camera is not None]
@@ -243,8 +244,18 @@ def apply_set(objects, scene, set_plan, values):
             RUNTIME.last_uv.pop(obj.name, None)
             RUNTIME.stats_for(obj.name).facets = len(plan.facets)
         RUNTIME.previous.pop(image.name, None)
-        for old_image, old_material, old_collection in previous_data:
-            if old_collection is not None and old_collection != collection and old_collection.name in bpy.data.collections:
+        # By name, once each: several merged objects can name the same leftovers.
+        for image_name, material_name, collection_name in leftovers:
+            old_image = bpy.data.images.get(image_name) if image_name else None
+            old_material = bpy.data.materials.get(material_name) if material_name else None
+            old_collection = bpy.data.collections.get(collection_name) if collection_name else None
+            if old_collection is not None and old_collection != collection:
+                # Cameras reused for the merged set move over first.
+                for cam in group_cameras:
+                    if cam.name in old_collection.objects:
+                        if cam.name not in collection.objects:
+                            collection.objects.link(cam)
+                        old_collection.objects.unlink(cam)
                 cameras.remove_collection(old_collection)
             if old_material is not None and old_material != mat and old_material.users == 0:
                 bpy.data.materials.remove(old_material)
