@@ -47,3 +47,20 @@ def addon():
     curved_glass_reflections.register()
     yield curved_glass_reflections
     curved_glass_reflections.unregister()
+
+
+# The bpy module can deadlock in its static destructors at process exit
+# (bpy 4.5: a file-closing thread waits on a condition being destroyed).
+# Once pytest has reported, leave without running them.
+_exit_status = {"code": 0}
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _exit_status["code"] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    if have_bpy() and "bpy" in sys.modules:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_exit_status["code"])

@@ -42,4 +42,7 @@ if __name__ == "__main__":
     # add-on classes still registered.
     if hasattr(bpy.types.Scene, "curved_glass"):
         addon.unregister()
-    sys.exit(code)
+    # The bpy module can deadlock in its static destructors at exit.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)

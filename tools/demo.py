@@ -134,4 +134,8 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    code = main(sys.argv[1:])
+    # The bpy module can deadlock in its static destructors at exit.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
