@@ -77,6 +77,12 @@ def _run_seed(seed, base):
         log = ((expired.stdout or b"").decode("utf-8", "replace") if isinstance(expired.stdout, bytes)
                else (expired.stdout or ""))
     summary = json.loads(out.read_text()) if out.exists() else {}
+    if code != 0 and not summary.get("failure"):
+        # A crash: the trail names the step that was running, crash.txt has the Python stack.
+        trail = (workdir / "trail.txt").read_text(encoding="utf-8").splitlines() if (workdir / "trail.txt").exists() else []
+        crash = (workdir / "crash.txt").read_text(errors="replace") if (workdir / "crash.txt").exists() else ""
+        summary["failure"] = (f"seed {seed} CRASHED (exit {code}) during step {trail[-1] if trail else '?'}\n"
+                              f"steps before it:\n  " + "\n  ".join(trail[-15:-1]) + f"\n{crash[-4000:]}")
     summary.update(seed=seed, returncode=code, wall_s=round(time.perf_counter() - start, 1),
                    log_tail=log[-6000:], stray_files=sorted(str(p.relative_to(cwd)) for p in cwd.rglob("*")),
                    replay=" ".join(command[:2]) + f" --seed {seed} --steps {STEPS} --verbose")
