@@ -147,6 +147,10 @@ def command_bake(args):
     out = writable_folder(args.out)
     scene = open_blend(args.file)
     frames = parse_frames(args.frames, scene) if args.frames else range(scene.frame_start, scene.frame_end + 1)
+    flattened = bake.corrected_glass(scene)
+    if flattened:
+        print(f"curved_glass bake: curvature set to Flat Panes on {', '.join(flattened)} "
+              "(baked frames share one UV map)")
     try:
         written = bake.bake_sequence(scene, frames, out, args.format,
                                      progress=lambda d, t: _progress(d, t, "baked frame"))

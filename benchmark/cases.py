@@ -28,7 +28,7 @@ def fresh_file():
     RUNTIME.reset()
 
 
-def build_room(radius_cm, emission_only=False, segments=96, size=(320, 240), smooth=False, full=True):
+def build_room(radius_cm, emission_only=False, segments=96, size=(320, 240), smooth=False, full=True, rows=1):
     """The paper's room in a fresh file; returns (scene, built dict).
 
     full: updates redraw every facet at full resolution (see set_update_options).
@@ -36,7 +36,7 @@ def build_room(radius_cm, emission_only=False, segments=96, size=(320, 240), smo
     fresh_file()
     radius = float("inf") if radius_cm is None else radius_cm
     built = sample_scenes.build("paper_room", radius_cm=radius, emission_only=emission_only,
-                                glass_segments=segments)
+                                glass_segments=segments, glass_rows=rows)
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
@@ -108,11 +108,12 @@ def summary(values):
             "max": round(max(values), 3), "n": len(values)}
 
 
-def time_updates(scene, glass, frames, warmup):
+def time_updates(scene, glass, frames, warmup, after=None):
     """Update the reflections for warm-up frames, then time the next `frames` frames.
 
     Frames follow the falling apple from frame 1; the warm-up frames build the
     GPU batches and are reported apart (first_update_ms), never in the medians.
+    after(stats), when given, runs after every update, warm-up included, untimed.
     """
     totals, draws, reads, uploads, others, rendered = [], [], [], [], [], []
     first = None
@@ -123,6 +124,8 @@ def time_updates(scene, glass, frames, warmup):
         start = time.perf_counter()
         stats = pipeline.update_glass(glass, scene, depsgraph)
         total = (time.perf_counter() - start) * 1000.0
+        if after is not None:
+            after(stats)
         if index == 0:
             first = total
         if index < warmup:

@@ -29,6 +29,7 @@ TARGETS = {
     "update_ms_r80_40": 100.0,
     "psnr_faceted_db": 35.0,
     "cycles_speedup": 50.0,
+    "coplanar_wall_ratio": 2.0,  # a flat curtain wall of 1,000 panels costs at most 2x one panel (issue 6)
 }
 
 
@@ -54,6 +55,23 @@ class Mode:
     eevee_samples: int = 1
     cube_subsamples: int = 2
     notes: list = field(default_factory=list)
+    # The scaling features (benchmark/features.py): timed frames of each of their updates,
+    # panels of the coplanar wall, facets of the street's curved wall, the bake and dirty tracking.
+    feature_frames: int = 5
+    wall_panels: tuple = (1, 10, 100, 1000)
+    street_facets: int = 200
+    bake_frames: int = 5
+    bake_facets: int = 40
+    dirty_facets: int = 40
+    # The curvature correction (benchmark/curvature.py): glass of curvature_columns smooth
+    # columns x curvature_rows rows, the rooms' radii (plus the convex panel), facet counts,
+    # and the density sweep (rows) at one facet count.
+    curvature_columns: int = 128
+    curvature_rows: int = 16
+    curvature_radii: tuple = (200.0, 100.0, 80.0)
+    curvature_facets: tuple = (4, 8, 16, 32, 64)
+    curvature_density_rows: tuple = (1, 4, 16, 64)
+    curvature_density_facets: int = 16
 
 
 def _table2_cases():
@@ -66,7 +84,7 @@ FULL = Mode(
     table2=_table2_cases(), smooth_segments=256,
     scaling_facets=(1, 2, 4, 8, 16, 32, 64, 128), scaling_polygons=(2000, 10000, 50000, 200000),
     scaling_resolution=(128, 256, 512, 1024), cube_faces=(64, 128, 256, 512), draw_repeats=10,
-    eevee=True, eevee_samples=4,
+    eevee=True, eevee_samples=4, feature_frames=20, bake_frames=12,
 )
 
 QUICK = Mode(
@@ -75,7 +93,7 @@ QUICK = Mode(
     table2=_table2_cases(), smooth_segments=256,
     scaling_facets=(1, 2, 4, 8, 16, 32, 64, 128), scaling_polygons=(2000, 10000, 50000, 200000),
     scaling_resolution=(128, 256, 512, 1024), cube_faces=(64, 128, 256), draw_repeats=5,
-    eevee=False,
+    eevee=False, curvature_radii=(80.0,), curvature_facets=(8, 16, 32), curvature_density_rows=(1, 4, 16),
 )
 
 SMOKE = Mode(
@@ -84,6 +102,9 @@ SMOKE = Mode(
     table2=((INF, 1), (80.0, 8), (80.0, 0)), smooth_segments=32,
     scaling_facets=(1, 8), scaling_polygons=(2000, 4000), scaling_resolution=(16, 32),
     cube_faces=(16,), draw_repeats=2, eevee=False,
+    feature_frames=2, wall_panels=(1, 10), street_facets=16, bake_frames=2, bake_facets=8, dirty_facets=8,
+    curvature_columns=16, curvature_rows=4, curvature_radii=(80.0,), curvature_facets=(4,),
+    curvature_density_rows=(1, 4), curvature_density_facets=4,
 )
 
 

@@ -254,6 +254,9 @@ def targets(results):
                     "unit": f"of {len(verdicts)} comparable cube sizes ({len(cubes) - len(verdicts)} faster than "
                             "any ours point)",
                     "met": (all(verdicts) if verdicts else None), "note": "; ".join(details)})
+    from . import curvature
+
+    out += curvature.targets(results)
     return out
 
 
@@ -457,6 +460,9 @@ def markdown(results):
                          + f" | {_acc((e.get('accuracy') or {}).get('faceted'))} |")
         lines.append("")
 
+    from . import curvature
+
+    lines += curvature.markdown(results)
     st = results.get("setup") or {}
     lines += ["## Setup, measured apart", "",
               f"GPU start {_f(st.get('gpu_init_ms'))} ms; surface shader compilation "

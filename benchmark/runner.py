@@ -20,7 +20,7 @@ from .. import compat
 from ..render import gpu_context, shaders
 from ..scene import pipeline
 from ..scene.runtime import RUNTIME
-from . import cases, config, cubemap, imaging, report, viewdraw
+from . import cases, config, cubemap, curvature, imaging, report, viewdraw
 
 SCHEMA = "cgr-bench/1"
 
@@ -648,6 +648,7 @@ class Bench:
         self.section("pareto", self.pareto)
         self.section("scaling_polygons", self.scaling_polygons)
         self.section("scaling_resolution", self.scaling_resolution)
+        self.section("curvature", lambda: curvature.run_section(self))
         self.section("targets", lambda: self.results.__setitem__("targets", report.targets(self.results)))
         self.section("outputs", self.outputs)
         self.results["wall_seconds"] = round(time.perf_counter() - self.started, 2)

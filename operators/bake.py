@@ -45,16 +45,24 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
     def execute(self, context):
         if context.window is not None and not bpy.app.background:
             return self._start_modal(context)
+        flattened = bake.corrected_glass(context.scene)
         try:
             done = bake.bake_sequence(context.scene, self._frames(), bpy.path.abspath(self.directory),
                                       self.file_format)
         except (bake.BakeError, pipeline.GlassError, GPUUnavailable) as error:
             self.report({"ERROR"}, f"Bake stopped: {error}")
             return {"CANCELLED"}
+        self._report_flattened(flattened)
         self.report({"INFO"}, f"Baked {len(done)} frames into {self.directory}")
         return {"FINISHED"}
 
+    def _report_flattened(self, names):
+        if names:
+            self.report({"WARNING"}, f"Curvature set to Flat Panes on {', '.join(names)}: "
+                                     "baked frames share one UV map, which cannot follow the curve per frame")
+
     def _start_modal(self, context):
+        self._flattened = bake.corrected_glass(context.scene)
         try:
             self._steps = bake.iter_bake(context.scene, self._frames(), bpy.path.abspath(self.directory),
                                          self.file_format)
@@ -87,6 +95,7 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
             done, total = next(self._steps)
         except StopIteration:
             self._finish(context)
+            self._report_flattened(self._flattened)
             self.report({"INFO"}, f"Baked reflections into {self.directory}")
             return {"FINISHED"}
         except (bake.BakeError, pipeline.GlassError, GPUUnavailable) as error:

@@ -97,6 +97,9 @@ class CURVED_GLASS_PT_look(_GlassTab, bpy.types.Panel):
         col.prop(settings, "ior")
         col.prop(settings, "use_fresnel")
         col.prop(settings, "tint")
+        col.prop(settings, "correction")
+        if settings.correction == "VERTEX":
+            col.prop(settings, "correction_margin")
         col.prop(settings, "draw_mode")
         if settings.draw_mode == "VIEWPORT":
             col.prop(settings, "viewport_shading")
@@ -125,6 +128,8 @@ class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
                        f"/ upload {stats.upload_ms:.1f} ms")
         col.label(text=f"Re-rendered: {stats.rendered} of {stats.facets} panes")
         col.label(text=f"Texture memory: {stats.texture_bytes / 2**20:.1f} MiB")
+        if stats.correction:
+            col.label(text=f"Curve: {stats.correction_ms:.1f} ms, {stats.correction}")
         if stats.error:
             col.label(text=stats.error, icon="ERROR")
         image = obj.curved_glass.image

@@ -95,7 +95,8 @@ def surface_look(material):
     return SurfaceLook(base_color=tuple(material.diffuse_color))
 
 
-def _fingerprint(mesh):
+def vertex_fingerprint(mesh):
+    """A cheap digest of a mesh's size and vertex positions: it changes when the mesh deforms."""
     count = len(mesh.vertices)
     co = np.empty(count * 3, dtype=np.float32)
     mesh.vertices.foreach_get("co", co)
@@ -151,7 +152,7 @@ class BatchCache:
         try:
             if mesh is None or len(mesh.polygons) == 0:
                 return [], None
-            fingerprint = _fingerprint(mesh)
+            fingerprint = vertex_fingerprint(mesh)
             entry = self._entries.get(key)
             if entry is not None and entry[0] == fingerprint:
                 return entry[1], fingerprint

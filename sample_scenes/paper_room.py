@@ -55,16 +55,18 @@ def _glass_profile(radius, segments):
     return pts
 
 
-def _glass_mesh(profile):
-    """One row of quads; normals toward -Y (into the room)."""
+def _glass_mesh(profile, rows=1):
+    """Rows of quads; normals toward -Y (into the room)."""
     md = C.MeshData()
     n = len(profile) - 1
     half_h = WINDOW_HEIGHT / 2
-    verts = [(x, y, -half_h) for x, y in profile] + [(x, y, half_h) for x, y in profile]
+    verts = [(x, y, -half_h + WINDOW_HEIGHT * r / rows) for r in range(rows + 1) for x, y in profile]
     faces, uvs = [], []
-    for i in range(n):
-        faces.append((i, i + 1, n + 1 + i + 1, n + 1 + i))
-        uvs += [(i / n, 0.0), ((i + 1) / n, 0.0), ((i + 1) / n, 1.0), (i / n, 1.0)]
+    for r in range(rows):
+        base, v0, v1 = r * (n + 1), r / rows, (r + 1) / rows
+        for i in range(n):
+            faces.append((base + i, base + i + 1, base + n + 1 + i + 1, base + n + 1 + i))
+            uvs += [(i / n, v0), ((i + 1) / n, v0), ((i + 1) / n, v1), (i / n, v1)]
     md.add_indexed(verts, faces, uvs)
     return md
 
@@ -165,11 +167,13 @@ def _picture_frame(y, z, width=0.8, height=0.6):
     return frame, canvas
 
 
-def build(scene=None, radius_cm=80.0, emission_only=False, glass_segments=96):
+def build(scene=None, radius_cm=80.0, emission_only=False, glass_segments=96, glass_rows=1):
     """Build the paper room; see the module docstring.
 
     ``radius_cm`` None or inf gives flat glass.  Returns a dict with "glass",
-    "apple", "camera", "objects" and "collection".
+    "apple", "camera", "objects" and "collection". ``glass_rows`` cuts the
+    glass across its height too: flat-pane reflections do not need it, the
+    curvature correction is as accurate as the glass mesh is dense.
     """
     if radius_cm is None or math.isinf(radius_cm):
         radius = None
@@ -221,7 +225,7 @@ def build(scene=None, radius_cm=80.0, emission_only=False, glass_segments=96):
         add(name, md, mats[name])
 
     profile = _glass_profile(radius, glass_segments)
-    glass = add("Glass", _glass_mesh(profile), glass_mat, location=WINDOW_CENTER)
+    glass = add("Glass", _glass_mesh(profile, max(1, int(glass_rows))), glass_mat, location=WINDOW_CENTER)
     if radius is not None:
         add("Window Bay", _bay_caps(profile), mats["Wall Window"])
 

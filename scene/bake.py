@@ -12,6 +12,9 @@ with any engine, without this add-on's GPU drawing.
 With the WINDOW projection the texture coordinates of planar facets do not
 depend on the eye, so one set of UVs serves every baked frame even when the
 camera moves. With PAPER they follow the eye; baking then needs a still camera.
+The curvature correction's coordinates follow the eye and the scene, frame by
+frame, and a UV map cannot be animated: a bake switches it to Flat Panes
+(see corrected_glass), so the baked frames and the UVs agree.
 """
 
 import os
@@ -74,6 +77,12 @@ def check_output(folder):
     return folder
 
 
+def corrected_glass(scene):
+    """Names of the glass a bake would switch from Follow Curve to Flat Panes."""
+    return [m.name for members in pipeline.glass_sets(scene) for m in members
+            if m.curved_glass.correction != "NONE"]
+
+
 def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
     """Bake frame by frame; yields (done, total) and finally switches the material.
 
@@ -92,6 +101,10 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
     extension = ".exr" if file_format == "OPEN_EXR" else ".png"
     original = scene.frame_current
     written = {}
+    corrected = [m for members in sets for m in members if m.curved_glass.correction != "NONE"]
+    for member in corrected:
+        member.curved_glass.correction = "NONE"
+    finished = False
     try:
         for done, frame in enumerate(frames, start=1):
             scene.frame_set(frame)
@@ -104,7 +117,12 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
                 _write_atlas(result.pixels, path, file_format)
                 written.setdefault(result.image_name, []).append(path)
             yield done, len(frames)
+        finished = True
     finally:
+        if not finished:
+            # Cancelled or failed: the glass keeps its setting; what was baked is whole frames.
+            for member in corrected:
+                member.curved_glass.correction = "VERTEX"
         scene.frame_set(original)
     for members in sets:
         paths = written.get(members[0].curved_glass.image.name)

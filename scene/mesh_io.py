@@ -2,10 +2,13 @@
 
 import numpy as np
 
+from .. import compat
 from ..core.facets import surface_faces
+from .runtime import RUNTIME
 
 FACET_ATTRIBUTE = "facet_index"
 UV_MAP = "ReflectionUV"
+CACHED_LOOPS = 65536  # glass up to this many face corners keeps its last read (GlassMesh)
 
 
 class GlassMesh:
@@ -17,7 +20,7 @@ class GlassMesh:
     the object's world matrix, and `uses_evaluated` is False.
     """
 
-    def __init__(self, obj, depsgraph):
+    def __init__(self, obj, depsgraph, with_normals=False):
         original = obj.original if obj.original else obj
         evaluated = original.evaluated_get(depsgraph) if depsgraph else original
         mesh = evaluated.data if evaluated.type == "MESH" else None
@@ -29,18 +32,29 @@ class GlassMesh:
             and len(mesh.loops) == len(base.loops)
         )
         source = mesh if self.uses_evaluated else base
-        matrix = np.array(evaluated.matrix_world if self.uses_evaluated else original.matrix_world, dtype=np.float64)
-        source.calc_loop_triangles()
+        matrix = matrix_array(evaluated.matrix_world if self.uses_evaluated else original.matrix_world)
         co = np.empty(len(source.vertices) * 3, dtype=np.float64)
         source.vertices.foreach_get("co", co)
+        loop_vertex = np.empty(len(source.loops), dtype=np.int64)
+        source.loops.foreach_get("vertex_index", loop_vertex)
+        # What the rest is computed from: while it is the same as last time
+        # (most glass between most frames), the last result is reused. Corner
+        # normals also follow shading flags, so glass that needs them is always
+        # read; so is very large glass, which the cache would hold twice.
+        cacheable = not with_normals and len(loop_vertex) <= CACHED_LOOPS
+        key = (self.uses_evaluated, len(source.polygons), len(base.polygons),
+               matrix.tobytes(), co.tobytes(), loop_vertex.tobytes()) if cacheable else None
+        cached = RUNTIME.meshes.get(original.name) if key is not None else None
+        if cached is not None and cached[0] == key:
+            self.__dict__.update(cached[1])
+            return
+        source.calc_loop_triangles()
         co = co.reshape(-1, 3) @ matrix[:3, :3].T + matrix[:3, 3]
         tri_count = len(source.loop_triangles)
         tris = np.empty(tri_count * 3, dtype=np.int64)
         source.loop_triangles.foreach_get("vertices", tris)
         tri_face = np.empty(tri_count, dtype=np.int64)
         source.loop_triangles.foreach_get("polygon_index", tri_face)
-        loop_vertex = np.empty(len(source.loops), dtype=np.int64)
-        source.loops.foreach_get("vertex_index", loop_vertex)
         loop_start = np.empty(len(source.polygons), dtype=np.int64)
         source.polygons.foreach_get("loop_start", loop_start)
         loop_total = np.empty(len(source.polygons), dtype=np.int64)
@@ -52,23 +66,49 @@ class GlassMesh:
         self.surface = surface_faces(co, tris.reshape(-1, 3), tri_face, len(base.polygons))
         self.loop_positions = co[loop_vertex]
         self.loop_face = np.repeat(np.arange(len(loop_start)), loop_total)
+        # Corner normals, as shading sees them: smooth where the mesh is smooth,
+        # the face's own where it is flat. World space, through the normal matrix.
+        self.loop_normals = None
+        if with_normals:
+            normals = compat.corner_normals(source).reshape(-1, 3).astype(np.float64)
+            try:
+                normal_matrix = np.linalg.inv(matrix[:3, :3]).T
+            except np.linalg.LinAlgError:
+                normal_matrix = np.zeros((3, 3))  # a flattened object: no usable normals
+            world = normals @ normal_matrix.T
+            length = np.linalg.norm(world, axis=1, keepdims=True)
+            self.loop_normals = np.divide(world, length, out=np.zeros_like(world), where=length > 1e-12)
         finite = np.isfinite(co).all()
         self.is_finite = bool(finite)
+        if key is not None:
+            RUNTIME.meshes[original.name] = (key, dict(self.__dict__))
+
+
+def matrix_array(matrix):
+    """A mathutils 4x4 Matrix as a float64 array, row by row (np.array(matrix) is five times slower)."""
+    return np.array((matrix[0][:], matrix[1][:], matrix[2][:], matrix[3][:]), dtype=np.float64)
 
 
 def read_facet_index(mesh):
     attr = mesh.attributes.get(FACET_ATTRIBUTE)
     if attr is None or attr.domain != "FACE" or attr.data_type != "INT":
         return None
-    values = np.empty(len(mesh.polygons), dtype=np.int64)
-    data = np.empty(len(mesh.polygons), dtype=np.int32)
+    count = len(mesh.polygons)
+    data = np.empty(count, dtype=np.int32)
     attr.data.foreach_get("value", data)
-    values[:] = data
+    if count == 0:
+        return None
+    # -1 marks faces in no facet (zero-area faces, see core.facets.divide).
     # Edits that remove faces can leave a facet with none (or no faces at all):
     # then the attribute no longer describes the facets, as when it is missing.
-    if len(values) == 0 or values.min() < 0 or len(np.unique(values)) != values.max() + 1:
+    # (A facet has a face, so no index reaches the face count.)
+    lowest, highest = int(data.min()), int(data.max())
+    if lowest < -1 or highest < 0 or highest >= count:
         return None
-    return values
+    assigned = data[data >= 0] if lowest < 0 else data
+    if not np.bincount(assigned).all():
+        return None
+    return data.astype(np.int64)
 
 
 def write_facet_index(mesh, facet_index):

@@ -20,16 +20,18 @@ clear: remove all of it and restore each object exactly.
 """
 
 import time
+import uuid
 from dataclasses import dataclass
 
 import bpy
 import numpy as np
 
 from .. import compat
-from ..core import atlas, facets, planning, projection
+from ..core import atlas, correction, facets, planning, projection
+from ..core.mirror import mirror_point
 from ..render import atlas_renderer, scene_batches, shaders
 from ..render.gpu_context import ensure_gpu
-from . import cameras, material, mesh_io
+from . import cameras, material, mesh_io, ray_targets
 from .glass_objects import FACET_CAMERA_KEY, glass_objects, is_glass
 from .runtime import RUNTIME
 
@@ -136,15 +138,47 @@ def plan_set(plans, resolution, share_angle, share_distance):
 
 
 def set_members(obj, scene):
-    """All glass of the scene that shares obj's atlas (obj included), in set order."""
-    image = obj.curved_glass.image
+    """All glass of the scene in obj's set (obj included), in set order.
+
+    Membership is the set id written by facetize, so it survives the atlas
+    image being deleted; glass from files made before set ids is grouped by
+    its shared atlas, as then.
+    """
+    settings = obj.curved_glass
+    if settings.set_id:
+        return [o for o in glass_objects(scene) if o.curved_glass.set_id == settings.set_id] or [obj]
+    image = settings.image
     if image is None:
         return [obj]
-    return [o for o in glass_objects(scene) if o.curved_glass.image == image] or [obj]
+    return [o for o in glass_objects(scene)
+            if not o.curved_glass.set_id and o.curved_glass.image == image] or [obj]
+
+
+def _same_set(a, b):
+    """Whether two glass objects belong to one set (see set_members)."""
+    sa, sb = a.curved_glass, b.curved_glass
+    if sa.set_id or sb.set_id:
+        return sa.set_id == sb.set_id
+    return sa.image is not None and sa.image == sb.image
+
+
+def _ensure_set_id(objects):
+    """One set id on all of objects: theirs when they already share one, else a new one."""
+    ids = {obj.curved_glass.set_id for obj in objects}
+    if len(ids) == 1 and "" not in ids:
+        return next(iter(ids))
+    # Random, not derived from names: glass appended from another file keeps
+    # its id and must not join a set of this file by chance.
+    set_id = uuid.uuid4().hex
+    for obj in objects:
+        obj.curved_glass.set_id = set_id
+    return set_id
 
 
 def _ensure_image(objects, width, height):
-    image = objects[0].curved_glass.image
+    """The set's atlas at this size, made anew when it was deleted; every member points at it."""
+    _ensure_set_id(objects)
+    image = next((o.curved_glass.image for o in objects if o.curved_glass.image is not None), None)
     if image is not None and tuple(image.size) != (width, height):
         image.scale(width, height)
     if image is None:
@@ -153,7 +187,8 @@ def _ensure_image(objects, width, height):
         image.file_format = "OPEN_EXR"
         image["curved_glass_atlas"] = objects[0].name
     for obj in objects:
-        obj.curved_glass.image = image
+        if obj.curved_glass.image != image:
+            obj.curved_glass.image = image
     return image
 
 
@@ -283,8 +318,7 @@ def clear_glass(obj, scene=None):
     """
     settings = obj.curved_glass
     others = [o for o in (scene.objects if scene is not None else bpy.data.objects)
-              if o != obj and is_glass(o)
-              and o.curved_glass.image is not None and o.curved_glass.image == settings.image]
+              if o != obj and is_glass(o) and _same_set(o, obj)]
     still_used = {item.camera for o in others for item in o.curved_glass.facet_data if item.camera is not None}
     for item in settings.facet_data:
         cam = item.camera
@@ -320,6 +354,7 @@ def clear_glass(obj, scene=None):
     settings.facet_data.clear()
     RUNTIME.stats.pop(obj.name, None)
     RUNTIME.last_uv.pop(obj.name, None)
+    RUNTIME.rays.pop(obj.name, None)
     obj.property_unset("curved_glass")
 
 
@@ -354,6 +389,7 @@ class SetViews:
     width: int
     height: int
     loop_uv: dict  # obj name -> (loops, 2) float32
+    correction: object = None  # core.correction.CorrectionStats, when the curvature correction ran
 
     @property
     def facet_count(self):
@@ -371,7 +407,7 @@ def scene_view_projection(scene, depsgraph):
     return projection_matrix @ view, width, height
 
 
-def facet_views(obj, scene, depsgraph, culling=None, lod=None):
+def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None):
     """Refit the facets of obj's set and mirror the eye across each group's plane."""
     members = set_members(obj, scene)
     first = members[0].curved_glass
@@ -388,7 +424,8 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None):
         facet_index = mesh_io.read_facet_index(member.data)
         if facet_index is None or facet_index.max() + 1 != len(settings.facet_data):
             raise GlassError(f"'{member.name}' was edited since it was facetized: facetize it again")
-        glass = mesh_io.GlassMesh(member, depsgraph)
+        corrected = ray_scene is not None and settings.correction == "VERTEX"
+        glass = mesh_io.GlassMesh(member, depsgraph, with_normals=corrected)
         # Refitting costs more than the rest of the planning: reuse the fit
         # while the glass's world-space geometry is unchanged.
         fit_key = (hash(glass.surface.positions.tobytes()), hash(facet_index.tobytes()))
@@ -400,7 +437,8 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None):
             RUNTIME.fits[member.name] = (fit_key, fitted)
         groups = np.array([item.group for item in settings.facet_data], dtype=np.int64)
         for item in settings.facet_data:
-            tiles.setdefault(item.group, _tile(item))
+            if item.group not in tiles:
+                tiles[item.group] = _tile(item)
         group_count = max(group_count, int(groups.max()) + 1)
         member_views.append(MemberView(member.name, glass, fitted, facet_index, groups))
     grouped = [[] for _ in range(group_count)]
@@ -412,6 +450,10 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None):
     if culling or lod:
         view_projection, screen_w, screen_h = scene_view_projection(scene, depsgraph)
     far = _far_distance(scene)
+    start = time.perf_counter()
+    reflected, fix_stats = _reflected_points(member_views, eye, ray_scene, far)
+    fix_stats.extra["ms"] = (time.perf_counter() - start) * 1000.0  # the ray casts: the correction's cost
+    group_points = _points_per_group(member_views, reflected, group_count)
     views, visible, culled = [], [], {}
     tile_list = [tiles.get(g, atlas.Tile(0, 0, 1, 1)) for g in range(group_count)]
     for group, facet in enumerate(group_facets):
@@ -432,6 +474,11 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None):
         if lod and seen:
             raster_w, raster_h = planning.lod_raster(tile.width, tile.height, extent, atlas.GUTTER)
         drawn = atlas.Tile(tile.x, tile.y, raster_w, raster_h)
+        if group_points[group] is not None and first.correction_margin > 0.0:
+            # The frustum grows to hold what the curve reflects, within the margin.
+            virtual_eye = mirror_point(eye, facet.centre, facet.normal)
+            facet, grew = correction.widened_facet(facet, virtual_eye, group_points[group], first.correction_margin)
+            fix_stats.widened += int(grew)
         try:
             cam = projection.facet_camera(first.projection, eye, facet, drawn.raster(), far)
         except projection.DegenerateView:
@@ -450,9 +497,45 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None):
             if view is None:
                 continue
             picked = loop_facet == index
-            uv[picked] = layout.to_atlas_uv(group, view.camera.project(mv.glass.loop_positions[picked]))
+            image_uv = view.camera.project(mv.glass.loop_positions[picked])
+            if mv.obj_name in reflected:
+                points, valid = reflected[mv.obj_name]
+                image_uv, kept_flat = correction.corrected_coordinates(view.camera, points[picked], image_uv,
+                                                                       valid[picked])
+                fix_stats.outside += int(kept_flat.sum())
+            uv[picked] = layout.to_atlas_uv(group, image_uv)
         loop_uv[mv.obj_name] = np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
-    return SetViews(member_views, group_facets, tile_list, views, visible, culled, width, height, loop_uv)
+    return SetViews(member_views, group_facets, tile_list, views, visible, culled, width, height, loop_uv,
+                    fix_stats if reflected else None)
+
+
+def _reflected_points(member_views, eye, ray_scene, far):
+    """Where each corner's smooth reflection meets the scene, for glass with curvature correction.
+
+    Returns ({glass name: (points (L, 3), valid (L,))}, CorrectionStats).
+    """
+    stats = correction.CorrectionStats()
+    out = {}
+    for mv in member_views:
+        normals = mv.glass.loop_normals
+        if normals is None or not len(normals):
+            continue
+        tracker = RUNTIME.rays.setdefault(mv.obj_name, correction.ReflectionRays())
+        out[mv.obj_name] = tracker.update(eye, mv.glass.loop_positions, normals, ray_scene, far, stats)
+    return out, stats
+
+
+def _points_per_group(member_views, reflected, group_count):
+    """The reflected points each group's camera should show, or None where no glass is corrected."""
+    collected = [[] for _ in range(group_count)]
+    for mv in member_views:
+        if mv.obj_name not in reflected:
+            continue
+        points, valid = reflected[mv.obj_name]
+        loop_group = mv.groups[mv.facet_index[mv.glass.loop_face]]
+        for group in np.unique(loop_group[valid]):
+            collected[group].append(points[valid & (loop_group == group)])
+    return [np.concatenate(p) if p else None for p in collected]
 
 
 @dataclass
@@ -468,6 +551,7 @@ class GlassFrame:
     facet_count: int
     group_count: int
     culled: dict
+    correction: object = None  # core.correction.CorrectionStats or None
 
 
 def _item_state(item):
@@ -475,6 +559,17 @@ def _item_state(item):
     looks = tuple((tuple(look.base_color), tuple(look.emission), look.image.name if look.image else "", look.unlit)
                   for look in item.looks)
     return (item.owner, np.asarray(item.matrix, dtype=np.float64).tobytes(), item.fingerprint, looks, item.alpha)
+
+
+def correction_scene(members, depsgraph, skip, see_through, cache_name):
+    """The RayScene for the curvature correction, or None when no member uses it."""
+    if not any(m.curved_glass.correction == "VERTEX" for m in members):
+        return None
+    if RUNTIME.triangles is None:
+        RUNTIME.triangles = ray_targets.TriangleCache()
+    targets = ray_targets.collect_ray_targets(depsgraph, RUNTIME.triangles, skip, see_through)
+    # One cache per glass set: it remembers what moved since that set's last update.
+    return correction.RayScene(targets, RUNTIME.bvh.setdefault(cache_name, {}))
 
 
 def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
@@ -486,7 +581,6 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
     """
     ensure_gpu()
     dirty = scene.curved_glass.use_dirty if dirty is None else dirty
-    planned = facet_views(obj, scene, depsgraph, culling, lod)
     members = set_members(obj, scene)
     image = members[0].curved_glass.image
     image_name = image.name if image is not None else members[0].name
@@ -495,6 +589,7 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
     member_names = {m.name for m in members}
     skip = member_names | {o.name for o in scene.objects if FACET_CAMERA_KEY in o.keys()}
     others = {g.name: _glass_opacity(g) for g in glass_objects(scene) if g.name not in member_names}
+    planned = facet_views(obj, scene, depsgraph, culling, lod, correction_scene(members, depsgraph, skip, others, image_name))
     items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
@@ -538,12 +633,15 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
     RUNTIME.previous[image_name] = (pixels.copy(), known)
     placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
     return GlassFrame(image_name, [m.name for m in members], pixels, planned.loop_uv, placed, timings,
-                      planned.facet_count, len(planned.views), planned.culled)
+                      planned.facet_count, len(planned.views), planned.culled, planned.correction)
 
 
 def apply_frame(obj, scene, frame):
     """Write a GlassFrame into Blender: atlas pixels, UVs and group cameras (CPU only)."""
-    members = [bpy.data.objects[name] for name in frame.members if name in bpy.data.objects]
+    objects = bpy.data.objects
+    # Looking a name up in bpy.data walks the list: a set of many glass builds a table once.
+    find = objects.get if len(frame.members) < 16 else {o.name: o for o in objects}.get
+    members = [m for m in map(find, frame.members) if m is not None]
     height, width = frame.pixels.shape[:2]
     image = _ensure_image(members, width, height)
     mat = members[0].curved_glass.material
@@ -553,8 +651,8 @@ def apply_frame(obj, scene, frame):
     group_cameras = {}
     for member in members:
         for item in member.curved_glass.facet_data:
-            if item.camera is not None and item.camera.name in bpy.data.objects:
-                group_cameras.setdefault(item.group, item.camera)
+            if item.group not in group_cameras and item.camera is not None and item.camera.name in objects:
+                group_cameras[item.group] = item.camera
     collection = None
     for group, virtual_camera, tile in frame.cameras:
         cam = group_cameras.get(group)
@@ -580,6 +678,8 @@ def apply_frame(obj, scene, frame):
     timings = frame.timings
     timings.upload_ms = (time.perf_counter() - start) * 1000.0
     culled = ", ".join(f"{n} {reason}" for reason, n in sorted(frame.culled.items()))
+    status = (f"{timings.rendered}/{frame.group_count} cameras redrawn in {timings.total_ms:.1f} ms"
+              + (f" (culled: {culled})" if culled else ""))
     for member in members:
         stats = RUNTIME.stats_for(member.name)
         stats.facets = len(member.curved_glass.facet_data)
@@ -587,9 +687,13 @@ def apply_frame(obj, scene, frame):
         stats.rendered = timings.rendered
         stats.draw_ms, stats.readback_ms, stats.upload_ms = timings.draw_ms, timings.readback_ms, timings.upload_ms
         stats.texture_bytes = width * height * 16
-        stats.status = (f"{timings.rendered}/{frame.group_count} cameras redrawn in {timings.total_ms:.1f} ms"
-                        + (f" (culled: {culled})" if culled else ""))
+        stats.status = status
         stats.error = ""
+        if frame.correction is not None:
+            stats.correction = frame.correction.summary()
+            stats.correction_ms = frame.correction.extra.get("ms", 0.0)
+        else:
+            stats.correction, stats.correction_ms = "", 0.0
     return RUNTIME.stats_for(obj.name)
 
 

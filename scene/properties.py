@@ -27,6 +27,11 @@ DRAW_MODE_ITEMS = (
     ("FAST", "Fast", "Draw the surroundings with simple shading from their base colours and the scene's lights"),
     ("VIEWPORT", "Viewport", "Draw the surroundings as the 3D Viewport shows them (slower)"),
 )
+CORRECTION_ITEMS = (
+    ("NONE", "Flat Panes", "Each pane reflects like a flat mirror, as in the paper"),
+    ("VERTEX", "Follow Curve", "Look each point of the glass up where its own curved surface reflects to. "
+     "Smooth curved glass with far fewer panes, for one ray per glass vertex per update"),
+)
 SHADING_ITEMS = (
     ("SOLID", "Solid", "Viewport solid shading"),
     ("MATERIAL", "Material", "Viewport material preview"),
@@ -83,6 +88,15 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
     )
     projection: EnumProperty(name="Projection", items=PROJECTION_ITEMS, default="WINDOW",
                              description="How each pane's reflection image is framed")
+    correction: EnumProperty(name="Curvature", items=CORRECTION_ITEMS, default="NONE",
+                             description="How each pane's reflection image is laid on the curved glass",
+                             update=_glass_setting_changed)
+    correction_margin: FloatProperty(
+        name="Margin",
+        description="With Follow Curve: how far past its pane, as a fraction of the pane's half size, "
+        "a pane's reflection image may reach to hold what the curve reflects. More holds stronger "
+        "curves, at fewer pixels per pane",
+        default=2.0, min=0.0, max=8.0, update=_glass_setting_changed)
     resolution: IntProperty(
         name="Resolution",
         description="Pixels along the long side of each pane's reflection image. "
@@ -128,6 +142,11 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
     )
 
     # State, written by the add-on.
+    set_id: StringProperty(
+        name="Glass Set",
+        description="Glass facetized together shares this id, and with it one atlas, material and cameras",
+        default="",
+    )
     facet_data: CollectionProperty(type=CGR_FacetItem)
     material_backup: CollectionProperty(type=CGR_MaterialBackup)
     image: PointerProperty(type=bpy.types.Image)

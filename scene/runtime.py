@@ -18,6 +18,8 @@ class GlassStats:
     texture_bytes: int = 0
     status: str = ""
     error: str = ""
+    correction: str = ""  # what the curvature correction did, when it is on
+    correction_ms: float = 0.0
 
 
 @dataclass
@@ -28,8 +30,12 @@ class Runtime:
     last_uv: dict = field(default_factory=dict)  # glass name -> bytes of the last UVs written
     gpu_fallback: bool = False
     fits: dict = field(default_factory=dict)  # glass name -> (geometry key, fitted facets)
+    meshes: dict = field(default_factory=dict)  # glass name -> (input key, mesh_io.GlassMesh fields)
     previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key})
     prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> pipeline.GlassFrame
+    rays: dict = field(default_factory=dict)  # glass name -> core.correction.ReflectionRays
+    bvh: dict = field(default_factory=dict)  # atlas image name -> core.correction.RayScene cache
+    triangles: object = None  # ray_targets.TriangleCache
 
     def caches(self):
         from ..render.atlas_renderer import OffscreenPool
@@ -56,6 +62,11 @@ class Runtime:
         self.prerendered.clear()
         self.previous.clear()
         self.fits.clear()
+        self.meshes.clear()
+        self.rays.clear()
+        self.bvh.clear()
+        if self.triangles is not None:
+            self.triangles.clear()
 
 
 RUNTIME = Runtime()

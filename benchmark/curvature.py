@@ -1,0 +1,230 @@
+"""The curvature correction's bench section: PSNR against facets with and without it, and its cost.
+
+Every case is smooth curved glass against Cycles' perfect mirror on the same
+smooth glass (emission-only scenes, as in the accuracy section):
+
+* the paper's room, R = 200 / 100 / 80 cm: concave glass, seen from inside;
+* the convex test panel: a 90-degree arc of radius 1.2 m seen from 3 m in the
+  same textured room (the glass swapped for the panel).
+
+Per facet count: PSNR / SSIM flat and corrected, one update's time with and
+without the correction while the apple falls (median over feature_frames),
+the correction's own time on the first update (every ray cast) and per frame
+(only rays something moved across), and what the correction reported. A
+sweep over glass rows (vertices per column) gives the density trade-off.
+"""
+
+import math
+import time
+
+import bpy
+import numpy as np
+
+from ..scene import pipeline
+from ..scene.runtime import RUNTIME
+from . import cases, imaging
+
+CONVEX_RADIUS = 1.2
+CONVEX_ARC = math.radians(90.0)
+CONVEX_DISTANCE = 3.0
+
+
+def build_convex_panel(columns, rows, size):
+    """The paper room with its window glass replaced by a convex panel facing the camera."""
+    scene, built = cases.build_room(None, emission_only=True, segments=1, size=size)
+    old = built["glass"]
+    glass_material = old.material_slots[0].material if old.material_slots else None
+    bpy.data.objects.remove(old)
+    cam = scene.camera
+    cam.location.y -= 1.5  # room for 3 m of view inside the 4 m room
+    bpy.context.view_layer.update()
+    eye = np.array(cam.location)
+    forward = np.array(cam.matrix_world.to_3x3().col[2]) * -1.0
+    forward[2] = 0.0
+    forward /= np.linalg.norm(forward)
+    side = np.cross(forward, (0.0, 0.0, 1.0))
+    axis = eye + forward * (CONVEX_DISTANCE + CONVEX_RADIUS)
+    angles = np.linspace(-CONVEX_ARC / 2, CONVEX_ARC / 2, columns + 1)
+    height, base = 1.0, eye[2] - 0.5
+    positions = [tuple(axis - forward * CONVEX_RADIUS * math.cos(a) + side * CONVEX_RADIUS * math.sin(a)
+                       + (0.0, 0.0, base + height * r / rows - axis[2]))
+                 for r in range(rows + 1) for a in angles]
+    faces = [(r * (columns + 1) + i + 1, r * (columns + 1) + i, (r + 1) * (columns + 1) + i,
+              (r + 1) * (columns + 1) + i + 1) for r in range(rows) for i in range(columns)]
+    mesh = bpy.data.meshes.new("Convex Panel")
+    mesh.from_pydata(positions, [], faces)
+    mesh.polygons.foreach_set("use_smooth", [True] * len(mesh.polygons))
+    if glass_material is not None:
+        mesh.materials.append(glass_material)
+    mesh.update()
+    # Faces wound towards the camera, so the glass is seen from its front.
+    normal = np.array(mesh.polygons[len(mesh.polygons) // 2].normal)
+    if normal @ forward > 0:
+        mesh.flip_normals()
+    glass = bpy.data.objects.new("Convex Panel", mesh)
+    scene.collection.objects.link(glass)
+    return scene, glass
+
+
+def _room_case(radius, columns, rows, size):
+    scene, built = cases.build_room(radius, emission_only=True, segments=columns, size=size, smooth=True,
+                                    rows=rows)
+    return scene, built["glass"]
+
+
+def _correction_numbers(glass):
+    stats = RUNTIME.stats_for(glass.name)
+    text = stats.correction
+    numbers = {"summary": text, "correction_ms": round(stats.correction_ms, 3)}
+    try:
+        numbers["rays"] = int(text.split(" rays")[0])
+        numbers["recast"] = int(text.split("(")[1].split(" re-cast")[0])
+        numbers["missed"] = int(text.split("re-cast), ")[1].split(" to the sky")[0])
+        numbers["kept_flat"] = int(text.split("sky, ")[1].split(" of ")[0])
+        numbers["corners"] = int(text.split(" of ")[1].split(" corners")[0])
+    except (IndexError, ValueError):
+        pass
+    return numbers
+
+
+def _timed_frames(scene, glass, frames):
+    """Median update ms and median correction ms over an animation stretch."""
+    totals, fixes = [], []
+    for frame in range(2, 2 + frames):
+        scene.frame_set(frame)
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        start = time.perf_counter()
+        pipeline.update_glass(glass, scene, depsgraph)
+        totals.append((time.perf_counter() - start) * 1000.0)
+        fixes.append(RUNTIME.stats_for(glass.name).correction_ms)
+    scene.frame_set(1)
+    return float(np.median(totals)), float(np.median(fixes))
+
+
+def _measure(bench, build, facets, reference, mask):
+    """Flat and corrected accuracy and cost of one glass at one facet count."""
+    m = bench.mode
+    scene, glass = build()
+    count = cases.facetize(glass, facets, m.texture)
+    entry = {"facets": count}
+    for correction in ("NONE", "VERTEX"):
+        glass.curved_glass.correction = correction
+        RUNTIME.rays.clear()
+        RUNTIME.bvh.clear()
+        scene.frame_set(1)
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        start = time.perf_counter()
+        pipeline.update_glass(glass, scene, depsgraph)
+        first_ms = (time.perf_counter() - start) * 1000.0
+        numbers = _correction_numbers(glass) if correction == "VERTEX" else {}
+        ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
+        accuracy = imaging.compare(ours, reference, mask)
+        update_ms, fix_ms = _timed_frames(scene, glass, m.feature_frames)
+        key = "corrected" if correction == "VERTEX" else "flat"
+        entry[key] = {"accuracy": accuracy, "first_update_ms": round(first_ms, 3),
+                      "update_ms_median": round(update_ms, 3)}
+        if numbers:
+            entry[key].update(correction=numbers, correction_first_ms=numbers.get("correction_ms"),
+                              correction_frame_ms_median=round(fix_ms, 3))
+    entry["gain_db"] = round(entry["corrected"]["accuracy"]["psnr_db"] - entry["flat"]["accuracy"]["psnr_db"], 3)
+    entry["added_ms_per_update"] = round(entry["corrected"]["update_ms_median"] - entry["flat"]["update_ms_median"], 3)
+    return entry
+
+
+def _reference(build, samples):
+    scene, glass = build()
+    reference, seconds = cases.with_material(glass, imaging.mirror_material(),
+                                             lambda: imaging.render_linear(scene, samples, seed=7))
+    return reference, imaging.glass_mask(scene, glass), round(seconds, 3)
+
+
+def run_section(bench):
+    m = bench.mode
+    columns, rows = m.curvature_columns, m.curvature_rows
+    out = {"columns": columns, "rows": rows, "cases": [], "density": [],
+           "reference": {"engine": "CYCLES", "samples": m.reference_samples, "px": list(m.size)}}
+    scenes = [(f"paper room R = {r:g} cm (concave, seen from inside)", r,
+               (lambda r=r, rows=rows: _room_case(r, columns, rows, m.size))) for r in m.curvature_radii]
+    scenes.append(("convex panel: 90 degrees of R = 1.2 m seen from 3 m", None,
+                   lambda: build_convex_panel(columns, rows, m.size)))
+    for label, radius, build in scenes:
+        reference, mask, seconds = _reference(build, m.reference_samples)
+        case = {"scene": label, "radius_cm": radius, "reference_seconds": seconds, "mask_pixels": int(mask.sum()),
+                "facets": []}
+        for facets in m.curvature_facets:
+            entry = _measure(bench, build, facets, reference, mask)
+            case["facets"].append(entry)
+            bench.log(f"  {label}, {entry['facets']} facets: flat {entry['flat']['accuracy']['psnr_db']:.2f} dB, "
+                      f"corrected {entry['corrected']['accuracy']['psnr_db']:.2f} dB, "
+                      f"+{entry['added_ms_per_update']:.1f} ms per update")
+        out["cases"].append(case)
+    # Density: the same glass with more rows costs more rays and gains accuracy.
+    radius = m.curvature_radii[-1]
+    reference, mask, _seconds = _reference(lambda: _room_case(radius, columns, 1, m.size), m.reference_samples)
+    for density_rows in m.curvature_density_rows:
+        entry = _measure(bench, lambda r=density_rows: _room_case(radius, columns, r, m.size),
+                         m.curvature_density_facets, reference, mask)
+        entry["rows"] = density_rows
+        out["density"].append(entry)
+        bench.log(f"  R = {radius:g}, {density_rows} rows: corrected "
+                  f"{entry['corrected']['accuracy']['psnr_db']:.2f} dB, "
+                  f"{entry['corrected']['correction'].get('rays', 0)} rays, "
+                  f"first {entry['corrected']['correction_first_ms']:.1f} ms")
+    bench.results["curvature"] = out
+
+
+def targets(results):
+    out = []
+    section = results.get("curvature")
+    if not section:
+        return out
+    for case in section["cases"]:
+        sixteen = next((e for e in case["facets"] if e["facets"] == 16), None)
+        if sixteen is not None:
+            value = sixteen["corrected"]["accuracy"]["psnr_db"]
+            out.append({"name": f"16 facets with curvature correction >= 25 dB ({case['scene']})",
+                        "target": ">= 25 dB", "value": value, "unit": "dB", "met": value >= 25.0,
+                        "note": f"flat: {sixteen['flat']['accuracy']['psnr_db']:.2f} dB"})
+    entries = [e for case in section["cases"] for e in case["facets"]] + list(section["density"])
+    worse = [e for e in entries if e["gain_db"] < 0]
+    out.append({"name": "the correction never makes things worse (every curvature case)",
+                "target": "corrected PSNR >= flat PSNR", "value": len(entries) - len(worse),
+                "unit": f"of {len(entries)} cases", "met": not worse,
+                "note": "; ".join(f"{e['facets']} facets: {e['gain_db']:+.2f} dB" for e in worse) or "none worse"})
+    return out
+
+
+def markdown(results):
+    section = results.get("curvature")
+    if not section:
+        return []
+    lines = ["## Curvature correction: smooth glass against Cycles' mirror on it", "",
+             f"Glass of {section['columns']} smooth columns x {section['rows']} rows; reference Cycles "
+             f"{section['reference']['samples']} samples at {'x'.join(map(str, section['reference']['px']))}. "
+             "Update times are medians over the falling apple, with every facet redrawn; the correction's own "
+             "time is all rays on the first update, and only rays the apple crossed after.", "",
+             "| scene | facets | flat PSNR / SSIM | corrected PSNR / SSIM | gain dB | update ms flat / corrected "
+             "| correction ms first / per frame | rays (kept flat of corners) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for case in section["cases"]:
+        for e in case["facets"]:
+            f, c = e["flat"], e["corrected"]
+            n = c.get("correction", {})
+            lines.append(f"| {case['scene']} | {e['facets']} | {f['accuracy']['psnr_db']:.2f} / "
+                         f"{f['accuracy']['ssim']:.3f} | {c['accuracy']['psnr_db']:.2f} / {c['accuracy']['ssim']:.3f} "
+                         f"| {e['gain_db']:+.2f} | {f['update_ms_median']:.1f} / {c['update_ms_median']:.1f} | "
+                         f"{c.get('correction_first_ms', 0):.1f} / {c.get('correction_frame_ms_median', 0):.1f} | "
+                         f"{n.get('rays', '–')} ({n.get('kept_flat', '–')} of {n.get('corners', '–')}) |")
+    lines.append("")
+    if section["density"]:
+        lines += ["### Density: rows of the glass mesh (the last room, "
+                  f"{section['density'][0]['facets']} facets)", "",
+                  "| rows | rays | corrected PSNR | correction ms, first update | update ms corrected |",
+                  "|---|---|---|---|---|"]
+        for e in section["density"]:
+            c = e["corrected"]
+            lines.append(f"| {e['rows']} | {c.get('correction', {}).get('rays', '–')} | "
+                         f"{c['accuracy']['psnr_db']:.2f} | {c.get('correction_first_ms', 0):.1f} | "
+                         f"{c['update_ms_median']:.1f} |")
+        lines.append("")
+    return lines

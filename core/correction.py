@@ -1,0 +1,306 @@
+"""Curvature correction: texture coordinates from the true, smooth reflection.
+
+A flat facet's camera shows the scene as a flat mirror in the facet's plane
+would. Real curved glass reflects each point about its own smooth normal, so
+inside a facet the flat mapping has the wrong stretch, and at facet borders
+it has seams. The correction keeps the facet renders and changes only where
+they are looked up: for every corner of the glass mesh,
+
+1. the ray from the eye is reflected about the corner's normal (smooth
+   where the mesh is smooth-shaded, the face's where it is flat-shaded, so
+   truly planar glass is left as it was);
+2. the reflected ray is cast into the scene; a ray that meets nothing is
+   given a far point along it;
+3. that point is projected into the corner's facet camera, whose frustum
+   was widened enough (up to a margin) to hold it. Where it still falls
+   outside the image, or behind the facet plane, the flat coordinate stays.
+
+Everything here is numpy and mathutils; the scene comes in as RayTargets.
+"""
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from mathutils import Vector
+from mathutils.bvhtree import BVHTree
+
+# Rays start this far (relative to the scene's size) off the glass, so that
+# geometry touching the glass is still found but the start is not.
+START_OFFSET = 1e-6
+
+
+@dataclass
+class RayTarget:
+    """One drawn object instance, as the ray caster sees it."""
+
+    key: tuple  # identifies the instance across updates
+    mesh_key: tuple  # identifies the mesh data (the BVH is cached by it)
+    triangles: np.ndarray  # (T, 3, 3) in object space
+    matrix: np.ndarray  # 4x4 object to world
+    state: bytes  # changes when the instance moves, deforms or changes look
+    box_min: np.ndarray = None  # world-space bounds
+    box_max: np.ndarray = None
+
+    def __post_init__(self):
+        if self.box_min is None:
+            world = self.triangles.reshape(-1, 3) @ self.matrix[:3, :3].T + self.matrix[:3, 3]
+            if len(world):
+                self.box_min, self.box_max = world.min(axis=0), world.max(axis=0)
+            else:
+                self.box_min = self.box_max = np.zeros(3)
+
+
+@dataclass
+class RayHits:
+    points: np.ndarray  # (R, 3): hit points, or far points for misses
+    distance: np.ndarray  # (R,): along the ray, far for misses
+    hit: np.ndarray  # (R,) bool
+    target: np.ndarray  # (R,) index into the targets, -1 for misses
+
+
+@dataclass
+class CorrectionStats:
+    corners: int = 0
+    rays: int = 0  # distinct rays cast this update
+    recast: int = 0  # of which re-cast because something they could meet changed
+    missed: int = 0  # rays that met nothing: a far point was used
+    outside: int = 0  # corners that kept their flat coordinate
+    widened: int = 0  # facet cameras whose frustum grew
+    extra: dict = field(default_factory=dict)
+
+    def summary(self):
+        return (f"{self.rays} rays ({self.recast} re-cast), {self.missed} to the sky, "
+                f"{self.outside} of {self.corners} corners kept flat, {self.widened} frusta widened")
+
+
+def reflect_rays(eye, points, normals):
+    """Unit directions of the eye's rays reflected at points about normals.
+
+    A zero normal leaves the ray unreflected; valid is False there.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    incoming = points - np.asarray(eye, dtype=np.float64)
+    incoming /= np.maximum(np.linalg.norm(incoming, axis=1, keepdims=True), 1e-300)
+    normals = np.asarray(normals, dtype=np.float64)
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    valid = (length[:, 0] > 1e-12) & np.isfinite(points).all(axis=1) & np.isfinite(normals).all(axis=1)
+    unit = np.where(length > 1e-12, normals / np.maximum(length, 1e-300), 0.0)
+    out = incoming - 2.0 * np.sum(incoming * unit, axis=1, keepdims=True) * unit
+    return out, valid
+
+
+def segments_meet_box(origins, directions, lengths, box_min, box_max):
+    """Which rays meet an axis-aligned box within their length (slab test, conservative)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = 1.0 / directions
+        t1 = (box_min - origins) * inverse
+        t2 = (box_max - origins) * inverse
+    # fmin/fmax skip the NaN of a ray lying in a slab's boundary plane.
+    near = np.fmax.reduce(np.fmin(t1, t2), axis=1)
+    far = np.fmin.reduce(np.fmax(t1, t2), axis=1)
+    near = np.nan_to_num(near, nan=-np.inf)
+    far = np.nan_to_num(far, nan=np.inf)
+    return (far >= np.maximum(near, 0.0)) & (near <= lengths)
+
+
+def build_bvh(triangles):
+    flat = np.asarray(triangles, dtype=np.float64).reshape(-1, 3)
+    polygons = np.arange(len(flat)).reshape(-1, 3)
+    return BVHTree.FromPolygons(flat.tolist(), polygons.tolist(), all_triangles=True)
+
+
+def world_triangles(target):
+    m = target.matrix
+    return target.triangles.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3]
+
+
+class RayScene:
+    """The scene's triangles for ray casts.
+
+    What stood still since the last update is cast against one world-space
+    BVH, rebuilt only when that set changes; what moved (the falling apple)
+    is cast against its own object-space BVH, cached per mesh, with the rays
+    moved into object space. So an animation rebuilds nothing per frame.
+    cache persists between updates (a plain dict).
+    """
+
+    def __init__(self, targets, cache=None):
+        self.targets = list(targets)
+        self.cache = {} if cache is None else cache
+        before = self.cache.get("states", {})
+        now = {t.key: t.state for t in self.targets}
+        self.moving = [i for i, t in enumerate(self.targets) if t.key in before and before[t.key] != t.state]
+        moving = set(self.moving)
+        still = [i for i in range(len(self.targets)) if i not in moving and len(self.targets[i].triangles)]
+        signature = tuple((self.targets[i].key, self.targets[i].state) for i in still)
+        entry = self.cache.get("still")
+        if entry is None or entry[0] != signature:
+            if still:
+                triangles = np.concatenate([world_triangles(self.targets[i]).reshape(-1, 3, 3) for i in still])
+                owner = np.repeat(np.array(still), [len(self.targets[i].triangles) for i in still])
+                entry = (signature, build_bvh(triangles), owner)
+            else:
+                entry = (signature, None, None)
+            self.cache["still"] = entry
+            self.rebuilt = True
+        else:
+            self.rebuilt = False
+        self.still_tree, self.still_owner = entry[1], entry[2]
+        self.cache["states"] = now
+        # Object-space trees of meshes that went or deformed are stale.
+        used = {self.targets[i].mesh_key for i in self.moving}
+        for key in [k for k in self.cache if isinstance(k, tuple) and k not in used]:
+            del self.cache[key]
+
+    def _object_tree(self, target):
+        tree = self.cache.get(target.mesh_key)
+        if tree is None:
+            tree = build_bvh(target.triangles)
+            self.cache[target.mesh_key] = tree
+        return tree
+
+    def cast(self, origins, directions, far):
+        """Nearest hit of each ray within far; misses get the point at far."""
+        origins = np.asarray(origins, dtype=np.float64)
+        directions = np.asarray(directions, dtype=np.float64)
+        count = len(origins)
+        best = np.full(count, float(far))
+        which = np.full(count, -1, dtype=np.int64)
+        scale = max(float(np.abs(origins).max()) if count else 1.0, 1.0)
+        start = origins + directions * (START_OFFSET * scale)
+        if self.still_tree is not None:
+            tree = self.still_tree
+            for ray in range(count):
+                location, _normal, index, _distance = tree.ray_cast(Vector(start[ray]), Vector(directions[ray]),
+                                                                    best[ray])
+                if location is not None:
+                    distance = float((np.array(location) - origins[ray]) @ directions[ray])
+                    if 0.0 < distance < best[ray]:
+                        best[ray] = distance
+                        which[ray] = self.still_owner[index]
+        for target_index in self.moving:
+            target = self.targets[target_index]
+            if not len(target.triangles):
+                continue
+            candidates = np.nonzero(segments_meet_box(start, directions, best, target.box_min, target.box_max))[0]
+            if not len(candidates):
+                continue
+            tree = self._object_tree(target)
+            matrix = target.matrix
+            inverse = np.linalg.inv(matrix)
+            local_origin = start[candidates] @ inverse[:3, :3].T + inverse[:3, 3]
+            local_direction = directions[candidates] @ inverse[:3, :3].T
+            for ray, o, d in zip(candidates, local_origin, local_direction):
+                location = tree.ray_cast(Vector(o), Vector(d))[0]
+                if location is None:
+                    continue
+                world = matrix[:3, :3] @ np.array(location) + matrix[:3, 3]
+                distance = float((world - origins[ray]) @ directions[ray])
+                if 0.0 < distance < best[ray]:
+                    best[ray] = distance
+                    which[ray] = target_index
+        points = origins + directions * best[:, None]
+        return RayHits(points, best, which >= 0, which)
+
+
+class ReflectionRays:
+    """Reflected rays of one glass object, re-cast only where the scene changed.
+
+    A ray's hit can change only if something it could meet changed: an
+    instance that moved, deformed or appeared or went, whose bounds (before or
+    after) cross the ray's segment up to its last hit. Every other ray keeps
+    its hit. Anything else (the eye, the glass, the far distance) re-casts all.
+    """
+
+    def __init__(self):
+        self.key = None
+        self.origins = self.directions = self.valid = None
+        self.hits = None
+        self.corner_ray = None  # corner -> ray: corners sharing a position and a normal share a ray
+        self.states = {}  # target key -> (state, box_min, box_max)
+
+    def update(self, eye, positions, normals, ray_scene, far, stats):
+        """Hit points (or far points) and validity per corner."""
+        positions = np.asarray(positions, dtype=np.float64)
+        normals = np.asarray(normals, dtype=np.float64)
+        key = (np.asarray(eye, dtype=np.float64).tobytes(), positions.tobytes(), normals.tobytes(), float(far))
+        states = {t.key: (t.state, t.box_min, t.box_max) for t in ray_scene.targets}
+        if key != self.key or self.hits is None:
+            self.key = key
+            rays, inverse = np.unique(np.concatenate((positions, normals), axis=1), axis=0, return_inverse=True)
+            self.corner_ray = inverse.reshape(-1)
+            self.origins = rays[:, :3]
+            self.directions, self.valid = reflect_rays(eye, self.origins, rays[:, 3:])
+            self.hits = ray_scene.cast(self.origins, self.directions, far)
+            stats.recast += len(self.origins)
+        else:
+            changed = [k for k in set(states) | set(self.states)
+                       if k not in states or k not in self.states or states[k][0] != self.states[k][0]]
+            redo = np.zeros(len(self.origins), dtype=bool)
+            for k in changed:
+                for entry in (states.get(k), self.states.get(k)):
+                    if entry is not None:
+                        redo |= segments_meet_box(self.origins, self.directions, self.hits.distance, entry[1], entry[2])
+            picked = np.nonzero(redo)[0]
+            if len(picked):
+                again = ray_scene.cast(self.origins[picked], self.directions[picked], far)
+                self.hits.points[picked] = again.points
+                self.hits.distance[picked] = again.distance
+                self.hits.hit[picked] = again.hit
+                self.hits.target[picked] = again.target
+            stats.recast += len(picked)
+        self.states = states
+        stats.rays += len(self.origins)
+        stats.missed += int((~self.hits.hit & self.valid).sum())
+        stats.corners += len(self.corner_ray)
+        return self.hits.points[self.corner_ray], self.valid[self.corner_ray]
+
+
+def plane_coordinates(virtual_eye, facet, points):
+    """Where the lines from the virtual eye to points cross the facet plane, in (u, v).
+
+    ok is False for points on the virtual eye's side of the plane (behind the glass).
+    """
+    rays = np.asarray(points, dtype=np.float64) - virtual_eye
+    along = rays @ facet.normal
+    to_plane = float((facet.centre - virtual_eye) @ facet.normal)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = to_plane / along
+    ok = np.isfinite(t) & (t > 0.0) & (t <= 1.0 + 1e-9)
+    crossing = virtual_eye + rays * np.where(ok, t, 0.0)[:, None]
+    offset = crossing - facet.centre
+    return np.stack((offset @ facet.axis_u, offset @ facet.axis_v), axis=1), ok
+
+
+def widened_facet(facet, virtual_eye, points, margin):
+    """The facet's rectangle grown, about its centre, to show the points (at most by margin).
+
+    margin is a fraction of the half size on each axis. Returns (facet, grew).
+    """
+    if margin <= 0.0 or not len(points):
+        return facet, False
+    uv, ok = plane_coordinates(virtual_eye, facet, points)
+    if not ok.any():
+        return facet, False
+    reach = np.abs(uv[ok]).max(axis=0)
+    limit = facet.half_size * (1.0 + margin)
+    half = np.maximum(facet.half_size, np.minimum(reach, limit))
+    # Growth below 1e-5 is the noise of float32 mesh coordinates: keep the facet.
+    if np.all(half <= facet.half_size * (1.0 + 1e-5)):
+        return facet, False
+    return replace(facet, half_size=half), True
+
+
+def corrected_coordinates(camera, points, flat, valid):
+    """Image coordinates of points in camera, or the flat ones where they cannot be shown.
+
+    A point can be shown when it lies on the visible side of the camera's clip
+    plane and inside its image. Returns (coordinates, kept_flat mask).
+    """
+    points = np.asarray(points, dtype=np.float64)
+    plane = camera.clip_plane
+    in_front = points @ plane[:3] + plane[3] > 0.0
+    uv = camera.project(points)
+    inside = np.isfinite(uv).all(axis=1) & (uv >= 0.0).all(axis=1) & (uv <= 1.0).all(axis=1)
+    use = np.asarray(valid, dtype=bool) & in_front & inside
+    return np.where(use[:, None], uv, flat), ~use
