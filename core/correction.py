@@ -24,6 +24,10 @@ import numpy as np
 from mathutils import Vector
 from mathutils.bvhtree import BVHTree
 
+# Glass with more corners than this is left flat: a ray each per update would
+# take seconds (about 25 us a ray on these machines).
+MAX_CORNERS = 200_000
+
 # Rays start this far (relative to the scene's size) off the glass, so that
 # geometry touching the glass is still found but the start is not.
 START_OFFSET = 1e-6
@@ -66,11 +70,15 @@ class CorrectionStats:
     missed: int = 0  # rays that met nothing: a far point was used
     outside: int = 0  # corners that kept their flat coordinate
     widened: int = 0  # facet cameras whose frustum grew
+    skipped: list = field(default_factory=list)  # glass left flat: too many corners
     extra: dict = field(default_factory=dict)
 
     def summary(self):
-        return (f"{self.rays} rays ({self.recast} re-cast), {self.missed} to the sky, "
+        text = (f"{self.rays} rays ({self.recast} re-cast), {self.missed} to the sky, "
                 f"{self.outside} of {self.corners} corners kept flat, {self.widened} frusta widened")
+        if self.skipped:
+            text += f"; left flat, over {MAX_CORNERS} corners: {', '.join(self.skipped)}"
+        return text
 
 
 def reflect_rays(eye, points, normals):

@@ -506,7 +506,7 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None):
             uv[picked] = layout.to_atlas_uv(group, image_uv)
         loop_uv[mv.obj_name] = np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
     return SetViews(member_views, group_facets, tile_list, views, visible, culled, width, height, loop_uv,
-                    fix_stats if reflected else None)
+                    fix_stats if reflected or fix_stats.skipped else None)
 
 
 def _reflected_points(member_views, eye, ray_scene, far):
@@ -519,6 +519,10 @@ def _reflected_points(member_views, eye, ray_scene, far):
     for mv in member_views:
         normals = mv.glass.loop_normals
         if normals is None or not len(normals):
+            continue
+        if len(normals) > correction.MAX_CORNERS:
+            # A ray per corner per update would stall the viewport: this glass stays flat.
+            stats.skipped.append(mv.obj_name)
             continue
         tracker = RUNTIME.rays.setdefault(mv.obj_name, correction.ReflectionRays())
         out[mv.obj_name] = tracker.update(eye, mv.glass.loop_positions, normals, ray_scene, far, stats)

@@ -285,3 +285,16 @@ def test_recasting_what_changed_equals_recasting_everything(addon):
         assert np.allclose(incremental, full, atol=1e-6), f"frame {frame}: incremental UVs differ from a full cast"
     print(f"\nfalling apple: {total_recast} of {total_rays} rays re-cast over 4 frames")
     assert 0 < total_recast < total_rays / 4
+
+
+def test_glass_too_dense_for_rays_stays_flat_and_says_so(addon, monkeypatch):
+    from curved_glass_reflections.benchmark import cases
+    from curved_glass_reflections.core import correction
+
+    scene, glass, _ = _room(80.0, 32, 4, smooth=True)
+    cases.facetize(glass, 4, 64)
+    flat, _ = _update(glass, "NONE")
+    monkeypatch.setattr(correction, "MAX_CORNERS", 100)
+    capped, stats = _update(glass, "VERTEX")
+    assert "left flat, over 100 corners: Glass" in stats.correction
+    assert np.array_equal(capped, flat)
