@@ -227,4 +227,44 @@ def markdown(results):
                          f"{c['accuracy']['psnr_db']:.2f} | {c.get('correction_first_ms', 0):.1f} | "
                          f"{c['update_ms_median']:.1f} |")
         lines.append("")
+    lines += [plot_legend(results), ""]
     return lines
+
+
+SCENE_COLORS = ("ours", "ours_smooth", "cubemap", "cycles", "eevee", "paper")
+
+
+def write_plot(results, out):
+    """curvature_psnr.png: PSNR against facets per scene, flat panes dashed, corrected solid."""
+    import os
+
+    from . import plots
+
+    section = results.get("curvature")
+    if not section or not any(case["facets"] for case in section["cases"]):
+        return []
+    canvas = plots.Canvas(x_log=True)
+    xs = [e["facets"] for case in section["cases"] for e in case["facets"]]
+    ys = [e[k]["accuracy"]["psnr_db"] for case in section["cases"] for e in case["facets"]
+          for k in ("flat", "corrected")]
+    canvas.set_ranges(xs, ys + [25.0])
+    canvas.axes("FACETS", "PSNR DB")
+    canvas.hline(25.0, plots.COLORS["target"], 1, 6)
+    for index, case in enumerate(section["cases"]):
+        color = plots.COLORS[SCENE_COLORS[index % len(SCENE_COLORS)]]
+        fx = [e["facets"] for e in case["facets"]]
+        canvas.line(fx, [e["flat"]["accuracy"]["psnr_db"] for e in case["facets"]], color, 2, dash=8)
+        corrected = [e["corrected"]["accuracy"]["psnr_db"] for e in case["facets"]]
+        canvas.line(fx, corrected, color, 3)
+        canvas.markers(fx, corrected, color, "square", 4)
+    path = os.path.join(out, "curvature_psnr.png")
+    imaging.save_png(canvas.rgba(), path)
+    return [path]
+
+
+def plot_legend(results):
+    section = results.get("curvature") or {}
+    names = ", ".join(f"{SCENE_COLORS[i % len(SCENE_COLORS)].replace('_', ' ')} colour: {case['scene']}"
+                      for i, case in enumerate(section.get("cases", [])))
+    return (f"- `curvature_psnr.png`: PSNR against facets (log) on smooth glass; dashed: flat panes, solid: with "
+            f"the curvature correction; grey dashed: 25 dB. {names}.")

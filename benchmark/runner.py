@@ -20,7 +20,7 @@ from .. import compat
 from ..render import gpu_context, shaders
 from ..scene import pipeline
 from ..scene.runtime import RUNTIME
-from . import cases, config, cubemap, curvature, imaging, report, viewdraw
+from . import cases, config, cubemap, curvature, features, imaging, report, viewdraw
 
 SCHEMA = "cgr-bench/1"
 
@@ -70,6 +70,7 @@ class Bench:
             "table3": {},
             "accuracy": {},
             "scaling": {"facets": [], "polygons": [], "resolution": []},
+            "features": {},
             "targets": [],
             "files": [],
             "errors": [],
@@ -616,6 +617,16 @@ class Bench:
                  "timings": timing, "accuracy": {"faceted": accuracy}})
             self.log(f"  texture {resolution}: {timing['update_ms']['median']:.1f} ms, {accuracy['psnr_db']:.2f} dB")
 
+    # Scaling features (issue 6) ---------------------------------------------
+
+    FEATURES = ("coplanar_wall", "street_culling", "bake", "dirty_tracking")
+
+    def feature(self, name):
+        """One of benchmark/features.py's measurements, into results["features"][name]."""
+        result = getattr(features, f"measure_{name}")(self.mode)
+        self.results["features"][name] = result
+        self.log(f"  {name}: {features.summary_line(name, result)}")
+
     def pareto(self):
         """Ours at every facet count of the facet scaling, added to the accuracy methods."""
         methods = self.results["accuracy"].get("methods")
@@ -634,6 +645,7 @@ class Bench:
     def outputs(self):
         files = []
         files += report.write_plots(self.results, self.out)
+        files += curvature.write_plot(self.results, self.out)
         strip = report.write_strip(self, self.out)
         if strip:
             files.append(strip)
@@ -648,6 +660,8 @@ class Bench:
         self.section("pareto", self.pareto)
         self.section("scaling_polygons", self.scaling_polygons)
         self.section("scaling_resolution", self.scaling_resolution)
+        for name in self.FEATURES:
+            self.section(f"features_{name}", lambda name=name: self.feature(name))
         self.section("curvature", lambda: curvature.run_section(self))
         self.section("targets", lambda: self.results.__setitem__("targets", report.targets(self.results)))
         self.section("outputs", self.outputs)

@@ -85,22 +85,11 @@ def glass_shader():
     if _shader is not None:
         return _shader, 0.0
     start = time.perf_counter()
-    info = gpu.types.GPUShaderCreateInfo()
+    info = shaders.mesh_shader_info("cgr_bench_glass_interface", VERTEX, FRAGMENT)
     info.push_constant("MAT4", "view_projection")
     info.push_constant("VEC4", "eye")
     info.push_constant("VEC4", "params")
     info.sampler(0, "FLOAT_2D", "image")
-    info.vertex_in(0, "VEC3", "pos")
-    info.vertex_in(1, "VEC3", "nor")
-    info.vertex_in(2, "VEC2", "uv")
-    interface = gpu.types.GPUStageInterfaceInfo("cgr_bench_glass_interface")
-    interface.smooth("VEC3", "world_pos")
-    interface.smooth("VEC3", "world_nor")
-    interface.smooth("VEC2", "tex_uv")
-    info.vertex_out(interface)
-    info.fragment_out(0, "VEC4", "frag_color")
-    info.vertex_source(VERTEX)
-    info.fragment_source(FRAGMENT)
     _shader = gpu.shader.create_from_info(info)
     return _shader, (time.perf_counter() - start) * 1000.0
 

@@ -70,11 +70,31 @@ void main()
 _shader = None
 
 
+def mesh_shader_info(interface_name, vertex_source, fragment_source):
+    """Create-info of a shader over (pos, nor, uv) batches passing world_pos, world_nor and tex_uv on.
+
+    The caller adds its uniforms, then compiles it with gpu.shader.create_from_info.
+    """
+    info = gpu.types.GPUShaderCreateInfo()
+    info.vertex_in(0, "VEC3", "pos")
+    info.vertex_in(1, "VEC3", "nor")
+    info.vertex_in(2, "VEC2", "uv")
+    interface = gpu.types.GPUStageInterfaceInfo(interface_name)
+    interface.smooth("VEC3", "world_pos")
+    interface.smooth("VEC3", "world_nor")
+    interface.smooth("VEC2", "tex_uv")
+    info.vertex_out(interface)
+    info.fragment_out(0, "VEC4", "frag_color")
+    info.vertex_source(vertex_source)
+    info.fragment_source(fragment_source)
+    return info
+
+
 def surface_shader():
     """The lit/unlit, textured/plain surface shader, built once per session."""
     global _shader
     if _shader is None:
-        info = gpu.types.GPUShaderCreateInfo()
+        info = mesh_shader_info("cgr_surface_interface", VERTEX, FRAGMENT)
         info.typedef_source(SCENE_STRUCT)
         info.uniform_buf(0, "SceneParams", "scene")
         info.push_constant("MAT4", "model")
@@ -82,17 +102,6 @@ def surface_shader():
         info.push_constant("VEC4", "emission")
         info.push_constant("VEC4", "flags")
         info.sampler(0, "FLOAT_2D", "image")
-        info.vertex_in(0, "VEC3", "pos")
-        info.vertex_in(1, "VEC3", "nor")
-        info.vertex_in(2, "VEC2", "uv")
-        interface = gpu.types.GPUStageInterfaceInfo("cgr_surface_interface")
-        interface.smooth("VEC3", "world_pos")
-        interface.smooth("VEC3", "world_nor")
-        interface.smooth("VEC2", "tex_uv")
-        info.vertex_out(interface)
-        info.fragment_out(0, "VEC4", "frag_color")
-        info.vertex_source(VERTEX)
-        info.fragment_source(FRAGMENT)
         _shader = gpu.shader.create_from_info(info)
     return _shader
 
