@@ -121,7 +121,8 @@ def test_far_facets_get_fewer_texels(addon):
     assert sizes["Far"] <= 64
 
 
-def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon):
+@pytest.mark.parametrize("correction", ["NONE", "VERTEX"])
+def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon, correction):
     from curved_glass_reflections import sample_scenes
     from curved_glass_reflections.scene import pipeline
     from curved_glass_reflections.scene.runtime import RUNTIME
@@ -132,21 +133,29 @@ def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon):
     glass = built["glass"]
     select_only(glass)
     assert bpy.ops.curved_glass.facetize(facets=16, resolution=48) == {"FINISHED"}
+    glass.curved_glass.correction = correction
     runs = {}
     for dirty in (True, False):
         scene.curved_glass.use_dirty = dirty
         RUNTIME.previous.clear()
-        frames, rendered = [], []
+        RUNTIME.rays.clear()
+        frames, rendered, uvs = [], [], []
         for frame in range(1, 19):
             scene.frame_set(frame)
             pipeline.update_all(scene, bpy.context.evaluated_depsgraph_get())
             frames.append(image_pixels(glass.curved_glass.image).copy())
             rendered.append(RUNTIME.stats[glass.name].rendered)
-        runs[dirty] = (frames, rendered)
+            layer = glass.data.uv_layers["ReflectionUV"].data
+            uv = np.empty(len(layer) * 2, dtype=np.float32)
+            layer.foreach_get("uv", uv)
+            uvs.append(uv)
+        runs[dirty] = (frames, rendered, uvs)
     for a, b in zip(runs[True][0], runs[False][0]):
         assert np.array_equal(a, b)
+    for a, b in zip(runs[True][2], runs[False][2]):
+        assert np.array_equal(a, b)
     with_tracking = runs[True][1][1:]
-    print(f"\nfacets re-rendered per frame with dirty tracking: {with_tracking} of 16 "
+    print(f"\n{correction}: facets re-rendered per frame with dirty tracking: {with_tracking} of 16 "
           f"(mean {np.mean(with_tracking):.1f}); without: {runs[False][1][1:]}")
     assert max(with_tracking) < 16 and min(runs[False][1]) == 16
     assert sum(with_tracking) > 0, "the apple's facets are redrawn"
