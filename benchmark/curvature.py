@@ -66,6 +66,42 @@ def build_convex_panel(columns, rows, size):
     return scene, glass
 
 
+def build_street_facade(columns, rows, size, floors=2):
+    """The façade sample seen from the street, its curved curtain wall made one smooth glass.
+
+    The cylinder is the sample's (radius 12 m, 60 degrees, bulging towards the
+    street) over `floors` floors; the flat wall is left out.
+    """
+    from .. import sample_scenes
+    from ..sample_scenes import facade
+
+    cases.fresh_file()
+    built = sample_scenes.build("facade", panels_x=4, floors=floors, flat_panels_x=0, emission_only=True)
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
+    cases.set_update_options(scene, True)
+    glass_material = built["glass"][0].material_slots[0].material
+    for panel in built["glass"]:
+        bpy.data.objects.remove(panel)
+    bpy.context.view_layer.update()
+    top = floors * facade.FLOOR_HEIGHT
+    angles = np.linspace(-facade.CURTAIN_ARC / 2, facade.CURTAIN_ARC / 2, columns + 1)
+    positions = [facade.curtain_point(a, top * r / rows) for r in range(rows + 1) for a in angles]
+    faces = [(r * (columns + 1) + i, r * (columns + 1) + i + 1, (r + 1) * (columns + 1) + i + 1,
+              (r + 1) * (columns + 1) + i) for r in range(rows) for i in range(columns)]
+    mesh = bpy.data.meshes.new("Curtain Wall")
+    mesh.from_pydata(positions, [], faces)
+    mesh.polygons.foreach_set("use_smooth", [True] * len(mesh.polygons))
+    mesh.materials.append(glass_material)
+    mesh.update()
+    if mesh.polygons[0].normal.y > 0:  # face the street (-Y)
+        mesh.flip_normals()
+    glass = bpy.data.objects.new("Curtain Wall", mesh)
+    scene.collection.objects.link(glass)
+    return scene, glass
+
+
 def _room_case(radius, columns, rows, size):
     scene, built = cases.build_room(radius, emission_only=True, segments=columns, size=size, smooth=True,
                                     rows=rows)
@@ -147,6 +183,9 @@ def run_section(bench):
                (lambda r=r, rows=rows: _room_case(r, columns, rows, m.size))) for r in m.curvature_radii]
     scenes.append(("convex panel: 90 degrees of R = 1.2 m seen from 3 m", None,
                    lambda: build_convex_panel(columns, rows, m.size)))
+    if m.curvature_facade:
+        scenes.append(("convex façade from the street: 60 degrees of R = 12 m, 2 floors", None,
+                       lambda: build_street_facade(columns, rows, m.size)))
     for label, radius, build in scenes:
         reference, mask, seconds = _reference(build, m.reference_samples)
         case = {"scene": label, "radius_cm": radius, "reference_seconds": seconds, "mask_pixels": int(mask.sum()),
