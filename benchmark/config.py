@@ -72,6 +72,7 @@ class Mode:
     curvature_facets: tuple = (4, 8, 16, 32, 64)
     curvature_density_rows: tuple = (1, 4, 16, 64)
     curvature_density_facets: int = 16
+    curvature_facade: bool = True  # the street façade case too
 
 
 def _table2_cases():
@@ -104,7 +105,7 @@ SMOKE = Mode(
     cube_faces=(16,), draw_repeats=2, eevee=False,
     feature_frames=2, wall_panels=(1, 10), street_facets=16, bake_frames=2, bake_facets=8, dirty_facets=8,
     curvature_columns=16, curvature_rows=4, curvature_radii=(80.0,), curvature_facets=(4,),
-    curvature_density_rows=(1, 4), curvature_density_facets=4,
+    curvature_density_rows=(1, 4), curvature_density_facets=4, curvature_facade=False,
 )
 
 
