@@ -15,6 +15,7 @@ import mathutils
 import numpy as np
 
 from .. import compat
+from ..core import planning
 from . import shaders
 from .gpu_context import ensure_gpu
 
@@ -31,6 +32,7 @@ class RenderTimings:
     readback_ms: float = 0.0
     upload_ms: float = 0.0
     rendered: int = 0
+    draw_calls: int = 0  # objects drawn, summed over views
     extra: dict = field(default_factory=dict)
 
     @property
@@ -127,11 +129,12 @@ def draw_items(shader, items, textures):
             gpu.state.depth_mask_set(True)
 
 
-def render_atlas(width, height, views, items, lighting, background, pool):
+def render_atlas(width, height, views, items, lighting, background, pool, cull_objects=True):
     """Draw each TileView into its tile; returns (pixels (H, W, 4) float32, timings).
 
     Tiles without a view are left at the background colour; the caller keeps
-    their previous content where it wants to.
+    their previous content where it wants to. cull_objects skips, per view,
+    the objects whose bounds lie outside its frustum (they cannot show).
     """
     ensure_gpu()
     timings = RenderTimings()
@@ -147,6 +150,7 @@ def render_atlas(width, height, views, items, lighting, background, pool):
         gpu.state.depth_mask_set(True)
         gpu.state.face_culling_set("NONE")
         shader.bind()
+        boxes = np.array([item.bounds for item in items]) if items else np.zeros((0, 8, 3))
         for view in views:
             t = view.tile
             gpu.state.viewport_set(t.x, t.y, t.width, t.height)
@@ -154,7 +158,11 @@ def render_atlas(width, height, views, items, lighting, background, pool):
             view_projection = cam.projection_matrix() @ cam.view_matrix()
             block = _scene_block(view_projection, cam.clip_plane, lighting)
             shader.uniform_block("scene", block)
-            draw_items(shader, items, textures)
+            # Only what the view can see: each draw call costs, even when nothing of it lands.
+            seen = (planning.boxes_in_frustum(planning.frustum_planes(cam), boxes) if cull_objects
+                    else np.ones(len(items), dtype=bool))
+            draw_items(shader, [item for item, inside in zip(items, seen) if inside], textures)
+            timings.draw_calls += int(seen.sum())
         gpu.state.viewport_set(0, 0, width, height)
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)

@@ -236,3 +236,33 @@ def test_bake_refuses_bad_input_and_never_leaves_partial_frames(addon, tmp_path,
     assert sorted(os.listdir(out)) == ["Glass_Reflection_0001.exr", "Glass_Reflection_0002.exr"]
     node = glass.curved_glass.material.node_tree.nodes[material.IMAGE_NODE]
     assert node.image == glass.curved_glass.image, "a failed bake leaves the material on the live atlas"
+
+
+def test_objects_outside_a_view_are_skipped_without_changing_a_texel(addon):
+    from curved_glass_reflections import sample_scenes
+    from curved_glass_reflections.render import atlas_renderer, scene_batches, shaders
+    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    fresh_file()
+    built = sample_scenes.build("paper_room", radius_cm=80.0, emission_only=False, glass_segments=48)
+    scene = bpy.context.scene
+    glass = built["glass"]
+    select_only(glass)
+    assert bpy.ops.curved_glass.facetize(facets=16, resolution=48) == {"FINISHED"}
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    planned = pipeline.facet_views(glass, scene, depsgraph, culling=False, lod=False)
+    cache, pool = RUNTIME.caches()
+    items = scene_batches.collect_draw_items(depsgraph, cache, shaders.surface_shader(), {glass.name}, {})
+    lighting = scene_batches.scene_lighting(scene, depsgraph)
+    background = scene_batches.world_color(scene)
+    views = [v for v in planned.views if v is not None]
+    culled, culled_timings = atlas_renderer.render_atlas(planned.width, planned.height, views, items, lighting,
+                                                         background, pool)
+    every, every_timings = atlas_renderer.render_atlas(planned.width, planned.height, views, items, lighting,
+                                                       background, pool, cull_objects=False)
+    print(f"\nobjects drawn over {len(views)} views: {culled_timings.draw_calls} culled, "
+          f"{every_timings.draw_calls} without culling")
+    assert every_timings.draw_calls == len(items) * len(views)
+    assert culled_timings.draw_calls < 0.8 * every_timings.draw_calls
+    assert np.array_equal(culled, every)
