@@ -65,3 +65,21 @@ def enable_nodes(idblock):
     """Make a new material or world node based (the default from 5.0)."""
     if VERSION < (5, 0, 0):
         idblock.use_nodes = True
+
+
+def cycles_can_denoise(scene):
+    """Whether Cycles' denoiser of the scene works in this build, without a GPU.
+
+    Distribution builds can lack OpenImageDenoise (Debian's 4.3 does), and
+    OptiX needs an NVIDIA GPU.
+    """
+    cycles = getattr(scene, "cycles", None)
+    if cycles is None or not getattr(cycles, "use_denoising", False):
+        return True
+    if getattr(cycles, "denoiser", "OPENIMAGEDENOISE") != "OPENIMAGEDENOISE":
+        return False
+    try:
+        import _cycles
+    except ImportError:
+        return True
+    return bool(getattr(_cycles, "with_openimagedenoise", True))

@@ -151,7 +151,8 @@ def time_updates(scene, glass, frames, warmup, after=None):
         "frames": [scene.frame_start + i for i in range(warmup, warmup + frames)],
         "warmup_frames": warmup,
         "facets_rendered_per_frame": int(statistics.median(rendered)),
-        "facets": int(stats.facets),
+        # Of the whole glass set (several objects facetized together).
+        "facets": int(sum(len(m.curved_glass.facet_data) for m in pipeline.set_members(glass, scene))),
         # Coplanar facets may share one camera and tile: a group.
         "groups": groups,
         "update_options": {name: bool(getattr(scene.curved_glass, name)) for name in UPDATE_OPTIONS

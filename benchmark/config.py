@@ -4,6 +4,10 @@ full   everything, as the tables in bench/README.md describe (tens of minutes): 
        quick sizes with more frames, samples and cube sizes, 200k polygons and EEVEE
 quick  the same sections at smaller sizes, EEVEE left out (under 5 minutes on 2 cores)
 smoke  every code path at tiny sizes, for the test suite (well under a minute)
+
+The scaling features (benchmark/features.py) run in every mode: a wall of up to
+1,000 panels and 5 timed frames in quick (about 20 s), 20 frames in full, a
+wall of 10 panels and 2 frames in smoke (a few seconds).
 """
 
 from dataclasses import dataclass, field, replace

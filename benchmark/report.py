@@ -170,6 +170,9 @@ def validate(results):
     for j, entry in enumerate(scaling.get("facets") or []):
         for kind in ("faceted", "smooth"):
             _check_accuracy(problems, f"scaling.facets[{j}].accuracy.{kind}", (entry.get("accuracy") or {}).get(kind))
+    from . import features
+
+    problems += features.problems(results, _check_timings, min_n)
     targets = results.get("targets")
     if not targets:
         problems.append("targets is empty")
@@ -254,9 +257,10 @@ def targets(results):
                     "unit": f"of {len(verdicts)} comparable cube sizes ({len(cubes) - len(verdicts)} faster than "
                             "any ours point)",
                     "met": (all(verdicts) if verdicts else None), "note": "; ".join(details)})
-    from . import curvature
+    from . import curvature, features
 
     out += curvature.targets(results)
+    out += features.targets(results, config.TARGETS["coplanar_wall_ratio"])
     return out
 
 
@@ -460,9 +464,10 @@ def markdown(results):
                          + f" | {_acc((e.get('accuracy') or {}).get('faceted'))} |")
         lines.append("")
 
-    from . import curvature
+    from . import curvature, features
 
     lines += curvature.markdown(results)
+    lines += features.markdown(results)
     st = results.get("setup") or {}
     lines += ["## Setup, measured apart", "",
               f"GPU start {_f(st.get('gpu_init_ms'))} ms; surface shader compilation "

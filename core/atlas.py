@@ -41,9 +41,10 @@ class AtlasLayout:
         """Tile image coordinates (N, 2) of one facet to atlas coordinates."""
         t = self.tiles[facet]
         uv = np.asarray(tile_uv, dtype=np.float64)
-        return np.stack(
-            ((t.x + uv[:, 0] * t.width) / self.width, (t.y + uv[:, 1] * t.height) / self.height), axis=1
-        )
+        out = np.empty((len(uv), 2))
+        out[:, 0] = (t.x + uv[:, 0] * t.width) / self.width
+        out[:, 1] = (t.y + uv[:, 1] * t.height) / self.height
+        return out
 
 
 def tile_size(half_size, resolution, gutter=GUTTER):

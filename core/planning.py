@@ -47,18 +47,25 @@ def group_facet(members):
     if len(members) == 1:
         return reference
     n, u, v = reference.normal, reference.axis_u, reference.axis_v
-    corners = np.concatenate([m.corners() for m in members])
-    offsets = corners - reference.centre
-    cu, cv = offsets @ u, offsets @ v
-    mid_u, mid_v = 0.5 * (cu.max() + cu.min()), 0.5 * (cv.max() + cv.min())
-    half = np.array((0.5 * np.ptp(cu), 0.5 * np.ptp(cv)))
+    # Each member's corners are centre +-hu +-hv: along u (and v) they reach
+    # centre.u +- (|hu.u| + |hv.u|). Done on arrays, for walls of many panels.
+    centres = np.array([m.centre for m in members]) - reference.centre
+    hu = np.array([m.axis_u for m in members]) * np.array([m.half_size[0] for m in members])[:, None]
+    hv = np.array([m.axis_v for m in members]) * np.array([m.half_size[1] for m in members])[:, None]
+    reach_u = np.abs(hu @ u) + np.abs(hv @ u)
+    reach_v = np.abs(hu @ v) + np.abs(hv @ v)
+    cu, cv = centres @ u, centres @ v
+    low_u, high_u = (cu - reach_u).min(), (cu + reach_u).max()
+    low_v, high_v = (cv - reach_v).min(), (cv + reach_v).max()
+    mid_u, mid_v = 0.5 * (high_u + low_u), 0.5 * (high_v + low_v)
+    half = np.array((0.5 * (high_u - low_u), 0.5 * (high_v - low_v)))
     faces = np.concatenate([m.faces for m in members])
     return Facet(reference.centre + mid_u * u + mid_v * v, n, u, v, half, faces)
 
 
 def _clip_coordinates(view_projection, points):
-    homogeneous = np.c_[points, np.ones(len(points))] @ np.asarray(view_projection, dtype=np.float64).T
-    return homogeneous
+    m = np.asarray(view_projection, dtype=np.float64)
+    return points @ m[:, :3].T + m[:, 3]
 
 
 def visible_on_screen(facet, eye, view_projection, width, height, min_pixels=1.0):
@@ -66,23 +73,66 @@ def visible_on_screen(facet, eye, view_projection, width, height, min_pixels=1.0
     if float((np.asarray(eye) - facet.centre) @ facet.normal) <= 0.0:
         return False, "back-facing", 0.0
     clip = _clip_coordinates(view_projection, facet.corners())
-    w = clip[:, 3:4]
+    w = clip[:, 3]
     # Entirely outside one of the six clip planes: off screen.
-    for axis in range(3):
-        if (clip[:, axis] > w[:, 0]).all() or (clip[:, axis] < -w[:, 0]).all():
-            return False, "off-screen", 0.0
-    if (w[:, 0] <= 0).all():
+    xyz = clip[:, :3]
+    if (xyz > w[:, None]).all(axis=0).any() or (xyz < -w[:, None]).all(axis=0).any():
         return False, "off-screen", 0.0
-    if (w[:, 0] <= 0).any():
+    if (w <= 0).all():
+        return False, "off-screen", 0.0
+    if (w <= 0).any():
         return True, "", float(max(width, height))  # crosses the eye plane: large on screen
-    ndc = clip[:, :2] / w
-    px = (ndc + 1.0) * 0.5 * np.array((width, height))
+    px = (clip[:, :2] / w[:, None] + 1.0) * 0.5 * np.array((width, height))
     x, y = px[:, 0], px[:, 1]
-    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    following = np.arange(1, len(x) + 1) % len(x)  # each corner's next, as np.roll(-1)
+    area = 0.5 * abs(float(np.dot(x, y[following]) - np.dot(y, x[following])))
     if area < min_pixels:
         return False, "sub-pixel", float(np.sqrt(area))
     extent = float(max(np.ptp(np.clip(x, 0, width)), np.ptp(np.clip(y, 0, height))))
     return True, "", extent
+
+
+def visible_on_screen_many(facets, eye, view_projection, width, height, min_pixels=1.0):
+    """visible_on_screen for many facets at once: (visible (N,), reasons [N], pixels (N,)).
+
+    The same tests in the same order, on arrays, for walls of many panels.
+    """
+    count = len(facets)
+    if count == 0:
+        return np.zeros(0, dtype=bool), [], np.zeros(0)
+    centres = np.array([f.centre for f in facets], dtype=np.float64)
+    normals = np.array([f.normal for f in facets], dtype=np.float64)
+    hu = np.array([f.axis_u * f.half_size[0] for f in facets], dtype=np.float64)[:, None, :]
+    hv = np.array([f.axis_v * f.half_size[1] for f in facets], dtype=np.float64)[:, None, :]
+    signs = np.array(((-1, -1), (1, -1), (1, 1), (-1, 1)), dtype=np.float64)  # Facet.corners' order
+    corners = centres[:, None, :] + signs[None, :, :1] * hu + signs[None, :, 1:] * hv  # (N, 4, 3)
+    back = np.einsum("nk,nk->n", np.asarray(eye, dtype=np.float64) - centres, normals) <= 0.0
+    m = np.asarray(view_projection, dtype=np.float64)
+    clip = corners @ m[:, :3].T + m[:, 3]  # (N, 4, 4)
+    w = clip[..., 3]
+    xyz = clip[..., :3]
+    off = ((xyz > w[..., None]).all(axis=1).any(axis=1) | (xyz < -w[..., None]).all(axis=1).any(axis=1)
+           | (w <= 0).all(axis=1))
+    crosses = (w <= 0).any(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        px = (clip[..., :2] / w[..., None] + 1.0) * 0.5 * np.array((width, height))
+    x, y = px[..., 0], px[..., 1]
+    area = 0.5 * np.abs(np.sum(x * np.roll(y, -1, axis=1) - y * np.roll(x, -1, axis=1), axis=1))
+    extent = np.maximum(np.ptp(np.clip(x, 0, width), axis=1), np.ptp(np.clip(y, 0, height), axis=1))
+    sub = area < min_pixels
+    visible = np.ones(count, dtype=bool)
+    pixels = extent.astype(np.float64)
+    reasons = [""] * count
+    for index in range(count):
+        if back[index]:
+            visible[index], pixels[index], reasons[index] = False, 0.0, "back-facing"
+        elif off[index]:
+            visible[index], pixels[index], reasons[index] = False, 0.0, "off-screen"
+        elif crosses[index]:
+            pixels[index] = float(max(width, height))  # crosses the eye plane: large on screen
+        elif sub[index]:
+            visible[index], pixels[index], reasons[index] = False, float(np.sqrt(area[index])), "sub-pixel"
+    return visible, reasons, pixels
 
 
 def lod_raster(tile_width, tile_height, screen_pixels, gutter, oversample=2.0, minimum=8):

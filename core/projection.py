@@ -83,13 +83,18 @@ class VirtualCamera:
         """World points (N, 3) to image coordinates (N, 2) in [0, 1] inside the frustum."""
         local = (np.asarray(points, dtype=np.float64) - self.location) @ self.rotation
         depth = -local[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = local[:, 0] / depth
-            y = local[:, 1] / depth
-        return np.stack(
-            ((x - self.left) / (self.right - self.left), (y - self.bottom) / (self.top - self.bottom)),
-            axis=1,
-        )
+        out = np.empty((len(local), 2))
+        # (Written for small arrays too: a wall of many panels projects a few corners per panel.)
+        if depth.all():
+            np.divide(local[:, :2], depth[:, None], out=out)
+        else:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                np.divide(local[:, :2], depth[:, None], out=out)
+        out[:, 0] -= self.left
+        out[:, 0] /= self.right - self.left
+        out[:, 1] -= self.bottom
+        out[:, 1] /= self.top - self.bottom
+        return out
 
 
 def _facing_side(eye, centre, normal):

@@ -3,7 +3,7 @@ from bpy.props import EnumProperty, FloatProperty, IntProperty
 
 from ..core.facets import MAX_FACETS
 from ..render.gpu_context import GPUUnavailable
-from ..scene import pipeline
+from ..scene import pipeline, renderers
 from ..scene.glass_objects import is_glass
 from ..scene.properties import METHOD_ITEMS, PROJECTION_ITEMS
 from .common import selected_meshes
@@ -92,6 +92,8 @@ class CURVED_GLASS_OT_facetize(bpy.types.Operator):
         except pipeline.GlassError as error:
             self.report({"WARNING"}, f"Facetized ({message}); update failed: {error}")
             return {"FINISHED"}
+        for note in renderers.notes(obj.name for obj in targets):
+            self.report({"WARNING"}, note)
         self.report({"INFO"}, f"Facetized {message}")
         return {"FINISHED"}
 

@@ -3,7 +3,7 @@ import time
 import bpy
 
 from ..render.gpu_context import GPUUnavailable
-from ..scene import pipeline
+from ..scene import pipeline, renderers
 from ..scene.glass_objects import glass_objects
 
 
@@ -31,12 +31,21 @@ class CURVED_GLASS_OT_update(bpy.types.Operator):
             self.report({"ERROR"}, f"'{editing[0]}' is in Edit Mode: switch to Object Mode to update its reflections")
             return {"CANCELLED"}
         start = time.perf_counter()
+        wm = context.window_manager
+        results = {}
+        wm.progress_begin(0, max(1, len(pipeline.glass_sets(scene))))
         try:
-            results = pipeline.update_all(scene, context.evaluated_depsgraph_get())
+            for done, _total, finished in pipeline.iter_update_all(scene, context.evaluated_depsgraph_get()):
+                results.update(finished)
+                wm.progress_update(done)
         except GPUUnavailable as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
+        finally:
+            wm.progress_end()
         scene.curved_glass.last_update_ms = (time.perf_counter() - start) * 1000.0
+        for note in renderers.notes(name for name, error in results.items() if not error):
+            self.report({"WARNING"}, note)
         failed = {name: error for name, error in results.items() if error}
         if failed and len(failed) == len(results):
             self.report({"ERROR"}, "; ".join(failed.values()))

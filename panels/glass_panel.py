@@ -50,7 +50,10 @@ class CURVED_GLASS_PT_main(_GlassTab, bpy.types.Panel):
         if scene.camera is None:
             layout.label(text="Add a scene camera: reflections are seen from it", icon="ERROR")
         if RUNTIME.gpu_fallback:
-            layout.label(text="No GPU drawing available here", icon="ERROR")
+            layout.label(text="No GPU: reflections are rendered with the render engine (slow)", icon="ERROR")
+            layout.label(text="Live follows frame changes only; press Update after edits")
+        elif RUNTIME.force_engine_fallback:
+            layout.label(text="Reflections rendered with the render engine (slow, forced)", icon="INFO")
         layout.prop(scene.curved_glass, "live", toggle=True, icon="PLAY" if not scene.curved_glass.live else "PAUSE")
         items = glass_objects(scene)
         if items:
@@ -103,6 +106,9 @@ class CURVED_GLASS_PT_look(_GlassTab, bpy.types.Panel):
         col.prop(settings, "draw_mode")
         if settings.draw_mode == "VIEWPORT":
             col.prop(settings, "viewport_shading")
+            stats = RUNTIME.stats.get(context.active_object.name)
+            if stats is not None and stats.note:
+                col.label(text=stats.note, icon="INFO")
 
 
 class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
@@ -130,6 +136,8 @@ class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
         col.label(text=f"Texture memory: {stats.texture_bytes / 2**20:.1f} MiB")
         if stats.correction:
             col.label(text=f"Curve: {stats.correction_ms:.1f} ms, {stats.correction}")
+        if stats.note:
+            col.label(text=stats.note, icon="INFO")
         if stats.error:
             col.label(text=stats.error, icon="ERROR")
         image = obj.curved_glass.image

@@ -12,6 +12,7 @@ import traceback
 import bpy
 from bpy.app.handlers import persistent
 
+from ..render import engine_fallback
 from .glass_objects import FACET_CAMERA_KEY, glass_objects
 from .runtime import RUNTIME
 
@@ -25,10 +26,15 @@ def _on_main_thread():
     return threading.current_thread() is threading.main_thread()
 
 
-def run_live_update(scene, depsgraph):
-    """Update all live glass; never raises (handlers must not throw)."""
+def run_live_update(scene, depsgraph, allow_engine=True):
+    """Update all live glass; never raises (handlers must not throw).
+
+    Without a GPU the reflections are rendered with the render engine, seconds
+    per camera: only where allow_engine (frame changes), not on the throttled
+    updates that follow viewport edits.
+    """
     global _updating, _skipped_for_edit_mode
-    if _updating or not _on_main_thread():
+    if _updating or not _on_main_thread() or engine_fallback.in_progress():
         return
     if any(obj.mode == "EDIT" for obj in glass_objects(scene)):
         # A mesh in Edit Mode cannot take its UVs; update once Edit Mode ends.
@@ -36,7 +42,13 @@ def run_live_update(scene, depsgraph):
         return
     from .pipeline import update_all
     from ..render.gpu_context import GPUUnavailable
+    from . import renderers
 
+    if not allow_engine and renderers.engine_needed():
+        note = (f"No GPU: reflections follow frame changes only (rendered with {renderers.engine_name(scene)}, "
+                "slow); press Update after edits")
+        renderers.set_note([obj.name for obj in glass_objects(scene)], note)
+        return
     _updating = True
     _skipped_for_edit_mode = False
     try:
@@ -62,10 +74,13 @@ def on_frame_change(scene, depsgraph=None):
     run_live_update(scene, depsgraph)
 
 
-def _is_own_update(update, glass_names):
+def _is_own_update(update, glass_names, own_collections=()):
     idblock = update.id
-    if isinstance(idblock, (bpy.types.Image, bpy.types.Material, bpy.types.Camera)):
+    # Material updates come with their (embedded) node tree's.
+    if isinstance(idblock, (bpy.types.Image, bpy.types.Material, bpy.types.Camera, bpy.types.NodeTree)):
         return True
+    if isinstance(idblock, bpy.types.Collection) and idblock.name in own_collections:
+        return True  # the facet cameras' collection, touched when they are placed
     if isinstance(idblock, bpy.types.Object):
         if FACET_CAMERA_KEY in idblock.keys():
             return True
@@ -82,13 +97,15 @@ def on_depsgraph_update(scene, depsgraph=None):
     global _pending
     if _updating or _pending or not scene.curved_glass.live or depsgraph is None:
         return
-    names = {obj.name for obj in glass_objects(scene)}
+    glass = glass_objects(scene)
+    names = {obj.name for obj in glass}
     if not names:
         return
+    collections = {obj.curved_glass.collection.name for obj in glass if obj.curved_glass.collection is not None}
     if _skipped_for_edit_mode:
         request_update()
         return
-    if all(_is_own_update(update, names) for update in depsgraph.updates):
+    if all(_is_own_update(update, names, collections) for update in depsgraph.updates):
         return
     request_update()
 
@@ -100,7 +117,7 @@ def _timer_update():
         context = bpy.context
         scene = context.scene
         if scene is not None and scene.curved_glass.live:
-            run_live_update(scene, context.evaluated_depsgraph_get())
+            run_live_update(scene, context.evaluated_depsgraph_get(), allow_engine=False)
     except Exception:
         traceback.print_exc()
     return None
@@ -118,6 +135,12 @@ def request_update():
 
 
 _prerendering = False
+_render_running = False
+
+
+def render_running():
+    """Whether Blender is rendering (other than the engine fallback's own renders)."""
+    return _render_running or bpy.app.is_job_running("RENDER")
 
 
 @persistent
@@ -129,7 +152,10 @@ def on_render_start(scene, *_args):
     render runs in a job thread, where nothing may be drawn: there the
     'Render Animation with Reflections' operator is the way.
     """
-    global _prerendering, _updating
+    global _prerendering, _updating, _render_running
+    if engine_fallback.in_progress():
+        return  # the add-on's own render of a reflection camera
+    _render_running = True
     if not bpy.app.background or not _on_main_thread() or _prerendering or not scene.curved_glass.live:
         return
     if not glass_objects(scene):
@@ -137,6 +163,12 @@ def on_render_start(scene, *_args):
     from ..render import gpu_context
     from .pipeline import GlassError, prerender_frames
 
+    if engine_fallback.forced() or RUNTIME.force_engine_fallback or RUNTIME.gpu_fallback:
+        # Probing the GPU can abort Blender on such machines; and the engine
+        # cannot render reflections from inside this render.
+        print("curved_glass: no GPU drawing here; reflections keep their last state in this render "
+              "(render with `--command curved_glass render`, or bake)")
+        return
     if not gpu_context.is_ready():
         # Bringing the GPU up needs a render of its own, which cannot run
         # inside this one.
@@ -158,21 +190,29 @@ def on_render_start(scene, *_args):
 
 @persistent
 def on_render_end(*_args):
+    global _render_running
+    if engine_fallback.in_progress():
+        return
+    _render_running = False
     RUNTIME.prerendered.clear()
 
 
 @persistent
 def on_load(*_args):
-    global _pending
+    global _pending, _render_running
     # Caches name objects of the file that was open; a new file starts afresh.
     RUNTIME.reset()
     # Loading a file drops non-persistent timers: a pending update is gone,
     # and a stale flag would block every later request_update().
     _pending = False
+    _render_running = False
     # A batch render of this file will need the GPU from inside its render,
     # where it cannot be brought up: bring it up now.
     scene = bpy.context.scene
-    if bpy.app.background and scene is not None and scene.curved_glass.live and glass_objects(scene):
+    # Not when the engine fallback is forced: on a machine without OpenGL,
+    # trying can abort Blender (it does where libEGL is missing).
+    if (bpy.app.background and scene is not None and scene.curved_glass.live and glass_objects(scene)
+            and not engine_fallback.forced() and not RUNTIME.force_engine_fallback):
         from ..render.gpu_context import gpu_available
 
         gpu_available()

@@ -30,8 +30,7 @@ from .. import compat
 from ..core import atlas, correction, facets, planning, projection
 from ..core.mirror import mirror_point
 from ..render import atlas_renderer, scene_batches, shaders
-from ..render.gpu_context import ensure_gpu
-from . import cameras, material, mesh_io, ray_targets
+from . import cameras, material, mesh_io, ray_targets, renderers
 from .glass_objects import FACET_CAMERA_KEY, glass_objects, is_glass
 from .runtime import RUNTIME
 
@@ -464,12 +463,12 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None):
             continue
         seen, extent = True, float(max(tile.width, tile.height))
         if culling or lod:
-            results = [planning.visible_on_screen(f, eye, view_projection, screen_w, screen_h) for f in grouped[group]]
-            seen = any(r[0] for r in results)
-            extent = max(r[2] for r in results)
+            shown, reasons, pixels = planning.visible_on_screen_many(grouped[group], eye, view_projection,
+                                                                     screen_w, screen_h)
+            seen = bool(shown.any())
+            extent = float(pixels.max())
             if not seen:
-                reason = next(r[1] for r in results)
-                culled[reason] = culled.get(reason, 0) + 1
+                culled[reasons[0]] = culled.get(reasons[0], 0) + 1
         raster_w, raster_h = tile.width, tile.height
         if lod and seen:
             raster_w, raster_h = planning.lod_raster(tile.width, tile.height, extent, atlas.GUTTER)
@@ -488,25 +487,52 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None):
         views.append(atlas_renderer.TileView(drawn, cam))
         visible.append(seen or not culling)
     layout = atlas.AtlasLayout(width, height, [v.tile if v is not None else t for v, t in zip(views, tile_list)])
-    loop_uv = {}
-    for mv in member_views:
-        loop_facet = mv.facet_index[mv.glass.loop_face]
-        uv = np.zeros((len(loop_facet), 2), dtype=np.float64)
-        for index, group in enumerate(mv.groups):
-            view = views[group]
-            if view is None:
-                continue
-            picked = loop_facet == index
-            image_uv = view.camera.project(mv.glass.loop_positions[picked])
-            if mv.obj_name in reflected:
-                points, valid = reflected[mv.obj_name]
-                image_uv, kept_flat = correction.corrected_coordinates(view.camera, points[picked], image_uv,
-                                                                       valid[picked])
-                fix_stats.outside += int(kept_flat.sum())
-            uv[picked] = layout.to_atlas_uv(group, image_uv)
-        loop_uv[mv.obj_name] = np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
+    loop_uv = _loop_coordinates(member_views, views, layout, reflected, fix_stats)
     return SetViews(member_views, group_facets, tile_list, views, visible, culled, width, height, loop_uv,
                     fix_stats if reflected or fix_stats.skipped else None)
+
+
+def _loop_coordinates(member_views, views, layout, reflected, stats):
+    """The ReflectionUV of every member's corners, {glass name: (loops, 2) float32}.
+
+    The corners of all members are projected group by group, all of a group's
+    at once, so a wall of many panels sharing one camera costs one projection.
+    """
+    groups, positions, fixes, valids, counts = [], [], [], [], []
+    for mv in member_views:
+        loop_facet = mv.facet_index[mv.glass.loop_face]
+        # Faces too degenerate for a facet (index -1) belong to no group.
+        groups.append(np.where(loop_facet >= 0, mv.groups[np.maximum(loop_facet, 0)], -1))
+        positions.append(mv.glass.loop_positions)
+        if reflected:
+            points, valid = reflected.get(mv.obj_name, (None, None))
+            fixes.append(points if points is not None else np.zeros_like(mv.glass.loop_positions))
+            valids.append(valid if valid is not None else np.zeros(len(loop_facet), dtype=bool))
+        counts.append(len(loop_facet))
+    if not counts:
+        return {}
+    groups, positions = np.concatenate(groups), np.concatenate(positions)
+    corrected = bool(reflected)
+    if corrected:
+        fixes, valids = np.concatenate(fixes), np.concatenate(valids)
+    uv = np.zeros((len(groups), 2), dtype=np.float64)
+    order = np.argsort(groups, kind="stable")
+    sorted_groups = groups[order]
+    starts = np.flatnonzero(np.r_[True, sorted_groups[1:] != sorted_groups[:-1]])
+    for start, end in zip(starts, np.r_[starts[1:], len(order)]):
+        group = int(sorted_groups[start])
+        if group < 0 or views[group] is None:
+            continue
+        picked = order[start:end]
+        camera = views[group].camera
+        image_uv = camera.project(positions[picked])
+        if corrected:
+            image_uv, kept_flat = correction.corrected_coordinates(camera, fixes[picked], image_uv, valids[picked])
+            stats.outside += int((kept_flat & valids[picked]).sum())
+        uv[picked] = layout.to_atlas_uv(group, image_uv)
+    uv = np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
+    bounds = np.cumsum([0] + counts)
+    return {mv.obj_name: uv[a:b] for mv, a, b in zip(member_views, bounds[:-1], bounds[1:])}
 
 
 def _reflected_points(member_views, eye, ray_scene, far):
@@ -583,17 +609,21 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
     object whose bounds meet its reflection frustum changed; the others keep
     their last pixels. Culled groups keep theirs too.
     """
-    ensure_gpu()
+    engine = renderers.engine_needed()
+    if engine:
+        renderers.check_engine_allowed()
     dirty = scene.curved_glass.use_dirty if dirty is None else dirty
     members = set_members(obj, scene)
     image = members[0].curved_glass.image
     image_name = image.name if image is not None else members[0].name
-    cache, pool = RUNTIME.caches()
-    shader = shaders.surface_shader()
     member_names = {m.name for m in members}
     skip = member_names | {o.name for o in scene.objects if FACET_CAMERA_KEY in o.keys()}
     others = {g.name: _glass_opacity(g) for g in glass_objects(scene) if g.name not in member_names}
     planned = facet_views(obj, scene, depsgraph, culling, lod, correction_scene(members, depsgraph, skip, others, image_name))
+    if engine:  # no GPU: the slow path, each camera rendered with the render engine
+        return renderers.render_without_gpu(planned, members, image_name, scene, depsgraph)
+    cache, pool = RUNTIME.caches()
+    shader = shaders.surface_shader()
     items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
@@ -617,14 +647,17 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
                        (view.tile.width, view.tile.height), tuple(s for s, inside in zip(states, seen) if inside))
         if not dirty or previous is None or previous[1].get(group) != keys[group]:
             draw.append(group)
-    pixels, timings = atlas_renderer.render_atlas(planned.width, planned.height, [planned.views[g] for g in draw],
-                                                  items, lighting, background, pool)
+    pixels, timings = renderers.draw_atlas(members, scene, planned.width, planned.height,
+                                           [planned.views[g] for g in draw], items, lighting, background, pool)
     known = {}
     if previous is not None:
-        # Groups not drawn this time keep what they showed before.
-        known = dict(previous[1])
+        # Groups not drawn this time keep what they showed before. Groups with no
+        # glass now (cleared from the set) have no tile to keep: their keys go too,
+        # so glass that undo brings back is redrawn.
+        known = {group: key for group, key in previous[1].items()
+                 if group < len(planned.views) and planned.group_facets[group] is not None}
         for group in range(len(planned.views)):
-            if group in draw:
+            if group in draw or planned.group_facets[group] is None:
                 continue
             t = planned.tiles[group]
             pixels[t.y:t.y + t.height, t.x:t.x + t.width] = previous[0][t.y:t.y + t.height, t.x:t.x + t.width]
@@ -724,29 +757,39 @@ def glass_sets(scene):
     return sets
 
 
-def update_all(scene, depsgraph, **options):
-    """Update every enabled glass set of the scene; returns {name: error or None}.
+def iter_update_all(scene, depsgraph, **options):
+    """Update each enabled glass set; yields (done, total, {name: error or None}) after each.
 
     During a batch animation render the frames were drawn ahead of time (see
-    prerender_frames): they are only uploaded here, which needs no GPU.
+    prerender_frames): they are only uploaded here, which needs no GPU. Sets
+    in the Viewport draw mode are redrawn in full: what the viewport shows
+    (its shading options) is not part of the change tracking.
     """
-    results = {}
     frame = scene.frame_current
-    for members in glass_sets(scene):
+    sets = glass_sets(scene)
+    for done, members in enumerate(sets, start=1):
         obj = members[0]
+        set_options = dict(options, dirty=False) if obj.curved_glass.draw_mode == "VIEWPORT" else options
         try:
             image = obj.curved_glass.image
             ahead = RUNTIME.prerendered.get((image.name if image else obj.name, frame))
             if ahead is not None:
                 apply_frame(obj, scene, ahead)
             else:
-                update_glass(obj, scene, depsgraph, **options)
-            for m in members:
-                results[m.name] = None
+                update_glass(obj, scene, depsgraph, **set_options)
+            results = {m.name: None for m in members}
         except GlassError as error:
             for m in members:
                 RUNTIME.stats_for(m.name).error = str(error)
-                results[m.name] = str(error)
+            results = {m.name: str(error) for m in members}
+        yield done, len(sets), results
+
+
+def update_all(scene, depsgraph, **options):
+    """Update every enabled glass set of the scene; returns {name: error or None}."""
+    results = {}
+    for _done, _total, finished in iter_update_all(scene, depsgraph, **options):
+        results.update(finished)
     return results
 
 

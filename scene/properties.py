@@ -59,6 +59,15 @@ def _glass_setting_changed(self, context):
     handlers.request_update()
 
 
+def _draw_mode_changed(self, context):
+    # Change tracking does not know how the tiles were drawn: redraw them all.
+    from .runtime import RUNTIME
+
+    if self.image is not None:
+        RUNTIME.previous.pop(self.image.name, None)
+    _glass_setting_changed(self, context)
+
+
 class CGR_GlassSettings(bpy.types.PropertyGroup):
     enabled: BoolProperty(
         name="Reflections",
@@ -106,9 +115,12 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
         max=4096,
     )
     draw_mode: EnumProperty(name="Draw", items=DRAW_MODE_ITEMS, default="FAST",
-                            description="How the surroundings are drawn into the reflections")
+                            description="How the surroundings are drawn into the reflections. Viewport needs "
+                            "an open 3D Viewport; without one (background renders) Fast is used",
+                            update=_draw_mode_changed)
     viewport_shading: EnumProperty(name="Shading", items=SHADING_ITEMS, default="SOLID",
-                                   description="The viewport look used by the Viewport draw mode")
+                                   description="The viewport look used by the Viewport draw mode",
+                                   update=_draw_mode_changed)
     reflectivity: FloatProperty(
         name="Reflectivity",
         description="Strength of the reflection. 1 is physically plausible glass",

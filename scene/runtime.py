@@ -18,6 +18,7 @@ class GlassStats:
     texture_bytes: int = 0
     status: str = ""
     error: str = ""
+    note: str = ""  # how the last update was drawn, when worth saying (scene/renderers.py)
     correction: str = ""  # what the curvature correction did, when it is on
     correction_ms: float = 0.0
 
@@ -28,7 +29,8 @@ class Runtime:
     offscreens: object = None
     stats: dict = field(default_factory=dict)  # glass name -> GlassStats
     last_uv: dict = field(default_factory=dict)  # glass name -> bytes of the last UVs written
-    gpu_fallback: bool = False
+    gpu_fallback: bool = False  # the GPU cannot draw here: the render engine renders reflections
+    force_engine_fallback: bool = False  # render with the engine even with a GPU (tests, scripts)
     fits: dict = field(default_factory=dict)  # glass name -> (geometry key, fitted facets)
     meshes: dict = field(default_factory=dict)  # glass name -> (input key, mesh_io.GlassMesh fields)
     previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key})

@@ -94,11 +94,7 @@ class FuzzFailure(AssertionError):
 # clear of each (narrowly) or counts its hits; CGR_FUZZ_STRICT=1 fails on
 # them instead. Each has a strict xfail case in tests/test_hostile_input.py,
 # which starts failing once the bug is fixed: then its entry goes.
-KNOWN_BUGS = {
-    "deleted-atlas-splits-set": "deleting the atlas image of a glass set makes each member its own set, all "
-                                "sharing one material whose image node shows only the last one updated "
-                                "(scene/pipeline.py set_members, apply_frame)",
-}
+KNOWN_BUGS = {}
 STRICT = os.environ.get("CGR_FUZZ_STRICT", "0") == "1"
 
 
@@ -1414,10 +1410,8 @@ class Fuzzer:
                     self.model.orphans["cameras"].add(cam.data.name)  # as any deleted object's data
                 bpy.data.objects.remove(cam)
                 return f"deleted camera '{name}'"
-        shared = [o for o in glass if o is not obj and o.curved_glass.image == settings.image]
-        if choice == "image" and settings.image is not None and (not shared or STRICT):
-            # Deleting the atlas of a set of several splits the set (known bug
-            # deleted-atlas-splits-set, see test_hostile_input.py): only single glass here.
+        if choice == "image" and settings.image is not None:
+            # Shared or not: the set makes one new atlas for all its glass at the next update.
             name = settings.image.name
             bpy.data.images.remove(settings.image)
             return f"deleted atlas '{name}'"

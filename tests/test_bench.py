@@ -89,6 +89,54 @@ def test_smoke_writes_its_files(smoke):
     assert "2,287" not in text  # the smoke cases are not the paper's 20-facet one
 
 
+def test_smoke_measures_the_scaling_features(smoke):
+    """Issue 6's figures: coplanar wall, street culling, bake sizes, dirty tracking; the same shape in every mode."""
+    _code, results, out, _s = smoke
+    assert {f"features_{name}" for name in ("coplanar_wall", "street_culling", "bake", "dirty_tracking")} <= set(
+        results["section_seconds"])
+    f = results["features"]
+    wall = f["coplanar_wall"]
+    for layout in ("objects", "one_object"):
+        rows = wall[layout]
+        assert [r["panels"] for r in rows] == [1, 10]
+        assert rows[0]["ratio_to_one_panel"] == 1.0 and rows[0]["ratio_of_minimums"] == 1.0
+        for r in rows:
+            t = r["timings"]
+            assert t["groups"] == 1 and t["facets_rendered_per_frame"] == 1, "one camera for the whole wall"
+            assert r["objects"] == (1 if layout == "one_object" else r["panels"])
+            assert t["facets"] == (1 if layout == "one_object" else r["panels"])
+            assert r["ratio_to_one_panel"] == pytest.approx(t["update_ms"]["median"]
+                                                            / rows[0]["timings"]["update_ms"]["median"], rel=0.01)
+            assert 0 < r["planning_ms"] < t["update_ms"]["max"]
+    views = {v["viewpoint"]: v for v in f["street_culling"]["viewpoints"]}
+    assert set(views) == {"far pavement", "along the street"}
+    for v in views.values():
+        assert v["facets"] == 16 and 1 <= v["groups"] <= 16
+        assert set(v["culled_facets_by_reason"]) <= {"back-facing", "off-screen", "sub-pixel", "degenerate"}
+        assert v["culled_facets"] == sum(v["culled_facets_by_reason"].values())
+        assert v["timings_culling_off"]["facets_rendered_per_frame"] == v["groups"]
+        assert v["timings_culling_on"]["facets_rendered_per_frame"] == v["visible_groups"]
+    # Seen along the street, the far side of the convex wall faces away.
+    assert views["along the street"]["culled_facets_by_reason"].get("back-facing", 0) > 0
+    baked = f["bake"]
+    for key in ("png", "exr"):
+        assert baked[key]["files"] == 2 and baked[key]["bytes_per_frame"] > 0 and baked[key]["seconds_per_frame"] > 0
+    assert baked["exr"]["bytes_per_frame"] > baked["png"]["bytes_per_frame"], "float EXR against 8-bit PNG"
+    dirty = f["dirty_tracking"]
+    groups = dirty["timings_full"]["groups"]
+    assert dirty["rendered_per_frame_full"] == [groups] * len(dirty["rendered_per_frame_full"])
+    assert all(n < groups for n in dirty["rendered_per_frame_dirty"]), "only the apple's cameras are redrawn"
+    assert dirty["max_atlas_difference"] == 0.0
+    names = [t["name"] for t in results["targets"]]
+    assert any("curtain wall of 10 panels (separate objects)" in n for n in names)
+    assert any("redrawing only changes" in n for n in names)
+    wall_target = next(t for t in results["targets"] if "separate objects" in t["name"])
+    assert wall_target["met"] is None, "the smoke wall has 10 panels: the 1,000-panel target is not decided"
+    text = (out / "results.md").read_text(encoding="utf-8")
+    for heading in ("### Coplanar sharing", "### Culling", "### Bake", "### Dirty tracking"):
+        assert heading in text
+
+
 def test_validation_can_fail(smoke):
     from curved_glass_reflections.benchmark import report
 
@@ -108,6 +156,12 @@ def test_validation_can_fail(smoke):
     bad = copy.deepcopy(results)
     bad["header"]["gpu"]["renderer"] = ""
     assert report.validate(bad)
+    bad = copy.deepcopy(results)
+    bad["features"]["coplanar_wall"]["objects"][1]["timings"]["groups"] = 2
+    assert any("coplanar wall used 2 cameras" in p for p in report.validate(bad))
+    bad = copy.deepcopy(results)
+    bad["features"]["bake"]["exr"]["bytes_per_frame"] = 0
+    assert any("features.bake.exr.bytes_per_frame" in p for p in report.validate(bad))
 
 
 def test_json_has_no_nan_or_numpy(smoke):

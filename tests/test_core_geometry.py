@@ -300,3 +300,34 @@ def test_tile_frustum_has_square_pixels_and_a_gutter(kind):
         # The rectangle fills the inner tile along at least one axis.
         filled = (np.ptp(pixels[:, 0]) / (w - 2 * g), np.ptp(pixels[:, 1]) / (h - 2 * g))
         assert max(filled) > 0.999 if kind == "WINDOW" else max(filled) > 0.9
+
+
+def test_group_facet_frames_every_member_tightly():
+    """A group's rectangle holds every member's corners and touches them on all four sides."""
+    from curved_glass_reflections.core import planning
+
+    rng = np.random.default_rng(5)
+    normal = np.array((0.0, -1.0, 0.0))
+    members = []
+    for _ in range(12):
+        angle = rng.uniform(0.0, np.pi)
+        axis_u = np.array((np.cos(angle), 0.0, np.sin(angle)))
+        axis_v = np.cross(normal, axis_u)
+        centre = np.array((rng.uniform(-5, 5), 0.0, rng.uniform(0, 20)))
+        members.append(facets.Facet(centre, normal, axis_u, axis_v, rng.uniform(0.1, 2.0, 2), np.array([0])))
+    group = planning.group_facet(members)
+    corners = np.concatenate([m.corners() for m in members]) - group.centre
+    along = np.stack((corners @ group.axis_u, corners @ group.axis_v), axis=1)
+    assert np.allclose(np.abs(along).max(axis=0), group.half_size, atol=1e-9)
+    assert np.allclose(along.max(axis=0), -along.min(axis=0), atol=1e-9)
+    assert np.allclose(corners @ group.normal, 0.0, atol=1e-9)
+    assert planning.group_facet(members[:1]) is members[0]
+
+
+def test_projection_behind_or_at_the_eye_is_not_finite_and_quiet():
+    surface = panel_surface(0.8)
+    facet = facets.fit_facets(surface, facets.divide(surface, 1))[0]
+    cam = projection.window_camera(np.array((0.3, -2.0, 0.4)), facet)
+    with np.errstate(all="raise"):
+        uv = cam.project(np.array((cam.location, cam.location + (1.0, 0.0, 0.0), cam.location + (0.0, -1.0, 0.0))))
+    assert uv.shape == (3, 2) and not np.isfinite(uv[:2]).all()

@@ -354,9 +354,13 @@ WRITES_ALLOWED = {
     ("cli_commands.py", "os.makedirs"): "the --out folder the command line names",
     ("cli_commands.py", "bpy.ops.wm.save_as_mainfile"): "beside the output .blend the command line names",
     ("cli_commands.py", "os.replace"): "the output .blend the command line names",
-    ("operators/render_animation.py", "os.makedirs"): "the scene's output folder (Output Properties)",
-    ("operators/render_animation.py", ".save_render"): "the scene's output path, frame by frame",
-    ("operators/render_animation.py", "os.replace"): "the scene's output path, frame by frame",
+    ("scene/animation_render.py", "os.makedirs"): "the scene's output folder (Output Properties)",
+    ("scene/animation_render.py", ".save_render"): "the scene's output path, frame by frame",
+    ("scene/animation_render.py", "os.replace"): "the scene's output path, frame by frame",
+    ("render/engine_fallback.py", "bpy.ops.render.render(write_still)"): "no-GPU fallback: one EXR per reflection "
+                                                                         "camera into a tempfile.mkdtemp() folder",
+    ("render/engine_fallback.py", "os.remove"): "each of those EXRs, once read back",
+    ("render/engine_fallback.py", "shutil.rmtree"): "removes that temporary folder",
     ("scene/bake.py", ".save"): "the bake folder the user chose",
     ("scene/bake.py", "os.replace"): "the bake folder the user chose",
     ("scene/bake.py", "os.makedirs"): "the bake folder the user chose",
@@ -367,6 +371,8 @@ WRITES_ALLOWED = {
     ("benchmark/imaging.py", "bpy.ops.render.render(write_still)"): "a reference render into a tempfile.mkdtemp() "
                                                                     "folder, read back, then removed",
     ("benchmark/imaging.py", "shutil.rmtree"): "removes that temporary folder",
+    ("benchmark/features.py", "shutil.rmtree"): "removes the tempfile.mkdtemp() folder the bake benchmark baked "
+                                                "into (through scene/bake.py)",
 }
 OS_WRITES = {"makedirs", "mkdir", "replace", "rename", "renames", "remove", "unlink", "rmdir", "removedirs",
              "symlink", "link", "truncate", "chmod", "write"}

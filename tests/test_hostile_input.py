@@ -182,8 +182,11 @@ class Env:
         check(np.isfinite(pixels).all(), "non-finite atlas pixels")
         return pixels
 
-    def plane_residual(self, obj):
-        """Largest distance of a world-space vertex from its facet's stored plane, over the glass's size."""
+    def plane_residual(self, obj, skip_unassigned=False):
+        """Largest distance of a world-space vertex from its facet's stored plane, over the glass's size.
+
+        skip_unassigned: faces in no facet (index -1, zero-area faces) are left out.
+        """
         import numpy as np
 
         mesh = obj.data
@@ -196,6 +199,8 @@ class Env:
         size = float(np.ptp(co, axis=0).max())
         worst = 0.0
         for face, facet in zip(mesh.polygons, index):
+            if skip_unassigned and facet < 0:
+                continue
             item = obj.curved_glass.facet_data[int(facet)]
             centre, normal = np.array(item.centre), np.array(item.normal)
             for v in face.vertices:
@@ -311,6 +316,57 @@ def _(env):
     obj = env.mesh("Mixed", positions, [tuple(q) for q in quads] + [(n, n + 1, n + 2)])
     obj.location = (0, 2, 1.5)
     return env.facetized_ok(obj)
+
+
+@case("degenerate faces among good ones: the updates after facetize")
+def _(env):
+    import numpy as np
+    from surfaces import cylinder_panel
+
+    bpy = env.bpy
+    env.fresh()
+    positions, quads = cylinder_panel(1.0, segments=6)
+    positions = [tuple(p) for p in positions]
+    n = len(positions)
+    # Zero-area faces first, in the middle and last: a triangle on one point and a quad on a line.
+    positions += [positions[0], positions[0], positions[1], positions[2], positions[3], positions[3], positions[2]]
+    sliver, line = (n, n + 1, n + 2), (n + 3, n + 4, n + 5, n + 6)
+    faces = [sliver] + [tuple(q) for q in quads[:3]] + [line] + [tuple(q) for q in quads[3:]] + [sliver]
+    obj = env.mesh("Mixed", positions, faces)
+    obj.location = (0, 2, 1.5)
+    env.give_material(obj)
+    env.select(obj)
+    facetize = env.op("facetize", facets=6, resolution=16)  # one flat quad per pane
+    check(facetize.status == "FINISHED", f"facetize was refused: {facetize.message}")
+    check("failed" not in facetize.message and "edited" not in facetize.message,
+          f"the first update failed: {facetize.message}")
+    runtime = sys.modules[env.fa.PACKAGE + ".scene.runtime"].RUNTIME
+    stats = runtime.stats[obj.name]
+    check(stats.error == "" and stats.rendered == len(obj.curved_glass.facet_data),
+          f"{stats.rendered} of {len(obj.curved_glass.facet_data)} panes drawn, error {stats.error!r}")
+    update = env.op("update")
+    check(update.status == "FINISHED" and "edited" not in update.message, f"update: {update.message}")
+    index = np.empty(len(obj.data.polygons), dtype=np.int32)
+    obj.data.attributes["facet_index"].data.foreach_get("value", index)
+    good = np.ones(len(index), dtype=bool)
+    good[[0, 4, len(index) - 1]] = False
+    check((index[~good] == -1).all() and (index[good] >= 0).all(),
+          f"facet_index {index.tolist()}: the zero-area faces should be in no pane, the others in one")
+    check(sorted(set(index[good].tolist())) == list(range(len(obj.curved_glass.facet_data))),
+          f"facet_index {index.tolist()} for {len(obj.curved_glass.facet_data)} panes")
+    pixels = env.validate(obj)
+    check(float(np.abs(pixels).max()) > 0.0, "the atlas is empty")
+    residual = env.plane_residual(obj, skip_unassigned=True)
+    check(residual < 1e-4, f"panes off the glass by {residual:.2g} of its size")
+    # Moving the glass refits the panes from the good faces only.
+    obj.location = (0.2, 2.1, 1.5)
+    bpy.context.view_layer.update()
+    update = env.op("update")
+    check(update.status == "FINISHED" and "edited" not in update.message, f"update after a move: {update.message}")
+    check(runtime.stats[obj.name].rendered == len(obj.curved_glass.facet_data), "not every pane was redrawn")
+    env.validate(obj)
+    return (f"{len(obj.curved_glass.facet_data)} panes, the 3 zero-area faces in none; facetize, update and "
+            "a moved update all draw every pane")
 
 
 @case("non-manifold fan, loose vertices and edges")
@@ -834,21 +890,79 @@ def _(env):
     return "the packed atlas reads back the same"
 
 
-@case("delete the atlas of a set", known="deleted-atlas-splits-set")
+@case("delete the atlas of a set")
 def _(env):
     bpy = env.bpy
     env.fresh()
     a = env.panel("Glass A", segments=6)
     b = env.panel("Glass B", segments=6, location=(1.5, 2, 1.5))
+    for obj in (a, b):
+        env.give_material(obj)
+    counts = env.datablocks()
     env.select(a, b)
     env.op("facetize", facets=2, resolution=16)
+    tiles = sorted(tuple(item.tile) for o in (a, b) for item in o.curved_glass.facet_data)
     bpy.data.images.remove(a.curved_glass.image)
     update = env.op("update")
     images = {getattr(o.curved_glass.image, "name", None) for o in (a, b)}
     check(update.status == "FINISHED", f"update after deleting the atlas: {update.message}")
     check(len(images) == 1 and None not in images,
           f"the set now has {len(images)} atlases for one material: {sorted(map(str, images))}")
-    return "the set gets one new atlas"
+    image = a.curved_glass.image
+    node = a.curved_glass.material.node_tree.nodes["CGR Reflection"]
+    check(node.image == image and b.curved_glass.material == a.curved_glass.material,
+          "the set's material does not show its new atlas")
+    check(sorted(tuple(item.tile) for o in (a, b) for item in o.curved_glass.facet_data) == tiles,
+          "the set's tiles changed")
+    check(tuple(image.size) == tuple(a.curved_glass.atlas_size), f"the new atlas is {tuple(image.size)} px")
+    env.validate(a)
+    env.validate(b)
+    env.select(a)
+    check(env.op("clear").status == "FINISHED", "clear of one member was refused")
+    check(b.curved_glass.image == image and env.op("update").status == "FINISHED",
+          "the other member lost its atlas when one was cleared")
+    env.select(b)
+    check(env.op("clear").status == "FINISHED", "clear of the last member was refused")
+    check(env.datablocks() == counts, f"clear left data behind: {env.datablocks()} vs {counts}")
+    return "the set gets one new atlas, its material shows it, and clear removes it"
+
+
+@case("clear one glass of a set, then undo")
+def _(env):
+    import numpy as np
+
+    bpy = env.bpy
+    env.fresh()
+    a = env.panel("Glass A", segments=6)
+    b = env.panel("Glass B", segments=6, location=(1.3, 2.1, 1.5))
+    b.rotation_euler = (0.0, 0.0, math.radians(3.0))  # not coplanar with A: cameras of its own
+    env.select(a, b)
+    env.op("facetize", facets=2, resolution=16)
+    bpy.ops.ed.undo_push(message="facetize")
+    check(env.op("update").status == "FINISHED", "update")
+    env.select(b)
+    env.op("clear")
+    bpy.ops.ed.undo_push(message="clear")
+    check(env.op("update").status == "FINISHED", "update without B")
+    bpy.ops.ed.undo()
+    a, b = bpy.data.objects["Glass A"], bpy.data.objects["Glass B"]
+    check(env.is_glass(b) and b.curved_glass.set_id == a.curved_glass.set_id, "undo did not bring B back into the set")
+    scene = bpy.context.scene
+    check(scene.curved_glass.use_dirty, "redraw only changes is off")
+    check(env.op("update").status == "FINISHED", "update after the undo")
+    incremental = env.atlas(a).copy()
+    scene.curved_glass.use_dirty = False
+    check(env.op("update").status == "FINISHED", "full update after the undo")
+    full = env.atlas(a)
+    width, height = a.curved_glass.image.size
+    texels = full.reshape(height, width, 4)
+    b_tiles = [texels[y:y + h, x:x + w, :3] for x, y, w, h in (tuple(i.tile) for i in b.curved_glass.facet_data)]
+    spread = [round(float(np.ptp(t)), 3) for t in b_tiles]
+    check(max(spread) > 0.05, f"B's panes reflect only the background ({spread}): a weak test")
+    worst = float(np.abs(incremental - full).max())
+    # B's panes were not drawn while it was cleared; undo brings them back, and they must be redrawn.
+    check(worst < 2e-3, f"after the undo, redrawing only changes differs from a full redraw by {worst:.3g}")
+    return "B's panes are redrawn after the undo: the same atlas as a full redraw"
 
 
 @case("a reflected object scaled to zero on one axis")

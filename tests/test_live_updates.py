@@ -77,3 +77,34 @@ def test_animation_render_matches_single_frames(addon, tmp_path):
     third = pixels(frames[2])
     assert np.array_equal(pixels(alone), third)
     assert not np.array_equal(pixels(frames[0]), third), "frames differ as the apple falls"
+
+
+def test_a_live_update_does_not_ask_for_another(addon):
+    """What a live update writes (atlas, material, UVs, cameras) is not taken for a user edit."""
+    from curved_glass_reflections.scene import handlers, pipeline
+
+    scene, built = apple_room(addon)
+    glass = built["glass"]
+    seen = []
+
+    def record(scene_, depsgraph):
+        seen.extend(type(u.id).__name__ for u in depsgraph.updates)
+
+    bpy.app.handlers.depsgraph_update_post.append(record)
+    try:
+        scene.curved_glass.live = True
+        bpy.context.view_layer.update()
+        handlers._pending = False
+        pipeline.update_all(scene, bpy.context.evaluated_depsgraph_get())
+        glass.curved_glass.collection.objects[0].location.x += 0.0  # a camera placed again
+        bpy.context.view_layer.update()
+        assert seen, "the update's writes reach the depsgraph"
+        assert not handlers._pending, f"own writes asked for another update: {sorted(set(seen))}"
+        # A user edit still does.
+        built["apple"].location.x += 0.1
+        bpy.context.view_layer.update()
+        assert handlers._pending
+    finally:
+        bpy.app.handlers.depsgraph_update_post.remove(record)
+        scene.curved_glass.live = False
+        handlers._pending = False

@@ -74,6 +74,33 @@ def test_coplanar_panels_across_objects_share_one_camera(addon):
     assert wall[1].curved_glass.image is not None
 
 
+def test_glass_read_once_while_unchanged_and_again_after_edits(addon):
+    """The geometry of unchanged glass is reused between updates; an edit or a move is read anew."""
+    from curved_glass_reflections.scene import mesh_io, pipeline
+
+    scene = camera_scene()
+    wall = [panel(f"Flat.{i:02d}", x=-2 + 0.5 * i) for i in range(4)]
+    facetize(wall)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    first = mesh_io.GlassMesh(wall[1], depsgraph)
+    assert mesh_io.GlassMesh(wall[1], depsgraph).surface is first.surface
+    before = pipeline.facet_views(wall[0], scene, depsgraph).group_facets[0]
+    # A vertex moved in place (same topology): the wall's shared rectangle grows to hold it.
+    wall[1].data.vertices[2].co.z += 0.4
+    wall[1].data.update()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    edited = mesh_io.GlassMesh(wall[1], depsgraph)
+    assert edited.surface is not first.surface
+    assert edited.loop_positions[:, 2].max() == pytest.approx(first.loop_positions[:, 2].max() + 0.4)
+    after = pipeline.facet_views(wall[0], scene, depsgraph).group_facets[0]
+    assert after.half_size[1] > before.half_size[1] + 0.1
+    # The object moved: read again, in world space.
+    wall[1].location.x += 1.0
+    bpy.context.view_layer.update()
+    moved = mesh_io.GlassMesh(wall[1], bpy.context.evaluated_depsgraph_get())
+    assert moved.loop_positions[:, 0] == pytest.approx(edited.loop_positions[:, 0] + 1.0)
+
+
 def test_near_tolerance_panels_group_deterministically(addon):
     from curved_glass_reflections.core import planning
     from curved_glass_reflections.core.facets import Facet
