@@ -5,6 +5,7 @@
 is the same as `blender -b --command curved_glass render FILE.blend ...`.
 """
 
+import hashlib
 import os
 import pathlib
 import sys
@@ -16,13 +17,17 @@ PACKAGE = "curved_glass_reflections"
 
 def import_addon():
     """Import the repository as the add-on package, whatever the clone's name."""
-    link_dir = pathlib.Path(tempfile.gettempdir()) / f"cgr-cli-{os.getuid()}"
+    # One link folder per clone, so that clones (and processes running at
+    # once) never replace each other's link.
+    digest = hashlib.sha1(str(ROOT).encode()).hexdigest()[:12]
+    link_dir = pathlib.Path(tempfile.gettempdir()) / f"cgr-cli-{os.getuid()}-{digest}"
     link_dir.mkdir(exist_ok=True)
     link = link_dir / PACKAGE
-    if link.is_symlink() and pathlib.Path(os.readlink(link)) != ROOT:
-        link.unlink()
     if not link.exists():
-        link.symlink_to(ROOT, target_is_directory=True)
+        try:
+            link.symlink_to(ROOT, target_is_directory=True)
+        except FileExistsError:
+            pass  # another process made it first
     sys.path.insert(0, str(link_dir))
     import curved_glass_reflections
 
