@@ -293,3 +293,21 @@ def test_objects_outside_a_view_are_skipped_without_changing_a_texel(addon):
     assert every_timings.draw_calls == len(items) * len(views)
     assert culled_timings.draw_calls < 0.8 * every_timings.draw_calls
     assert np.array_equal(culled, every)
+
+
+def test_bake_turns_the_curvature_correction_off_and_says_so(addon, tmp_path):
+    from curved_glass_reflections.scene import bake
+
+    scene, glass = baked_room(addon)
+    glass.curved_glass.correction = "VERTEX"
+    (tmp_path / "cancelled").mkdir()
+    (tmp_path / "done").mkdir()
+    # Cancelled part way: the glass keeps its setting.
+    steps = bake.iter_bake(scene, range(1, 4), str(tmp_path / "cancelled"))
+    next(steps)
+    steps.close()
+    assert glass.curved_glass.correction == "VERTEX"
+    assert bake.corrected_glass(scene) == [glass.name]
+    assert bpy.ops.curved_glass.bake(directory=str(tmp_path / "done"), frame_start=1, frame_end=2) == {"FINISHED"}
+    assert glass.curved_glass.correction == "NONE"
+    assert bake.corrected_glass(scene) == []
