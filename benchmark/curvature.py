@@ -271,6 +271,8 @@ def markdown(results):
 
 
 SCENE_COLORS = ("ours", "ours_smooth", "cubemap", "cycles", "eevee", "paper")
+COLOR_NAMES = {"ours": "blue", "ours_smooth": "green", "cubemap": "orange", "cycles": "purple", "eevee": "teal",
+               "paper": "red"}
 
 
 def write_plot(results, out):
@@ -303,7 +305,7 @@ def write_plot(results, out):
 
 def plot_legend(results):
     section = results.get("curvature") or {}
-    names = ", ".join(f"{SCENE_COLORS[i % len(SCENE_COLORS)].replace('_', ' ')} colour: {case['scene']}"
+    names = "; ".join(f"{COLOR_NAMES[SCENE_COLORS[i % len(SCENE_COLORS)]]}: {case['scene']}"
                       for i, case in enumerate(section.get("cases", [])))
     return (f"- `curvature_psnr.png`: PSNR against facets (log) on smooth glass; dashed: flat panes, solid: with "
             f"the curvature correction; grey dashed: 25 dB. {names}.")
