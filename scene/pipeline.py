@@ -434,10 +434,16 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None):
         else:
             fitted = facets.fit_facets(glass.surface, facet_index)
             RUNTIME.fits[member.name] = (fit_key, fitted)
-        groups = np.array([item.group for item in settings.facet_data], dtype=np.int64)
-        for item in settings.facet_data:
-            if item.group not in tiles:
-                tiles[item.group] = _tile(item)
+        # foreach_get: item by item, property access costs more than the rest for walls of many panels.
+        items = settings.facet_data
+        groups = np.empty(len(items), dtype=np.int32)
+        items.foreach_get("group", groups)
+        groups = groups.astype(np.int64)
+        tile_values = np.empty(len(items) * 4, dtype=np.int32)
+        items.foreach_get("tile", tile_values)
+        for group, tile in zip(groups.tolist(), tile_values.reshape(-1, 4).tolist()):
+            if group not in tiles:
+                tiles[group] = atlas.Tile(*tile)
         group_count = max(group_count, int(groups.max()) + 1)
         member_views.append(MemberView(member.name, glass, fitted, facet_index, groups))
     grouped = [[] for _ in range(group_count)]
