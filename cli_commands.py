@@ -112,7 +112,7 @@ def _facetize_sample(scene, built, facets, resolution):
 def command_render(args):
     import bpy
 
-    from .operators.render_animation import render_frames
+    from .scene.animation_render import render_frames
     from .scene.glass_objects import glass_objects
 
     out = writable_folder(args.out)

@@ -4,6 +4,7 @@ from bpy.props import EnumProperty, IntProperty, StringProperty
 from ..render.gpu_context import GPUUnavailable
 from ..scene import bake, pipeline
 from ..scene.glass_objects import glass_objects
+from . import common
 
 
 class CURVED_GLASS_OT_bake(bpy.types.Operator):
@@ -76,12 +77,7 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
         return {"RUNNING_MODAL"}
 
     def _finish(self, context):
-        wm = context.window_manager
-        wm.progress_end()
-        if self._timer is not None:
-            wm.event_timer_remove(self._timer)
-            self._timer = None
-        context.workspace.status_text_set(None)
+        common.end_modal(self, context)
 
     def modal(self, context, event):
         if event.type == "ESC":

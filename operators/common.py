@@ -23,3 +23,14 @@ def poll_selection(cls, context, need_facetized=False):
         )
         return False
     return True
+
+
+def end_modal(operator, context):
+    """Close a modal operator's progress bar, timer and status text (they may be gone already)."""
+    wm = context.window_manager
+    wm.progress_end()
+    if operator._timer is not None:
+        wm.event_timer_remove(operator._timer)
+        operator._timer = None
+    if context.workspace is not None:
+        context.workspace.status_text_set(None)

@@ -4,8 +4,9 @@ import bpy
 
 from ..render.gpu_context import GPUUnavailable
 from ..scene import pipeline
-from ..scene.animation_render import iter_render_frames, render_frames  # noqa: F401 (cli_commands uses render_frames)
+from ..scene.animation_render import iter_render_frames, render_frames
 from ..scene.glass_objects import glass_objects
+from . import common
 
 ERRORS = (GPUUnavailable, pipeline.GlassError, OSError, RuntimeError)
 
@@ -71,12 +72,7 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
             context.workspace.status_text_set(text)
 
     def _finish(self, context):
-        wm = context.window_manager
-        wm.progress_end()
-        if self._timer is not None:
-            wm.event_timer_remove(self._timer)
-            self._timer = None
-        self._status(context, None)
+        common.end_modal(self, context)
 
     def modal(self, context, event):
         if event.type == "ESC":
