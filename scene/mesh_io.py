@@ -98,6 +98,17 @@ def read_facet_index(mesh):
     attr.data.foreach_get("value", data)
     if count == 0:
         return None
+    # Checked once per content: walls of many panels read this for every panel, every update.
+    raw = data.tobytes()
+    cached = RUNTIME.facet_indices.get(mesh.name)
+    if cached is not None and cached[0] == raw:
+        return cached[1]
+    result = _checked_facet_index(data, count)
+    RUNTIME.facet_indices[mesh.name] = (raw, result)
+    return result
+
+
+def _checked_facet_index(data, count):
     # -1 marks faces in no facet (zero-area faces, see core.facets.divide).
     # Edits that remove faces can leave a facet with none (or no faces at all):
     # then the attribute no longer describes the facets, as when it is missing.

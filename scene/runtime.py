@@ -35,6 +35,7 @@ class Runtime:
     meshes: dict = field(default_factory=dict)  # glass name -> (input key, mesh_io.GlassMesh fields)
     previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key})
     prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> pipeline.GlassFrame
+    facet_indices: dict = field(default_factory=dict)  # mesh name -> (attribute bytes, checked facet index)
     rays: dict = field(default_factory=dict)  # glass name -> core.correction.ReflectionRays
     bvh: dict = field(default_factory=dict)  # atlas image name -> core.correction.RayScene cache
     triangles: object = None  # ray_targets.TriangleCache
@@ -66,6 +67,7 @@ class Runtime:
         self.fits.clear()
         self.meshes.clear()
         self.rays.clear()
+        self.facet_indices.clear()
         self.bvh.clear()
         if self.triangles is not None:
             self.triangles.clear()
