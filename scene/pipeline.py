@@ -136,21 +136,23 @@ def plan_set(plans, resolution, share_angle, share_distance):
     return SetPlan(plans, group_facets, layout)
 
 
-def set_members(obj, scene):
+def set_members(obj, scene, glass=None):
     """All glass of the scene in obj's set (obj included), in set order.
 
     Membership is the set id written by facetize, so it survives the atlas
     image being deleted; glass from files made before set ids is grouped by
-    its shared atlas, as then.
+    its shared atlas, as then. glass: glass_objects(scene), where the caller
+    has it already.
     """
     settings = obj.curved_glass
     if settings.set_id:
-        return [o for o in glass_objects(scene) if o.curved_glass.set_id == settings.set_id] or [obj]
+        glass = glass_objects(scene) if glass is None else glass
+        return [o for o in glass if o.curved_glass.set_id == settings.set_id] or [obj]
     image = settings.image
     if image is None:
         return [obj]
-    return [o for o in glass_objects(scene)
-            if not o.curved_glass.set_id and o.curved_glass.image == image] or [obj]
+    glass = glass_objects(scene) if glass is None else glass
+    return [o for o in glass if not o.curved_glass.set_id and o.curved_glass.image == image] or [obj]
 
 
 def _same_set(a, b):
@@ -406,9 +408,12 @@ def scene_view_projection(scene, depsgraph):
     return projection_matrix @ view, width, height
 
 
-def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None):
-    """Refit the facets of obj's set and mirror the eye across each group's plane."""
-    members = set_members(obj, scene)
+def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, members=None):
+    """Refit the facets of obj's set and mirror the eye across each group's plane.
+
+    members: set_members(obj, scene), where the caller has it already.
+    """
+    members = set_members(obj, scene) if members is None else members
     first = members[0].curved_glass
     scene_settings = scene.curved_glass
     culling = scene_settings.use_culling if culling is None else culling
@@ -619,13 +624,15 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
     if engine:
         renderers.check_engine_allowed()
     dirty = scene.curved_glass.use_dirty if dirty is None else dirty
-    members = set_members(obj, scene)
+    glass = glass_objects(scene)  # scanned once: a façade has thousands of objects
+    members = set_members(obj, scene, glass)
     image = members[0].curved_glass.image
     image_name = image.name if image is not None else members[0].name
     member_names = {m.name for m in members}
     skip = member_names | {o.name for o in scene.objects if FACET_CAMERA_KEY in o.keys()}
-    others = {g.name: _glass_opacity(g) for g in glass_objects(scene) if g.name not in member_names}
-    planned = facet_views(obj, scene, depsgraph, culling, lod, correction_scene(members, depsgraph, skip, others, image_name))
+    others = {g.name: _glass_opacity(g) for g in glass if g.name not in member_names}
+    planned = facet_views(obj, scene, depsgraph, culling, lod,
+                          correction_scene(members, depsgraph, skip, others, image_name), members)
     if engine:  # no GPU: the slow path, each camera rendered with the render engine
         return renderers.render_without_gpu(planned, members, image_name, scene, depsgraph)
     cache, pool = RUNTIME.caches()
