@@ -110,16 +110,11 @@ def _room_case(radius, columns, rows, size):
 
 def _correction_numbers(glass):
     stats = RUNTIME.stats_for(glass.name)
-    text = stats.correction
-    numbers = {"summary": text, "correction_ms": round(stats.correction_ms, 3)}
-    try:
-        numbers["rays"] = int(text.split(" rays")[0])
-        numbers["recast"] = int(text.split("(")[1].split(" re-cast")[0])
-        numbers["missed"] = int(text.split("re-cast), ")[1].split(" to the sky")[0])
-        numbers["kept_flat"] = int(text.split("sky, ")[1].split(" of ")[0])
-        numbers["corners"] = int(text.split(" of ")[1].split(" corners")[0])
-    except (IndexError, ValueError):
-        pass
+    numbers = {"summary": stats.correction, "correction_ms": round(stats.correction_ms, 3)}
+    fix = stats.correction_stats
+    if fix is not None:
+        numbers.update(rays=fix.rays, recast=fix.recast, missed=fix.missed, kept_flat=fix.outside,
+                       corners=fix.corners)
     return numbers
 
 

@@ -19,8 +19,16 @@ class GlassStats:
     status: str = ""
     error: str = ""
     note: str = ""  # how the last update was drawn, when worth saying (scene/renderers.py)
-    correction: str = ""  # what the curvature correction did, when it is on
-    correction_ms: float = 0.0
+    correction_stats: object = None  # core.correction.CorrectionStats of the last update, when it ran
+
+    @property
+    def correction(self):
+        """What the curvature correction did, in words ("" when it is off)."""
+        return self.correction_stats.summary() if self.correction_stats is not None else ""
+
+    @property
+    def correction_ms(self):
+        return self.correction_stats.extra.get("ms", 0.0) if self.correction_stats is not None else 0.0
 
 
 @dataclass

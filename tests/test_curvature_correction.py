@@ -241,7 +241,7 @@ def test_rays_to_the_sky_keep_finite_coordinates_inside_their_tile(addon):
               & (uv[:, 1] * height >= y - 1e-3) & (uv[:, 1] * height <= y + h + 1e-3))
     print(f"\nsky: {stats.correction}")
     assert inside.all(), f"{int((~inside).sum())} corners left their tile"
-    missed = int(stats.correction.split(" re-cast), ")[1].split(" to the sky")[0])
+    missed = stats.correction_stats.missed
     assert missed > 0.9 * len(glass.data.vertices)
 
 
@@ -275,10 +275,10 @@ def test_recasting_what_changed_equals_recasting_everything(addon):
     for step, frame in enumerate((1, 6, 10, 13, 16)):
         scene.frame_set(frame)  # the apple falls behind the camera, in view of the reflections
         incremental, stats = _update(glass, "VERTEX")
-        recast = int(stats.correction.split("(")[1].split(" re-cast")[0])
+        recast = stats.correction_stats.recast
         if step:
             total_recast += recast
-            total_rays += int(stats.correction.split(" rays")[0])
+            total_rays += stats.correction_stats.rays
         RUNTIME.rays.clear()
         RUNTIME.bvh.clear()
         full, _ = _update(glass, "VERTEX")
