@@ -129,8 +129,8 @@ def _mesh_arrays(mesh):
     return co.reshape(-1, 3), verts, loops, mat, normals, uv
 
 
-class BatchCache:
-    """GPU batches per object, split by material slot."""
+class MeshCache:
+    """Something built from each object's evaluated mesh, kept while its vertices do not change."""
 
     def __init__(self):
         self._entries = {}
@@ -141,8 +141,12 @@ class BatchCache:
     def __len__(self):
         return len(self._entries)
 
-    def batches(self, evaluated_object, shader):
-        """(batches per material slot, fingerprint of the mesh they came from)."""
+    def keep_only(self, keys):
+        for key in [k for k in self._entries if k not in keys]:
+            del self._entries[key]
+
+    def get(self, evaluated_object, build):
+        """(key, fingerprint, build(mesh)) for the object; fingerprint None when it has no faces."""
         key = evaluated_object.original.name_full if evaluated_object.original else evaluated_object.name_full
         mesh = evaluated_object.data if evaluated_object.type == "MESH" else None
         owned = None
@@ -151,26 +155,39 @@ class BatchCache:
             mesh = owned
         try:
             if mesh is None or len(mesh.polygons) == 0:
-                return [], None
+                return key, None, None
             fingerprint = vertex_fingerprint(mesh)
             entry = self._entries.get(key)
-            if entry is not None and entry[0] == fingerprint:
-                return entry[1], fingerprint
-            co, verts, loops, mat, normals, uv = _mesh_arrays(mesh)
-            result = []
-            for slot in np.unique(mat):
-                pick = np.repeat(mat == slot, 3)
-                batch = batch_for_shader(
-                    shader,
-                    "TRIS",
-                    {"pos": co[verts[pick]], "nor": normals[loops[pick]], "uv": uv[loops[pick]]},
-                )
-                result.append((int(slot), batch))
-            self._entries[key] = (fingerprint, result)
-            return result, fingerprint
+            if entry is None or entry[0] != fingerprint:
+                entry = (fingerprint, build(mesh))
+                self._entries[key] = entry
+            return key, fingerprint, entry[1]
         finally:
             if owned is not None:
                 evaluated_object.to_mesh_clear()
+
+
+class BatchCache(MeshCache):
+    """GPU batches per object, split by material slot."""
+
+    def batches(self, evaluated_object, shader):
+        """(batches per material slot, fingerprint of the mesh they came from)."""
+        _key, fingerprint, result = self.get(evaluated_object, lambda mesh: _mesh_batches(mesh, shader))
+        return (result, fingerprint) if fingerprint is not None else ([], None)
+
+
+def _mesh_batches(mesh, shader):
+    co, verts, loops, mat, normals, uv = _mesh_arrays(mesh)
+    result = []
+    for slot in np.unique(mat):
+        pick = np.repeat(mat == slot, 3)
+        batch = batch_for_shader(
+            shader,
+            "TRIS",
+            {"pos": co[verts[pick]], "nor": normals[loops[pick]], "uv": uv[loops[pick]]},
+        )
+        result.append((int(slot), batch))
+    return result
 
 
 @dataclass

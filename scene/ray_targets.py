@@ -9,48 +9,25 @@ so a reflected ray is taken to pass it.
 import numpy as np
 
 from ..core.correction import RayTarget
-from ..render.scene_batches import DRAWABLE_TYPES, vertex_fingerprint
+from ..render.scene_batches import DRAWABLE_TYPES, MeshCache
 
 
-class TriangleCache:
+class TriangleCache(MeshCache):
     """Object-space triangles per evaluated mesh, kept while its vertices do not change."""
 
-    def __init__(self):
-        self._entries = {}
-
-    def clear(self):
-        self._entries.clear()
-
-    def __len__(self):
-        return len(self._entries)
-
     def triangles(self, evaluated_object):
-        name = evaluated_object.original.name_full if evaluated_object.original else evaluated_object.name_full
-        owned = None
-        mesh = evaluated_object.data if evaluated_object.type == "MESH" else None
-        if mesh is None:
-            owned = mesh = evaluated_object.to_mesh()
-        try:
-            if mesh is None or len(mesh.polygons) == 0:
-                return None, None
-            fingerprint = vertex_fingerprint(mesh)
-            entry = self._entries.get(name)
-            if entry is None or entry[0] != fingerprint:
-                mesh.calc_loop_triangles()
-                vertices = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int64)
-                mesh.loop_triangles.foreach_get("vertices", vertices)
-                co = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
-                mesh.vertices.foreach_get("co", co)
-                entry = (fingerprint, co.reshape(-1, 3)[vertices].reshape(-1, 3, 3))
-                self._entries[name] = entry
-            return (name, entry[0]), entry[1]
-        finally:
-            if owned is not None:
-                evaluated_object.to_mesh_clear()
+        """((name, fingerprint), (T, 3, 3) triangles), or (None, None) for an object without faces."""
+        name, fingerprint, triangles = self.get(evaluated_object, _mesh_triangles)
+        return ((name, fingerprint), triangles) if fingerprint is not None else (None, None)
 
-    def keep_only(self, names):
-        for name in [n for n in self._entries if n not in names]:
-            del self._entries[name]
+
+def _mesh_triangles(mesh):
+    mesh.calc_loop_triangles()
+    vertices = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int64)
+    mesh.loop_triangles.foreach_get("vertices", vertices)
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
+    mesh.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3)[vertices].reshape(-1, 3, 3)
 
 
 def collect_ray_targets(depsgraph, cache, skip_names, see_through):
