@@ -739,11 +739,7 @@ def apply_frame(obj, scene, frame):
         stats.texture_bytes = width * height * 16
         stats.status = status
         stats.error = ""
-        if frame.correction is not None:
-            stats.correction = frame.correction.summary()
-            stats.correction_ms = frame.correction.extra.get("ms", 0.0)
-        else:
-            stats.correction, stats.correction_ms = "", 0.0
+        stats.correction_stats = frame.correction
     return RUNTIME.stats_for(obj.name)
 
 
