@@ -503,6 +503,12 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
                     fix_stats if reflected or fix_stats.skipped else None)
 
 
+def _loop_groups(mv):
+    """The group of each corner of a member; -1 for faces too degenerate for a facet."""
+    loop_facet = mv.facet_index[mv.glass.loop_face]
+    return np.where(loop_facet >= 0, mv.groups[np.maximum(loop_facet, 0)], -1)
+
+
 def _loop_coordinates(member_views, views, layout, reflected, stats):
     """The ReflectionUV of every member's corners, {glass name: (loops, 2) float32}.
 
@@ -511,15 +517,14 @@ def _loop_coordinates(member_views, views, layout, reflected, stats):
     """
     groups, positions, fixes, valids, counts = [], [], [], [], []
     for mv in member_views:
-        loop_facet = mv.facet_index[mv.glass.loop_face]
-        # Faces too degenerate for a facet (index -1) belong to no group.
-        groups.append(np.where(loop_facet >= 0, mv.groups[np.maximum(loop_facet, 0)], -1))
+        loop_group = _loop_groups(mv)
+        groups.append(loop_group)
         positions.append(mv.glass.loop_positions)
         if reflected:
             points, valid = reflected.get(mv.obj_name, (None, None))
             fixes.append(points if points is not None else np.zeros_like(mv.glass.loop_positions))
-            valids.append(valid if valid is not None else np.zeros(len(loop_facet), dtype=bool))
-        counts.append(len(loop_facet))
+            valids.append(valid if valid is not None else np.zeros(len(loop_group), dtype=bool))
+        counts.append(len(loop_group))
     if not counts:
         return {}
     groups, positions = np.concatenate(groups), np.concatenate(positions)
@@ -573,7 +578,8 @@ def _points_per_group(member_views, reflected, group_count):
         if mv.obj_name not in reflected:
             continue
         points, valid = reflected[mv.obj_name]
-        loop_group = mv.groups[mv.facet_index[mv.glass.loop_face]]
+        loop_group = _loop_groups(mv)
+        valid = valid & (loop_group >= 0)
         for group in np.unique(loop_group[valid]):
             collected[group].append(points[valid & (loop_group == group)])
     return [np.concatenate(p) if p else None for p in collected]
