@@ -36,7 +36,8 @@ def run_live_update(scene, depsgraph, allow_engine=True):
     global _updating, _skipped_for_edit_mode
     if _updating or not _on_main_thread() or engine_fallback.in_progress():
         return
-    if any(obj.mode == "EDIT" for obj in glass_objects(scene)):
+    glass = glass_objects(scene)
+    if any(obj.mode == "EDIT" for obj in glass):
         # A mesh in Edit Mode cannot take its UVs; update once Edit Mode ends.
         _skipped_for_edit_mode = True
         return
@@ -47,12 +48,12 @@ def run_live_update(scene, depsgraph, allow_engine=True):
     if not allow_engine and renderers.engine_needed():
         note = (f"No GPU: reflections follow frame changes only (rendered with {renderers.engine_name(scene)}, "
                 "slow); press Update after edits")
-        renderers.set_note([obj.name for obj in glass_objects(scene)], note)
+        renderers.set_note([obj.name for obj in glass], note)
         return
     _updating = True
     _skipped_for_edit_mode = False
     try:
-        update_all(scene, depsgraph)
+        update_all(scene, depsgraph, glass)
     except GPUUnavailable as error:
         RUNTIME.gpu_fallback = True
         for obj in glass_objects(scene):

@@ -25,29 +25,39 @@ class GlassMesh:
         evaluated = original.evaluated_get(depsgraph) if depsgraph else original
         mesh = evaluated.data if evaluated.type == "MESH" else None
         base = original.data
-        self.uses_evaluated = (
-            mesh is not None
-            and len(mesh.vertices) == len(base.vertices)
-            and len(mesh.polygons) == len(base.polygons)
-            and len(mesh.loops) == len(base.loops)
-        )
-        source = mesh if self.uses_evaluated else base
-        matrix = matrix_array(evaluated.matrix_world if self.uses_evaluated else original.matrix_world)
-        co = np.empty(len(source.vertices) * 3, dtype=np.float64)
-        source.vertices.foreach_get("co", co)
-        loop_vertex = np.empty(len(source.loops), dtype=np.int64)
-        source.loops.foreach_get("vertex_index", loop_vertex)
+        # For small panels the property reads are most of the cost: each is read once.
+        base_vertices, base_loops, base_polygons = base.vertices, base.loops, base.polygons
+        counts = (len(base_vertices), len(base_loops), len(base_polygons))
+        self.uses_evaluated = False
+        if mesh is not None:
+            vertices, loops, polygons = mesh.vertices, mesh.loops, mesh.polygons
+            self.uses_evaluated = (len(vertices), len(loops), len(polygons)) == counts
+        if self.uses_evaluated:
+            source, world = mesh, evaluated.matrix_world
+        else:
+            source, world = base, original.matrix_world
+            vertices, loops, polygons = base_vertices, base_loops, base_polygons
+        # Read as stored (float32, int32), foreach_get's fastest case.
+        co = np.empty(counts[0] * 3, dtype=np.float32)
+        vertices.foreach_get("co", co)
+        loop_vertex = np.empty(counts[1], dtype=np.int32)
+        loops.foreach_get("vertex_index", loop_vertex)
         # What the rest is computed from: while it is the same as last time
         # (most glass between most frames), the last result is reused. Corner
         # normals also follow shading flags, so glass that needs them is always
         # read; so is very large glass, which the cache would hold twice.
-        cacheable = not with_normals and len(loop_vertex) <= CACHED_LOOPS
-        key = (self.uses_evaluated, len(source.polygons), len(base.polygons),
-               matrix.tobytes(), co.tobytes(), loop_vertex.tobytes()) if cacheable else None
-        cached = RUNTIME.meshes.get(original.name) if key is not None else None
-        if cached is not None and cached[0] == key:
+        # self.key says whether anything changed (None: not cached).
+        cacheable = not with_normals and counts[1] <= CACHED_LOOPS
+        # A frozen Matrix hashes its exact values, in a third of the time its rows take to read.
+        self.key = (self.uses_evaluated, counts, hash(world.copy().freeze()),
+                    co.tobytes(), loop_vertex.tobytes()) if cacheable else None
+        cached = RUNTIME.meshes.get(original.name) if cacheable else None
+        if cached is not None and cached[0] == self.key:
             self.__dict__.update(cached[1])
             return
+        matrix = matrix_array(world)
+        co = co.astype(np.float64)
+        loop_vertex = loop_vertex.astype(np.int64)
         source.calc_loop_triangles()
         co = co.reshape(-1, 3) @ matrix[:3, :3].T + matrix[:3, 3]
         tri_count = len(source.loop_triangles)
@@ -80,8 +90,8 @@ class GlassMesh:
             self.loop_normals = np.divide(world, length, out=np.zeros_like(world), where=length > 1e-12)
         finite = np.isfinite(co).all()
         self.is_finite = bool(finite)
-        if key is not None:
-            RUNTIME.meshes[original.name] = (key, dict(self.__dict__))
+        if cacheable:
+            RUNTIME.meshes[original.name] = (self.key, dict(self.__dict__))
 
 
 def matrix_array(matrix):
@@ -90,36 +100,42 @@ def matrix_array(matrix):
 
 
 def read_facet_index(mesh):
+    """(the attribute's bytes, the checked facet index of each face, facet count).
+
+    The index is None where it no longer describes the facets; the bytes are
+    None without the attribute.
+    """
     attr = mesh.attributes.get(FACET_ATTRIBUTE)
     if attr is None or attr.domain != "FACE" or attr.data_type != "INT":
-        return None
+        return None, None, 0
     count = len(mesh.polygons)
     data = np.empty(count, dtype=np.int32)
     attr.data.foreach_get("value", data)
-    if count == 0:
-        return None
-    # Checked once per content: walls of many panels read this for every panel, every update.
     raw = data.tobytes()
+    # Checked once per content: walls of many panels read this for every panel, every update.
     cached = RUNTIME.facet_indices.get(mesh.name)
     if cached is not None and cached[0] == raw:
-        return cached[1]
-    result = _checked_facet_index(data, count)
-    RUNTIME.facet_indices[mesh.name] = (raw, result)
+        return cached
+    result = (raw, *_checked_facet_index(data, count))
+    RUNTIME.facet_indices[mesh.name] = result
     return result
 
 
 def _checked_facet_index(data, count):
+    """(facet index as int64, facet count), or (None, 0)."""
     # -1 marks faces in no facet (zero-area faces, see core.facets.divide).
     # Edits that remove faces can leave a facet with none (or no faces at all):
     # then the attribute no longer describes the facets, as when it is missing.
     # (A facet has a face, so no index reaches the face count.)
+    if count == 0:
+        return None, 0
     lowest, highest = int(data.min()), int(data.max())
     if lowest < -1 or highest < 0 or highest >= count:
-        return None
+        return None, 0
     assigned = data[data >= 0] if lowest < 0 else data
     if not np.bincount(assigned).all():
-        return None
-    return data.astype(np.int64)
+        return None, 0
+    return data.astype(np.int64), highest + 1
 
 
 def write_facet_index(mesh, facet_index):

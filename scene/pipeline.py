@@ -179,7 +179,8 @@ def _ensure_set_id(objects):
 def _ensure_image(objects, width, height):
     """The set's atlas at this size, made anew when it was deleted; every member points at it."""
     _ensure_set_id(objects)
-    image = next((o.curved_glass.image for o in objects if o.curved_glass.image is not None), None)
+    images = [o.curved_glass.image for o in objects]
+    image = next((i for i in images if i is not None), None)
     if image is not None and tuple(image.size) != (width, height):
         image.scale(width, height)
     if image is None:
@@ -187,8 +188,8 @@ def _ensure_image(objects, width, height):
         image.colorspace_settings.name = compat.linear_colorspace()
         image.file_format = "OPEN_EXR"
         image["curved_glass_atlas"] = objects[0].name
-    for obj in objects:
-        if obj.curved_glass.image != image:
+    for obj, had in zip(objects, images):
+        if had != image:
             obj.curved_glass.image = image
     return image
 
@@ -251,6 +252,7 @@ def apply_set(objects, scene, set_plan, values):
             bpy.data.objects.remove(extra)
             if data is not None and data.users == 0:
                 bpy.data.cameras.remove(data)
+        plan_id = uuid.uuid4().hex
         for obj, plan in zip(objects, set_plan.plans):
             settings = obj.curved_glass
             mesh = obj.data
@@ -277,6 +279,7 @@ def apply_set(objects, scene, set_plan, values):
                 item.tile = (tile.x, tile.y, tile.width, tile.height)
                 item.centre = facet.centre
                 item.normal = facet.normal
+            settings.plan_id = plan_id
             RUNTIME.last_uv.pop(obj.name, None)
             RUNTIME.stats_for(obj.name).facets = len(plan.facets)
         RUNTIME.previous.pop(image.name, None)
@@ -408,6 +411,105 @@ def scene_view_projection(scene, depsgraph):
     return projection_matrix @ view, width, height
 
 
+@dataclass
+class SetGeometry:
+    """What a set's planning takes from its glass alone, whatever the eye.
+
+    Rebuilt only when a member's geometry, facet index or facet data changed:
+    a wall of a thousand panels is otherwise only read, not planned again.
+    """
+
+    members: list  # MemberView
+    grouped: list  # the facets of each group
+    group_facets: list  # one core Facet per group, None for a group with no glass
+    tiles: dict  # group -> full atlas Tile
+    group_count: int
+    loop_groups: np.ndarray  # the group of every corner, members one after another (-1: no facet)
+    loop_positions: np.ndarray  # (corners, 3) world space
+    loop_order: np.ndarray  # the corners sorted by group
+    group_spans: list  # (group, start, end) into loop_order, for groups >= 0
+    loop_counts: list  # corners per member
+
+
+def _read_member(member, depsgraph, corrected):
+    """What planning reads from one member each update: (glass, facet index, key).
+
+    key says whether anything planning uses changed since the last read; it is
+    None where that cannot be known (glass read with its corner normals).
+    """
+    facet_raw, facet_index, facet_count = mesh_io.read_facet_index(member.data)
+    settings = member.curved_glass
+    if facet_index is None or facet_count != len(settings.facet_data):
+        raise GlassError(f"'{member.name}' was edited since it was facetized: facetize it again")
+    glass = mesh_io.GlassMesh(member, depsgraph, with_normals=corrected)
+    if glass.key is None:
+        return glass, facet_index, None
+    # Only facetize writes the facet data, and it renews plan_id when it does;
+    # glass from files made before plan_id has its facet data read instead.
+    plan = settings.plan_id or _facet_data(settings.facet_data)[2]
+    return glass, facet_index, (member.name, glass.key, facet_raw, plan)
+
+
+def _facet_data(items):
+    """(group per facet, tile per facet (x, y, w, h), their bytes) of a member's facet data."""
+    # foreach_get: item by item, property access costs more than the rest for walls of many panels.
+    groups = np.empty(len(items), dtype=np.int32)
+    items.foreach_get("group", groups)
+    tiles = np.empty(len(items) * 4, dtype=np.int32)
+    items.foreach_get("tile", tiles)
+    return groups.astype(np.int64), tiles.reshape(-1, 4), groups.tobytes() + tiles.tobytes()
+
+
+def set_geometry(members, depsgraph, corrected):
+    """The SetGeometry of members; corrected: names of the members with curvature correction."""
+    reads = [_read_member(member, depsgraph, member.name in corrected) for member in members]
+    signature = tuple(read[2] for read in reads)
+    cache_key = members[0].name
+    cached = RUNTIME.set_geometry.get(cache_key)
+    if None not in signature and cached is not None and cached[0] == signature:
+        return cached[1]
+    member_views, tiles, group_count = [], {}, 0
+    for member, (glass, facet_index, _key) in zip(members, reads):
+        # Refitting costs more than the rest of the planning: reuse the fit
+        # while the glass's world-space geometry is unchanged.
+        fit_key = (hash(glass.surface.positions.tobytes()), hash(facet_index.tobytes()))
+        fit = RUNTIME.fits.get(member.name)
+        if fit is not None and fit[0] == fit_key:
+            fitted = fit[1]
+        else:
+            fitted = facets.fit_facets(glass.surface, facet_index)
+            RUNTIME.fits[member.name] = (fit_key, fitted)
+        groups, tile_values, _raw = _facet_data(member.curved_glass.facet_data)
+        for group, tile in zip(groups.tolist(), tile_values.tolist()):
+            if group not in tiles:
+                tiles[group] = atlas.Tile(*tile)
+        group_count = max(group_count, int(groups.max()) + 1)
+        member_views.append(MemberView(member.name, glass, fitted, facet_index, groups))
+    grouped = [[] for _ in range(group_count)]
+    for mv in member_views:
+        for facet, group in zip(mv.facets, mv.groups):
+            grouped[group].append(facet)
+    # Groups left empty (their glass was cleared from the set) are skipped.
+    group_facets = [planning.group_facet(m) if m else None for m in grouped]
+    loop_groups = [_loop_groups(mv) for mv in member_views]
+    counts = [len(g) for g in loop_groups]
+    loop_groups = np.concatenate(loop_groups) if loop_groups else np.zeros(0, dtype=np.int64)
+    positions = (np.concatenate([mv.glass.loop_positions for mv in member_views]) if member_views
+                 else np.zeros((0, 3)))
+    order = np.argsort(loop_groups, kind="stable")
+    sorted_groups = loop_groups[order]
+    starts = np.flatnonzero(np.r_[True, sorted_groups[1:] != sorted_groups[:-1]]) if len(order) else np.zeros(0, int)
+    ends = np.r_[starts[1:], len(order)].astype(int)
+    spans = [(int(sorted_groups[a]), int(a), int(e)) for a, e in zip(starts, ends) if sorted_groups[a] >= 0]
+    geometry = SetGeometry(member_views, grouped, group_facets, tiles, group_count, loop_groups, positions,
+                           order, spans, counts)
+    if None not in signature:
+        RUNTIME.set_geometry[cache_key] = (signature, geometry)
+    else:
+        RUNTIME.set_geometry.pop(cache_key, None)
+    return geometry
+
+
 def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, members=None):
     """Refit the facets of obj's set and mirror the eye across each group's plane.
 
@@ -420,43 +522,10 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
     lod = scene_settings.use_lod if lod is None else lod
     eye = scene_eye(scene, depsgraph)
     width, height = first.atlas_size
-    member_views = []
-    group_count = 0
-    tiles = {}
-    for member in members:
-        settings = member.curved_glass
-        facet_index = mesh_io.read_facet_index(member.data)
-        if facet_index is None or facet_index.max() + 1 != len(settings.facet_data):
-            raise GlassError(f"'{member.name}' was edited since it was facetized: facetize it again")
-        corrected = ray_scene is not None and settings.correction == "VERTEX"
-        glass = mesh_io.GlassMesh(member, depsgraph, with_normals=corrected)
-        # Refitting costs more than the rest of the planning: reuse the fit
-        # while the glass's world-space geometry is unchanged.
-        fit_key = (hash(glass.surface.positions.tobytes()), hash(facet_index.tobytes()))
-        cached = RUNTIME.fits.get(member.name)
-        if cached is not None and cached[0] == fit_key:
-            fitted = cached[1]
-        else:
-            fitted = facets.fit_facets(glass.surface, facet_index)
-            RUNTIME.fits[member.name] = (fit_key, fitted)
-        # foreach_get: item by item, property access costs more than the rest for walls of many panels.
-        items = settings.facet_data
-        groups = np.empty(len(items), dtype=np.int32)
-        items.foreach_get("group", groups)
-        groups = groups.astype(np.int64)
-        tile_values = np.empty(len(items) * 4, dtype=np.int32)
-        items.foreach_get("tile", tile_values)
-        for group, tile in zip(groups.tolist(), tile_values.reshape(-1, 4).tolist()):
-            if group not in tiles:
-                tiles[group] = atlas.Tile(*tile)
-        group_count = max(group_count, int(groups.max()) + 1)
-        member_views.append(MemberView(member.name, glass, fitted, facet_index, groups))
-    grouped = [[] for _ in range(group_count)]
-    for mv in member_views:
-        for facet, group in zip(mv.facets, mv.groups):
-            grouped[group].append(facet)
-    # Groups left empty (their glass was cleared from the set) are skipped.
-    group_facets = [planning.group_facet(m) if m else None for m in grouped]
+    corrected = {m.name for m in members if m.curved_glass.correction == "VERTEX"} if ray_scene is not None else ()
+    geometry = set_geometry(members, depsgraph, corrected)
+    member_views, grouped, group_facets = geometry.members, geometry.grouped, geometry.group_facets
+    group_count, tiles = geometry.group_count, geometry.tiles
     if culling or lod:
         view_projection, screen_w, screen_h = scene_view_projection(scene, depsgraph)
     far = _far_distance(scene)
@@ -498,7 +567,7 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
         views.append(atlas_renderer.TileView(drawn, cam))
         visible.append(seen or not culling)
     layout = atlas.AtlasLayout(width, height, [v.tile if v is not None else t for v, t in zip(views, tile_list)])
-    loop_uv = _loop_coordinates(member_views, views, layout, reflected, fix_stats)
+    loop_uv = _loop_coordinates(geometry, views, layout, reflected, fix_stats)
     return SetViews(member_views, group_facets, tile_list, views, visible, culled, width, height, loop_uv,
                     fix_stats if reflected or fix_stats.skipped else None)
 
@@ -509,37 +578,29 @@ def _loop_groups(mv):
     return np.where(loop_facet >= 0, mv.groups[np.maximum(loop_facet, 0)], -1)
 
 
-def _loop_coordinates(member_views, views, layout, reflected, stats):
+def _loop_coordinates(geometry, views, layout, reflected, stats):
     """The ReflectionUV of every member's corners, {glass name: (loops, 2) float32}.
 
     The corners of all members are projected group by group, all of a group's
     at once, so a wall of many panels sharing one camera costs one projection.
     """
-    groups, positions, fixes, valids, counts = [], [], [], [], []
-    for mv in member_views:
-        loop_group = _loop_groups(mv)
-        groups.append(loop_group)
-        positions.append(mv.glass.loop_positions)
-        if reflected:
-            points, valid = reflected.get(mv.obj_name, (None, None))
-            fixes.append(points if points is not None else np.zeros_like(mv.glass.loop_positions))
-            valids.append(valid if valid is not None else np.zeros(len(loop_group), dtype=bool))
-        counts.append(len(loop_group))
+    member_views, counts = geometry.members, geometry.loop_counts
     if not counts:
         return {}
-    groups, positions = np.concatenate(groups), np.concatenate(positions)
+    positions = geometry.loop_positions
     corrected = bool(reflected)
     if corrected:
+        fixes, valids = [], []
+        for mv, count in zip(member_views, counts):
+            points, valid = reflected.get(mv.obj_name, (None, None))
+            fixes.append(points if points is not None else np.zeros((count, 3)))
+            valids.append(valid if valid is not None else np.zeros(count, dtype=bool))
         fixes, valids = np.concatenate(fixes), np.concatenate(valids)
-    uv = np.zeros((len(groups), 2), dtype=np.float64)
-    order = np.argsort(groups, kind="stable")
-    sorted_groups = groups[order]
-    starts = np.flatnonzero(np.r_[True, sorted_groups[1:] != sorted_groups[:-1]])
-    for start, end in zip(starts, np.r_[starts[1:], len(order)]):
-        group = int(sorted_groups[start])
-        if group < 0 or views[group] is None:
+    uv = np.zeros((len(positions), 2), dtype=np.float64)
+    for group, start, end in geometry.group_spans:
+        if views[group] is None:
             continue
-        picked = order[start:end]
+        picked = geometry.loop_order[start:end]
         camera = views[group].camera
         image_uv = camera.project(positions[picked])
         if corrected:
@@ -599,6 +660,7 @@ class GlassFrame:
     group_count: int
     culled: dict
     correction: object = None  # core.correction.CorrectionStats or None
+    member_facets: list = None  # facets of each member, as members
 
 
 def _item_state(item):
@@ -619,18 +681,19 @@ def correction_scene(members, depsgraph, skip, see_through, cache_name):
     return correction.RayScene(targets, RUNTIME.bvh.setdefault(cache_name, {}))
 
 
-def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
+def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None, scene_glass=None):
     """Draw the reflections of obj's glass set on the GPU; writes nothing to Blender data.
 
     With dirty tracking, a group is drawn only when its camera moved or an
     object whose bounds meet its reflection frustum changed; the others keep
-    their last pixels. Culled groups keep theirs too.
+    their last pixels. Culled groups keep theirs too. scene_glass:
+    glass_objects(scene), where the caller has it already.
     """
     engine = renderers.engine_needed()
     if engine:
         renderers.check_engine_allowed()
     dirty = scene.curved_glass.use_dirty if dirty is None else dirty
-    glass = glass_objects(scene)  # scanned once: a façade has thousands of objects
+    glass = glass_objects(scene) if scene_glass is None else scene_glass  # scanned once: a façade has thousands
     members = set_members(obj, scene, glass)
     image = members[0].curved_glass.image
     image_name = image.name if image is not None else members[0].name
@@ -689,7 +752,8 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None):
     RUNTIME.previous[image_name] = (pixels.copy(), known)
     placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
     return GlassFrame(image_name, [m.name for m in members], pixels, planned.loop_uv, placed, timings,
-                      planned.facet_count, len(planned.views), planned.culled, planned.correction)
+                      planned.facet_count, len(planned.views), planned.culled, planned.correction,
+                      [len(mv.facets) for mv in planned.members])
 
 
 def apply_frame(obj, scene, frame):
@@ -697,7 +761,8 @@ def apply_frame(obj, scene, frame):
     objects = bpy.data.objects
     # Looking a name up in bpy.data walks the list: a set of many glass builds a table once.
     find = objects.get if len(frame.members) < 16 else {o.name: o for o in objects}.get
-    members = [m for m in map(find, frame.members) if m is not None]
+    found = [(name, obj) for name, obj in zip(frame.members, map(find, frame.members)) if obj is not None]
+    members = [member for _name, member in found]
     height, width = frame.pixels.shape[:2]
     image = _ensure_image(members, width, height)
     mat = members[0].curved_glass.material
@@ -705,10 +770,16 @@ def apply_frame(obj, scene, frame):
         material.set_image(mat, image)
         material.apply_settings(mat, members[0].curved_glass)
     group_cameras = {}
+    missing = {group for group, _camera, _tile in frame.cameras}
     for member in members:
+        # A wall of panels sharing one camera finds it in its first member.
+        if not missing:
+            break
         for item in member.curved_glass.facet_data:
-            if item.group not in group_cameras and item.camera is not None and item.camera.name in objects:
-                group_cameras[item.group] = item.camera
+            group = item.group
+            if group in missing and item.camera is not None and item.camera.name in objects:
+                group_cameras[group] = item.camera
+                missing.discard(group)
     collection = None
     for group, virtual_camera, tile in frame.cameras:
         cam = group_cameras.get(group)
@@ -720,14 +791,14 @@ def apply_frame(obj, scene, frame):
                     if item.group == group:
                         item.camera = cam
         cameras.place_camera(cam, virtual_camera, tile.width, tile.height)
-    for member in members:
-        uv = frame.loop_uv.get(member.name)
+    for name, member in found:
+        uv = frame.loop_uv.get(name)
         if uv is None:
             continue
         uv_bytes = uv.tobytes()
-        if RUNTIME.last_uv.get(member.name) != uv_bytes:
+        if RUNTIME.last_uv.get(name) != uv_bytes:
             mesh_io.write_uvs(member.data, uv)
-            RUNTIME.last_uv[member.name] = uv_bytes
+            RUNTIME.last_uv[name] = uv_bytes
     start = time.perf_counter()
     image.pixels.foreach_set(frame.pixels.ravel())
     image.update()
@@ -736,9 +807,11 @@ def apply_frame(obj, scene, frame):
     culled = ", ".join(f"{n} {reason}" for reason, n in sorted(frame.culled.items()))
     status = (f"{timings.rendered}/{frame.group_count} cameras redrawn in {timings.total_ms:.1f} ms"
               + (f" (culled: {culled})" if culled else ""))
-    for member in members:
-        stats = RUNTIME.stats_for(member.name)
-        stats.facets = len(member.curved_glass.facet_data)
+    member_facets = dict(zip(frame.members, frame.member_facets)) if frame.member_facets else {}
+    for name, member in found:
+        stats = RUNTIME.stats_for(name)
+        facet_count = member_facets.get(name)
+        stats.facets = len(member.curved_glass.facet_data) if facet_count is None else facet_count
         stats.groups = frame.group_count
         stats.rendered = timings.rendered
         stats.draw_ms, stats.readback_ms, stats.upload_ms = timings.draw_ms, timings.readback_ms, timings.upload_ms
@@ -760,28 +833,32 @@ def _far_distance(scene):
     return max(clip * 2.0, 100.0)
 
 
-def glass_sets(scene):
-    """The scene's glass grouped by shared atlas: one list per set."""
+def glass_sets(scene, glass=None):
+    """The scene's glass grouped by shared atlas: one list per set. glass: glass_objects(scene), if known."""
     sets, seen = [], set()
-    for obj in glass_objects(scene):
+    glass = glass_objects(scene) if glass is None else glass
+    for obj in glass:
         if obj.name in seen or not obj.curved_glass.enabled:
             continue
-        members = set_members(obj, scene)
+        members = set_members(obj, scene, glass)
         seen.update(m.name for m in members)
         sets.append(members)
     return sets
 
 
-def iter_update_all(scene, depsgraph, **options):
+def iter_update_all(scene, depsgraph, scene_glass=None, **options):
     """Update each enabled glass set; yields (done, total, {name: error or None}) after each.
 
     During a batch animation render the frames were drawn ahead of time (see
     prerender_frames): they are only uploaded here, which needs no GPU. Sets
     in the Viewport draw mode are redrawn in full: what the viewport shows
-    (its shading options) is not part of the change tracking.
+    (its shading options) is not part of the change tracking. scene_glass:
+    glass_objects(scene), where the caller has it already.
     """
     frame = scene.frame_current
-    sets = glass_sets(scene)
+    # Scanned once for all sets: a façade has thousands of objects.
+    glass = glass_objects(scene) if scene_glass is None else scene_glass
+    sets = glass_sets(scene, glass)
     for done, members in enumerate(sets, start=1):
         obj = members[0]
         set_options = dict(options, dirty=False) if obj.curved_glass.draw_mode == "VIEWPORT" else options
@@ -791,7 +868,7 @@ def iter_update_all(scene, depsgraph, **options):
             if ahead is not None:
                 apply_frame(obj, scene, ahead)
             else:
-                update_glass(obj, scene, depsgraph, **set_options)
+                update_glass(obj, scene, depsgraph, scene_glass=glass, **set_options)
             results = {m.name: None for m in members}
         except GlassError as error:
             for m in members:
@@ -800,10 +877,10 @@ def iter_update_all(scene, depsgraph, **options):
         yield done, len(sets), results
 
 
-def update_all(scene, depsgraph, **options):
+def update_all(scene, depsgraph, scene_glass=None, **options):
     """Update every enabled glass set of the scene; returns {name: error or None}."""
     results = {}
-    for _done, _total, finished in iter_update_all(scene, depsgraph, **options):
+    for _done, _total, finished in iter_update_all(scene, depsgraph, scene_glass, **options):
         results.update(finished)
     return results
 

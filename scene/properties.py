@@ -160,6 +160,10 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
         default="",
     )
     facet_data: CollectionProperty(type=CGR_FacetItem)
+    plan_id: StringProperty(
+        description="New each time facetize writes the facet data, which planning then need not read again",
+        default="",
+    )
     material_backup: CollectionProperty(type=CGR_MaterialBackup)
     image: PointerProperty(type=bpy.types.Image)
     material: PointerProperty(type=bpy.types.Material)

@@ -105,7 +105,7 @@ def render_without_gpu(planned, members, image_name, scene, depsgraph):
     placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
     return pipeline.GlassFrame(image_name, [m.name for m in members], np.ascontiguousarray(pixels), planned.loop_uv,
                                placed, timings, planned.facet_count, len(planned.views), planned.culled,
-                               planned.correction)
+                               planned.correction, [len(mv.facets) for mv in planned.members])
 
 
 def draw_atlas(members, scene, width, height, views, items, lighting, background, pool):

@@ -41,9 +41,10 @@ class Runtime:
     force_engine_fallback: bool = False  # render with the engine even with a GPU (tests, scripts)
     fits: dict = field(default_factory=dict)  # glass name -> (geometry key, fitted facets)
     meshes: dict = field(default_factory=dict)  # glass name -> (input key, mesh_io.GlassMesh fields)
+    set_geometry: dict = field(default_factory=dict)  # first member's name -> (members' keys, SetGeometry)
     previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key})
     prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> pipeline.GlassFrame
-    facet_indices: dict = field(default_factory=dict)  # mesh name -> (attribute bytes, checked facet index)
+    facet_indices: dict = field(default_factory=dict)  # mesh name -> mesh_io.read_facet_index result
     rays: dict = field(default_factory=dict)  # glass name -> core.correction.ReflectionRays
     bvh: dict = field(default_factory=dict)  # atlas image name -> core.correction.RayScene cache
     triangles: object = None  # ray_targets.TriangleCache
@@ -59,7 +60,10 @@ class Runtime:
         return self.batch_cache, self.offscreens
 
     def stats_for(self, name):
-        return self.stats.setdefault(name, GlassStats())
+        stats = self.stats.get(name)
+        if stats is None:
+            stats = self.stats[name] = GlassStats()
+        return stats
 
     def reset(self):
         if self.batch_cache is not None:
@@ -74,6 +78,7 @@ class Runtime:
         self.previous.clear()
         self.fits.clear()
         self.meshes.clear()
+        self.set_geometry.clear()
         self.rays.clear()
         self.facet_indices.clear()
         self.bvh.clear()

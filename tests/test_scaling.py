@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
+bmesh = pytest.importorskip("bmesh")
 
 from blender_support import fresh_file, image_pixels, mesh_object, select_only  # noqa: E402
 
@@ -99,6 +100,75 @@ def test_glass_read_once_while_unchanged_and_again_after_edits(addon):
     bpy.context.view_layer.update()
     moved = mesh_io.GlassMesh(wall[1], bpy.context.evaluated_depsgraph_get())
     assert moved.loop_positions[:, 0] == pytest.approx(edited.loop_positions[:, 0] + 1.0)
+
+
+def _planned_state(planned):
+    """What a set's planning hands on, as comparable values: UVs, cameras, tiles."""
+    cameras = [None if v is None else (v.tile, v.camera.matrix_world.tobytes(),
+                                       (v.camera.left, v.camera.right, v.camera.bottom, v.camera.top))
+               for v in planned.views]
+    return {name: uv.tobytes() for name, uv in planned.loop_uv.items()}, cameras, list(planned.tiles)
+
+
+def test_set_planning_is_reused_only_while_nothing_changed(addon):
+    """A set's planning is reused while its glass is unchanged, and after each edit equals planning from scratch."""
+    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene = camera_scene()
+    wall = [panel(f"Flat.{i:02d}", x=-2 + 0.5 * i) for i in range(4)]
+    facetize(wall)
+
+    def plan():
+        return pipeline.facet_views(wall[0], scene, bpy.context.evaluated_depsgraph_get())
+
+    def from_scratch():
+        for cache in (RUNTIME.set_geometry, RUNTIME.meshes, RUNTIME.fits, RUNTIME.facet_indices):
+            cache.clear()
+        return plan()
+
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    geometry = pipeline.set_geometry(wall, depsgraph, ())
+    assert pipeline.set_geometry(wall, depsgraph, ()) is geometry, "unchanged glass is not planned again"
+
+    def flip_first_face():
+        mesh = wall[2].data
+        bm = bmesh.new()
+        bm.from_mesh(mesh)
+        bmesh.ops.reverse_faces(bm, faces=bm.faces[:])
+        bm.to_mesh(mesh)
+        bm.free()
+        mesh.update()
+
+    def legacy_then_retile():
+        # Glass from before plan_id: its facet data is read, so a changed tile is seen.
+        for obj in wall:
+            obj.curved_glass.plan_id = ""
+        plan()
+        wall[0].curved_glass.facet_data[0].tile = (0, 0, 8, 8)
+
+    def displace():
+        modifier = wall[0].modifiers.new("Bulge", "DISPLACE")
+        modifier.strength = 0.3
+
+    edits = {
+        "a panel moved": lambda: setattr(wall[1], "location", (0.0, -0.2, 0.0)),
+        "a vertex moved in place": lambda: setattr(wall[3].data.vertices[0], "co", (-0.6, 0.0, 1.1)),
+        "a face flipped (same vertices)": flip_first_face,
+        "facetized again at another resolution": lambda: (select_only(*wall), bpy.ops.curved_glass.facetize(
+            facets=1, resolution=48)),
+        "facet data changed on glass without a plan id": legacy_then_retile,
+        "a modifier moves the vertices": displace,
+        "the eye moved": lambda: setattr(scene.camera, "location", (1.0, -5.0, 2.0)),
+    }
+    previous = _planned_state(plan())
+    for label, edit in edits.items():
+        edit()
+        bpy.context.view_layer.update()
+        reused = _planned_state(plan())
+        assert reused != previous, f"{label}: the planning did not change"
+        assert reused == _planned_state(from_scratch()), f"{label}: reused planning differs from planning anew"
+        previous = reused
 
 
 def test_near_tolerance_panels_group_deterministically(addon):
