@@ -18,7 +18,7 @@ from ..core import atlas
 from ..core.projection import VirtualCamera
 from ..render import atlas_renderer, scene_batches, shaders
 from ..render.gpu_context import ensure_gpu
-from ..scene.glass_objects import FACET_CAMERA_KEY
+from ..scene.glass_objects import facet_camera_names
 from ..scene.runtime import RUNTIME
 
 # (forward, up) of the six faces, +X -X +Y -Y +Z -Z. right = forward x up.
@@ -77,7 +77,7 @@ def render_cubemap(scene, depsgraph, glass, face, centre=None):
     centre = glass_centre(glass) if centre is None else np.asarray(centre, dtype=np.float64)
     cache, pool = RUNTIME.caches()
     shader = shaders.surface_shader()
-    skip = {glass.name} | {o.name for o in scene.objects if FACET_CAMERA_KEY in o.keys()}
+    skip = {glass.name} | facet_camera_names(scene)
     items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, {})
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)

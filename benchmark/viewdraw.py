@@ -20,7 +20,7 @@ from .. import compat
 from ..core.projection import VirtualCamera
 from ..render import atlas_renderer, scene_batches, shaders
 from ..render.gpu_context import ensure_gpu
-from ..scene.glass_objects import FACET_CAMERA_KEY
+from ..scene.glass_objects import facet_camera_names
 from ..scene.mesh_io import UV_MAP
 from ..scene.runtime import RUNTIME
 
@@ -149,7 +149,7 @@ class ViewDrawer:
         self.shader, self.compile_ms = glass_shader()
         cache, _pool = RUNTIME.caches()
         surface = shaders.surface_shader()
-        skip = {glass.name} | {o.name for o in scene.objects if FACET_CAMERA_KEY in o.keys()}
+        skip = {glass.name} | facet_camera_names(scene)
         self.items = scene_batches.collect_draw_items(depsgraph, cache, surface, skip, {})
         self.lighting = scene_batches.scene_lighting(scene, depsgraph)
         self.background = scene_batches.world_color(scene)

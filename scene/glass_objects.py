@@ -25,3 +25,9 @@ def glass_objects(scene):
 
 def is_facet_camera(obj):
     return obj is not None and FACET_CAMERA_KEY in obj.keys()
+
+
+def facet_camera_names(scene):
+    """Names of the scene's reflection cameras, which no reflection shows."""
+    # The type first: it is cheaper to read than the custom properties, on façades of thousands of objects.
+    return {o.name for o in scene.objects if o.type == "CAMERA" and FACET_CAMERA_KEY in o.keys()}

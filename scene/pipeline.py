@@ -31,7 +31,7 @@ from ..core import atlas, correction, facets, planning, projection
 from ..core.mirror import mirror_point
 from ..render import atlas_renderer, scene_batches, shaders
 from . import cameras, material, mesh_io, ray_targets, renderers
-from .glass_objects import FACET_CAMERA_KEY, glass_objects, is_glass
+from .glass_objects import FACET_CAMERA_KEY, facet_camera_names, glass_objects, is_glass
 from .runtime import RUNTIME
 
 
@@ -698,7 +698,7 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None, scen
     image = members[0].curved_glass.image
     image_name = image.name if image is not None else members[0].name
     member_names = {m.name for m in members}
-    skip = member_names | {o.name for o in scene.objects if FACET_CAMERA_KEY in o.keys()}
+    skip = member_names | facet_camera_names(scene)
     others = {g.name: _glass_opacity(g) for g in glass if g.name not in member_names}
     planned = facet_views(obj, scene, depsgraph, culling, lod,
                           correction_scene(members, depsgraph, skip, others, image_name), members)

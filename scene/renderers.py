@@ -24,7 +24,7 @@ import numpy as np
 
 from ..render import atlas_renderer, engine_fallback, scene_batches, viewport_renderer
 from ..render.gpu_context import GPUUnavailable, ensure_gpu
-from .glass_objects import FACET_CAMERA_KEY
+from .glass_objects import facet_camera_names
 from .runtime import RUNTIME
 
 
@@ -66,7 +66,7 @@ def notes(names):
 
 
 def _hidden_names(scene, members):
-    return [m.name for m in members] + [o.name for o in scene.objects if FACET_CAMERA_KEY in o.keys()]
+    return [m.name for m in members] + sorted(facet_camera_names(scene))
 
 
 def check_engine_allowed():

@@ -1,10 +1,6 @@
 """Helpers for tests that run inside Blender (the bpy module)."""
 
-import os
-import pathlib
-import tempfile
 
-import numpy as np
 
 import bpy
 

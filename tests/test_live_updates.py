@@ -1,7 +1,6 @@
 """Reflections follow the animation: frame changes, and animation renders."""
 
 import os
-import pathlib
 
 import numpy as np
 import pytest

@@ -1,7 +1,6 @@
 """The add-on's operators in Blender: facetize, clear, update, and bad input."""
 
 import math
-import os
 
 import numpy as np
 import pytest
