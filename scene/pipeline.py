@@ -356,9 +356,8 @@ def clear_glass(obj, scene=None):
             mesh.uv_layers.remove(layer)
         _restore_active_uv(mesh, settings.previous_active_uv, settings.previous_render_uv)
     settings.facet_data.clear()
-    RUNTIME.stats.pop(obj.name, None)
-    RUNTIME.last_uv.pop(obj.name, None)
-    RUNTIME.rays.pop(obj.name, None)
+    for cache in (RUNTIME.stats, RUNTIME.last_uv, RUNTIME.rays, RUNTIME.meshes, RUNTIME.fits, RUNTIME.set_geometry):
+        cache.pop(obj.name, None)
     obj.property_unset("curved_glass")
 
 
