@@ -132,7 +132,8 @@ class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
             return
         col.label(text=f"Last update: draw {stats.draw_ms:.1f} / readback {stats.readback_ms:.1f} "
                        f"/ upload {stats.upload_ms:.1f} ms")
-        col.label(text=f"Re-rendered: {stats.rendered} of {stats.facets} panes")
+        # Cameras belong to the set: a wall of panels in many objects shares one.
+        col.label(text=f"Redrawn: {stats.rendered} of {stats.groups} cameras ({stats.facets} panes here)")
         col.label(text=f"Texture memory: {stats.texture_bytes / 2**20:.1f} MiB")
         if stats.correction:
             col.label(text=f"Curve: {stats.correction_ms:.1f} ms, {stats.correction}")
@@ -145,7 +146,31 @@ class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
             self.layout.template_ID_preview(obj.curved_glass, "image", hide_buttons=True)
 
 
-classes = (CURVED_GLASS_UL_glass, CURVED_GLASS_PT_main, CURVED_GLASS_PT_look, CURVED_GLASS_PT_stats)
+class CURVED_GLASS_PT_performance(_GlassTab, bpy.types.Panel):
+    """The scene's update settings: what an update may skip, and what shares a camera."""
+
+    bl_idname = "CURVED_GLASS_PT_performance"
+    bl_label = "Performance"
+    bl_parent_id = CURVED_GLASS_PT_main.bl_idname
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        shared = context.scene.curved_glass
+        col = self.layout.column()
+        col.prop(shared, "use_dirty")
+        col.prop(shared, "use_culling")
+        col.prop(shared, "use_lod")
+        col = self.layout.column(align=True)
+        col.label(text="Share a camera (at Facetize):")
+        col.prop(shared, "share_angle")
+        col.prop(shared, "share_distance")
+        col = self.layout.column()
+        col.active = RUNTIME.gpu_fallback or RUNTIME.force_engine_fallback
+        col.prop(shared, "fallback_samples")
+
+
+classes = (CURVED_GLASS_UL_glass, CURVED_GLASS_PT_main, CURVED_GLASS_PT_look, CURVED_GLASS_PT_performance,
+           CURVED_GLASS_PT_stats)
 
 
 def register():

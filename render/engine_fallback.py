@@ -17,8 +17,9 @@ resolution, percentage and pixel aspect; the output path and file format
 (media type, format, depth, colour mode, EXR codec, colour management);
 render region, burnt-in stamp, compositing, sequencer, multiview and
 transparent film (a reflection shows the world); Cycles' film exposure
-(applied again by the final render otherwise) and its denoising where this
-build cannot denoise; the engine, when it needs switching (see engine_for);
+(applied again by the final render otherwise), its sample count (the
+scene's Engine Samples setting) and its denoising where this build cannot
+denoise; the engine, when it needs switching (see engine_for);
 and hide_render of the objects it is told to
 hide (the glass set and the facet cameras). The temporary camera and its
 data are removed, as is a "Render Result" image the renders created. A
@@ -159,7 +160,7 @@ def render_atlas(width, height, views, scene, view_layer_name, hide_names, backg
     # The media type (5.0+) first: it decides which file formats are allowed.
     saved.remember(image_settings, "media_type", "file_format", "color_depth", "color_mode", "exr_codec",
                "color_management")
-    saved.remember(cycles, "film_exposure", "use_denoising")
+    saved.remember(cycles, "film_exposure", "use_denoising", "samples")
     hidden = [obj for obj in (bpy.data.objects.get(name) for name in hide_names) if obj is not None]
     for obj in hidden:
         saved.remember(obj, "hide_render")
@@ -190,6 +191,8 @@ def render_atlas(width, height, views, scene, view_layer_name, hide_names, backg
         _set(image_settings, "exr_codec", "NONE")
         _set(image_settings, "color_management", "FOLLOW_SCENE")
         _set(cycles, "film_exposure", 1.0)
+        # A final render's sample count would make each of many small cameras take as long as a frame.
+        _set(cycles, "samples", scene.curved_glass.fallback_samples)
         if engine == "CYCLES" and not compat.cycles_can_denoise(scene):
             _set(cycles, "use_denoising", False)  # it would fail every render
         for obj in hidden:

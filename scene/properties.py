@@ -210,6 +210,11 @@ class CGR_SceneSettings(bpy.types.PropertyGroup):
         name="Redraw Only Changes",
         description="Redraw a pane only when something it reflects has changed",
         default=True)
+    fallback_samples: IntProperty(
+        name="Engine Samples",
+        description="Without a GPU the render engine renders each reflection camera: Cycles samples per camera "
+                    "(the scene's own sample count is left as it is)",
+        default=16, min=1, max=4096)
     active_glass_index: IntProperty(name="Glass", default=0, update=lambda self, ctx: _select_listed_glass(ctx))
     last_update_ms: FloatProperty(default=0.0)
 

@@ -54,6 +54,7 @@ def scene_state(scene):
                    r.use_multiview, r.film_transparent),
         "format": (im.file_format, im.color_depth, im.color_mode, im.exr_codec, im.color_management),
         "exposure": scene.cycles.film_exposure,
+        "samples": scene.cycles.samples,
         "hide_render": {o.name: o.hide_render for o in bpy.data.objects},
         "data": {kind: sorted(i.name for i in getattr(bpy.data, kind))
                  for kind in ("objects", "cameras", "images", "meshes", "materials", "collections")},
@@ -194,3 +195,23 @@ def test_a_failing_engine_render_is_reported_and_leaves_the_scene_as_it_was(addo
     assert scene_state(scene) == before
     assert "Render Result" not in bpy.data.images
     assert np.array_equal(image_pixels(glass.curved_glass.image), atlas), "the atlas keeps its last reflection"
+
+
+def test_cameras_render_with_the_engine_samples_setting_not_the_scenes(addon, monkeypatch):
+    """A final-quality sample count is not spent on every small reflection camera, and is given back."""
+    scene, glass = room(segments=8, facets=2, resolution=16)
+    scene.cycles.samples = 4096
+    scene.curved_glass.fallback_samples = 2
+    seen = []
+
+    def record(render_scene, *_args):
+        seen.append(render_scene.cycles.samples)
+
+    bpy.app.handlers.render_pre.append(record)
+    monkeypatch.setenv("CGR_FORCE_ENGINE_FALLBACK", "1")
+    try:
+        assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    finally:
+        bpy.app.handlers.render_pre.remove(record)
+    assert seen and set(seen) == {2}, f"samples seen by the reflection renders: {seen}"
+    assert scene.cycles.samples == 4096, "the scene's own sample count is given back"
