@@ -25,6 +25,7 @@ import numpy as np
 
 from .. import compat
 from . import material, pipeline
+from .glass_objects import BAKE_KEY
 
 
 class BakeError(Exception):
@@ -136,7 +137,7 @@ def use_sequence(members, first_path, last_frame, file_format):
     sequence = bpy.data.images.load(first_path, check_existing=True)
     sequence.source = "SEQUENCE"
     sequence.colorspace_settings.name = compat.linear_colorspace() if file_format == "OPEN_EXR" else "sRGB"
-    sequence["curved_glass_bake"] = members[0].name
+    sequence[BAKE_KEY] = members[0].name
     mat = members[0].curved_glass.material
     node = mat.node_tree.nodes.get(material.IMAGE_NODE) if mat is not None else None
     if node is None:

@@ -2,6 +2,8 @@
 
 FACET_CAMERA_KEY = "curved_glass_facet"
 GLASS_OWNER_KEY = "curved_glass_owner"
+ATLAS_KEY = "curved_glass_atlas"  # on the atlas images
+BAKE_KEY = "curved_glass_bake"  # on baked image sequences
 
 
 def is_glass(obj):

@@ -13,7 +13,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from ..render import engine_fallback
-from .glass_objects import FACET_CAMERA_KEY, glass_objects
+from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, glass_objects
 from .runtime import RUNTIME
 
 THROTTLE_SECONDS = 0.1
@@ -75,22 +75,28 @@ def on_frame_change(scene, depsgraph=None):
     run_live_update(scene, depsgraph)
 
 
+def _is_own_by_type(idblock):
+    """Updates that the add-on's own writes cause, told apart without scanning the scene for glass.
+
+    A user's edit of a material or a camera also updates the objects that
+    use it, so those updates can go by type.
+    """
+    # Material updates come with their (embedded) node tree's; our UV writes touch the glass's mesh.
+    if isinstance(idblock, (bpy.types.Image, bpy.types.Material, bpy.types.Camera, bpy.types.NodeTree,
+                            bpy.types.Mesh)):
+        return True
+    return isinstance(idblock, bpy.types.Object) and FACET_CAMERA_KEY in idblock.keys()
+
+
 def _is_own_update(update, glass_names, own_collections=()):
     idblock = update.id
-    # Material updates come with their (embedded) node tree's.
-    if isinstance(idblock, (bpy.types.Image, bpy.types.Material, bpy.types.Camera, bpy.types.NodeTree)):
+    if _is_own_by_type(idblock):
         return True
     if isinstance(idblock, bpy.types.Collection) and idblock.name in own_collections:
         return True  # the facet cameras' collection, touched when they are placed
-    if isinstance(idblock, bpy.types.Object):
-        if FACET_CAMERA_KEY in idblock.keys():
-            return True
-        # Our UV writes touch the glass's geometry; only its moves matter.
-        if idblock.name in glass_names and not update.is_updated_transform:
-            return True
-    if isinstance(idblock, bpy.types.Mesh):
-        return True
-    return False
+    # Our UV writes touch the glass's geometry; only its moves matter.
+    return (isinstance(idblock, bpy.types.Object) and idblock.name in glass_names
+            and not update.is_updated_transform)
 
 
 @persistent
@@ -98,15 +104,20 @@ def on_depsgraph_update(scene, depsgraph=None):
     global _pending
     if _updating or _pending or not scene.curved_glass.live or depsgraph is None:
         return
+    updates = list(depsgraph.updates)
+    # Most updates during playback are the add-on's own (the atlas, the
+    # material): decided without scanning the scene for glass.
+    if not _skipped_for_edit_mode and all(_is_own_by_type(update.id) for update in updates):
+        return
     glass = glass_objects(scene)
     names = {obj.name for obj in glass}
     if not names:
         return
-    collections = {obj.curved_glass.collection.name for obj in glass if obj.curved_glass.collection is not None}
     if _skipped_for_edit_mode:
         request_update()
         return
-    if all(_is_own_update(update, names, collections) for update in depsgraph.updates):
+    collections = {obj.curved_glass.collection.name for obj in glass if obj.curved_glass.collection is not None}
+    if all(_is_own_update(update, names, collections) for update in updates):
         return
     request_update()
 
@@ -232,7 +243,7 @@ def on_save(*_args):
     for image in bpy.data.images:
         # Packing an already packed, unchanged image drops its data: only
         # pack what changed since it was last packed.
-        if image.get("curved_glass_atlas") and image.has_data and (image.is_dirty or image.packed_file is None):
+        if image.get(ATLAS_KEY) and image.has_data and (image.is_dirty or image.packed_file is None):
             try:
                 image.pack()
             except RuntimeError:

@@ -11,6 +11,7 @@ BSDF in all of them.
 import bpy
 
 from .. import compat
+from .glass_objects import BAKE_KEY
 from .mesh_io import UV_MAP
 
 IMAGE_NODE = "CGR Reflection"
@@ -125,5 +126,5 @@ def apply_settings(material, settings):
 
 def set_image(material, image):
     node = material.node_tree.nodes.get(IMAGE_NODE)
-    if node is not None and node.image != image and not (node.image and node.image.get("curved_glass_bake")):
+    if node is not None and node.image != image and not (node.image and node.image.get(BAKE_KEY)):
         node.image = image

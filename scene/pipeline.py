@@ -31,7 +31,7 @@ from ..core import atlas, correction, facets, planning, projection
 from ..core.mirror import mirror_point
 from ..render import atlas_renderer, scene_batches, shaders
 from . import cameras, material, mesh_io, ray_targets, renderers
-from .glass_objects import FACET_CAMERA_KEY, facet_camera_names, glass_objects, is_glass
+from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, facet_camera_names, glass_objects, is_glass
 from .runtime import RUNTIME
 
 
@@ -187,7 +187,7 @@ def _ensure_image(objects, width, height):
         image = bpy.data.images.new(f"{objects[0].name} Reflection", width, height, alpha=True, float_buffer=True)
         image.colorspace_settings.name = compat.linear_colorspace()
         image.file_format = "OPEN_EXR"
-        image["curved_glass_atlas"] = objects[0].name
+        image[ATLAS_KEY] = objects[0].name
     for obj, had in zip(objects, images):
         if had != image:
             obj.curved_glass.image = image

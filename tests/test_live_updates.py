@@ -99,10 +99,19 @@ def test_a_live_update_does_not_ask_for_another(addon):
         bpy.context.view_layer.update()
         assert seen, "the update's writes reach the depsgraph"
         assert not handlers._pending, f"own writes asked for another update: {sorted(set(seen))}"
-        # A user edit still does.
-        built["apple"].location.x += 0.1
-        bpy.context.view_layer.update()
-        assert handlers._pending
+        # A user's edits still do: a move, another material's colour, the scene camera's lens
+        # (the last two also update the objects that use them).
+        def edits():
+            yield "the apple moved", lambda: setattr(built["apple"].location, "x", built["apple"].location.x + 0.1)
+            apple_material = built["apple"].active_material
+            yield "the apple's material", lambda: setattr(apple_material, "diffuse_color", (0.1, 0.9, 0.1, 1.0))
+            yield "the camera's lens", lambda: setattr(scene.camera.data, "lens", scene.camera.data.lens + 5.0)
+
+        for label, edit in edits():
+            handlers._pending = False
+            edit()
+            bpy.context.view_layer.update()
+            assert handlers._pending, f"{label}: no live update asked for"
     finally:
         bpy.app.handlers.depsgraph_update_post.remove(record)
         scene.curved_glass.live = False
