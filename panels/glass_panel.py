@@ -133,7 +133,7 @@ class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
         col.label(text=f"Last update: draw {stats.draw_ms:.1f} / readback {stats.readback_ms:.1f} "
                        f"/ upload {stats.upload_ms:.1f} ms")
         # Cameras belong to the set: a wall of panels in many objects shares one.
-        col.label(text=f"Redrawn: {stats.rendered} of {stats.groups} cameras ({stats.facets} panes here)")
+        col.label(text=f"Redrawn: {stats.rendered} of {stats.groups} cameras")
         col.label(text=f"Texture memory: {stats.texture_bytes / 2**20:.1f} MiB")
         if stats.correction:
             col.label(text=f"Curve: {stats.correction_ms:.1f} ms, {stats.correction}")
