@@ -63,8 +63,9 @@ def main(argv=None):
                 "rss_mb": round(fuzz_actions.current_rss_kb() / 1024, 1),
                 "objects": len(bpy.data.objects),
                 "images": len(bpy.data.images),
-                "runtime_entries": sum(len(getattr(RUNTIME, n, ())) for n in ("stats", "last_uv", "previous",
-                                                                               "prerendered")),
+                "runtime_entries": sum(len(getattr(RUNTIME, n, ())) for n in (
+                    "stats", "last_uv", "previous", "prerendered", "meshes", "fits", "set_geometry", "rays",
+                    "facet_indices")),
                 "invariant_checks": sum(f.checks.values()),
             }
             samples.append(sample)
