@@ -48,13 +48,19 @@ class GlassMesh:
         # read; so is very large glass, which the cache would hold twice.
         # self.key says whether anything changed (None: not cached).
         cacheable = not with_normals and counts[1] <= CACHED_LOOPS
-        # A frozen Matrix hashes its exact values, in a third of the time its rows take to read.
-        self.key = (self.uses_evaluated, counts, hash(world.copy().freeze()),
-                    co.tobytes(), loop_vertex.tobytes()) if cacheable else None
-        cached = RUNTIME.meshes.get(original.name) if cacheable else None
-        if cached is not None and cached[0] == self.key:
-            self.__dict__.update(cached[1])
-            return
+        self.key = None
+        if cacheable:
+            # The corners per face too: the corners alone do not say where one face ends.
+            loop_total = np.empty(counts[2], dtype=np.int32)
+            polygons.foreach_get("loop_total", loop_total)
+            # A frozen copy of the matrix, not its hash: float hashes collide (-1.0 and -2.0 alike).
+            # Compared, it counts entries within a float32 step as equal, far below what a pane shows.
+            self.key = (self.uses_evaluated, counts, world.copy().freeze(), co.tobytes(), loop_vertex.tobytes(),
+                        loop_total.tobytes())
+            cached = RUNTIME.meshes.get(original.name)
+            if cached is not None and cached[0] == self.key:
+                self.__dict__.update(cached[1])
+                return
         matrix = matrix_array(world)
         co = co.astype(np.float64)
         loop_vertex = loop_vertex.astype(np.int64)

@@ -858,6 +858,10 @@ def iter_update_all(scene, depsgraph, scene_glass=None, **options):
     # Scanned once for all sets: a façade has thousands of objects.
     glass = glass_objects(scene) if scene_glass is None else scene_glass
     sets = glass_sets(scene, glass)
+    # Planning kept for sets that no longer exist (their first glass deleted or renamed) goes.
+    firsts = {members[0].name for members in sets}
+    for name in [name for name in RUNTIME.set_geometry if name not in firsts]:
+        del RUNTIME.set_geometry[name]
     for done, members in enumerate(sets, start=1):
         obj = members[0]
         set_options = dict(options, dirty=False) if obj.curved_glass.draw_mode == "VIEWPORT" else options

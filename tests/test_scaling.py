@@ -152,7 +152,9 @@ def test_set_planning_is_reused_only_while_nothing_changed(addon):
         modifier.strength = 0.3
 
     edits = {
-        "a panel moved": lambda: setattr(wall[1], "location", (0.0, -0.2, 0.0)),
+        "a panel moved": lambda: setattr(wall[1], "location", (-1.0, -0.2, 0.0)),
+        # -1.0 and -2.0 have the same float hash: a key of hashes would miss this move.
+        "a panel moved from x = -1 to -2": lambda: setattr(wall[1], "location", (-2.0, -0.2, 0.0)),
         "a vertex moved in place": lambda: setattr(wall[3].data.vertices[0], "co", (-0.6, 0.0, 1.1)),
         "a face flipped (same vertices)": flip_first_face,
         "facetized again at another resolution": lambda: (select_only(*wall), bpy.ops.curved_glass.facetize(
