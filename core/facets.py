@@ -271,6 +271,13 @@ def _clusters_for_count(surface, count):
 def fit_facets(surface, facet_index):
     """A fitted Facet for every facet index, from the faces assigned to it."""
     count = int(facet_index.max()) + 1
+    # Glass collapsed to no area (scaled to zero) fits facets of NaN, quietly:
+    # no camera is made from them (projection.DegenerateView).
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return _fit_facets(surface, facet_index, count)
+
+
+def _fit_facets(surface, facet_index, count):
     normals = facet_normals(surface, facet_index)
     facets = []
     tri_facet = facet_index[surface.triangle_face]

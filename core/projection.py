@@ -37,7 +37,7 @@ SINGULAR_SINE = 1e-6
 
 
 class DegenerateView(ValueError):
-    """The eye lies in the facet's plane: the facet shows no reflection."""
+    """The facet shows no reflection: the eye lies in its plane, or the facet or the eye is not finite."""
 
 
 @dataclass
@@ -246,9 +246,20 @@ def paper_uv(camera, points):
 
 
 def facet_camera(projection, eye, facet, raster=None, far=1000.0):
+    if not all(np.isfinite(v).all() for v in (eye, facet.centre, facet.normal, facet.axis_u, facet.axis_v,
+                                              facet.half_size)):
+        raise DegenerateView("the facet or the eye is not finite")
     if projection == "PAPER":
-        return paper_camera(eye, facet, raster, far)
-    return window_camera(eye, facet, raster, far)
+        camera = paper_camera(eye, facet, raster, far)
+    else:
+        camera = window_camera(eye, facet, raster, far)
+    # Glass scaled flat or moved to infinity fits a facet of NaN: a camera
+    # made from it would draw anywhere in the atlas, over other tiles.
+    frustum = (camera.left, camera.right, camera.bottom, camera.top, camera.near, camera.far)
+    if not (np.isfinite(camera.matrix_world).all() and np.isfinite(frustum).all()
+            and np.isfinite(camera.clip_plane).all()):
+        raise DegenerateView("the facet or the eye is not finite")
+    return camera
 
 
 def blender_camera_settings(camera, width, height):

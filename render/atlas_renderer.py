@@ -151,9 +151,12 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
         gpu.state.face_culling_set("NONE")
         shader.bind()
         boxes = np.array([item.bounds for item in items]) if items else np.zeros((0, 8, 3))
+        # Each view draws inside its own tile only, whatever its frustum holds.
+        gpu.state.scissor_test_set(True)
         for view in views:
             t = view.tile
             gpu.state.viewport_set(t.x, t.y, t.width, t.height)
+            gpu.state.scissor_set(t.x, t.y, t.width, t.height)
             cam = view.camera
             view_projection = cam.projection_matrix() @ cam.view_matrix()
             block = _scene_block(view_projection, cam.clip_plane, lighting)
@@ -163,6 +166,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
                     else np.ones(len(items), dtype=bool))
             draw_items(shader, [item for item, inside in zip(items, seen) if inside], textures)
             timings.draw_calls += int(seen.sum())
+        gpu.state.scissor_test_set(False)
         gpu.state.viewport_set(0, 0, width, height)
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)

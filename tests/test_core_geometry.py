@@ -262,6 +262,22 @@ def test_eye_in_the_plane_is_degenerate():
         projection.window_camera(facet.centre + facet.axis_u, facet)
 
 
+@pytest.mark.parametrize("kind", ["PAPER", "WINDOW"])
+def test_facets_or_eyes_that_are_not_finite_are_degenerate(kind):
+    """Glass scaled flat fits a facet of NaN: its camera must not be made (it would draw anywhere)."""
+    import dataclasses
+
+    surface = panel_surface(1.0)
+    facet = facets.fit_facets(surface, facets.divide(surface, 1))[0]
+    eye = np.array((0.0, -2.0, 0.0))
+    assert np.isfinite(projection.facet_camera(kind, eye, facet).matrix_world).all()
+    for broken, where in ((dataclasses.replace(facet, normal=np.full(3, np.nan)), np.array(eye)),
+                          (dataclasses.replace(facet, half_size=np.array([np.nan, 0.5])), np.array(eye)),
+                          (facet, np.array((np.inf, -2.0, 0.0)))):
+        with pytest.raises(projection.DegenerateView):
+            projection.facet_camera(kind, where, broken)
+
+
 # --- atlas --------------------------------------------------------------------
 
 

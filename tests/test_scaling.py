@@ -173,6 +173,27 @@ def test_set_planning_is_reused_only_while_nothing_changed(addon):
         previous = reused
 
 
+def test_glass_scaled_flat_loses_its_camera_and_leaves_the_other_tiles_alone(addon):
+    """A member whose facet turns NaN (scaled to zero) draws nothing; the set's other tiles stay as they were."""
+    from curved_glass_reflections.scene import pipeline
+
+    scene = camera_scene()
+    flat = panel("Flat", x=-0.6)
+    tilted = panel("Tilted", x=0.6)
+    tilted.rotation_euler = (0, 0, math.radians(25))
+    facetize([flat, tilted])
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    tile = tilted.curved_glass.facet_data[0].tile
+    before = image_pixels(tilted.curved_glass.image)[tile[1]:tile[1] + tile[3], tile[0]:tile[0] + tile[2]].copy()
+    flat.scale = (0.0, 0.0, 0.0)
+    bpy.context.view_layer.update()
+    planned = pipeline.facet_views(tilted, scene, bpy.context.evaluated_depsgraph_get())
+    assert planned.views[flat.curved_glass.facet_data[0].group] is None
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    after = image_pixels(tilted.curved_glass.image)[tile[1]:tile[1] + tile[3], tile[0]:tile[0] + tile[2]]
+    assert np.isfinite(after).all() and np.array_equal(after, before)
+
+
 def test_near_tolerance_panels_group_deterministically(addon):
     from curved_glass_reflections.core import planning
     from curved_glass_reflections.core.facets import Facet
