@@ -1506,10 +1506,12 @@ class Fuzzer:
         for name, value in saved.items():
             setattr(settings, name, value)
 
-    def compare_atlases(self, before, after, atol, what):
+    def compare_atlases(self, before, after, atol, what, atol_for=None):
+        """atol_for(glass name), when given, is the tolerance for that glass's atlas instead of atol."""
         import numpy as np
 
         for name, (image_name, pixels) in before.items():
+            limit = atol if atol_for is None else atol_for(name)
             if name not in after:
                 continue
             other = after[name][1]
@@ -1518,8 +1520,8 @@ class Fuzzer:
             both_nan = np.isnan(other) & np.isnan(pixels)
             difference = np.where(both_nan, 0.0, np.abs(other - pixels))
             worst = float(np.max(np.nan_to_num(difference, nan=np.inf))) if pixels.size else 0.0
-            if not worst <= atol:
-                self.fail(f"{what}: the atlas of '{name}' differs by up to {worst:.4g} (tolerance {atol})")
+            if not worst <= limit:
+                self.fail(f"{what}: the atlas of '{name}' differs by up to {worst:.4g} (tolerance {limit})")
 
     def check_redraw_equivalence(self):
         """An update that redraws only changes shows what one that redraws everything does."""
@@ -1553,8 +1555,18 @@ class Fuzzer:
             return "update refused"
         self.checks["live keeps reflections current"] += 1
         recent = list(self.history)[-6:-1]
+        # Blender's own viewport draw (the Viewport draw mode) is not bit-stable: its first redraw
+        # after an object is deleted differs from the next by one float16 step (1.2e-4; seed
+        # 20240607, step 6450 of the soak), with every input of ours the same. A stale pane
+        # differs by far more.
+        images = {o.curved_glass.image.name for o in self.glass()
+                  if o.curved_glass.image is not None and o.curved_glass.draw_mode == "VIEWPORT"}
+
+        def tolerance(name):
+            return 2e-3 if live[name][0] in images else 1e-5
+
         try:
-            self.compare_atlases(live, self.atlas_pixels(), 1e-5, "live mode left a stale reflection")
+            self.compare_atlases(live, self.atlas_pixels(), 1e-5, "live mode left a stale reflection", tolerance)
         except FuzzFailure as failure:
             raise FuzzFailure(f"{failure}; the actions before: {recent}") from None
         self.check_redraw_equivalence()
