@@ -531,7 +531,9 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
     start = time.perf_counter()
     reflected, fix_stats = _reflected_points(member_views, eye, ray_scene, far)
     fix_stats.extra["ms"] = (time.perf_counter() - start) * 1000.0  # the ray casts: the correction's cost
-    group_points = _points_per_group(member_views, reflected, group_count)
+    # The set's corner groups, already worked out, split back member by member.
+    member_loop_groups = np.split(geometry.loop_groups, np.cumsum(geometry.loop_counts)[:-1])
+    group_points = _points_per_group(member_views, member_loop_groups, reflected, group_count)
     views, visible, culled = [], [], {}
     tile_list = [tiles.get(g, atlas.Tile(0, 0, 1, 1)) for g in range(group_count)]
     for group, facet in enumerate(group_facets):
@@ -631,14 +633,16 @@ def _reflected_points(member_views, eye, ray_scene, far):
     return out, stats
 
 
-def _points_per_group(member_views, reflected, group_count):
-    """The reflected points each group's camera should show, or None where no glass is corrected."""
+def _points_per_group(member_views, loop_groups, reflected, group_count):
+    """The reflected points each group's camera should show, or None where no glass is corrected.
+
+    loop_groups: the group of each member's corners (_loop_groups), member by member.
+    """
     collected = [[] for _ in range(group_count)]
-    for mv in member_views:
+    for mv, loop_group in zip(member_views, loop_groups):
         if mv.obj_name not in reflected:
             continue
         points, valid = reflected[mv.obj_name]
-        loop_group = _loop_groups(mv)
         valid = valid & (loop_group >= 0)
         for group in np.unique(loop_group[valid]):
             collected[group].append(points[valid & (loop_group == group)])

@@ -73,7 +73,8 @@ def test_corners_of_faces_in_no_pane_widen_no_frustum(addon):
     member = pipeline.MemberView("Glass", SimpleNamespace(loop_face=loop_face), [None, None],
                                  np.array([0, -1, 1]), np.array([0, 1]))
     points = np.arange(12 * 3, dtype=np.float64).reshape(12, 3)
-    per_group = pipeline._points_per_group([member], {"Glass": (points, np.ones(12, dtype=bool))}, 2)
+    per_group = pipeline._points_per_group([member], [pipeline._loop_groups(member)],
+                                           {"Glass": (points, np.ones(12, dtype=bool))}, 2)
     assert per_group[0].tolist() == points[0:4].tolist()
     assert per_group[1].tolist() == points[8:12].tolist(), "only the last pane's own corners"
     assert pipeline._loop_groups(member).tolist() == [0] * 4 + [-1] * 4 + [1] * 4
