@@ -188,7 +188,7 @@ detect_mirror() {
         uri=$(printf '%s\n' "$uri" | grep -E '^(https?|file)://.*/debian/?$' | grep -v -- '-security' | head -n1 || true)
         if [ -n "$uri" ]; then echo "${uri%/}"; return; fi
     done
-    echo http://deb.debian.org/debian
+    return 1
 }
 
 run_logged() {  # run_logged DESCRIPTION CMD... ; output to $LOG, tail on failure
@@ -276,7 +276,8 @@ if [ ! -f "$DEBOOTSTRAP_MARKER" ] || [ ! -x "$ROOT/usr/bin/apt-get" ]; then
         rm -rf --one-file-system "$ROOT"
     fi
     rm -f "$DEBOOTSTRAP_MARKER" "$MARKER"
-    MIRROR=$(detect_mirror)
+    MIRROR=$(detect_mirror) ||
+        die "no Debian mirror found in /etc/apt/sources.list or /etc/apt/sources.list.d; add one there or set CGR_DEBIAN_MIRROR"
     script_arg=()
     if [ ! -e "/usr/share/debootstrap/scripts/$SUITE" ] && [ -e /usr/share/debootstrap/scripts/sid ]; then
         script_arg=(/usr/share/debootstrap/scripts/sid)
