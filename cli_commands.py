@@ -10,6 +10,8 @@ import os
 import sys
 import time
 
+from .core.safe_write import write_then_rename
+
 PROG = "curved_glass"
 
 
@@ -19,11 +21,17 @@ class CommandError(Exception):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
-        raise CommandError(f"{self.prog}: {message} (see --help)")
+        # main() prints the program's name once; the subcommand's goes with the hint.
+        raise CommandError(f"{message} (see {self.prog} --help)")
+
+
+def scene_frames(scene):
+    """The scene's frame range, in its frame step (as Render Animation takes it)."""
+    return range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1))
 
 
 def parse_frames(text, scene=None):
-    """'A-B' or 'N' to a range; checked against the scene's range when given."""
+    """'A-B' or 'N' to a range, in the scene's frame step; checked against the scene's range when given."""
     try:
         if "-" in text.strip("-"):
             first, last = (int(part) for part in text.split("-", 1))
@@ -37,7 +45,7 @@ def parse_frames(text, scene=None):
         raise CommandError(
             f"--frames {text} lies outside the scene's range {scene.frame_start}-{scene.frame_end}"
         )
-    return range(first, last + 1)
+    return range(first, last + 1, max(scene.frame_step, 1) if scene is not None else 1)
 
 
 def writable_folder(path):
@@ -88,25 +96,37 @@ def command_sample(args):
     scene = bpy.context.scene
     if args.facetize:
         _facetize_sample(scene, built, args.facets, args.resolution)
-    temporary = out + ".partial.blend"
-    bpy.ops.wm.save_as_mainfile(filepath=temporary, check_existing=False, copy=True)
-    os.replace(temporary, out)
+    _save_blend(out)
     print(f"{PROG}: wrote {args.name} to {out}")
     return 0
+
+
+def _save_blend(path):
+    import bpy
+
+    write_then_rename(path, lambda temporary: bpy.ops.wm.save_as_mainfile(filepath=temporary, check_existing=False,
+                                                                          copy=True))
 
 
 def _facetize_sample(scene, built, facets, resolution):
     import bpy
 
+    from .scene.errors import GlassError
+    from .scene.facetize import facetize
+    from .scene.update import update_glass
+
     glass = built["glass"]
     glass = glass if isinstance(glass, list) else [glass]
-    for obj in bpy.context.view_layer.objects:
-        obj.select_set(obj in glass)
-    bpy.context.view_layer.objects.active = glass[0]
-    result = bpy.ops.curved_glass.facetize(facets=facets, resolution=resolution)
-    if result != {"FINISHED"}:
-        raise CommandError("facetize failed on the sample scene")
-    scene.curved_glass.live = True
+    values = {"facets": facets, "method": "STRIPS", "tolerance": 1.0, "projection": "WINDOW",
+              "resolution": resolution}
+    shared = scene.curved_glass
+    try:
+        result = facetize(glass, scene, bpy.context.evaluated_depsgraph_get(), values, shared.share_angle,
+                          shared.share_distance)
+        update_glass(result.objects[0], scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
+    except GlassError as error:
+        raise CommandError(f"facetize failed on the sample scene: {error}") from None
+    shared.live = True
 
 
 def command_render(args):
@@ -117,7 +137,7 @@ def command_render(args):
 
     out = writable_folder(args.out)
     scene = open_blend(args.file)
-    frames = parse_frames(args.frames, scene) if args.frames else range(scene.frame_start, scene.frame_end + 1)
+    frames = parse_frames(args.frames, scene) if args.frames else scene_frames(scene)
     if scene.camera is None:
         raise CommandError(f"{args.file} has no scene camera to render from")
     if not glass_objects(scene):
@@ -146,7 +166,7 @@ def command_bake(args):
 
     out = writable_folder(args.out)
     scene = open_blend(args.file)
-    frames = parse_frames(args.frames, scene) if args.frames else range(scene.frame_start, scene.frame_end + 1)
+    frames = parse_frames(args.frames, scene) if args.frames else scene_frames(scene)
     flattened = bake.corrected_glass(scene)
     if flattened:
         print(f"curved_glass bake: curvature set to Flat Panes on {', '.join(flattened)} "
@@ -157,12 +177,8 @@ def command_bake(args):
     except bake.BakeError as error:
         raise CommandError(str(error)) from None
     if args.save:
-        import bpy
-
         target = os.path.abspath(args.save)
-        temporary = target + ".partial.blend"
-        bpy.ops.wm.save_as_mainfile(filepath=temporary, check_existing=False, copy=True)
-        os.replace(temporary, target)
+        _save_blend(target)
         print(f"{PROG}: saved the baked scene to {target}")
     print(f"{PROG}: baked {len(written)} frames into {out}")
     return 0
@@ -217,19 +233,9 @@ def main(argv):
         if getattr(args, "run", None) is None:
             parser.print_help()
             return 2
-        _ensure_registered()
         return args.run(args)
     except CommandError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 1
     except SystemExit as exit_:  # --help
         return int(exit_.code or 0)
-
-
-def _ensure_registered():
-    import bpy
-
-    if not hasattr(bpy.types.Scene, "curved_glass"):
-        from . import register
-
-        register()

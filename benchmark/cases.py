@@ -1,9 +1,9 @@
 """Scenes and timed reflection updates for the benchmark.
 
-A timed update is one call of scene.pipeline.update_glass for a frame of the
+A timed update is one call of scene.update.update_glass for a frame of the
 falling apple, measured around the call: it includes refitting the facets,
 the virtual cameras and UVs, collecting the draw list (the "other" share) and
-the draw, readback and upload the pipeline reports itself. Evaluating the
+the draw, readback and upload the update reports itself. Evaluating the
 animation for the frame (frame_set) is not part of it.
 """
 
@@ -16,7 +16,8 @@ import bpy
 import numpy as np
 
 from .. import sample_scenes
-from ..scene import pipeline
+from ..scene.glass_sets import set_members
+from ..scene.update import update_glass
 from ..scene.runtime import RUNTIME
 from . import imaging
 
@@ -122,7 +123,7 @@ def time_updates(scene, glass, frames, warmup, after=None):
         scene.frame_set(frame)
         depsgraph = bpy.context.evaluated_depsgraph_get()
         start = time.perf_counter()
-        stats = pipeline.update_glass(glass, scene, depsgraph)
+        stats = update_glass(glass, scene, depsgraph)
         total = (time.perf_counter() - start) * 1000.0
         if after is not None:
             after(stats)
@@ -152,7 +153,7 @@ def time_updates(scene, glass, frames, warmup, after=None):
         "warmup_frames": warmup,
         "facets_rendered_per_frame": int(statistics.median(rendered)),
         # Of the whole glass set (several objects facetized together).
-        "facets": int(sum(len(m.curved_glass.facet_data) for m in pipeline.set_members(glass, scene))),
+        "facets": int(sum(len(m.curved_glass.facet_data) for m in set_members(glass, scene))),
         # Coplanar facets may share one camera and tile: a group.
         "groups": groups,
         "update_options": {name: bool(getattr(scene.curved_glass, name)) for name in UPDATE_OPTIONS

@@ -15,6 +15,7 @@ from mathutils import Vector
 from mathutils.bvhtree import BVHTree
 
 from ..core import atlas
+from ..core.atlas import TileView
 from ..core.projection import VirtualCamera
 from ..render import atlas_renderer, scene_batches, shaders
 from ..render.gpu_context import ensure_gpu
@@ -82,7 +83,7 @@ def render_cubemap(scene, depsgraph, glass, face, centre=None):
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
     grid = layout(face)
-    views = [atlas_renderer.TileView(t, c) for t, c in zip(grid.tiles, cube_cameras(centre))]
+    views = [TileView(t, c) for t, c in zip(grid.tiles, cube_cameras(centre))]
     pixels, timings = atlas_renderer.render_atlas(grid.width, grid.height, views, items, lighting, background, pool)
     return pixels, timings, centre
 

@@ -20,7 +20,7 @@ import time
 import bpy
 import numpy as np
 
-from ..scene import pipeline
+from ..scene.update import update_glass
 from ..scene.runtime import RUNTIME
 from . import cases, imaging
 
@@ -125,7 +125,7 @@ def _timed_frames(scene, glass, frames):
         scene.frame_set(frame)
         depsgraph = bpy.context.evaluated_depsgraph_get()
         start = time.perf_counter()
-        pipeline.update_glass(glass, scene, depsgraph)
+        update_glass(glass, scene, depsgraph)
         totals.append((time.perf_counter() - start) * 1000.0)
         fixes.append(RUNTIME.stats_for(glass.name).correction_ms)
     scene.frame_set(1)
@@ -145,7 +145,7 @@ def _measure(bench, build, facets, reference, mask):
         scene.frame_set(1)
         depsgraph = bpy.context.evaluated_depsgraph_get()
         start = time.perf_counter()
-        pipeline.update_glass(glass, scene, depsgraph)
+        update_glass(glass, scene, depsgraph)
         first_ms = (time.perf_counter() - start) * 1000.0
         numbers = _correction_numbers(glass) if correction == "VERTEX" else {}
         ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)

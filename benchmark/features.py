@@ -31,7 +31,9 @@ import numpy as np
 
 from .. import sample_scenes
 from ..core import planning
-from ..scene import bake, pipeline
+from ..scene import bake
+from ..scene.eye import camera_eye
+from ..scene.views import plan_views
 from ..scene.runtime import RUNTIME
 from . import cases
 
@@ -118,12 +120,12 @@ def facetize_objects(objects, facets, resolution):
 
 
 def _planning_ms(scene, glass, repeats=3):
-    """Median time of the update's planning alone (pipeline.facet_views: refit, cameras, UVs)."""
+    """Median time of the update's planning alone (scene.views.facet_views: refit, cameras, UVs)."""
     depsgraph = bpy.context.evaluated_depsgraph_get()
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        pipeline.facet_views(glass, scene, depsgraph)
+        plan_views(glass, scene, depsgraph)
         times.append((time.perf_counter() - start) * 1000.0)
     return round(statistics.median(times), 3)
 
@@ -165,17 +167,17 @@ def _curtain_layout(facets):
 
 
 def _culled_facets(glass, scene):
-    """Facets of the set that culling skips, by reason, and the culled groups (pipeline's count)."""
+    """Facets of the set that culling skips, by reason, and the culled groups (the update's count)."""
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    views = pipeline.facet_views(glass, scene, depsgraph, culling=True, lod=False)
-    eye = pipeline.scene_eye(scene, depsgraph)
-    view_projection, width, height = pipeline.scene_view_projection(scene, depsgraph)
+    views = plan_views(glass, scene, depsgraph, culling=True, lod=False)
+    eye = camera_eye(scene, depsgraph)
     reasons = {}
     for member in views.members:
         for facet, group in zip(member.facets, member.groups):
             if views.visible[group]:
                 continue
-            reason = (planning.visible_on_screen(facet, eye, view_projection, width, height)[1]
+            reason = (planning.visible_on_screen_many([facet], eye.location, eye.view_projection, *eye.screen,
+                                                      two_sided=True)[1][0]
                       if views.views[group] is not None else "degenerate")
             reasons[reason] = reasons.get(reason, 0) + 1
     return dict(sorted(reasons.items())), dict(sorted(views.culled.items())), int(sum(views.visible))
@@ -437,7 +439,7 @@ def markdown(results):
         w, h = wall["params"]["wall_m"]
         lines += [f"### Coplanar sharing: a flat curtain wall of {w:g} x {h:g} m in the façade street", "",
                   "The same wall cut into more panels (the rest of the street unchanged); all of them share one "
-                  "camera. Planning is pipeline.facet_views alone (refit, cameras, UVs), part of 'other'.", "",
+                  "camera. Planning is scene.views.facet_views alone (refit, cameras, UVs), part of 'other'.", "",
                   "| panels | in | cameras | update ms (min–max) | draw ms | other ms | planning ms | "
                   "x 1 panel | x 1 panel, of minimums |", "|---|---|---|---|---|---|---|---|---|"]
         for layout in ("objects", "one_object"):
@@ -454,7 +456,7 @@ def markdown(results):
         p = street["params"]
         lines += [f"### Culling: the curved curtain wall ({p['panels_x']} x {p['floors']} panels) from the street",
                   "", "A column's floors are coplanar and share a camera, culled when all of it is unseen. "
-                  "Culled facets are counted by their own reason, cameras by the pipeline's.", "",
+                  "Culled facets are counted by their own reason, cameras by the update's.", "",
                   "| viewpoint | facets | cameras | facets culled | cameras culled | update ms, culling off | "
                   "culling on | on / off |", "|---|---|---|---|---|---|---|---|"]
         for v in street["viewpoints"]:

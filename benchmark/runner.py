@@ -18,7 +18,8 @@ import numpy as np
 
 from .. import compat
 from ..render import gpu_context, shaders
-from ..scene import pipeline
+from ..scene.draw import render_glass
+from ..scene.upload import apply_frame
 from ..scene.runtime import RUNTIME
 from . import cases, config, cubemap, curvature, features, imaging, report, viewdraw
 
@@ -303,8 +304,8 @@ class Bench:
         cube = self._time_cubemap(scene, glass, face)
         scene.frame_set(scene.frame_start)
         depsgraph = bpy.context.evaluated_depsgraph_get()
-        frame = pipeline.render_glass(glass, scene, depsgraph)
-        pipeline.apply_frame(glass, scene, frame)
+        frame = render_glass(glass, scene, depsgraph)
+        apply_frame(glass, scene, frame)
         cube_pixels, _t, _c = cubemap.render_cubemap(scene, depsgraph, glass, face)
         drawing = {}
         for label, size in (("render_px", m.size), ("hd_px", m.hd_size)):
@@ -411,7 +412,7 @@ class Bench:
         glass = built["glass"]
         count = cases.facetize(glass, facets, m.texture)
         depsgraph = bpy.context.evaluated_depsgraph_get()
-        frame = pipeline.render_glass(glass, scene, depsgraph)
+        frame = render_glass(glass, scene, depsgraph)
         draws = {}
         for label, size in (("render_px", m.size), ("hd_px", m.hd_size)):
             scene.render.resolution_x, scene.render.resolution_y = size

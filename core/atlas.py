@@ -10,6 +10,7 @@ import numpy as np
 # reflection, never the neighbouring tile.
 GUTTER = 2
 MAX_ATLAS_SIZE = 16384
+MIN_RESOLUTION, MAX_RESOLUTION = 8, 4096  # pixels along a pane's long side: the bounds of every Resolution setting
 
 
 class AtlasError(ValueError):
@@ -26,6 +27,14 @@ class Tile:
     def raster(self, gutter=GUTTER):
         """(width, height, gutter): what a facet camera's frustum is fitted to."""
         return (self.width, self.height, gutter)
+
+
+@dataclass
+class TileView:
+    """What one reflection camera draws: its camera (core.projection.VirtualCamera) into a raster of its tile."""
+
+    tile: Tile  # the raster actually drawn, at the tile's corner
+    camera: object
 
 
 @dataclass

@@ -92,10 +92,12 @@ def visible_on_screen(facet, eye, view_projection, width, height, min_pixels=1.0
     return True, "", extent
 
 
-def visible_on_screen_many(facets, eye, view_projection, width, height, min_pixels=1.0):
+def visible_on_screen_many(facets, eye, view_projection, width, height, min_pixels=1.0, two_sided=False):
     """visible_on_screen for many facets at once: (visible (N,), reasons [N], pixels (N,)).
 
     The same tests in the same order, on arrays, for walls of many panels.
+    two_sided: a pane faces whichever side the eye is on (glass), so only a
+    pane seen exactly edge-on counts as back-facing, whatever its winding.
     """
     count = len(facets)
     if count == 0:
@@ -106,7 +108,8 @@ def visible_on_screen_many(facets, eye, view_projection, width, height, min_pixe
     hv = np.array([f.axis_v * f.half_size[1] for f in facets], dtype=np.float64)[:, None, :]
     signs = np.array(((-1, -1), (1, -1), (1, 1), (-1, 1)), dtype=np.float64)  # Facet.corners' order
     corners = centres[:, None, :] + signs[None, :, :1] * hu + signs[None, :, 1:] * hv  # (N, 4, 3)
-    back = np.einsum("nk,nk->n", np.asarray(eye, dtype=np.float64) - centres, normals) <= 0.0
+    facing = np.einsum("nk,nk->n", np.asarray(eye, dtype=np.float64) - centres, normals)
+    back = (np.abs(facing) if two_sided else facing) <= 0.0
     m = np.asarray(view_projection, dtype=np.float64)
     clip = corners @ m[:, :3].T + m[:, 3]  # (N, 4, 4)
     w = clip[..., 3]

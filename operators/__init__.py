@@ -2,9 +2,9 @@
 
 import bpy
 
-from . import facetize, clear, update, render_animation, add_sample, bake
+from . import facetize, clear, update, render_image, render_animation, add_sample, bake
 
-_modules = (facetize, clear, update, render_animation, add_sample, bake)
+_modules = (facetize, clear, update, render_image, render_animation, add_sample, bake)
 classes = tuple(cls for module in _modules for cls in module.classes)
 
 

@@ -2,7 +2,8 @@ import bpy
 from bpy.props import EnumProperty, IntProperty, StringProperty
 
 from ..render.gpu_context import GPUUnavailable
-from ..scene import bake, pipeline
+from ..scene import bake
+from ..scene.errors import GlassError
 from ..scene.glass_objects import glass_objects
 from . import common
 
@@ -50,7 +51,7 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
         try:
             done = bake.bake_sequence(context.scene, self._frames(), bpy.path.abspath(self.directory),
                                       self.file_format)
-        except (bake.BakeError, pipeline.GlassError, GPUUnavailable) as error:
+        except (bake.BakeError, GlassError, GPUUnavailable) as error:
             self.report({"ERROR"}, f"Bake stopped: {error}")
             return {"CANCELLED"}
         self._report_flattened(flattened)
@@ -94,7 +95,7 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
             self._report_flattened(self._flattened)
             self.report({"INFO"}, f"Baked reflections into {self.directory}")
             return {"FINISHED"}
-        except (bake.BakeError, pipeline.GlassError, GPUUnavailable) as error:
+        except (bake.BakeError, GlassError, GPUUnavailable) as error:
             self._finish(context)
             self.report({"ERROR"}, f"Bake stopped: {error}")
             return {"CANCELLED"}

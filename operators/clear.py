@@ -1,6 +1,6 @@
 import bpy
 
-from ..scene import pipeline
+from ..scene.facetize import clear_glass
 from .common import poll_selection, selected_glass
 
 
@@ -21,7 +21,7 @@ class CURVED_GLASS_OT_clear(bpy.types.Operator):
             self.report({"ERROR"}, "None of the selected objects has reflections to clear")
             return {"CANCELLED"}
         for obj in targets:
-            pipeline.clear_glass(obj, context.scene)
+            clear_glass(obj, context.scene)
         self.report({"INFO"}, f"Cleared {len(targets)} glass object(s)")
         return {"FINISHED"}
 

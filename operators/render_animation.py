@@ -1,26 +1,32 @@
 import os
 
 import bpy
+from bpy.props import StringProperty
 
 from ..render.gpu_context import GPUUnavailable
-from ..scene import pipeline
-from ..scene.animation_render import iter_render_frames, render_frames
-from ..scene.glass_objects import glass_objects
+from ..scene.animation_render import frames_phrase, iter_render_frames, render_frames
+from ..scene.errors import GlassError
+from ..scene.glass_objects import glass_objects, in_edit_mode
 from . import common
 
-ERRORS = (GPUUnavailable, pipeline.GlassError, OSError, RuntimeError)
+ERRORS = (GPUUnavailable, GlassError, OSError, RuntimeError)
 
 
 class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
-    """Render the animation with reflections updated before every frame (safe with GPU reflections). Esc cancels"""
+    """Render the animation with the scene camera's reflections drawn before every frame. Esc cancels"""
 
     bl_idname = "curved_glass.render_animation"
     bl_label = "Render Animation with Reflections"
     bl_options = {"REGISTER"}
 
+    directory: StringProperty(name="Folder", subtype="DIR_PATH",
+                              description="Where the frames go; empty: the scene's Output path")
+    filter_folder: bpy.props.BoolProperty(default=True, options={"HIDDEN", "SKIP_SAVE"})
+
     _timer = None
     _steps = None
     _done = 0
+    _total = 0
     _folder = ""
 
     @classmethod
@@ -30,46 +36,68 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
             return False
         return True
 
+    def invoke(self, context, event):
+        # Ask where the frames go, starting from the Output path's folder.
+        if not self.directory:
+            self.directory = bpy.path.abspath(os.path.dirname(context.scene.render.filepath) or "//")
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
     def execute(self, context):
         scene = context.scene
         frames = range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1))
         if len(frames) == 0:
             self.report({"ERROR"}, "The scene's frame range is empty")
             return {"CANCELLED"}
-        editing = [obj.name for obj in glass_objects(scene) if obj.mode == "EDIT"]
+        editing = in_edit_mode(glass_objects(scene))
         if editing:
-            self.report({"ERROR"}, f"'{editing[0]}' is in Edit Mode: switch to Object Mode to render its reflections")
+            self.report({"ERROR"}, f"'{editing}' is in Edit Mode: switch to Object Mode to render its reflections")
             return {"CANCELLED"}
+        folder = bpy.path.abspath(self.directory) if self.directory else None
+        if folder:
+            try:
+                os.makedirs(folder, exist_ok=True)
+            except OSError as error:
+                self.report({"ERROR"}, f"Cannot use the folder {folder}: {error.strerror}")
+                return {"CANCELLED"}
+            if not os.access(folder, os.W_OK):
+                self.report({"ERROR"}, f"The folder {folder} is not writable")
+                return {"CANCELLED"}
         wm = context.window_manager
         if context.window is not None and not bpy.app.background:
-            return self._start_modal(context, frames)
+            return self._start_modal(context, frames, folder)
         wm.progress_begin(0, len(frames))
         try:
-            written = render_frames(scene, frames, progress=lambda done, total: wm.progress_update(done))
+            written = render_frames(scene, frames, progress=lambda done, total: wm.progress_update(done),
+                                    folder=folder)
         except ERRORS as error:
             self.report({"ERROR"}, f"Render stopped: {error}")
             return {"CANCELLED"}
         finally:
             wm.progress_end()
-        self.report({"INFO"}, f"Rendered {len(written)} frames to {os.path.dirname(written[-1]) if written else ''}")
+        where = os.path.dirname(written[-1]) if written else ""
+        self.report({"INFO"}, f"Rendered {frames_phrase(len(written))} to {where}")
         return {"FINISHED"}
 
-    def _start_modal(self, context, frames):
+    def _start_modal(self, context, frames, folder=None):
         """One frame per timer tick, so the UI shows progress and Esc can stop between frames."""
-        self._steps = iter_render_frames(context.scene, frames)
+        self._steps = iter_render_frames(context.scene, frames, folder=folder)
         self._done = 0
-        self._folder = ""
+        self._total = len(frames)
+        self._folder = folder or ""
         wm = context.window_manager
         wm.progress_begin(0, len(frames))
         self._timer = wm.event_timer_add(0.01, window=context.window)
         wm.modal_handler_add(self)
-        self._status(context, f"Rendering with reflections: {len(frames)} frames (Esc to cancel)")
+        self._status(context, f"Rendering with reflections: {frames_phrase(len(frames))} (Esc to cancel)")
         return {"RUNNING_MODAL"}
 
     @staticmethod
     def _status(context, text):
         if context.workspace is not None:
             context.workspace.status_text_set(text)
+        for area in getattr(context, "screen", None).areas if getattr(context, "screen", None) else ():
+            area.tag_redraw()  # the sidebar's progress bar
 
     def _finish(self, context):
         common.end_modal(self, context)
@@ -78,7 +106,7 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
         if event.type == "ESC":
             self._steps.close()  # stops between frames and restores the scene's frame
             self._finish(context)
-            self.report({"WARNING"}, f"Cancelled after {self._done} frames; the frames written are complete")
+            self.report({"WARNING"}, f"Cancelled after {frames_phrase(self._done)}; the frames written are complete")
             return {"CANCELLED"}
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
@@ -86,11 +114,11 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
             done, total, path = next(self._steps)
         except StopIteration:
             self._finish(context)
-            self.report({"INFO"}, f"Rendered {self._done} frames to {self._folder}")
+            self.report({"INFO"}, f"Rendered {frames_phrase(self._done)} to {self._folder}")
             return {"FINISHED"}
         except ERRORS as error:
             self._finish(context)
-            self.report({"ERROR"}, f"Render stopped after {self._done} frames: {error}")
+            self.report({"ERROR"}, f"Render stopped after {frames_phrase(self._done)}: {error}")
             return {"CANCELLED"}
         self._done = done
         if path:

@@ -3,7 +3,9 @@ import time
 import bpy
 
 from ..render.gpu_context import GPUUnavailable
-from ..scene import pipeline, renderers
+from ..scene import renderers
+from ..scene.glass_sets import glass_sets
+from ..scene.update import iter_update_all
 from ..scene.glass_objects import glass_objects
 
 
@@ -33,9 +35,9 @@ class CURVED_GLASS_OT_update(bpy.types.Operator):
         start = time.perf_counter()
         wm = context.window_manager
         results = {}
-        wm.progress_begin(0, max(1, len(pipeline.glass_sets(scene))))
+        wm.progress_begin(0, max(1, len(glass_sets(scene))))
         try:
-            for done, _total, finished in pipeline.iter_update_all(scene, context.evaluated_depsgraph_get()):
+            for done, _total, finished in iter_update_all(scene, context.evaluated_depsgraph_get()):
                 results.update(finished)
                 wm.progress_update(done)
         except GPUUnavailable as error:
@@ -48,7 +50,7 @@ class CURVED_GLASS_OT_update(bpy.types.Operator):
             self.report({"WARNING"}, note)
         failed = {name: error for name, error in results.items() if error}
         if failed and len(failed) == len(results):
-            self.report({"ERROR"}, "; ".join(failed.values()))
+            self.report({"ERROR"}, "; ".join(dict.fromkeys(failed.values())))
             return {"CANCELLED"}
         for error in failed.values():
             self.report({"WARNING"}, error)

@@ -6,8 +6,27 @@ nothing is computed here.
 
 import bpy
 
+from ..scene.eye import viewer_in_use
 from ..scene.glass_objects import glass_objects, is_glass
+from ..scene.glass_sets import set_members
 from ..scene.runtime import RUNTIME
+
+LIVE_ICON = {True: "PAUSE", False: "PLAY"}  # what pressing Live does next, as Blender's playback buttons show
+
+
+def _wrapped(layout, text, icon="NONE", width=34):
+    """A long message as several labels: the sidebar cuts one label off at its width."""
+    words, line, lines = text.split(), "", []
+    for word in words:
+        if line and len(line) + 1 + len(word) > width:
+            lines.append(line)
+            line = word
+        else:
+            line = f"{line} {word}".strip()
+    lines.append(line)
+    col = layout.column(align=True)
+    for index, part in enumerate(lines):
+        col.label(text=part, icon=icon if index == 0 else "BLANK1" if icon != "NONE" else "NONE")
 
 
 class CURVED_GLASS_UL_glass(bpy.types.UIList):
@@ -23,7 +42,8 @@ class CURVED_GLASS_UL_glass(bpy.types.UIList):
             row.label(text="", icon="ERROR")
         else:
             row.label(text="", icon="CHECKMARK" if stats is not None and stats.status else "DOT")
-        row.label(text="", icon="PLAY" if context.scene.curved_glass.live else "PAUSE")
+        # The state, not the action: the Live button itself shows what pressing it does.
+        row.label(text="", icon="RADIOBUT_ON" if context.scene.curved_glass.live else "RADIOBUT_OFF")
 
     def filter_items(self, context, data, propname):
         # The list shows the scene's objects, filtered to the managed glass.
@@ -47,14 +67,27 @@ class CURVED_GLASS_PT_main(_GlassTab, bpy.types.Panel):
         layout = self.layout
         scene = context.scene
         obj = context.active_object
+        shared = scene.curved_glass
         if scene.camera is None:
-            layout.label(text="Add a scene camera: reflections are seen from it", icon="ERROR")
+            _wrapped(layout, "Add a scene camera: renders show its reflections", icon="ERROR")
         if RUNTIME.gpu_fallback:
-            layout.label(text="No GPU: reflections are rendered with the render engine (slow)", icon="ERROR")
-            layout.label(text="Live follows frame changes only; press Update after edits")
+            _wrapped(layout, "No GPU: reflections are rendered with the render engine (slow)", icon="ERROR")
+            _wrapped(layout, "Live follows frame changes only; press Update after edits")
         elif RUNTIME.force_engine_fallback:
-            layout.label(text="Reflections rendered with the render engine (slow, forced)", icon="INFO")
-        layout.prop(scene.curved_glass, "live", toggle=True, icon="PLAY" if not scene.curved_glass.live else "PAUSE")
+            _wrapped(layout, "Reflections rendered with the render engine (slow, forced)", icon="INFO")
+        layout.prop(shared, "live", toggle=True, icon=LIVE_ICON[bool(shared.live)])
+        row = layout.row(align=True)
+        row.prop(shared, "eye", expand=True)
+        viewer = viewer_in_use(scene)
+        seen_from = viewer.label if viewer is not None else (
+            f"Scene camera '{scene.camera.name}'" if scene.camera is not None else "no camera")
+        _wrapped(layout, f"Seen from: {seen_from}", icon="HIDE_OFF")
+        if viewer is not None:
+            _wrapped(layout, "F12 shows this view's reflection: use Render Image with Reflections", icon="INFO")
+        progress = RUNTIME.render_progress
+        if progress is not None and hasattr(layout, "progress"):
+            done, total = progress
+            layout.progress(factor=done / max(total, 1), type="BAR", text=f"Rendering {done} of {total}")
         items = glass_objects(scene)
         if items:
             layout.template_list(CURVED_GLASS_UL_glass.bl_idname, "", scene, "objects",
@@ -64,6 +97,9 @@ class CURVED_GLASS_PT_main(_GlassTab, bpy.types.Panel):
             return
         settings = obj.curved_glass
         col = layout.column(align=True)
+        # Labels in their own column: beside an enum's menu, "Projection" is cut off at the sidebar's width.
+        col.use_property_split = True
+        col.use_property_decorate = False
         col.prop(settings, "facets")
         col.prop(settings, "tolerance")
         col.prop(settings, "method")
@@ -78,6 +114,7 @@ class CURVED_GLASS_PT_main(_GlassTab, bpy.types.Panel):
             layout.label(text="Not facetized yet: press Facetize", icon="INFO")
             return
         layout.operator("curved_glass.update", icon="FILE_REFRESH")
+        layout.operator("curved_glass.render_image", icon="RENDER_STILL")
         layout.operator("curved_glass.render_animation", icon="RENDER_ANIMATION")
         layout.operator("curved_glass.bake", text="Bake…", icon="RENDER_RESULT")
 
@@ -93,8 +130,14 @@ class CURVED_GLASS_PT_look(_GlassTab, bpy.types.Panel):
         return is_glass(obj)
 
     def draw(self, context):
-        settings = context.active_object.curved_glass
+        obj = context.active_object
+        settings = obj.curved_glass
+        count = len(set_members(obj, context.scene))
+        if count > 1:
+            _wrapped(self.layout, f"Glass set of {count} objects: these settings apply to all of them", icon="LINKED")
         col = self.layout.column()
+        col.use_property_split = True
+        col.use_property_decorate = False
         col.prop(settings, "enabled")
         col.prop(settings, "reflectivity")
         col.prop(settings, "ior")
@@ -106,9 +149,9 @@ class CURVED_GLASS_PT_look(_GlassTab, bpy.types.Panel):
         col.prop(settings, "draw_mode")
         if settings.draw_mode == "VIEWPORT":
             col.prop(settings, "viewport_shading")
-            stats = RUNTIME.stats.get(context.active_object.name)
+            stats = RUNTIME.stats.get(obj.name)
             if stats is not None and stats.note:
-                col.label(text=stats.note, icon="INFO")
+                _wrapped(self.layout, stats.note, icon="INFO")
 
 
 class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
@@ -130,17 +173,20 @@ class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
         if stats is None:
             col.label(text="Not updated in this session yet")
             return
-        col.label(text=f"Last update: draw {stats.draw_ms:.1f} / readback {stats.readback_ms:.1f} "
-                       f"/ upload {stats.upload_ms:.1f} ms")
+        col.label(text=f"Draw: {stats.draw_ms:.1f} ms")
+        col.label(text=f"Readback: {stats.readback_ms:.1f} ms")
+        col.label(text=f"Upload: {stats.upload_ms:.1f} ms")
         # Cameras belong to the set: a wall of panels in many objects shares one.
         col.label(text=f"Redrawn: {stats.rendered} of {stats.groups} cameras")
-        col.label(text=f"Texture memory: {stats.texture_bytes / 2**20:.1f} MiB")
+        col.label(text=f"Texture: {stats.texture_bytes / 2**20:.1f} MiB")
+        if stats.eye:
+            _wrapped(col, f"For: {stats.eye}")
         if stats.correction:
-            col.label(text=f"Curve: {stats.correction_ms:.1f} ms, {stats.correction}")
+            _wrapped(col, f"Curve: {stats.correction_ms:.1f} ms, {stats.correction}")
         if stats.note:
-            col.label(text=stats.note, icon="INFO")
+            _wrapped(col, stats.note, icon="INFO")
         if stats.error:
-            col.label(text=stats.error, icon="ERROR")
+            _wrapped(col, stats.error, icon="ERROR")
         image = obj.curved_glass.image
         if image is not None:
             self.layout.template_ID_preview(obj.curved_glass, "image", hide_buttons=True)

@@ -21,12 +21,6 @@ from .gpu_context import ensure_gpu
 
 
 @dataclass
-class TileView:
-    tile: object  # core.atlas.Tile
-    camera: object  # core.projection.VirtualCamera
-
-
-@dataclass
 class RenderTimings:
     draw_ms: float = 0.0
     readback_ms: float = 0.0

@@ -24,7 +24,12 @@ import bpy
 import numpy as np
 
 from .. import compat
-from . import material, pipeline
+from ..core.safe_write import write_then_rename
+from . import material
+from .draw import render_glass
+from .eye import current_eye
+from .glass_sets import glass_sets, read_settings
+from .upload import apply_frame
 from .glass_objects import BAKE_KEY
 
 
@@ -46,8 +51,6 @@ def _linear_to_srgb(x):
 def _write_atlas(pixels, path, file_format):
     """Write float linear pixels to path, via a temporary name beside it."""
     height, width = pixels.shape[:2]
-    folder, name = os.path.split(path)
-    temporary = os.path.join(folder, "." + name + ".partial" + os.path.splitext(name)[1])
     exr = file_format == "OPEN_EXR"
     image = bpy.data.images.new("CGR bake frame", width, height, alpha=True, float_buffer=exr)
     try:
@@ -57,13 +60,14 @@ def _write_atlas(pixels, path, file_format):
         else:
             data[..., :3] = _linear_to_srgb(data[..., :3])
         image.pixels.foreach_set(data.ravel())
-        image.filepath_raw = temporary
         image.file_format = file_format
-        image.save()
-        os.replace(temporary, path)
+
+        def save(temporary):
+            image.filepath_raw = temporary
+            image.save()
+
+        write_then_rename(path, save)
     except (RuntimeError, OSError) as error:
-        if os.path.exists(temporary):
-            os.remove(temporary)
         raise BakeError(f"could not write {path}: {error}") from None
     finally:
         bpy.data.images.remove(image)
@@ -80,8 +84,7 @@ def check_output(folder):
 
 def corrected_glass(scene):
     """Names of the glass a bake would switch from Follow Curve to Flat Panes."""
-    return [m.name for members in pipeline.glass_sets(scene) for m in members
-            if m.curved_glass.correction != "NONE"]
+    return [m.name for members in glass_sets(scene) if read_settings(members, scene).corrected for m in members]
 
 
 def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
@@ -96,13 +99,13 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
     if file_format not in ("OPEN_EXR", "PNG"):
         raise BakeError(f"unknown format {file_format!r}; use OPEN_EXR or PNG")
     folder = check_output(folder)
-    sets = pipeline.glass_sets(scene)
+    sets = glass_sets(scene)
     if not sets:
         raise BakeError("the scene has no facetized glass to bake")
     extension = ".exr" if file_format == "OPEN_EXR" else ".png"
     original = scene.frame_current
     written = {}
-    corrected = [m for members in sets for m in members if m.curved_glass.correction != "NONE"]
+    corrected = [m for members in sets if read_settings(members, scene).corrected for m in members]
     for member in corrected:
         member.curved_glass.correction = "NONE"
     finished = False
@@ -110,9 +113,10 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
         for done, frame in enumerate(frames, start=1):
             scene.frame_set(frame)
             depsgraph = bpy.context.evaluated_depsgraph_get()
+            eye = current_eye(scene, depsgraph, for_render=True)  # a bake is for renders: the scene camera's
             for members in sets:
-                result = pipeline.render_glass(members[0], scene, depsgraph, dirty=False, culling=False, lod=False)
-                pipeline.apply_frame(members[0], scene, result)
+                result = render_glass(members[0], scene, depsgraph, eye, dirty=False, culling=False, lod=False)
+                apply_frame(members[0], scene, result)
                 base = sanitize(result.image_name)
                 path = os.path.join(folder, f"{base}_{frame:04d}{extension}")
                 _write_atlas(result.pixels, path, file_format)

@@ -13,7 +13,12 @@ from bpy.props import (
     StringProperty,
 )
 
+from ..core.atlas import MAX_RESOLUTION, MIN_RESOLUTION
 from ..core.facets import MAX_FACETS
+from . import live
+from .glass_objects import is_glass
+from .glass_sets import SHARED_SETTINGS, set_members
+from .runtime import RUNTIME
 
 METHOD_ITEMS = (
     ("STRIPS", "Strips", "Vertical bands of equal width across the curve, for cylindrical glass (the paper's method)"),
@@ -31,6 +36,11 @@ CORRECTION_ITEMS = (
     ("NONE", "Flat Panes", "Each pane reflects like a flat mirror, as in the paper"),
     ("VERTEX", "Follow Curve", "Look each point of the glass up where its own curved surface reflects to. "
      "Smooth curved glass with far fewer panes, for one ray per glass vertex per update"),
+)
+EYE_ITEMS = (
+    ("AUTO", "Auto", "The 3D Viewport you navigate, unless it looks through the camera; renders use the camera"),
+    ("CAMERA", "Camera", "Always the scene camera"),
+    ("VIEWPORT", "Viewport", "The 3D Viewport navigated last, also in camera view; renders use the camera"),
 )
 SHADING_ITEMS = (
     ("SOLID", "Solid", "Viewport solid shading"),
@@ -54,27 +64,39 @@ class CGR_MaterialBackup(bpy.types.PropertyGroup):
 
 
 def _glass_setting_changed(self, context):
-    from . import handlers
-
-    handlers.request_update()
+    live.request_update()
 
 
-def _draw_mode_changed(self, context):
-    # Change tracking does not know how the tiles were drawn: redraw them all.
-    from .runtime import RUNTIME
+def _share_with_set(name):
+    """The update of a set-wide setting: the same value on every member of the set, then an update."""
 
-    if self.image is not None:
-        RUNTIME.previous.pop(self.image.name, None)
-    _glass_setting_changed(self, context)
+    def changed(self, context):
+        obj = self.id_data
+        scene = getattr(context, "scene", None) or bpy.context.scene
+        value = getattr(self, name)
+        if scene is not None and is_glass(obj):
+            for member in set_members(obj, scene):
+                other = member.curved_glass
+                # Compared first: setting a member runs its own update, which stops here.
+                if member != obj and tuple(_as_tuple(getattr(other, name))) != tuple(_as_tuple(value)):
+                    setattr(other, name, value)
+        if name in ("draw_mode", "viewport_shading") and self.image is not None:
+            # Change tracking does not know how the tiles were drawn: redraw them all.
+            RUNTIME.previous.pop(self.image.name, None)
+        live.request_update()
+
+    return changed
+
+
+def _as_tuple(value):
+    return tuple(value) if hasattr(value, "__len__") and not isinstance(value, str) else (value,)
 
 
 class CGR_GlassSettings(bpy.types.PropertyGroup):
     enabled: BoolProperty(
         name="Reflections",
         description="Show live reflections on this glass",
-        default=True,
-        update=_glass_setting_changed,
-    )
+        default=True, update=_share_with_set("enabled"))
     facets: IntProperty(
         name="Panes",
         description="How many flat panes approximate the curved glass. 0 picks the fewest panes "
@@ -96,48 +118,41 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
         subtype="NONE",
     )
     projection: EnumProperty(name="Projection", items=PROJECTION_ITEMS, default="WINDOW",
-                             description="How each pane's reflection image is framed")
+                             description="How each pane's reflection image is framed", update=_share_with_set("projection"))
     correction: EnumProperty(name="Curvature", items=CORRECTION_ITEMS, default="NONE",
-                             description="How each pane's reflection image is laid on the curved glass",
-                             update=_glass_setting_changed)
+                             description="How each pane's reflection image is laid on the curved glass", update=_share_with_set("correction"))
     correction_margin: FloatProperty(
         name="Margin",
         description="With Follow Curve: how far past its pane, as a fraction of the pane's half size, "
         "a pane's reflection image may reach to hold what the curve reflects. More holds stronger "
         "curves, at fewer pixels per pane",
-        default=2.0, min=0.0, max=8.0, update=_glass_setting_changed)
+        default=2.0, min=0.0, max=8.0, update=_share_with_set("correction_margin"))
     resolution: IntProperty(
         name="Resolution",
         description="Pixels along the long side of each pane's reflection image. "
         "Higher is sharper and slower",
         default=256,
-        min=8,
-        max=4096,
-    )
+        min=MIN_RESOLUTION,
+        max=MAX_RESOLUTION, update=_share_with_set("resolution"))
     draw_mode: EnumProperty(name="Draw", items=DRAW_MODE_ITEMS, default="FAST",
                             description="How the surroundings are drawn into the reflections. Viewport needs "
-                            "an open 3D Viewport; without one (background renders) Fast is used",
-                            update=_draw_mode_changed)
+                            "an open 3D Viewport; without one (background renders) Fast is used", update=_share_with_set("draw_mode"))
     viewport_shading: EnumProperty(name="Shading", items=SHADING_ITEMS, default="SOLID",
-                                   description="The viewport look used by the Viewport draw mode",
-                                   update=_draw_mode_changed)
+                                   description="The viewport look used by the Viewport draw mode", update=_share_with_set("viewport_shading"))
     reflectivity: FloatProperty(
         name="Reflectivity",
         description="Strength of the reflection. 1 is physically plausible glass",
         default=1.0,
         min=0.0,
         soft_max=2.0,
-        max=10.0,
-        update=_glass_setting_changed,
-    )
+        max=10.0, update=_share_with_set("reflectivity"))
     ior: FloatProperty(
         name="IOR",
         description="Index of refraction of the glass; it sets how much the glass reflects "
         "head-on (1.52 is common float glass)",
         default=1.52,
         min=1.0,
-        max=3.0,
-    )
+        max=3.0, update=_share_with_set("ior"))
     tint: FloatVectorProperty(
         name="Tint",
         description="Colour of the light passing through the glass",
@@ -145,13 +160,11 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
         size=3,
         min=0.0,
         max=1.0,
-        default=(0.92, 0.96, 0.95),
-    )
+        default=(0.92, 0.96, 0.95), update=_share_with_set("tint"))
     use_fresnel: BoolProperty(
         name="Fresnel",
         description="Reflect more at grazing angles, as real glass does. Off shows the bare mirror image",
-        default=True,
-    )
+        default=True, update=_share_with_set("use_fresnel"))
 
     # State, written by the add-on.
     set_id: StringProperty(
@@ -215,6 +228,11 @@ class CGR_SceneSettings(bpy.types.PropertyGroup):
         description="Without a GPU the render engine renders each reflection camera: Cycles samples per camera "
                     "(the scene's own sample count is left as it is)",
         default=16, min=1, max=4096)
+    eye: EnumProperty(name="Eye", items=EYE_ITEMS, default="AUTO", update=_glass_setting_changed,
+                      description="Whose view the reflections are drawn for while you work. Renders always "
+                      "use the scene camera")
+    solid_color_backup: StringProperty(
+        default="", description="The Solid viewports Live switched to Texture colour, and their colour before")
     active_glass_index: IntProperty(name="Glass", default=0, update=lambda self, ctx: _select_listed_glass(ctx))
     last_update_ms: FloatProperty(default=0.0)
 

@@ -8,7 +8,7 @@ so a reflected ray is taken to pass it.
 
 import numpy as np
 
-from ..core.correction import RayTarget
+from ..core.ray_scene import RayTarget
 from ..render.scene_batches import DRAWABLE_TYPES, MeshCache
 
 

@@ -1,12 +1,11 @@
 """Which renderer draws a glass set's tiles, and the note the user sees about it.
 
-pipeline.render_glass asks two things here:
+scene/draw.py asks two things here:
 
 - engine_needed(), first: whether the gpu module cannot draw (or
   CGR_FORCE_ENGINE_FALLBACK=1 / RUNTIME.force_engine_fallback asks for the
   engine); then render_without_gpu() renders the planned set camera by
-  camera with the scene's render engine (render/engine_fallback.py) and
-  returns a finished GlassFrame.
+  camera with the scene's render engine (render/engine_fallback.py).
 - draw_atlas(), for the GPU: the FAST draw mode (render/atlas_renderer.py),
   or VIEWPORT (render/viewport_renderer.py) when a 3D Viewport is open;
   without one, VIEWPORT falls back to FAST.
@@ -16,15 +15,17 @@ worth saying), which the panel shows and the operators report as a warning.
 
 The engine fallback takes seconds per camera, so live updates use it on
 frame changes only, never on the throttled viewport-edit updates (see
-scene/handlers.py), and it is refused while Blender renders (a render
-started from inside another render crashes Blender).
+scene/live.py), and it is refused while Blender renders (a render started
+from inside another render crashes Blender).
 """
 
 import numpy as np
 
 from ..render import atlas_renderer, engine_fallback, scene_batches, viewport_renderer
 from ..render.gpu_context import GPUUnavailable, ensure_gpu
+from .errors import GlassError
 from .glass_objects import facet_camera_names
+from .render_state import render_running
 from .runtime import RUNTIME
 
 
@@ -71,18 +72,14 @@ def _hidden_names(scene, members):
 
 def check_engine_allowed():
     """Raise GlassError where the engine cannot render reflections now (inside a render)."""
-    from . import handlers, pipeline
-
-    if handlers.render_running():
-        raise pipeline.GlassError(
+    if render_running():
+        raise GlassError(
             "No GPU here, and reflections cannot be rendered with the render engine while Blender renders: "
             "render with `--command curved_glass render`, or bake the reflections first")
 
 
 def render_without_gpu(planned, members, image_name, scene, depsgraph):
-    """Without GPU drawing: the GlassFrame of a planned glass set, each camera rendered with the engine."""
-    from . import pipeline
-
+    """Without GPU drawing: (pixels, timings) of a planned glass set, each camera rendered with the engine."""
     draw = [g for g, view in enumerate(planned.views) if view is not None and planned.visible[g]]
     engine = engine_fallback.engine_for(scene)
     try:
@@ -90,7 +87,7 @@ def render_without_gpu(planned, members, image_name, scene, depsgraph):
             planned.width, planned.height, [planned.views[g] for g in draw], scene, depsgraph.view_layer.name,
             _hidden_names(scene, members), scene_batches.world_color(scene), engine)
     except engine_fallback.EngineRenderError as error:
-        raise pipeline.GlassError(f"No GPU drawing here, and rendering the reflections failed: {error}") from None
+        raise GlassError(f"No GPU drawing here, and rendering the reflections failed: {error}") from None
     previous = RUNTIME.previous.get(image_name)
     if previous is not None and previous[0].shape[:2] == (planned.height, planned.width):
         # Groups not rendered (culled) keep what they showed before.
@@ -102,15 +99,11 @@ def render_without_gpu(planned, members, image_name, scene, depsgraph):
     label = engine_fallback.engine_label(engine)
     reason = "Engine fallback forced" if engine_forced() else "No GPU"
     set_note([m.name for m in members], f"{reason}: reflections rendered with {label}, {len(draw)} cameras, slow")
-    placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
-    return pipeline.GlassFrame(image_name, [m.name for m in members], np.ascontiguousarray(pixels), planned.loop_uv,
-                               placed, timings, planned.facet_count, len(planned.views), planned.culled,
-                               planned.correction, [len(mv.facets) for mv in planned.members])
+    return np.ascontiguousarray(pixels), timings
 
 
-def draw_atlas(members, scene, width, height, views, items, lighting, background, pool):
+def draw_atlas(members, settings, scene, width, height, views, items, lighting, background, pool):
     """Draw the TileViews with the GPU in the set's draw mode; returns (pixels, timings)."""
-    settings = members[0].curved_glass
     names = [m.name for m in members]
     note = ""
     if settings.draw_mode == "VIEWPORT":

@@ -19,6 +19,7 @@ class GlassStats:
     status: str = ""
     error: str = ""
     note: str = ""  # how the last update was drawn, when worth saying (scene/renderers.py)
+    eye: str = ""  # whose eye the last update was drawn for, in words
     correction_stats: object = None  # core.correction.CorrectionStats of the last update, when it ran
 
     @property
@@ -46,8 +47,11 @@ class Runtime:
     prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> pipeline.GlassFrame
     facet_indices: dict = field(default_factory=dict)  # mesh name -> mesh_io.read_facet_index result
     rays: dict = field(default_factory=dict)  # glass name -> core.correction.ReflectionRays
-    bvh: dict = field(default_factory=dict)  # atlas image name -> core.correction.RayScene cache
+    bvh: dict = field(default_factory=dict)  # atlas image name -> core.ray_scene.RayScene cache
     triangles: object = None  # ray_targets.TriangleCache
+    viewer: object = None  # core.eye.ViewState of the 3D Viewport navigated last (scene/viewer.py)
+    render_progress: tuple = None  # (frames done, frames) while rendering with reflections
+    drawn_eye: dict = field(default_factory=dict)  # atlas image name -> core.eye.Eye.key it shows
 
     def caches(self):
         from ..render.atlas_renderer import OffscreenPool
@@ -82,6 +86,8 @@ class Runtime:
         self.rays.clear()
         self.facet_indices.clear()
         self.bvh.clear()
+        self.drawn_eye.clear()
+        self.viewer = None
         if self.triangles is not None:
             self.triangles.clear()
 

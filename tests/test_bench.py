@@ -116,8 +116,8 @@ def test_smoke_measures_the_scaling_features(smoke):
         assert v["culled_facets"] == sum(v["culled_facets_by_reason"].values())
         assert v["timings_culling_off"]["facets_rendered_per_frame"] == v["groups"]
         assert v["timings_culling_on"]["facets_rendered_per_frame"] == v["visible_groups"]
-    # Seen along the street, the far side of the convex wall faces away.
-    assert views["along the street"]["culled_facets_by_reason"].get("back-facing", 0) > 0
+    # Glass is two-sided: the far side of the convex wall, facing away, still reflects (seen through it).
+    assert all(v["culled_facets_by_reason"].get("back-facing", 0) == 0 for v in views.values())
     baked = f["bake"]
     for key in ("png", "exr"):
         assert baked[key]["files"] == 2 and baked[key]["bytes_per_frame"] > 0 and baked[key]["seconds_per_frame"] > 0

@@ -62,24 +62,6 @@ def test_widening_holds_the_points_within_the_margin():
 # --- in Blender ----------------------------------------------------------------
 
 
-def test_corners_of_faces_in_no_pane_widen_no_frustum(addon):
-    """Faces too degenerate for a pane (facet index -1) give no points to any group's frustum."""
-    from types import SimpleNamespace
-
-    from curved_glass_reflections.scene import pipeline
-
-    # Faces 0 and 2 are panes 0 and 1 (groups 0 and 1); face 1 is in no pane. Four corners each.
-    loop_face = np.repeat([0, 1, 2], 4)
-    member = pipeline.MemberView("Glass", SimpleNamespace(loop_face=loop_face), [None, None],
-                                 np.array([0, -1, 1]), np.array([0, 1]))
-    points = np.arange(12 * 3, dtype=np.float64).reshape(12, 3)
-    per_group = pipeline._points_per_group([member], [pipeline._loop_groups(member)],
-                                           {"Glass": (points, np.ones(12, dtype=bool))}, 2)
-    assert per_group[0].tolist() == points[0:4].tolist()
-    assert per_group[1].tolist() == points[8:12].tolist(), "only the last pane's own corners"
-    assert pipeline._loop_groups(member).tolist() == [0] * 4 + [-1] * 4 + [1] * 4
-
-
 def _uv(obj):
     layer = obj.data.uv_layers["ReflectionUV"]
     out = np.empty(len(layer.data) * 2, dtype=np.float32)

@@ -67,9 +67,9 @@ def built_apple(scene):
 
 
 def gpu_atlas(glass, scene):
-    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene import draw as scene_draw
 
-    frame = pipeline.render_glass(glass, scene, bpy.context.evaluated_depsgraph_get(), dirty=False)
+    frame = scene_draw.render_glass(glass, scene, bpy.context.evaluated_depsgraph_get(), dirty=False)
     return frame.pixels.copy(), frame
 
 
@@ -138,7 +138,9 @@ def test_forced_fallback_matches_the_gpu_atlas_and_restores_the_scene(addon, mon
 
 def test_without_gpu_cycles_renders_on_frame_changes_only(addon, monkeypatch):
     from curved_glass_reflections.render.gpu_context import GPUUnavailable
-    from curved_glass_reflections.scene import handlers, renderers
+    from curved_glass_reflections.scene import live, renderers
+    from curved_glass_reflections.scene import update as scene_update
+    from curved_glass_reflections.scene.render_state import STATE
     from curved_glass_reflections.scene.runtime import RUNTIME
 
     scene, glass = room()
@@ -158,17 +160,15 @@ def test_without_gpu_cycles_renders_on_frame_changes_only(addon, monkeypatch):
         high = image_pixels(glass.curved_glass.image).copy()
         # A viewport edit: the throttled update does not render with the engine.
         bpy.data.objects[built_apple(scene)].location.x += 0.3
-        handlers._timer_update()
+        live._timer_update()
         assert np.array_equal(image_pixels(glass.curved_glass.image), high)
         assert "frame changes only" in RUNTIME.stats_for(glass.name).note
         # A frame change does (frame 9: the apple is in the glass).
         scene.frame_set(9)
         assert not np.array_equal(image_pixels(glass.curved_glass.image), high)
         # Inside a render the engine cannot render: a clear error, no crash.
-        monkeypatch.setattr(handlers, "_render_running", True)
-        from curved_glass_reflections.scene import pipeline
-
-        results = pipeline.update_all(scene, bpy.context.evaluated_depsgraph_get())
+        monkeypatch.setattr(STATE, "render_running", True)
+        results = scene_update.update_all(scene, bpy.context.evaluated_depsgraph_get())
         assert "while Blender renders" in results[glass.name]
     finally:
         scene.curved_glass.live = False

@@ -353,18 +353,17 @@ GREPS = {
 WRITES_ALLOWED = {
     ("cli_commands.py", "os.makedirs"): "the --out folder the command line names",
     ("cli_commands.py", "bpy.ops.wm.save_as_mainfile"): "beside the output .blend the command line names",
-    ("cli_commands.py", "os.replace"): "the output .blend the command line names",
-    ("scene/animation_render.py", "os.makedirs"): "the scene's output folder (Output Properties)",
-    ("scene/animation_render.py", ".save_render"): "the scene's output path, frame by frame",
-    ("scene/animation_render.py", "os.replace"): "the scene's output path, frame by frame",
+    ("scene/animation_render.py", ".save_render"): "the scene's output path (or the folder chosen), frame by frame",
+    ("operators/render_animation.py", "os.makedirs"): "the folder Render Animation with Reflections asks for",
+    ("core/safe_write.py", "os.makedirs"): "the folder of a file its caller writes (all listed here)",
+    ("core/safe_write.py", "os.replace"): "a file its caller writes, from the hidden temporary beside it",
+    ("core/safe_write.py", "os.remove"): "that hidden temporary, when the write failed",
     ("render/engine_fallback.py", "bpy.ops.render.render(write_still)"): "no-GPU fallback: one EXR per reflection "
                                                                          "camera into a tempfile.mkdtemp() folder",
     ("render/engine_fallback.py", "os.remove"): "each of those EXRs, once read back",
     ("render/engine_fallback.py", "shutil.rmtree"): "removes that temporary folder",
     ("scene/bake.py", ".save"): "the bake folder the user chose",
-    ("scene/bake.py", "os.replace"): "the bake folder the user chose",
     ("scene/bake.py", "os.makedirs"): "the bake folder the user chose",
-    ("scene/bake.py", "os.remove"): "its own partial file in the bake folder, when writing it failed",
     ("benchmark/runner.py", "os.makedirs"): "the --out folder of `curved_glass bench`",
     ("benchmark/runner.py", "open"): "results.json and results.md in the --out folder of `curved_glass bench`",
     ("benchmark/imaging.py", ".save"): "PNG strips in the --out folder of `curved_glass bench`",
@@ -417,7 +416,7 @@ def _write_site(call):
 
 def test_security_no_network_no_eval_writes_only_where_asked():
     files = _shipped_python_files()
-    assert any(p.name == "pipeline.py" for p in files) and not any("tests" in p.parts for p in files)
+    assert any(p.name == "update.py" for p in files) and not any("tests" in p.parts for p in files)
     problems, writes = [], {}
     for path in files:
         rel = path.relative_to(ROOT).as_posix()

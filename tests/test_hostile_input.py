@@ -106,6 +106,9 @@ class Env:
         obj.data.materials.append(self.bpy.data.materials.new(f"{name} Original"))
         return obj
 
+    def runtime(self):
+        return sys.modules[self.fa.PACKAGE + ".scene.runtime"].RUNTIME
+
     def select(self, *objects):
         view_layer = self.bpy.context.view_layer
         for obj in view_layer.objects:
@@ -682,7 +685,11 @@ def _(env):
     scene.camera.data.type = "ORTHO"
     obj = env.panel()
     env.select(obj)
-    return env.refused(obj, "perspective")
+    # Parallel rays: drawn for a distant eye on the camera's axis, said in the stats.
+    check(env.op("facetize", facets=2, resolution=16).status == "FINISHED", "facetize refused an orthographic camera")
+    stats = env.runtime().stats_for(obj.name)
+    check("orthographic" in stats.eye and stats.rendered > 0, f"not drawn for a distant eye: {stats.eye!r}")
+    return f"drawn for {stats.eye}"
 
 
 @case("camera turns orthographic after facetize")
@@ -691,10 +698,13 @@ def _(env):
     obj = env.panel()
     env.select(obj)
     check(env.op("facetize", facets=2, resolution=16).status == "FINISHED", "facetize refused")
+    before = env.runtime().stats_for(obj.name).eye
     scene.camera.data.type = "ORTHO"
     outcome = env.op("update")
-    check(outcome.status == "CANCELLED" and re.search("perspective", outcome.message), outcome.message)
-    return f"update refused: {outcome.message}"
+    stats = env.runtime().stats_for(obj.name)
+    check(outcome.status == "FINISHED" and "orthographic" in stats.eye and "orthographic" not in before,
+          f"{outcome.status}: {outcome.message}; eye {stats.eye!r}")
+    return f"update drawn for {stats.eye}"
 
 
 @case("an empty as the scene camera")
@@ -816,12 +826,12 @@ def _(env):
     mode("EDIT")
     update = env.op("update")
     check(update.status == "CANCELLED" and "Edit Mode" in update.message, f"update in edit mode: {update.message}")
-    from curved_glass_reflections.scene import handlers
+    from curved_glass_reflections.scene import handlers, live
 
     capture = fuzz_actions.Capture(None)
     with capture:
         bpy.context.view_layer.update()
-        handlers.run_live_update(scene, bpy.context.evaluated_depsgraph_get())
+        live.run_live_update(scene, bpy.context.evaluated_depsgraph_get())
         scene.frame_set(2)
     check("Traceback" not in capture.text, f"live updates in edit mode printed: {capture.text[-800:]}")
     mode("OBJECT")

@@ -80,7 +80,8 @@ def test_animation_render_matches_single_frames(addon, tmp_path):
 
 def test_a_live_update_does_not_ask_for_another(addon):
     """What a live update writes (atlas, material, UVs, cameras) is not taken for a user edit."""
-    from curved_glass_reflections.scene import handlers, pipeline
+    from curved_glass_reflections.scene import update as scene_update, live
+    from curved_glass_reflections.scene import live
 
     scene, built = apple_room(addon)
     glass = built["glass"]
@@ -93,12 +94,12 @@ def test_a_live_update_does_not_ask_for_another(addon):
     try:
         scene.curved_glass.live = True
         bpy.context.view_layer.update()
-        handlers._pending = False
-        pipeline.update_all(scene, bpy.context.evaluated_depsgraph_get())
+        live.reset()
+        scene_update.update_all(scene, bpy.context.evaluated_depsgraph_get())
         glass.curved_glass.collection.objects[0].location.x += 0.0  # a camera placed again
         bpy.context.view_layer.update()
         assert seen, "the update's writes reach the depsgraph"
-        assert not handlers._pending, f"own writes asked for another update: {sorted(set(seen))}"
+        assert not live._requested, f"own writes asked for another update: {sorted(set(seen))}"
         # A user's edits still do: a move, another material's colour, the scene camera's lens
         # (the last two also update the objects that use them).
         def edits():
@@ -108,11 +109,11 @@ def test_a_live_update_does_not_ask_for_another(addon):
             yield "the camera's lens", lambda: setattr(scene.camera.data, "lens", scene.camera.data.lens + 5.0)
 
         for label, edit in edits():
-            handlers._pending = False
+            live.reset()
             edit()
             bpy.context.view_layer.update()
-            assert handlers._pending, f"{label}: no live update asked for"
+            assert live._requested, f"{label}: no live update asked for"
     finally:
         bpy.app.handlers.depsgraph_update_post.remove(record)
         scene.curved_glass.live = False
-        handlers._pending = False
+        live.reset()

@@ -111,13 +111,13 @@ def test_refacetize_updates_cameras_in_place(addon):
 
 
 def test_facet_cameras_match_blenders_own_projection(addon):
-    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene import views as scene_views
 
     scene, glass = glass_scene()
     select_only(glass)
     bpy.ops.curved_glass.facetize(facets=4, resolution=64)
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    planned = pipeline.facet_views(glass, scene, depsgraph)
+    planned = scene_views.plan_views(glass, scene, depsgraph)
     for item in glass.curved_glass.facet_data:
         view = planned.views[item.group]
         cam = item.camera.evaluated_get(depsgraph)
@@ -188,8 +188,8 @@ def test_bad_input_is_refused_clearly(addon, capfd, tmp_path):
     scene.camera = None
     assert_cancelled_unchanged(capfd, "no camera")
     scene.camera = cam
-    cam.data.type = "ORTHO"
-    assert_cancelled_unchanged(capfd, "perspective camera")
+    cam.data.type = "PANO"
+    assert_cancelled_unchanged(capfd, "panoramic")
     cam.data.type = "PERSP"
     BAD_INPUT_LOG.extend([
         ("mesh without faces", "CANCELLED: has no faces"),
@@ -198,7 +198,7 @@ def test_bad_input_is_refused_clearly(addon, capfd, tmp_path):
         ("300 facets", "CANCELLED: at most 256"),
         ("resolution 0 / 100000", "CANCELLED: resolution range"),
         ("no scene camera", "CANCELLED: no camera"),
-        ("orthographic camera", "CANCELLED: needs a perspective camera"),
+        ("panoramic camera", "CANCELLED: needs a perspective or orthographic camera"),
     ])
 
     # Linked library data cannot be edited.
@@ -244,7 +244,7 @@ def test_save_reload_update_gives_the_same_reflection(addon, tmp_path):
 
 
 def test_register_unregister_leaves_nothing_behind(addon):
-    from curved_glass_reflections.scene import handlers
+    from curved_glass_reflections.scene import handlers, live
 
     def ours(lst):
         return [f for f in lst if getattr(f, "__module__", "").startswith("curved_glass_reflections")]
@@ -259,7 +259,7 @@ def test_register_unregister_leaves_nothing_behind(addon):
         assert not hasattr(bpy.types.Scene, "curved_glass")
         assert not hasattr(bpy.types, "CURVED_GLASS_OT_facetize")
         assert not hasattr(bpy.types, "CURVED_GLASS_PT_main")
-        assert not bpy.app.timers.is_registered(handlers._timer_update)
+        assert not bpy.app.timers.is_registered(live._timer_update)
         menu_funcs = bpy.types.VIEW3D_MT_object.draw._draw_funcs if hasattr(bpy.types.VIEW3D_MT_object.draw, "_draw_funcs") else []
         assert not [f for f in menu_funcs if f.__module__.startswith("curved_glass_reflections")]
         addon.register()

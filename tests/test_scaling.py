@@ -77,7 +77,8 @@ def test_coplanar_panels_across_objects_share_one_camera(addon):
 
 def test_glass_read_once_while_unchanged_and_again_after_edits(addon):
     """The geometry of unchanged glass is reused between updates; an edit or a move is read anew."""
-    from curved_glass_reflections.scene import mesh_io, pipeline
+    from curved_glass_reflections.scene import views as scene_views
+    from curved_glass_reflections.scene import mesh_io
 
     scene = camera_scene()
     wall = [panel(f"Flat.{i:02d}", x=-2 + 0.5 * i) for i in range(4)]
@@ -85,7 +86,7 @@ def test_glass_read_once_while_unchanged_and_again_after_edits(addon):
     depsgraph = bpy.context.evaluated_depsgraph_get()
     first = mesh_io.GlassMesh(wall[1], depsgraph)
     assert mesh_io.GlassMesh(wall[1], depsgraph).surface is first.surface
-    before = pipeline.facet_views(wall[0], scene, depsgraph).group_facets[0]
+    before = scene_views.plan_views(wall[0], scene, depsgraph).group_facets[0]
     # A vertex moved in place (same topology): the wall's shared rectangle grows to hold it.
     wall[1].data.vertices[2].co.z += 0.4
     wall[1].data.update()
@@ -93,7 +94,7 @@ def test_glass_read_once_while_unchanged_and_again_after_edits(addon):
     edited = mesh_io.GlassMesh(wall[1], depsgraph)
     assert edited.surface is not first.surface
     assert edited.loop_positions[:, 2].max() == pytest.approx(first.loop_positions[:, 2].max() + 0.4)
-    after = pipeline.facet_views(wall[0], scene, depsgraph).group_facets[0]
+    after = scene_views.plan_views(wall[0], scene, depsgraph).group_facets[0]
     assert after.half_size[1] > before.half_size[1] + 0.1
     # The object moved: read again, in world space.
     wall[1].location.x += 1.0
@@ -112,7 +113,7 @@ def _planned_state(planned):
 
 def test_set_planning_is_reused_only_while_nothing_changed(addon):
     """A set's planning is reused while its glass is unchanged, and after each edit equals planning from scratch."""
-    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene import views as scene_views
     from curved_glass_reflections.scene.runtime import RUNTIME
 
     scene = camera_scene()
@@ -120,7 +121,7 @@ def test_set_planning_is_reused_only_while_nothing_changed(addon):
     facetize(wall)
 
     def plan():
-        return pipeline.facet_views(wall[0], scene, bpy.context.evaluated_depsgraph_get())
+        return scene_views.plan_views(wall[0], scene, bpy.context.evaluated_depsgraph_get())
 
     def from_scratch():
         for cache in (RUNTIME.set_geometry, RUNTIME.meshes, RUNTIME.fits, RUNTIME.facet_indices):
@@ -128,8 +129,8 @@ def test_set_planning_is_reused_only_while_nothing_changed(addon):
         return plan()
 
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    geometry = pipeline.set_geometry(wall, depsgraph, ())
-    assert pipeline.set_geometry(wall, depsgraph, ()) is geometry, "unchanged glass is not planned again"
+    geometry = scene_views.set_geometry(wall, depsgraph, False, RUNTIME)
+    assert scene_views.set_geometry(wall, depsgraph, False, RUNTIME) is geometry, "unchanged glass is not planned again"
 
     def flip_first_face():
         mesh = wall[2].data
@@ -175,7 +176,7 @@ def test_set_planning_is_reused_only_while_nothing_changed(addon):
 
 def test_glass_scaled_flat_loses_its_camera_and_leaves_the_other_tiles_alone(addon):
     """A member whose facet turns NaN (scaled to zero) draws nothing; the set's other tiles stay as they were."""
-    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene import views as scene_views
 
     scene = camera_scene()
     flat = panel("Flat", x=-0.6)
@@ -187,7 +188,7 @@ def test_glass_scaled_flat_loses_its_camera_and_leaves_the_other_tiles_alone(add
     before = image_pixels(tilted.curved_glass.image)[tile[1]:tile[1] + tile[3], tile[0]:tile[0] + tile[2]].copy()
     flat.scale = (0.0, 0.0, 0.0)
     bpy.context.view_layer.update()
-    planned = pipeline.facet_views(tilted, scene, bpy.context.evaluated_depsgraph_get())
+    planned = scene_views.plan_views(tilted, scene, bpy.context.evaluated_depsgraph_get())
     assert planned.views[flat.curved_glass.facet_data[0].group] is None
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
     after = image_pixels(tilted.curved_glass.image)[tile[1]:tile[1] + tile[3], tile[0]:tile[0] + tile[2]]
@@ -217,22 +218,23 @@ def test_unseen_facets_are_culled_and_keep_their_tile(addon):
     away = panel("Facing Away", x=1.2, y=0.2, facing=1.0)
     facetize([front, behind, away])
     s = stats(front)
-    assert s.rendered == 1
-    assert "off-screen" in s.status and "back-facing" in s.status
+    # Glass is two-sided: the panel wound away from the eye reflects too; only the one behind the eye is culled.
+    assert s.rendered == 2
+    assert "off-screen" in s.status and "back-facing" not in s.status
     scene.curved_glass.use_culling = False
     bpy.ops.curved_glass.update()
-    assert stats(front).rendered == 2  # the back-facing one still has a mirrored view; the other is behind the eye
+    assert stats(front).rendered == 1  # the one behind the eye, culled before; the others had not changed
 
 
 def test_far_facets_get_fewer_texels(addon):
-    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene import views as scene_views
 
     scene = camera_scene()
     near = panel("Near", x=0.0, y=-4.0, size=1.0)
     far = panel("Far", x=3.0, y=60.0, size=1.0)
     select_only(near, far)
     assert bpy.ops.curved_glass.facetize(facets=1, resolution=256) == {"FINISHED"}
-    views = pipeline.facet_views(near, scene, bpy.context.evaluated_depsgraph_get())
+    views = scene_views.plan_views(near, scene, bpy.context.evaluated_depsgraph_get())
     sizes = {}
     for member in views.members:
         group = int(member.groups[0])
@@ -244,7 +246,7 @@ def test_far_facets_get_fewer_texels(addon):
 @pytest.mark.parametrize("correction", ["NONE", "VERTEX"])
 def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon, correction):
     from curved_glass_reflections import sample_scenes
-    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene import update as scene_update
     from curved_glass_reflections.scene.runtime import RUNTIME
 
     fresh_file()
@@ -262,7 +264,7 @@ def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon, correc
         frames, rendered, uvs = [], [], []
         for frame in range(1, 19):
             scene.frame_set(frame)
-            pipeline.update_all(scene, bpy.context.evaluated_depsgraph_get())
+            scene_update.update_all(scene, bpy.context.evaluated_depsgraph_get())
             frames.append(image_pixels(glass.curved_glass.image).copy())
             rendered.append(RUNTIME.stats[glass.name].rendered)
             layer = glass.data.uv_layers["ReflectionUV"].data
@@ -361,7 +363,7 @@ def test_bake_refuses_bad_input_and_never_leaves_partial_frames(addon, tmp_path,
 def test_objects_outside_a_view_are_skipped_without_changing_a_texel(addon):
     from curved_glass_reflections import sample_scenes
     from curved_glass_reflections.render import atlas_renderer, scene_batches, shaders
-    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene import views as scene_views
     from curved_glass_reflections.scene.runtime import RUNTIME
 
     fresh_file()
@@ -371,7 +373,7 @@ def test_objects_outside_a_view_are_skipped_without_changing_a_texel(addon):
     select_only(glass)
     assert bpy.ops.curved_glass.facetize(facets=16, resolution=48) == {"FINISHED"}
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    planned = pipeline.facet_views(glass, scene, depsgraph, culling=False, lod=False)
+    planned = scene_views.plan_views(glass, scene, depsgraph, culling=False, lod=False)
     cache, pool = RUNTIME.caches()
     items = scene_batches.collect_draw_items(depsgraph, cache, shaders.surface_shader(), {glass.name}, {})
     lighting = scene_batches.scene_lighting(scene, depsgraph)

@@ -39,9 +39,9 @@ def room():
 
 
 def full_atlas(glass, scene):
-    from curved_glass_reflections.scene import pipeline
+    from curved_glass_reflections.scene import draw as scene_draw
 
-    frame = pipeline.render_glass(glass, scene, bpy.context.evaluated_depsgraph_get(), dirty=False)
+    frame = scene_draw.render_glass(glass, scene, bpy.context.evaluated_depsgraph_get(), dirty=False)
     mask = np.zeros(frame.pixels.shape[:2], dtype=bool)
     for _group, _camera, t in frame.cameras:
         mask[t.y:t.y + t.height, t.x:t.x + t.width] = True
@@ -95,7 +95,7 @@ def test_viewport_mode_draws_what_the_viewport_shows(addon):
     # Live: the glass is hidden and shown again while drawing; both are
     # evaluated inside the update, so the next evaluation (the event loop's)
     # brings no scene change that would ask for another update.
-    from curved_glass_reflections.scene import handlers
+    from curved_glass_reflections.scene import live
 
     later = []
 
@@ -106,7 +106,7 @@ def test_viewport_mode_draws_what_the_viewport_shows(addon):
     try:
         scene.camera.location.x += 0.05  # every camera moves: all are redrawn
         depsgraph = bpy.context.evaluated_depsgraph_get()
-        handlers.run_live_update(scene, depsgraph)
+        live.run_live_update(scene, depsgraph)
         assert RUNTIME.stats_for(glass.name).rendered > 0
         bpy.app.handlers.depsgraph_update_post.append(record)
         bpy.context.evaluated_depsgraph_get()  # as the event loop does next
@@ -114,7 +114,7 @@ def test_viewport_mode_draws_what_the_viewport_shows(addon):
         if record in bpy.app.handlers.depsgraph_update_post:
             bpy.app.handlers.depsgraph_update_post.remove(record)
         scene.curved_glass.live = False
-        handlers._pending = False
+        live.reset()
     assert "Scene" not in later, f"hiding the glass while drawing left scene updates behind: {later}"
 
 

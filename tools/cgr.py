@@ -42,6 +42,9 @@ if __name__ == "__main__":
     addon = import_addon()
     from curved_glass_reflections import cli_commands
 
+    # The entry point registers the add-on (in a real Blender the extension already is).
+    if not hasattr(bpy.types.Scene, "curved_glass"):
+        addon.register()
     code = cli_commands.main(sys.argv[1:])
     # Leave Blender as it was found: the bpy module crashes at exit with
     # add-on classes still registered.

@@ -64,7 +64,7 @@ def main(argv):
         from curved_glass_reflections import sample_scenes
         from curved_glass_reflections.cli_commands import CommandError, parse_frames, writable_folder
         from curved_glass_reflections.render.gpu_context import GPUUnavailable, renderer_name
-        from curved_glass_reflections.scene import pipeline
+        from curved_glass_reflections.scene.update import update_all
         from curved_glass_reflections.scene.runtime import RUNTIME
 
         try:
@@ -106,7 +106,7 @@ def main(argv):
         for frame in frames:
             scene.frame_set(frame)
             start = time.perf_counter()
-            pipeline.update_all(scene, bpy.context.evaluated_depsgraph_get())
+            update_all(scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
             updates.append((time.perf_counter() - start) * 1000.0)
             stats = RUNTIME.stats[glass.name]
             path = os.path.join(out, f"frame_{frame:04d}.png")

@@ -1,0 +1,110 @@
+"""The eye reflections are drawn for: where it is, how it sees, and where that came from.
+
+A mirror shows different things from different places, so every update is
+planned for one Eye, worked out once and passed down: the scene camera's
+(every render), or the 3D Viewport a person navigates (scene/viewer.py).
+
+An orthographic view has no eye point: its rays are parallel. It is drawn for
+a distant perspective eye on the view's axis (distant_eye), far enough that
+its rays differ from parallel by less than PARALLEL_TOLERANCE_DEG over the
+view; every reflection camera then stays an ordinary perspective camera.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+CAMERA = "CAMERA"
+VIEWPORT = "VIEWPORT"
+PARALLEL_TOLERANCE_DEG = 0.05
+# What the distant eye of an orthographic view may be at most, in view widths:
+# far past that, float32 positions on the GPU lose more than they gain.
+MAX_DISTANCE_FACTOR = 5000.0
+
+
+@dataclass(frozen=True)
+class Eye:
+    location: np.ndarray  # (3,) world space
+    view_projection: np.ndarray  # 4x4 world to clip space, for culling and level of detail
+    screen: tuple  # (width, height) in pixels of what the view projection maps to
+    far: float  # how far reflection cameras see
+    source: str  # CAMERA or VIEWPORT
+    label: str  # what the panel says, e.g. "Scene camera 'Camera'"
+    parallel: bool = False  # an orthographic view, drawn for a distant eye
+
+    @property
+    def key(self):
+        """Bytes that differ whenever the reflections would."""
+        return (self.source, np.asarray(self.location, dtype=np.float64).tobytes(),
+                np.asarray(self.view_projection, dtype=np.float64).tobytes(), tuple(self.screen), self.far)
+
+
+def is_finite(location):
+    return bool(np.isfinite(np.asarray(location, dtype=np.float64)).all())
+
+
+def distant_eye(view_to_world, view_width, tolerance_deg=PARALLEL_TOLERANCE_DEG):
+    """The perspective eye that stands in for an orthographic view.
+
+    view_to_world: the view's camera-to-world matrix (looking along its -Z).
+    view_width: the world width the view shows. Rays from an eye at distance
+    D reach the view's edge at an angle of atan(width / 2D) from its axis, so
+    D = width / (2 tan(tolerance)).
+    """
+    matrix = np.asarray(view_to_world, dtype=np.float64)
+    width = max(float(view_width), 1e-6)
+    distance = min(width / (2.0 * np.tan(np.radians(tolerance_deg))), width * MAX_DISTANCE_FACTOR)
+    backwards = matrix[:3, 2] / np.linalg.norm(matrix[:3, 2])
+    return matrix[:3, 3] + backwards * distance, distance
+
+
+def view_eye_location(view_matrix):
+    """The eye of a perspective view matrix (world to view)."""
+    return np.linalg.inv(np.asarray(view_matrix, dtype=np.float64))[:3, 3]
+
+
+def orient_towards(normal, centre, eye):
+    """normal, flipped when needed so that it points to the eye's side of the plane.
+
+    Glass is two-sided: which way a pane's faces are wound says nothing about
+    which side it is seen from.
+    """
+    normal = np.asarray(normal, dtype=np.float64)
+    return -normal if float((np.asarray(eye, dtype=np.float64) - centre) @ normal) < 0.0 else normal
+
+
+@dataclass(frozen=True)
+class ViewState:
+    """What a 3D Viewport's eye is, as plain values read from its region (scene/viewer.py)."""
+
+    view_matrix: tuple  # 4x4 world to view, rows
+    window_matrix: tuple  # 4x4 view to clip, rows
+    width: int  # the region's size in pixels
+    height: int
+    perspective: bool  # False: orthographic
+    in_camera_view: bool  # looking through the scene camera
+    clip_end: float
+    label: str  # which viewport, in words
+
+    @property
+    def key(self):
+        return (self.view_matrix, self.window_matrix, self.width, self.height, self.in_camera_view)
+
+
+def view_eye(state, far_minimum=100.0):
+    """The Eye of a viewport's ViewState."""
+    view = np.array(state.view_matrix, dtype=np.float64)
+    window = np.array(state.window_matrix, dtype=np.float64)
+    to_world = np.linalg.inv(view)
+    far = max(float(state.clip_end) * 2.0, far_minimum)
+    if state.perspective:
+        location, parallel, label = to_world[:3, 3], False, state.label
+    else:
+        # An orthographic projection maps the view's width w to 2 clip units: window[0, 0] = 2 / w.
+        width = 2.0 / abs(window[0, 0]) if window[0, 0] else 1.0
+        location, distance = distant_eye(to_world, width)
+        parallel, label = True, f"{state.label}, orthographic (drawn for a distant eye)"
+        far = max(far, distance * 2.0)
+    return Eye(location=np.array(location), view_projection=window @ view,
+               screen=(max(1, int(state.width)), max(1, int(state.height))), far=far, source=VIEWPORT,
+               label=label, parallel=parallel)

@@ -1,0 +1,142 @@
+"""The scene as reflected rays see it: one BVH per mesh (mathutils), instances placed by their matrices.
+
+scene/ray_targets.py reads the drawn objects into RayTargets; the curvature
+correction (core/correction.py) casts its corner rays through RayScene.cast.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from mathutils import Vector
+from mathutils.bvhtree import BVHTree
+
+from .correction import START_OFFSET, segments_meet_box
+
+
+@dataclass
+class RayTarget:
+    """One drawn object instance, as the ray caster sees it."""
+
+    key: tuple  # identifies the instance across updates
+    mesh_key: tuple  # identifies the mesh data (the BVH is cached by it)
+    triangles: np.ndarray  # (T, 3, 3) in object space
+    matrix: np.ndarray  # 4x4 object to world
+    state: bytes  # changes when the instance moves, deforms or changes look
+    box_min: np.ndarray = None  # world-space bounds
+    box_max: np.ndarray = None
+
+    def __post_init__(self):
+        if self.box_min is None:
+            world = self.triangles.reshape(-1, 3) @ self.matrix[:3, :3].T + self.matrix[:3, 3]
+            if len(world):
+                self.box_min, self.box_max = world.min(axis=0), world.max(axis=0)
+            else:
+                self.box_min = self.box_max = np.zeros(3)
+
+
+@dataclass
+class RayHits:
+    points: np.ndarray  # (R, 3): hit points, or far points for misses
+    distance: np.ndarray  # (R,): along the ray, far for misses
+    hit: np.ndarray  # (R,) bool
+    target: np.ndarray  # (R,) index into the targets, -1 for misses
+
+
+def build_bvh(triangles):
+    flat = np.asarray(triangles, dtype=np.float64).reshape(-1, 3)
+    polygons = np.arange(len(flat)).reshape(-1, 3)
+    return BVHTree.FromPolygons(flat.tolist(), polygons.tolist(), all_triangles=True)
+
+
+def world_triangles(target):
+    m = target.matrix
+    return target.triangles.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3]
+
+
+class RayScene:
+    """The scene's triangles for ray casts.
+
+    What stood still since the last update is cast against one world-space
+    BVH, rebuilt only when that set changes; what moved (the falling apple)
+    is cast against its own object-space BVH, cached per mesh, with the rays
+    moved into object space. So an animation rebuilds nothing per frame.
+    cache persists between updates (a plain dict).
+    """
+
+    def __init__(self, targets, cache=None):
+        self.targets = list(targets)
+        self.cache = {} if cache is None else cache
+        before = self.cache.get("states", {})
+        now = {t.key: t.state for t in self.targets}
+        self.moving = [i for i, t in enumerate(self.targets) if t.key in before and before[t.key] != t.state]
+        moving = set(self.moving)
+        still = [i for i in range(len(self.targets)) if i not in moving and len(self.targets[i].triangles)]
+        signature = tuple((self.targets[i].key, self.targets[i].state) for i in still)
+        entry = self.cache.get("still")
+        if entry is None or entry[0] != signature:
+            if still:
+                triangles = np.concatenate([world_triangles(self.targets[i]).reshape(-1, 3, 3) for i in still])
+                owner = np.repeat(np.array(still), [len(self.targets[i].triangles) for i in still])
+                entry = (signature, build_bvh(triangles), owner)
+            else:
+                entry = (signature, None, None)
+            self.cache["still"] = entry
+            self.rebuilt = True
+        else:
+            self.rebuilt = False
+        self.still_tree, self.still_owner = entry[1], entry[2]
+        self.cache["states"] = now
+        # Object-space trees of meshes that went or deformed are stale.
+        used = {self.targets[i].mesh_key for i in self.moving}
+        for key in [k for k in self.cache if isinstance(k, tuple) and k not in used]:
+            del self.cache[key]
+
+    def _object_tree(self, target):
+        tree = self.cache.get(target.mesh_key)
+        if tree is None:
+            tree = build_bvh(target.triangles)
+            self.cache[target.mesh_key] = tree
+        return tree
+
+    def cast(self, origins, directions, far):
+        """Nearest hit of each ray within far; misses get the point at far."""
+        origins = np.asarray(origins, dtype=np.float64)
+        directions = np.asarray(directions, dtype=np.float64)
+        count = len(origins)
+        best = np.full(count, float(far))
+        which = np.full(count, -1, dtype=np.int64)
+        scale = max(float(np.abs(origins).max()) if count else 1.0, 1.0)
+        start = origins + directions * (START_OFFSET * scale)
+        if self.still_tree is not None:
+            tree = self.still_tree
+            for ray in range(count):
+                location, _normal, index, _distance = tree.ray_cast(Vector(start[ray]), Vector(directions[ray]),
+                                                                    best[ray])
+                if location is not None:
+                    distance = float((np.array(location) - origins[ray]) @ directions[ray])
+                    if 0.0 < distance < best[ray]:
+                        best[ray] = distance
+                        which[ray] = self.still_owner[index]
+        for target_index in self.moving:
+            target = self.targets[target_index]
+            if not len(target.triangles):
+                continue
+            candidates = np.nonzero(segments_meet_box(start, directions, best, target.box_min, target.box_max))[0]
+            if not len(candidates):
+                continue
+            tree = self._object_tree(target)
+            matrix = target.matrix
+            inverse = np.linalg.inv(matrix)
+            local_origin = start[candidates] @ inverse[:3, :3].T + inverse[:3, 3]
+            local_direction = directions[candidates] @ inverse[:3, :3].T
+            for ray, o, d in zip(candidates, local_origin, local_direction):
+                location = tree.ray_cast(Vector(o), Vector(d))[0]
+                if location is None:
+                    continue
+                world = matrix[:3, :3] @ np.array(location) + matrix[:3, 3]
+                distance = float((world - origins[ray]) @ directions[ray])
+                if 0.0 < distance < best[ray]:
+                    best[ray] = distance
+                    which[ray] = target_index
+        points = origins + directions * best[:, None]
+        return RayHits(points, best, which >= 0, which)

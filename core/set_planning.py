@@ -1,0 +1,131 @@
+"""The pure part of planning one glass set's update: corners, groups, cameras, coordinates.
+
+scene/views.py reads the set's glass and settings into plain arrays and
+values, and calls these; nothing here touches Blender.
+
+- corner_groups / group_spans: which group's camera each face corner looks through.
+- points_per_group: the reflected points each group's camera should hold (Follow Curve).
+- plan_group_view: one group's camera for the eye, after culling, level of detail and widening.
+- loop_coordinates: every corner's texture coordinate in the atlas.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import atlas, correction, planning, projection
+from .eye import orient_towards
+from .mirror import mirror_point
+
+
+def corner_groups(facet_index, loop_face, groups):
+    """The group of each corner of one glass; -1 for faces too degenerate for a facet."""
+    loop_facet = facet_index[loop_face]
+    return np.where(loop_facet >= 0, groups[np.maximum(loop_facet, 0)], -1)
+
+
+def group_spans(loop_groups):
+    """(order, [(group, start, end)]): the corners sorted by group, and each group's run of them."""
+    order = np.argsort(loop_groups, kind="stable")
+    sorted_groups = loop_groups[order]
+    if not len(order):
+        return order, []
+    starts = np.flatnonzero(np.r_[True, sorted_groups[1:] != sorted_groups[:-1]])
+    ends = np.r_[starts[1:], len(order)].astype(int)
+    return order, [(int(sorted_groups[a]), int(a), int(e)) for a, e in zip(starts, ends) if sorted_groups[a] >= 0]
+
+
+def points_per_group(loop_groups, reflected, group_count):
+    """The reflected points each group's camera should show, or None where no glass is corrected.
+
+    loop_groups: the group of each member's corners, member by member;
+    reflected: (points, valid) per member, or None for members not corrected.
+    """
+    collected = [[] for _ in range(group_count)]
+    for loop_group, found in zip(loop_groups, reflected):
+        if found is None:
+            continue
+        points, valid = found
+        valid = valid & (loop_group >= 0)
+        for group in np.unique(loop_group[valid]):
+            collected[group].append(points[valid & (loop_group == group)])
+    return [np.concatenate(p) if p else None for p in collected]
+
+
+@dataclass
+class GroupView:
+    """One group's plan for this update."""
+
+    view: object  # atlas.TileView, None when the group shows nothing (degenerate, or no glass)
+    visible: bool  # drawn this update (False: culled, keeps its last pixels)
+    culled_reason: str = ""
+    widened: bool = False
+
+
+def plan_group_view(facet, members, tile, eye, settings, points=None):
+    """The camera of one group of coplanar facets for the eye.
+
+    facet: the group's core Facet (None: the group has no glass now);
+    members: the facets in the group, for culling; tile: its full atlas Tile;
+    eye: core.eye.Eye; settings: core.set_settings.SetSettings; points: the
+    reflected points it should hold (Follow Curve), or None.
+    Glass is two-sided: the pane is turned to face the eye first, so a pane
+    wound either way, seen from either side, gets the same camera.
+    """
+    if facet is None:
+        return GroupView(None, False)
+    facet = oriented(facet, eye.location)
+    seen, extent, reason = True, float(max(tile.width, tile.height)), ""
+    if settings.culling or settings.lod:
+        shown, reasons, pixels = planning.visible_on_screen_many(members, eye.location, eye.view_projection,
+                                                                 *eye.screen, two_sided=True)
+        seen = bool(shown.any())
+        extent = float(pixels.max())
+        if not seen:
+            reason = reasons[0]
+    raster_w, raster_h = tile.width, tile.height
+    if settings.lod and seen:
+        raster_w, raster_h = planning.lod_raster(tile.width, tile.height, extent, atlas.GUTTER)
+    drawn = atlas.Tile(tile.x, tile.y, raster_w, raster_h)
+    widened = False
+    if points is not None and settings.widens:
+        # The frustum grows to hold what the curve reflects, within the margin.
+        virtual_eye = mirror_point(eye.location, facet.centre, facet.normal)
+        facet, widened = correction.widened_facet(facet, virtual_eye, points, settings.correction_margin)
+    try:
+        cam = projection.facet_camera(settings.projection, eye.location, facet, drawn.raster(), eye.far)
+    except projection.DegenerateView:
+        return GroupView(None, False, "edge-on")
+    return GroupView(atlas.TileView(drawn, cam), seen or not settings.culling, "" if seen else reason, widened)
+
+
+def oriented(facet, eye):
+    """The facet with its normal on the eye's side (its rectangle axes kept right-handed)."""
+    normal = orient_towards(facet.normal, facet.centre, eye)
+    if normal is facet.normal or np.array_equal(normal, facet.normal):
+        return facet
+    return type(facet)(**{**facet.__dict__, "normal": normal, "axis_u": -facet.axis_u})
+
+
+def loop_coordinates(positions, order, spans, views, layout, reflected=None):
+    """The atlas texture coordinate of every corner, (corners, 2) float32, and how many stayed flat.
+
+    The corners of all members are projected group by group, all of a
+    group's at once, so a wall of many panels sharing one camera costs one
+    projection. reflected: (points, valid) for every corner under Follow
+    Curve, else None.
+    """
+    uv = np.zeros((len(positions), 2), dtype=np.float64)
+    kept_flat_count = 0
+    for group, start, end in spans:
+        if views[group] is None:
+            continue
+        picked = order[start:end]
+        camera = views[group].camera
+        image_uv = camera.project(positions[picked])
+        if reflected is not None:
+            points, valid = reflected
+            image_uv, kept_flat = correction.corrected_coordinates(camera, points[picked], image_uv, valid[picked])
+            kept_flat_count += int((kept_flat & valid[picked]).sum())
+        uv[picked] = layout.to_atlas_uv(group, image_uv)
+    return np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32), kept_flat_count

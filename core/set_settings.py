@@ -1,0 +1,43 @@
+"""The settings of one glass set for one update, read once and passed down.
+
+Every decision that depends on a setting is made from this object, in one
+place: the curvature mode, for example, is `settings.corrected`, not a
+comparison with "VERTEX" wherever it matters.
+"""
+
+from dataclasses import dataclass
+
+NONE, VERTEX = "NONE", "VERTEX"
+CORRECTION_MODES = (NONE, VERTEX)
+
+
+@dataclass(frozen=True)
+class SetSettings:
+    projection: str = "WINDOW"  # WINDOW or PAPER
+    correction: str = NONE  # the curvature mode
+    correction_margin: float = 2.0
+    draw_mode: str = "FAST"  # FAST or VIEWPORT
+    viewport_shading: str = "SOLID"
+    culling: bool = True  # skip panes not seen
+    lod: bool = True  # detail follows size on screen
+    dirty: bool = True  # redraw only what changed
+
+    @property
+    def corrected(self):
+        """Whether corner rays follow the curve (Follow Curve)."""
+        return self.correction == VERTEX
+
+    @property
+    def widens(self):
+        """Whether reflection frusta grow to hold what the curve reflects."""
+        return self.corrected and self.correction_margin > 0.0
+
+    @property
+    def tracks_changes(self):
+        # What the Viewport draw mode shows (its shading options) is not change-tracked.
+        return self.dirty and self.draw_mode != "VIEWPORT"
+
+    def with_overrides(self, **values):
+        """A copy with the given fields replaced; None keeps a field."""
+        kept = {key: value for key, value in values.items() if value is not None}
+        return type(self)(**{**self.__dict__, **kept})

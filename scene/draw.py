@@ -1,0 +1,122 @@
+"""Drawing a glass set's reflections for an eye, redrawing only what changed.
+
+With change tracking, a group is drawn only when its camera moved or an
+object whose bounds meet its reflection frustum changed; the others keep
+their last pixels (RUNTIME.previous). Culled groups keep theirs too. Which
+renderer draws is scene/renderers.py's choice. Nothing is written to Blender
+data here: the GlassFrame goes to scene/upload.py.
+"""
+
+import numpy as np
+
+from ..core import planning
+from ..core.ray_scene import RayScene
+from ..render import scene_batches, shaders
+from . import ray_targets, renderers
+from .eye import current_eye
+from .glass_frame import frame_of
+from .glass_objects import facet_camera_names, glass_objects
+from .glass_sets import read_settings, set_members
+from .runtime import RUNTIME
+from .views import facet_views
+
+# Other glass is drawn with its base transparency, not its reflection.
+OTHER_GLASS_OPACITY = 0.25
+
+
+def _item_state(item):
+    """What an object contributes to a reflection, as bytes for comparison."""
+    looks = tuple((tuple(look.base_color), tuple(look.emission), look.image.name if look.image else "", look.unlit)
+                  for look in item.looks)
+    return (item.owner, np.asarray(item.matrix, dtype=np.float64).tobytes(), item.fingerprint, looks, item.alpha)
+
+
+def correction_scene(settings, depsgraph, skip, see_through, cache_name):
+    """The RayScene for the curvature correction, or None when the set does not follow the curve."""
+    if not settings.corrected:
+        return None
+    if RUNTIME.triangles is None:
+        RUNTIME.triangles = ray_targets.TriangleCache()
+    targets = ray_targets.collect_ray_targets(depsgraph, RUNTIME.triangles, skip, see_through)
+    # One cache per glass set: it remembers what moved since that set's last update.
+    return RayScene(targets, RUNTIME.bvh.setdefault(cache_name, {}))
+
+
+def _view_keys(planned, items, global_key, tracking):
+    """The change key of every drawable group's view (only with change tracking)."""
+    if not tracking:
+        return {}
+    boxes = np.array([item.bounds for item in items]) if items else np.zeros((0, 8, 3))
+    states = [_item_state(item) for item in items]
+    keys = {}
+    for group, view in enumerate(planned.views):
+        if view is None or not planned.visible[group]:
+            continue
+        seen = planning.boxes_in_frustum(planning.frustum_planes(view.camera), boxes)
+        cam = view.camera
+        keys[group] = (global_key, cam.matrix_world.tobytes(), (cam.left, cam.right, cam.bottom, cam.top, cam.near),
+                       (view.tile.width, view.tile.height), tuple(s for s, inside in zip(states, seen) if inside))
+    return keys
+
+
+def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=None, **overrides):
+    """Draw the reflections of obj's glass set for the eye (core.eye.Eye); returns a GlassFrame.
+
+    eye: current_eye(scene, depsgraph) when not given. settings: the set's
+    SetSettings, read here when not given, with overrides (culling, lod,
+    dirty) applied. scene_glass: glass_objects(scene), where the caller has it.
+    """
+    eye = current_eye(scene, depsgraph) if eye is None else eye
+    engine = renderers.engine_needed()
+    if engine:
+        renderers.check_engine_allowed()
+    glass = glass_objects(scene) if scene_glass is None else scene_glass  # scanned once: a façade has thousands
+    members = set_members(obj, scene, glass)
+    settings = (read_settings(members, scene) if settings is None else settings).with_overrides(**overrides)
+    image = members[0].curved_glass.image
+    image_name = image.name if image is not None else members[0].name
+    member_names = {m.name for m in members}
+    skip = member_names | facet_camera_names(scene)
+    others = {g.name: OTHER_GLASS_OPACITY for g in glass if g.name not in member_names}
+    planned = facet_views(members, eye, settings, depsgraph, RUNTIME,
+                          correction_scene(settings, depsgraph, skip, others, image_name))
+    if engine:  # no GPU: the slow path, each camera rendered with the render engine
+        pixels, timings = renderers.render_without_gpu(planned, members, image_name, scene, depsgraph)
+        return frame_of(planned, members, image_name, pixels, timings, eye)
+    cache, pool = RUNTIME.caches()
+    shader = shaders.surface_shader()
+    items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
+    lighting = scene_batches.scene_lighting(scene, depsgraph)
+    background = scene_batches.world_color(scene)
+    global_key = (tuple(map(tuple, lighting.positions)), tuple(map(tuple, lighting.colors)),
+                  tuple(lighting.ambient), tuple(background))
+    previous = RUNTIME.previous.get(image_name)
+    if previous is not None and previous[0].shape[:2] != (planned.height, planned.width):
+        previous = None
+    tracking = settings.tracks_changes
+    keys = _view_keys(planned, items, global_key, tracking)
+    draw = [group for group, view in enumerate(planned.views)
+            if view is not None and planned.visible[group]
+            and (not tracking or previous is None or previous[1].get(group) != keys[group])]
+    pixels, timings = renderers.draw_atlas(members, settings, scene, planned.width, planned.height,
+                                           [planned.views[g] for g in draw], items, lighting, background, pool)
+    known = {}
+    if previous is not None:
+        # Groups not drawn this time keep what they showed before. Groups with no
+        # glass now (cleared from the set) have no tile to keep: their keys go too,
+        # so glass that undo brings back is redrawn.
+        known = {group: key for group, key in previous[1].items()
+                 if group < len(planned.views) and planned.group_facets[group] is not None}
+        for group in range(len(planned.views)):
+            if group in draw or planned.group_facets[group] is None:
+                continue
+            t = planned.tiles[group]
+            pixels[t.y:t.y + t.height, t.x:t.x + t.width] = previous[0][t.y:t.y + t.height, t.x:t.x + t.width]
+    for group in draw:
+        # Drawn without tracking: forget the key, so tracking redraws it next time.
+        if group in keys:
+            known[group] = keys[group]
+        else:
+            known.pop(group, None)
+    RUNTIME.previous[image_name] = (pixels.copy(), known)
+    return frame_of(planned, members, image_name, pixels, timings, eye)

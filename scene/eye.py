@@ -1,0 +1,77 @@
+"""Which eye an update draws for: the scene camera's, or the viewport's a person navigates.
+
+Scene.curved_glass.eye decides, once per update (current_eye):
+
+- CAMERA: always the scene camera.
+- VIEWPORT: the 3D Viewport navigated last (scene/viewer.py), even in camera view.
+- AUTO (default): that viewport while it does not look through the camera;
+  the scene camera otherwise, and before any viewport was navigated.
+
+Renders always use the scene camera (for_render), whatever the viewport did.
+"""
+
+import numpy as np
+
+from ..core import eye as core_eye
+from .errors import GlassError
+from .runtime import RUNTIME
+
+AUTO, CAMERA, VIEWPORT = "AUTO", core_eye.CAMERA, core_eye.VIEWPORT
+
+
+def _render_size(scene):
+    r = scene.render
+    width = max(1, int(r.resolution_x * r.resolution_percentage / 100))
+    height = max(1, int(r.resolution_y * r.resolution_percentage / 100))
+    return width, height
+
+
+def camera_eye(scene, depsgraph):
+    """The scene camera's Eye; GlassError when there is none to draw for."""
+    cam = scene.camera
+    if cam is None:
+        raise GlassError("The scene has no camera: add one and make it the active camera")
+    evaluated = cam.evaluated_get(depsgraph) if depsgraph is not None else cam
+    kind = cam.data.type if cam.type == "CAMERA" else "PERSP"
+    if kind == "PANO":
+        raise GlassError(f"The scene camera '{cam.name}' is panoramic: reflections need a perspective "
+                         "or orthographic camera")
+    to_world = np.array(evaluated.matrix_world, dtype=np.float64)
+    if not np.isfinite(to_world).all():
+        raise GlassError(f"The scene camera '{cam.name}' has an invalid position")
+    width, height = _render_size(scene)
+    r = scene.render
+    projection = np.array(evaluated.calc_matrix_camera(depsgraph, x=width, y=height,
+                                                       scale_x=r.pixel_aspect_x, scale_y=r.pixel_aspect_y))
+    clip_end = cam.data.clip_end if cam.type == "CAMERA" else 1000.0
+    far = max(clip_end * 2.0, 100.0)
+    label = f"Scene camera '{cam.name}'"
+    location, parallel = to_world[:3, 3], False
+    if kind == "ORTHO":
+        location, distance = core_eye.distant_eye(to_world, cam.data.ortho_scale)
+        far, parallel = max(far, distance * 2.0), True
+        label += ", orthographic (drawn for a distant eye)"
+    return core_eye.Eye(location=np.array(location), view_projection=projection @ np.linalg.inv(to_world),
+                        screen=(width, height), far=far, source=CAMERA, label=label, parallel=parallel)
+
+
+def viewer_in_use(scene):
+    """The ViewState an update draws for, or None for the scene camera (see the module's doc)."""
+    mode = scene.curved_glass.eye
+    viewer = RUNTIME.viewer
+    if mode == CAMERA or viewer is None:
+        return None
+    if mode == AUTO and viewer.in_camera_view:
+        return None
+    return viewer
+
+
+def current_eye(scene, depsgraph, for_render=False):
+    """The Eye of this update: the scene camera's for renders, else as Scene.curved_glass.eye says."""
+    viewer = None if for_render else viewer_in_use(scene)
+    if viewer is None:
+        return camera_eye(scene, depsgraph)
+    eye = core_eye.view_eye(viewer)
+    if not core_eye.is_finite(eye.location):
+        raise GlassError(f"The view of {viewer.label} is not valid")
+    return eye

@@ -1,0 +1,31 @@
+"""One update's results for one glass set, between drawing (scene/draw.py) and writing (scene/upload.py)."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class GlassFrame:
+    """Everything apply_frame writes into Blender for one glass set."""
+
+    image_name: str
+    members: list  # object names
+    pixels: np.ndarray  # (H, W, 4) float32 atlas
+    loop_uv: dict  # obj name -> (loops, 2) float32
+    cameras: list  # (group, VirtualCamera, drawn Tile)
+    timings: object  # render.atlas_renderer.RenderTimings
+    facet_count: int
+    group_count: int
+    culled: dict
+    correction: object = None  # core.correction.CorrectionStats or None
+    member_facets: list = None  # facets of each member, as members
+    eye: object = None  # the core.eye.Eye it was drawn for
+
+
+def frame_of(planned, members, image_name, pixels, timings, eye):
+    """The GlassFrame of a planned set (scene.views.SetViews) and its drawn atlas."""
+    placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
+    return GlassFrame(image_name, [m.name for m in members], np.ascontiguousarray(pixels), planned.loop_uv, placed,
+                      timings, planned.facet_count, len(planned.views), planned.culled, planned.correction,
+                      [len(mv.facets) for mv in planned.members], eye)

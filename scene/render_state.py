@@ -1,0 +1,28 @@
+"""Whether Blender is rendering, and whether the add-on is drawing: flags every update path reads.
+
+They live here, below the handlers, the live updates and the renderers that
+all read them, so that none of those imports another for a flag.
+"""
+
+import bpy
+
+from ..render import engine_fallback
+
+
+class RenderState:
+    render_running = False  # Blender renders (set by the render handlers)
+    prerendering = False  # a batch render's frames are being drawn ahead
+    updating = False  # the add-on is updating reflections: its own writes are no edits
+    rendering_with_reflections = False  # Render Animation / Render Image with Reflections is running
+
+
+STATE = RenderState()
+
+
+def render_running():
+    """Whether Blender is rendering (other than the engine fallback's own renders)."""
+    return STATE.render_running or bpy.app.is_job_running("RENDER")
+
+
+def engine_fallback_running():
+    return engine_fallback.in_progress()

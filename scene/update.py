@@ -1,0 +1,125 @@
+"""Updating reflections: every set of the scene for one eye, and frames drawn ahead for batch renders."""
+
+import bpy
+
+from .draw import render_glass
+from .errors import GlassError
+from .eye import CAMERA, current_eye
+from .glass_objects import EYE_KEY, glass_objects
+from .glass_sets import glass_sets, read_settings, set_members
+from .runtime import RUNTIME
+from .upload import apply_frame
+
+
+def update_glass(obj, scene, depsgraph, eye=None, for_render=False, **overrides):
+    """Redraw the reflections of obj's glass set; returns obj's GlassStats.
+
+    eye: the core.eye.Eye to draw for (current_eye when not given).
+    overrides: SetSettings fields to replace for this update (culling, lod, dirty).
+    """
+    eye = current_eye(scene, depsgraph, for_render) if eye is None else eye
+    members = set_members(obj, scene)
+    settings = read_settings(members, scene).with_overrides(**overrides)
+    return apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings))
+
+
+def _report_error(members, error):
+    for m in members:
+        RUNTIME.stats_for(m.name).error = str(error)
+    return {m.name: str(error) for m in members}
+
+
+def iter_update_all(scene, depsgraph, scene_glass=None, for_render=False, **overrides):
+    """Update each enabled glass set; yields (done, total, {name: error or None}) after each.
+
+    The eye is worked out once for all sets (scene/eye.py): the scene camera's
+    when for_render, else the viewer's as Scene.curved_glass.eye says.
+    During a batch animation render the frames were drawn ahead of time (see
+    prerender_frames): they are only uploaded here, which needs no GPU.
+    scene_glass: glass_objects(scene), where the caller has it already.
+    """
+    frame = scene.frame_current
+    # Scanned once for all sets: a façade has thousands of objects.
+    glass = glass_objects(scene) if scene_glass is None else scene_glass
+    sets = glass_sets(scene, glass)
+    # Planning kept for sets that no longer exist (their first glass deleted or renamed) goes.
+    firsts = {members[0].name for members in sets}
+    for name in [name for name in RUNTIME.set_geometry if name not in firsts]:
+        del RUNTIME.set_geometry[name]
+    try:
+        eye = current_eye(scene, depsgraph, for_render) if sets else None
+    except GlassError as error:
+        for done, members in enumerate(sets, start=1):
+            yield done, len(sets), _report_error(members, error)
+        return
+    for done, members in enumerate(sets, start=1):
+        obj = members[0]
+        try:
+            image = obj.curved_glass.image
+            ahead = RUNTIME.prerendered.get((image.name if image else obj.name, frame))
+            if ahead is not None:
+                apply_frame(obj, scene, ahead)
+            else:
+                settings = read_settings(members, scene).with_overrides(**overrides)
+                apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings, glass))
+            results = {m.name: None for m in members}
+        except GlassError as error:
+            results = _report_error(members, error)
+        yield done, len(sets), results
+
+
+def update_all(scene, depsgraph, scene_glass=None, for_render=False, **overrides):
+    """Update every enabled glass set of the scene; returns {name: error or None}."""
+    results = {}
+    for _done, _total, finished in iter_update_all(scene, depsgraph, scene_glass, for_render, **overrides):
+        results.update(finished)
+    return results
+
+
+def prerender_frames(scene, frames, budget_bytes=2 * 2**30):
+    """Draw the reflections of a frame range now, for the scene camera, for a render that follows.
+
+    Blender's batch animation render leaves no GPU context between frames,
+    so the frames are drawn while one exists (when the render starts) and
+    each is uploaded when its frame comes. Returns how many frames were
+    drawn; it stops early, with a warning, past the memory budget.
+    """
+    original = scene.frame_current
+    used = 0
+    done = 0
+    try:
+        for frame in frames:
+            scene.frame_set(frame)
+            depsgraph = bpy.context.evaluated_depsgraph_get()
+            eye = current_eye(scene, depsgraph, for_render=True)
+            for members in glass_sets(scene):
+                result = render_glass(members[0], scene, depsgraph, eye)
+                used += result.pixels.nbytes + sum(uv.nbytes for uv in result.loop_uv.values())
+                RUNTIME.prerendered[(result.image_name, frame)] = result
+            done += 1
+            if used > budget_bytes:
+                print(f"curved_glass: reflections drawn ahead for {done} frames only (memory); "
+                      "render longer animations with `--command curved_glass render` or bake them")
+                break
+    finally:
+        scene.frame_set(original)
+    return done
+
+
+def upload_prerendered(scene):
+    """Upload the frames drawn ahead for the current frame (no GPU needed); returns how many sets."""
+    frame = scene.frame_current
+    uploaded = 0
+    for members in glass_sets(scene):
+        image = members[0].curved_glass.image
+        ahead = RUNTIME.prerendered.get((image.name if image else members[0].name, frame))
+        if ahead is not None:
+            apply_frame(members[0], scene, ahead)
+            uploaded += 1
+    return uploaded
+
+
+def shows_viewer_eye(scene):
+    """Whether any atlas of the scene was last drawn for a viewport's eye (a render must redraw it)."""
+    return any(obj.curved_glass.image is not None and obj.curved_glass.image.get(EYE_KEY) not in (None, CAMERA)
+               for obj in glass_objects(scene))

@@ -1,0 +1,92 @@
+"""Writing a GlassFrame into Blender: atlas pixels, texture coordinates and group cameras (CPU only)."""
+
+import time
+
+import bpy
+
+from . import cameras, material, mesh_io
+from .glass_objects import EYE_KEY
+from .glass_sets import ensure_image
+from .runtime import RUNTIME
+
+
+def _group_cameras(members, frame, scene):
+    """The camera object of every group the frame placed, made where one is missing."""
+    objects = bpy.data.objects
+    found = {}
+    missing = {group for group, _camera, _tile in frame.cameras}
+    for member in members:
+        # A wall of panels sharing one camera finds it in its first member.
+        if not missing:
+            break
+        for item in member.curved_glass.facet_data:
+            group = item.group
+            if group in missing and item.camera is not None and item.camera.name in objects:
+                found[group] = item.camera
+                missing.discard(group)
+    if missing:
+        collection = cameras.ensure_collection(members[0], scene)
+        for group in sorted(missing):
+            cam = found[group] = cameras.facet_camera_object(members[0], group, collection)
+            for member in members:
+                for item in member.curved_glass.facet_data:
+                    if item.group == group:
+                        item.camera = cam
+    return found
+
+
+def apply_frame(obj, scene, frame):
+    """Write the frame of obj's set; returns obj's GlassStats."""
+    objects = bpy.data.objects
+    # Looking a name up in bpy.data walks the list: a set of many glass builds a table once.
+    find = objects.get if len(frame.members) < 16 else {o.name: o for o in objects}.get
+    found = [(name, member) for name, member in zip(frame.members, map(find, frame.members)) if member is not None]
+    members = [member for _name, member in found]
+    height, width = frame.pixels.shape[:2]
+    image = ensure_image(members, width, height)
+    mat = members[0].curved_glass.material
+    if mat is not None:
+        material.set_image(mat, image)
+        material.apply_settings(mat, members[0].curved_glass)
+    placed = _group_cameras(members, frame, scene)
+    for group, virtual_camera, tile in frame.cameras:
+        cameras.place_camera(placed[group], virtual_camera, tile.width, tile.height)
+    for name, member in found:
+        uv = frame.loop_uv.get(name)
+        if uv is None:
+            continue
+        uv_bytes = uv.tobytes()
+        if RUNTIME.last_uv.get(name) != uv_bytes:
+            mesh_io.write_uvs(member.data, uv)
+            RUNTIME.last_uv[name] = uv_bytes
+    start = time.perf_counter()
+    image.pixels.foreach_set(frame.pixels.ravel())
+    image.update()
+    if frame.eye is not None and image.get(EYE_KEY) != frame.eye.source:
+        # Saved with the file: a batch render of it knows the atlas shows a viewport's eye.
+        image[EYE_KEY] = frame.eye.source
+    RUNTIME.drawn_eye[image.name] = frame.eye.key if frame.eye is not None else None
+    timings = frame.timings
+    timings.upload_ms = (time.perf_counter() - start) * 1000.0
+    _write_stats(found, frame, width, height)
+    return RUNTIME.stats_for(obj.name)
+
+
+def _write_stats(found, frame, width, height):
+    timings = frame.timings
+    culled = ", ".join(f"{n} {reason}" for reason, n in sorted(frame.culled.items()))
+    status = (f"{timings.rendered}/{frame.group_count} cameras redrawn in {timings.total_ms:.1f} ms"
+              + (f" (culled: {culled})" if culled else ""))
+    member_facets = dict(zip(frame.members, frame.member_facets)) if frame.member_facets else {}
+    for name, member in found:
+        stats = RUNTIME.stats_for(name)
+        facet_count = member_facets.get(name)
+        stats.facets = len(member.curved_glass.facet_data) if facet_count is None else facet_count
+        stats.groups = frame.group_count
+        stats.rendered = timings.rendered
+        stats.draw_ms, stats.readback_ms, stats.upload_ms = timings.draw_ms, timings.readback_ms, timings.upload_ms
+        stats.texture_bytes = width * height * 16
+        stats.status = status
+        stats.error = ""
+        stats.correction_stats = frame.correction
+        stats.eye = frame.eye.label if frame.eye is not None else ""

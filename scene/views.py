@@ -1,0 +1,228 @@
+"""Planning a glass set's views: read its members, then plan a camera per group for the eye.
+
+Gather, compute, write: set_geometry reads what planning needs from the
+members into plain arrays (reused while nothing changed); facet_views then
+calls core.set_planning for the cameras and texture coordinates. Nothing is
+written to Blender here (scene/upload.py does that).
+"""
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core import atlas, correction, facets, planning, set_planning
+from . import mesh_io
+from .errors import GlassError
+from .eye import current_eye
+from .glass_sets import read_settings, set_members
+from .runtime import RUNTIME
+
+
+@dataclass
+class MemberView:
+    obj_name: str
+    glass: mesh_io.GlassMesh
+    facets: list
+    facet_index: np.ndarray
+    groups: np.ndarray  # group per facet
+
+
+@dataclass
+class SetGeometry:
+    """What a set's planning takes from its glass alone, whatever the eye.
+
+    Rebuilt only when a member's geometry, facet index or facet data changed:
+    a wall of a thousand panels is otherwise only read, not planned again.
+    """
+
+    members: list  # MemberView
+    grouped: list  # the facets of each group
+    group_facets: list  # one core Facet per group, None for a group with no glass
+    tiles: dict  # group -> full atlas Tile
+    group_count: int
+    loop_groups: np.ndarray  # the group of every corner, members one after another (-1: no facet)
+    loop_positions: np.ndarray  # (corners, 3) world space
+    loop_order: np.ndarray  # the corners sorted by group
+    group_spans: list  # (group, start, end) into loop_order, for groups >= 0
+    loop_counts: list  # corners per member
+
+
+@dataclass
+class SetViews:
+    """The virtual cameras of one glass set for the current eye."""
+
+    members: list  # MemberView
+    group_facets: list  # core Facet per group, refitted
+    tiles: list  # full atlas Tile per group
+    views: list  # TileView per group (the raster actually drawn), None if degenerate
+    visible: list  # bool per group
+    culled: dict  # reason -> count
+    width: int
+    height: int
+    loop_uv: dict  # obj name -> (loops, 2) float32
+    correction: object = None  # core.correction.CorrectionStats, when the curvature correction ran
+
+    @property
+    def facet_count(self):
+        return sum(len(m.facets) for m in self.members)
+
+
+def facet_data(items):
+    """(group per facet, tile per facet (x, y, w, h), their bytes) of a member's facet data."""
+    # foreach_get: item by item, property access costs more than the rest for walls of many panels.
+    groups = np.empty(len(items), dtype=np.int32)
+    items.foreach_get("group", groups)
+    tiles = np.empty(len(items) * 4, dtype=np.int32)
+    items.foreach_get("tile", tiles)
+    return groups.astype(np.int64), tiles.reshape(-1, 4), groups.tobytes() + tiles.tobytes()
+
+
+def _read_member(member, depsgraph, corrected):
+    """What planning reads from one member each update: (glass, facet index, key).
+
+    key says whether anything planning uses changed since the last read; it is
+    None where that cannot be known (glass read with its corner normals).
+    """
+    facet_raw, facet_index, facet_count = mesh_io.read_facet_index(member.data)
+    settings = member.curved_glass
+    if facet_index is None or facet_count != len(settings.facet_data):
+        raise GlassError(f"'{member.name}' was edited since it was facetized: facetize it again")
+    glass = mesh_io.GlassMesh(member, depsgraph, with_normals=corrected)
+    if glass.key is None:
+        return glass, facet_index, None
+    # Only facetize writes the facet data, and it renews plan_id when it does;
+    # glass from files made before plan_id has its facet data read instead.
+    plan = settings.plan_id or facet_data(settings.facet_data)[2]
+    return glass, facet_index, (member.name, glass.key, facet_raw, plan)
+
+
+def set_geometry(members, depsgraph, corrected, caches):
+    """The SetGeometry of members.
+
+    corrected: whether the set follows the curve (its members are read with
+    their corner normals). caches: the session's (scene.runtime.RUNTIME):
+    its fits and set_geometry hold what earlier updates planned.
+    """
+    reads = [_read_member(member, depsgraph, corrected) for member in members]
+    signature = tuple(read[2] for read in reads)
+    cache_key = members[0].name
+    cached = caches.set_geometry.get(cache_key)
+    if None not in signature and cached is not None and cached[0] == signature:
+        return cached[1]
+    member_views, tiles, group_count = [], {}, 0
+    for member, (glass, facet_index, _key) in zip(members, reads):
+        # Refitting costs more than the rest of the planning: reuse the fit
+        # while the glass's world-space geometry is unchanged.
+        fit_key = (hash(glass.surface.positions.tobytes()), hash(facet_index.tobytes()))
+        fit = caches.fits.get(member.name)
+        if fit is not None and fit[0] == fit_key:
+            fitted = fit[1]
+        else:
+            fitted = facets.fit_facets(glass.surface, facet_index)
+            caches.fits[member.name] = (fit_key, fitted)
+        groups, tile_values, _raw = facet_data(member.curved_glass.facet_data)
+        for group, tile in zip(groups.tolist(), tile_values.tolist()):
+            if group not in tiles:
+                tiles[group] = atlas.Tile(*tile)
+        group_count = max(group_count, int(groups.max()) + 1)
+        member_views.append(MemberView(member.name, glass, fitted, facet_index, groups))
+    grouped = [[] for _ in range(group_count)]
+    for mv in member_views:
+        for facet, group in zip(mv.facets, mv.groups):
+            grouped[group].append(facet)
+    # Groups left empty (their glass was cleared from the set) are skipped.
+    group_facets = [planning.group_facet(m) if m else None for m in grouped]
+    loop_groups = [set_planning.corner_groups(mv.facet_index, mv.glass.loop_face, mv.groups) for mv in member_views]
+    counts = [len(g) for g in loop_groups]
+    loop_groups = np.concatenate(loop_groups) if loop_groups else np.zeros(0, dtype=np.int64)
+    positions = (np.concatenate([mv.glass.loop_positions for mv in member_views]) if member_views
+                 else np.zeros((0, 3)))
+    order, spans = set_planning.group_spans(loop_groups)
+    geometry = SetGeometry(member_views, grouped, group_facets, tiles, group_count, loop_groups, positions,
+                           order, spans, counts)
+    if None not in signature:
+        caches.set_geometry[cache_key] = (signature, geometry)
+    else:
+        caches.set_geometry.pop(cache_key, None)
+    return geometry
+
+
+def _reflected_points(member_views, eye, ray_scene, caches):
+    """Where each corner's smooth reflection meets the scene (Follow Curve), member by member.
+
+    Returns ([(points (L, 3), valid (L,)) or None per member], CorrectionStats).
+    """
+    stats = correction.CorrectionStats()
+    out = []
+    for mv in member_views:
+        normals = mv.glass.loop_normals
+        if normals is None or not len(normals):
+            out.append(None)
+            continue
+        if len(normals) > correction.MAX_CORNERS:
+            # A ray per corner per update would stall the viewport: this glass stays flat.
+            stats.skipped.append(mv.obj_name)
+            out.append(None)
+            continue
+        tracker = caches.rays.setdefault(mv.obj_name, correction.ReflectionRays())
+        out.append(tracker.update(eye.location, mv.glass.loop_positions, normals, ray_scene, eye.far, stats))
+    return out, stats
+
+
+def _all_corners(reflected, counts):
+    """The members' reflected points joined into one (points, valid) for every corner of the set."""
+    points = [r[0] if r is not None else np.zeros((n, 3)) for r, n in zip(reflected, counts)]
+    valid = [r[1] if r is not None else np.zeros(n, dtype=bool) for r, n in zip(reflected, counts)]
+    return np.concatenate(points), np.concatenate(valid)
+
+
+def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
+    """Plan the cameras of a glass set for the eye (core.eye.Eye) under its SetSettings.
+
+    ray_scene: the scene the curvature correction casts into, when the set follows the curve.
+    """
+    width, height = members[0].curved_glass.atlas_size
+    corrected = settings.corrected and ray_scene is not None
+    geometry = set_geometry(members, depsgraph, corrected, caches)
+    member_views, group_count = geometry.members, geometry.group_count
+    start = time.perf_counter()
+    reflected, fix_stats = (_reflected_points(member_views, eye, ray_scene, caches) if corrected
+                            else ([None] * len(member_views), correction.CorrectionStats()))
+    fix_stats.extra["ms"] = (time.perf_counter() - start) * 1000.0  # the ray casts: the correction's cost
+    any_reflected = any(r is not None for r in reflected)
+    # The set's corner groups, already worked out, split back member by member.
+    member_loop_groups = np.split(geometry.loop_groups, np.cumsum(geometry.loop_counts)[:-1])
+    group_points = set_planning.points_per_group(member_loop_groups, reflected, group_count)
+    tile_list = [geometry.tiles.get(g, atlas.Tile(0, 0, 1, 1)) for g in range(group_count)]
+    views, visible, culled = [], [], {}
+    for group, facet in enumerate(geometry.group_facets):
+        planned = set_planning.plan_group_view(facet, geometry.grouped[group], tile_list[group], eye, settings,
+                                               group_points[group])
+        if planned.culled_reason and planned.view is not None:
+            culled[planned.culled_reason] = culled.get(planned.culled_reason, 0) + 1
+        fix_stats.widened += int(planned.widened)
+        views.append(planned.view)
+        visible.append(planned.visible)
+    layout = atlas.AtlasLayout(width, height, [v.tile if v is not None else t for v, t in zip(views, tile_list)])
+    loop_uv = {}
+    if geometry.loop_counts:
+        all_reflected = _all_corners(reflected, geometry.loop_counts) if any_reflected else None
+        uv, kept_flat = set_planning.loop_coordinates(geometry.loop_positions, geometry.loop_order,
+                                                      geometry.group_spans, views, layout, all_reflected)
+        fix_stats.outside += kept_flat
+        bounds = np.cumsum([0] + geometry.loop_counts)
+        loop_uv = {mv.obj_name: uv[a:b] for mv, a, b in zip(member_views, bounds[:-1], bounds[1:])}
+    return SetViews(member_views, geometry.group_facets, tile_list, views, visible, culled, width, height, loop_uv,
+                    fix_stats if any_reflected or fix_stats.skipped else None)
+
+
+def plan_views(obj, scene, depsgraph, eye=None, **overrides):
+    """facet_views of obj's set, gathered here: its members, its settings (with overrides) and the eye.
+
+    Without the curvature correction's ray casts (the bench's planning figures and the tests read it).
+    """
+    members = set_members(obj, scene)
+    settings = read_settings(members, scene).with_overrides(**overrides)
+    eye = current_eye(scene, depsgraph) if eye is None else eye
+    return facet_views(members, eye, settings, depsgraph, RUNTIME)

@@ -1,0 +1,131 @@
+"""The planning moved into core/: corners, groups, cameras, coordinates, the eye. Plain Python, no bpy."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from curved_glass_reflections.core import atlas, eye as core_eye, facets, planning, projection, set_planning
+from curved_glass_reflections.core.set_settings import SetSettings
+from surfaces import cylinder_panel
+
+
+def _eye(location, target=(0.0, 2.0, 1.0), screen=(640, 480)):
+    """A perspective Eye at location looking at target (a test stand-in for the camera's)."""
+    location = np.asarray(location, dtype=np.float64)
+    forward = np.asarray(target, dtype=np.float64) - location
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, (0.0, 0.0, 1.0))
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    to_world = np.eye(4)
+    to_world[:3, 0], to_world[:3, 1], to_world[:3, 2], to_world[:3, 3] = right, up, -forward, location
+    n, f, t = 0.1, 100.0, 0.5
+    aspect = screen[0] / screen[1]
+    projection_matrix = np.array(((1 / (t * aspect), 0, 0, 0), (0, 1 / t, 0, 0),
+                                  (0, 0, -(f + n) / (f - n), -2 * f * n / (f - n)), (0, 0, -1, 0)))
+    return core_eye.Eye(location, projection_matrix @ np.linalg.inv(to_world), screen, 200.0, core_eye.CAMERA, "test")
+
+
+def _panel_facets(count, flip=False):
+    positions, faces = cylinder_panel(0.8, segments=24, centre=(0.0, 2.0, 1.0))
+    faces = [tuple(reversed(f)) for f in faces] if flip else faces
+    triangles, owner = [], []
+    for index, face in enumerate(faces):
+        for k in range(1, len(face) - 1):
+            triangles.append((face[0], face[k], face[k + 1]))
+            owner.append(index)
+    surface = facets.surface_faces(positions, np.array(triangles), np.array(owner), len(faces))
+    index = facets.divide(surface, count, "STRIPS", 1.0)
+    return facets.fit_facets(surface, index)
+
+
+def test_corners_of_faces_in_no_pane_belong_to_no_group():
+    """Faces too degenerate for a pane (facet index -1) give their corners to no group's frustum."""
+    loop_face = np.repeat([0, 1, 2], 4)
+    groups = set_planning.corner_groups(np.array([0, -1, 1]), loop_face, np.array([0, 1]))
+    assert groups.tolist() == [0] * 4 + [-1] * 4 + [1] * 4
+    points = np.arange(12 * 3, dtype=np.float64).reshape(12, 3)
+    per_group = set_planning.points_per_group([groups], [(points, np.ones(12, dtype=bool))], 2)
+    assert per_group[0].tolist() == points[0:4].tolist()
+    assert per_group[1].tolist() == points[8:12].tolist(), "only the last pane's own corners"
+    assert set_planning.points_per_group([groups], [None], 2) == [None, None]
+
+
+def test_group_spans_cover_every_grouped_corner_once():
+    groups = np.array([2, 0, -1, 2, 1, 0, -1, 2])
+    order, spans = set_planning.group_spans(groups)
+    covered = np.concatenate([order[a:b] for _g, a, b in spans])
+    assert sorted(covered.tolist()) == [i for i, g in enumerate(groups) if g >= 0]
+    for group, a, b in spans:
+        assert (groups[order[a:b]] == group).all()
+    assert set_planning.group_spans(np.zeros(0, dtype=np.int64))[1] == []
+
+
+@pytest.mark.parametrize("flip", [False, True])
+@pytest.mark.parametrize("side", [-1.0, 1.0])
+def test_a_pane_gets_the_same_camera_wound_either_way_seen_from_either_side(flip, side):
+    """Two-sided glass: the winding says nothing; culling and the camera follow the eye's side."""
+    wound = _panel_facets(8, flip)
+    reference = _panel_facets(8, False)
+    eye = _eye((0.3, 2.0 + 2.5 * side, 1.1))
+    settings = SetSettings(culling=True, lod=False)
+    tile = atlas.Tile(0, 0, 64, 64)
+    for facet, same in zip(wound, reference):
+        got = set_planning.plan_group_view(facet, [facet], tile, eye, settings)
+        want = set_planning.plan_group_view(same, [same], tile, eye, settings)
+        assert got.view is not None and got.visible, "no pane is back-facing to a two-sided glass"
+        np.testing.assert_allclose(got.view.camera.matrix_world, want.view.camera.matrix_world, atol=1e-9)
+        # The camera sits at the eye mirrored across the pane, on the far side from the eye.
+        mirrored = eye.location - 2 * ((eye.location - facet.centre) @ facet.normal) * facet.normal
+        np.testing.assert_allclose(got.view.camera.location, mirrored, atol=1e-9)
+
+
+def test_winding_based_culling_would_cull_every_pane_seen_from_behind():
+    """The test above can fail: one-sided culling culls the panes seen from their back."""
+    panes = _panel_facets(8)
+    eye = _eye((0.3, 2.0 + 2.5, 1.1))
+    one_sided = planning.visible_on_screen_many(panes, eye.location, eye.view_projection, *eye.screen)[0]
+    two_sided = planning.visible_on_screen_many(panes, eye.location, eye.view_projection, *eye.screen,
+                                                two_sided=True)[0]
+    assert one_sided.sum() != two_sided.sum()
+
+
+def test_loop_coordinates_put_each_corner_in_its_groups_tile():
+    panes = _panel_facets(2)
+    eye = _eye((0.0, -1.0, 1.0))
+    layout = atlas.AtlasLayout(128, 64, [atlas.Tile(0, 0, 64, 64), atlas.Tile(64, 0, 64, 64)])
+    settings = SetSettings(culling=False, lod=False)
+    views = [set_planning.plan_group_view(f, [f], t, eye, settings).view for f, t in zip(panes, layout.tiles)]
+    corners = np.array([panes[0].centre, panes[1].centre])
+    order, spans = set_planning.group_spans(np.array([0, 1]))
+    uv, kept_flat = set_planning.loop_coordinates(corners, order, spans, views, layout)
+    assert kept_flat == 0
+    assert 0.0 < uv[0, 0] < 0.5 < uv[1, 0] < 1.0, "each corner lands in its own group's half of the atlas"
+
+
+def test_distant_eye_stands_in_for_an_orthographic_view():
+    to_world = np.eye(4)
+    to_world[:3, 3] = (1.0, 2.0, 3.0)
+    location, distance = core_eye.distant_eye(to_world, 10.0)
+    assert np.allclose(location, (1.0, 2.0, 3.0 + distance))
+    # Rays from it reach the view's edge within the tolerance of parallel.
+    assert np.degrees(np.arctan(5.0 / distance)) <= core_eye.PARALLEL_TOLERANCE_DEG + 1e-9
+
+
+def test_view_eye_of_perspective_and_orthographic_views():
+    view = np.eye(4)
+    view[:3, 3] = (0.0, 0.0, -5.0)  # the eye at z = +5 looking down -Z
+    window = np.diag((1.0, 1.0, -1.0, 1.0))
+    state = core_eye.ViewState(tuple(map(tuple, view)), tuple(map(tuple, window)), 100, 80, True, False, 100.0, "V")
+    assert np.allclose(core_eye.view_eye(state).location, (0.0, 0.0, 5.0))
+    ortho = core_eye.view_eye(SimpleNamespace(**{**state.__dict__, "perspective": False}))
+    assert ortho.parallel and ortho.location[2] > 1000.0, "an orthographic view is drawn for a distant eye"
+
+
+def test_set_settings_decide_the_curvature_mode_in_one_place():
+    assert SetSettings(correction="VERTEX").corrected and not SetSettings().corrected
+    assert not SetSettings(correction="VERTEX", correction_margin=0.0).widens
+    assert not SetSettings(draw_mode="VIEWPORT").tracks_changes
+    assert SetSettings().with_overrides(culling=False, lod=None).culling is False
+    assert projection.facet_camera  # the camera builder the plans use
