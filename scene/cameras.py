@@ -20,9 +20,16 @@ def ensure_collection(glass, scene):
     collection = settings.collection
     if collection is None:
         collection = bpy.data.collections.new(collection_name(glass))
+        collection[GLASS_OWNER_KEY] = glass.name  # the add-on's own: removed once no glass uses it
         settings.collection = collection
     if collection.name not in scene.collection.children:
         scene.collection.children.link(collection)
+        # The cameras work hidden (nothing draws through them in the viewport): the
+        # eye icon is off, so they do not clutter the glass. A user may show them.
+        for view_layer in scene.view_layers:
+            layer = view_layer.layer_collection.children.get(collection.name)
+            if layer is not None:
+                layer.hide_viewport = True
     return collection
 
 
@@ -47,13 +54,18 @@ def place_camera(cam, virtual_camera, tile_width, tile_height):
             setattr(data, key, value)
 
 
+def remove_camera(cam):
+    """Remove a facet camera and its camera data, when nothing else uses that."""
+    data = cam.data
+    bpy.data.objects.remove(cam)
+    if data is not None and data.users == 0:
+        bpy.data.cameras.remove(data)
+
+
 def remove_collection(collection):
     """Remove the add-on's camera collection and any facet cameras left in it."""
     for cam in list(collection.objects):
         if FACET_CAMERA_KEY in cam.keys():
-            data = cam.data
-            bpy.data.objects.remove(cam)
-            if data is not None and data.users == 0:
-                bpy.data.cameras.remove(data)
+            remove_camera(cam)
     if len(collection.objects) == 0 and len(collection.children) == 0:
         bpy.data.collections.remove(collection)

@@ -17,7 +17,7 @@ import gpu
 import numpy as np
 
 from ..core import atlas, facets, planning
-from . import cameras, material, mesh_io
+from . import cameras, material, mesh_io, solid_view
 from .errors import GlassError
 from .eye import current_eye
 from .glass_objects import FACET_CAMERA_KEY, in_edit_mode, is_glass
@@ -159,10 +159,7 @@ def apply_set(objects, scene, set_plan, values):
             cam[FACET_CAMERA_KEY] = index
             group_cameras.append(cam)
         for extra in reusable[len(set_plan.group_facets):]:
-            data = extra.data
-            bpy.data.objects.remove(extra)
-            if data is not None and data.users == 0:
-                bpy.data.cameras.remove(data)
+            cameras.remove_camera(extra)
         plan_id = uuid.uuid4().hex
         for obj, plan in zip(objects, set_plan.plans):
             settings = obj.curved_glass
@@ -239,10 +236,7 @@ def clear_glass(obj, scene=None):
         cam = item.camera
         item.camera = None
         if cam is not None and cam not in still_used and cam.name in bpy.data.objects:
-            data = cam.data
-            bpy.data.objects.remove(cam)
-            if data is not None and data.users == 0:
-                bpy.data.cameras.remove(data)
+            cameras.remove_camera(cam)
     collection = settings.collection
     settings.collection = None
     if collection is not None and not others:
@@ -270,6 +264,8 @@ def clear_glass(obj, scene=None):
     for cache in (RUNTIME.stats, RUNTIME.last_uv, RUNTIME.rays, RUNTIME.meshes, RUNTIME.fits, RUNTIME.set_geometry):
         cache.pop(obj.name, None)
     obj.property_unset("curved_glass")
+    if scene is not None and not others and not any(is_glass(o) for o in scene.objects):
+        solid_view.restore_solid(scene)  # the scene's last glass: Solid viewports get their colour back
 
 
 @dataclass

@@ -17,6 +17,7 @@ from ..render import engine_fallback, gpu_context, shaders
 from . import live, viewer
 from .errors import GlassError
 from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, glass_objects
+from .leftovers import leftover_cameras, remove_leftovers
 from .render_state import STATE
 from .runtime import RUNTIME
 from .update import prerender_frames, shows_viewer_eye, update_all, upload_prerendered
@@ -55,8 +56,24 @@ def _is_own_update(update, glass_names, own_collections=()):
             and not update.is_updated_transform)
 
 
+_object_counts = {}  # scene name -> objects at the last depsgraph update
+
+
+def _remove_leftovers_soon():
+    scene = bpy.context.scene
+    if scene is not None:
+        remove_leftovers(scene)
+    return None
+
+
 @persistent
 def on_depsgraph_update(scene, depsgraph=None):
+    count = len(scene.objects)
+    if count < _object_counts.get(scene.name, 0) and leftover_cameras(scene):
+        # Glass was deleted: its cameras go, from a timer (data is not removed inside a depsgraph handler).
+        if not bpy.app.timers.is_registered(_remove_leftovers_soon):
+            bpy.app.timers.register(_remove_leftovers_soon, first_interval=0.0)
+    _object_counts[scene.name] = count
     if STATE.updating or not scene.curved_glass.live or depsgraph is None:
         return
     updates = list(depsgraph.updates)
@@ -91,7 +108,8 @@ def on_render_start(scene, *_args):
     if engine_fallback.in_progress():
         return  # the add-on's own render of a reflection camera
     STATE.render_running = True
-    if not bpy.app.background or not live.on_main_thread() or STATE.prerendering:
+    if (not bpy.app.background or not live.on_main_thread() or STATE.prerendering
+            or STATE.rendering_with_reflections):  # that path has drawn this frame for the camera already
         return
     if not glass_objects(scene) or not (scene.curved_glass.live or shows_viewer_eye(scene)):
         return
@@ -217,5 +235,8 @@ def unregister():
         while function in handler_list:
             handler_list.remove(function)
     live.reset()
+    if bpy.app.timers.is_registered(_remove_leftovers_soon):
+        bpy.app.timers.unregister(_remove_leftovers_soon)
+    _object_counts.clear()
     RUNTIME.reset()
     shaders.release()

@@ -15,7 +15,7 @@ from bpy.props import (
 
 from ..core.atlas import MAX_RESOLUTION, MIN_RESOLUTION
 from ..core.facets import MAX_FACETS
-from . import live
+from . import live, solid_view
 from .glass_objects import is_glass
 from .glass_sets import SHARED_SETTINGS, set_members
 from .runtime import RUNTIME
@@ -64,6 +64,13 @@ class CGR_MaterialBackup(bpy.types.PropertyGroup):
 
 
 def _glass_setting_changed(self, context):
+    live.request_update()
+
+
+def _live_changed(self, context):
+    if self.live:
+        # The default Solid shading shows no reflection unless it colours by texture.
+        solid_view.show_in_solid(self.id_data)
     live.request_update()
 
 
@@ -201,7 +208,7 @@ class CGR_SceneSettings(bpy.types.PropertyGroup):
         name="Live",
         description="Keep reflections up to date while the animation plays and while you edit",
         default=False,
-        update=_glass_setting_changed,
+        update=_live_changed,
     )
     share_angle: FloatProperty(
         name="Coplanar Angle",

@@ -1,0 +1,38 @@
+"""Nothing left behind: reflection cameras and their collections whose glass is gone.
+
+Deleting facetized glass (Delete in the viewport, bpy.data.objects.remove)
+runs no code of the add-on, so its cameras stay. After a deletion the
+handlers schedule remove_leftovers, which removes every facet camera that no
+glass of the scene uses any more, and the add-on's camera collections left
+empty. Undo brings them back with the glass; redo removes them again. The
+atlas and material that lost their last user stay as ordinary orphans.
+"""
+
+import bpy
+
+from . import cameras
+from .glass_objects import FACET_CAMERA_KEY, GLASS_OWNER_KEY, glass_objects
+
+
+def leftover_cameras(scene):
+    """Facet cameras of the scene that no glass of the scene uses."""
+    used = {item.camera.name for obj in glass_objects(scene) for item in obj.curved_glass.facet_data
+            if item.camera is not None}
+    return [o for o in scene.objects if o.type == "CAMERA" and FACET_CAMERA_KEY in o.keys() and o.name not in used]
+
+
+def remove_leftovers(scene):
+    """Remove the leftovers; returns (cameras, collections) removed."""
+    removed_cameras = 0
+    for cam in leftover_cameras(scene):
+        cameras.remove_camera(cam)
+        removed_cameras += 1
+    used = {obj.curved_glass.collection for obj in glass_objects(scene)}
+    removed_collections = 0
+    for collection in list(scene.collection.children):
+        if collection in used or GLASS_OWNER_KEY not in collection.keys():
+            continue
+        if len(collection.objects) == 0 and len(collection.children) == 0:
+            bpy.data.collections.remove(collection)
+            removed_collections += 1
+    return removed_cameras, removed_collections

@@ -1,0 +1,262 @@
+"""The eye follows the viewer; renders use the camera; glass is two-sided; Live never goes deaf (issue 14).
+
+The 3D Viewport itself is driven in the real-Blender tier (tests/real_blender/
+test_ui_viewer.py); here the viewport's eye is given as the ViewState its draw
+handler records.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from blender_support import (  # noqa: E402
+    emission_material,
+    fresh_file,
+    glass_mask,
+    image_pixels,
+    mesh_object,
+    mirror_material,
+    psnr,
+    render_linear,
+    select_only,
+    set_materials,
+)
+from surfaces import cylinder_panel  # noqa: E402
+
+
+def apple_room(radius_cm=80.0, facets=16, resolution=64):
+    from curved_glass_reflections import sample_scenes
+
+    fresh_file()
+    built = sample_scenes.build("paper_room", radius_cm=radius_cm, emission_only=True, glass_segments=48)
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 128, 96
+    scene.curved_glass.use_culling = False
+    scene.curved_glass.use_lod = False
+    select_only(built["glass"])
+    assert bpy.ops.curved_glass.facetize(facets=facets, resolution=resolution) == {"FINISHED"}
+    return scene, built
+
+
+def view_state_of(matrix_world, scene, perspective=True, in_camera_view=False, label="3D Viewport 1"):
+    """The ViewState a viewport looking from matrix_world, with the scene camera's lens, would record."""
+    from curved_glass_reflections.core.eye import ViewState
+
+    cam = scene.camera
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    r = scene.render
+    window = np.array(cam.evaluated_get(depsgraph).calc_matrix_camera(depsgraph, x=r.resolution_x,
+                                                                       y=r.resolution_y))
+    view = np.linalg.inv(np.array(matrix_world))
+    return ViewState(tuple(map(tuple, view)), tuple(map(tuple, window)), r.resolution_x, r.resolution_y,
+                     perspective, in_camera_view, cam.data.clip_end, label)
+
+
+def atlas(glass):
+    return image_pixels(glass.curved_glass.image).copy()
+
+
+def orbited(scene, degrees=25.0):
+    """The camera's matrix turned about the glass's vertical axis: somewhere a person orbits to."""
+    import mathutils
+
+    pivot = mathutils.Vector((0.0, 1.6, 1.2))
+    turn = mathutils.Matrix.Translation(pivot) @ mathutils.Matrix.Rotation(math.radians(degrees), 4, "Z") \
+        @ mathutils.Matrix.Translation(-pivot)
+    return turn @ scene.camera.matrix_world
+
+
+def update(scene, **options):
+    from curved_glass_reflections.scene.update import update_all
+
+    results = update_all(scene, bpy.context.evaluated_depsgraph_get(), **options)
+    assert not any(results.values()), results
+
+
+def test_the_viewports_eye_draws_what_the_camera_would_from_there(addon):
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, built = apple_room()
+    glass = built["glass"]
+    camera_atlas = atlas(glass)
+    view = orbited(scene)
+    RUNTIME.viewer = view_state_of(view, scene)
+    try:
+        update(scene)
+        from_viewport = atlas(glass)
+        assert "3D Viewport 1" in RUNTIME.stats_for(glass.name).eye
+        # The scene camera moved to the viewport's eye draws the same atlas.
+        RUNTIME.viewer = None
+        scene.camera.matrix_world = view
+        update(scene)
+        at_eye = atlas(glass)
+    finally:
+        RUNTIME.viewer = None
+    assert np.abs(from_viewport - at_eye).max() <= 1e-6, "the viewport's eye is not the camera's at that place"
+    assert np.abs(from_viewport - camera_atlas).max() > 0.05, "orbiting must change the reflection"
+
+
+def test_auto_uses_the_camera_in_camera_view_and_every_render_uses_the_camera(addon):
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, built = apple_room()
+    glass = built["glass"]
+    camera_atlas = atlas(glass)
+    try:
+        RUNTIME.viewer = view_state_of(orbited(scene), scene, in_camera_view=True)
+        update(scene)
+        assert np.array_equal(atlas(glass), camera_atlas), "AUTO: a viewport in camera view uses the camera"
+        scene.curved_glass.eye = "VIEWPORT"
+        update(scene)
+        assert not np.array_equal(atlas(glass), camera_atlas), "VIEWPORT: the viewport's eye, even in camera view"
+        update(scene, for_render=True)
+        assert np.array_equal(atlas(glass), camera_atlas), "a render draws for the camera"
+        assert glass.curved_glass.image.get("curved_glass_eye") == "CAMERA"
+        scene.curved_glass.eye = "CAMERA"
+        RUNTIME.viewer = view_state_of(orbited(scene), scene)
+        update(scene)
+        assert np.array_equal(atlas(glass), camera_atlas), "CAMERA: the viewport is ignored"
+    finally:
+        RUNTIME.viewer = None
+        scene.curved_glass.eye = "AUTO"
+
+
+def test_render_animation_draws_the_camera_once_per_frame_and_gives_the_view_back(addon, tmp_path, monkeypatch):
+    from curved_glass_reflections.scene import animation_render, update as scene_update
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, built = apple_room(resolution=32)
+    glass = built["glass"]
+    scene.curved_glass.live = True
+    scene.render.engine = "BLENDER_WORKBENCH"
+    scene.render.resolution_x, scene.render.resolution_y = 32, 24
+    scene.frame_start, scene.frame_end = 1, 3
+    scene.frame_set(2)
+    camera_at_2 = atlas(glass)
+    RUNTIME.viewer = view_state_of(orbited(scene), scene)
+    drawn = []
+    real = scene_update.render_glass
+
+    def counting(obj, scene_, depsgraph, eye=None, *args, **kwargs):
+        drawn.append((scene_.frame_current, eye.source))
+        return real(obj, scene_, depsgraph, eye, *args, **kwargs)
+
+    monkeypatch.setattr(scene_update, "render_glass", counting)
+    try:
+        written = animation_render.render_frames(scene, range(1, 4), folder=str(tmp_path))
+        assert [d for d in drawn if d[0] in (1, 2, 3)][:3] == [(1, "CAMERA"), (2, "CAMERA"), (3, "CAMERA")]
+        assert len([d for d in drawn if d[1] == "CAMERA"]) == 3, f"one redraw per frame, not {drawn}"
+        assert sorted(p.rsplit("/", 1)[-1] for p in written) == [f"{f:04d}.png" for f in (1, 2, 3)]
+        # Back at frame 2, Live draws the viewer's eye again.
+        assert scene.frame_current == 2 and drawn[-1] == (2, "VIEWPORT")
+        assert not np.array_equal(atlas(glass), camera_at_2)
+    finally:
+        RUNTIME.viewer = None
+        scene.curved_glass.live = False
+
+
+def two_sided_scene(flip, side):
+    """A curved panel between two differently lit rooms of boxes, seen from one side."""
+    fresh_file()
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 128, 96
+    world = bpy.data.worlds.new("World")
+    world.color = (0.05, 0.05, 0.08)
+    scene.world = world
+    colours = [(1, 0.2, 0.1), (0.1, 0.9, 0.2), (0.2, 0.3, 1), (1, 0.9, 0.1), (0.8, 0.2, 0.9), (0.1, 0.9, 0.9)]
+    k = 0
+    for y in (-2.6, 2.6):
+        for x in (-1.2, 0.0, 1.2):
+            box = [(x - 0.4 + 0.8 * i, y - 0.3 + 0.6 * j, 0.2 + 1.4 * h) for h in (0, 1) for j in (0, 1)
+                   for i in (0, 1)]
+            faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+            mesh_object(f"Box {k}", box, faces, material=emission_material(f"Box {k}", colours[k]))
+            k += 1
+    floor = [(-6, -6, 0), (6, -6, 0), (6, 6, 0), (-6, 6, 0)]
+    mesh_object("Floor", floor, [(0, 1, 2, 3)], material=emission_material("Floor", (0.35, 0.3, 0.25)))
+    positions, quads = cylinder_panel(1.5, chord=2.0, height=1.2, segments=16, centre=(0.0, 0.0, 0.3))
+    quads = [tuple(reversed(q)) for q in quads] if flip else quads
+    glass = mesh_object("Glass", positions, quads, material=emission_material("Glass base"))
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location = (0.35, -3.2 * side, 1.0)
+    cam.rotation_euler = (math.radians(90), 0.0, 0.0 if side > 0 else math.pi)
+    scene.camera = cam
+    return scene, glass
+
+
+@pytest.mark.parametrize("flip", [False, True], ids=["wound", "wound-back"])
+@pytest.mark.parametrize("side", [1.0, -1.0], ids=["front", "behind"])
+def test_two_sided_glass_matches_cycles_mirror_wound_either_way_from_either_side(addon, flip, side):
+    scene, glass = two_sided_scene(flip, side)
+    select_only(glass)
+    settings = glass.curved_glass
+    settings.use_fresnel = False
+    settings.tint = (0.0, 0.0, 0.0)
+    assert bpy.ops.curved_glass.facetize(facets=16, resolution=256) == {"FINISHED"}
+    ours = render_linear(scene)
+    ours_material = glass.material_slots[0].material
+    set_materials(glass, mirror_material())
+    reference = render_linear(scene)
+    set_materials(glass, ours_material)
+    mask = glass_mask(scene, glass)
+    assert mask.sum() > 1500
+    value = psnr(ours, reference, mask)
+    print(f"\ntwo-sided glass, {'wound back' if flip else 'wound'}, eye {'in front' if side > 0 else 'behind'}: "
+          f"{value:.1f} dB over {mask.sum()} px")
+    assert value >= 35.0
+    assert psnr(np.roll(ours, 6, axis=1), reference, mask) < value - 6, "the comparison can fail"
+
+
+def test_live_does_not_go_deaf_when_its_timer_evaluates_the_depsgraph(addon):
+    """The timer's own depsgraph evaluation runs the depsgraph handler: that request must not be lost."""
+    from curved_glass_reflections.scene import live
+
+    scene, built = apple_room(resolution=16)
+    apple = built["apple"]
+    live.reset()
+    scene.curved_glass.live = True
+    try:
+        bpy.context.view_layer.update()
+        apple.location.x += 0.2  # an edit the depsgraph has not seen yet
+        live.request_update()
+        assert live.is_waiting()
+        again = live._timer_update()  # as Blender runs it: the evaluation inside sees the edit
+        if again is None and bpy.app.timers.is_registered(live._timer_update):
+            bpy.app.timers.unregister(live._timer_update)  # what Blender does when a timer returns None
+        assert again is not None or not live._requested, "a request is pending with no timer to run it"
+        if again is not None:
+            live._timer_update()
+            if bpy.app.timers.is_registered(live._timer_update):
+                bpy.app.timers.unregister(live._timer_update)
+        # Later edits still ask for an update, and a timer will run it.
+        live.reset()
+        apple.location.x += 0.2
+        bpy.context.view_layer.update()
+        assert live.is_waiting(), "Live went deaf: an edit asked for nothing, or no timer will run it"
+    finally:
+        scene.curved_glass.live = False
+        live.reset()
+
+
+def test_cameras_hidden_solid_viewports_shown_and_nothing_left_when_glass_goes(addon):
+    from curved_glass_reflections.scene import leftovers
+
+    scene, built = apple_room(resolution=16)
+    glass = built["glass"]
+    collection = glass.curved_glass.collection
+    layer = bpy.context.view_layer.layer_collection.children[collection.name]
+    assert layer.hide_viewport, "the reflection cameras are hidden in the viewport"
+    assert all(not o.hide_get() or o.hide_get() for o in collection.objects)
+    # The glass deleted as a user does: its cameras and their collection go, the glass's neighbours stay.
+    names = {o.name for o in collection.objects}
+    bpy.data.objects.remove(glass)
+    bpy.context.view_layer.update()
+    assert set(o.name for o in leftovers.leftover_cameras(scene)) == names
+    assert leftovers.remove_leftovers(scene) == (len(names), 1)
+    assert not any("curved_glass_facet" in o.keys() for o in bpy.data.objects)
+    assert not any(c.name.endswith("Reflection Cameras") for c in bpy.data.collections)
+    assert built["apple"].name in bpy.data.objects
