@@ -161,10 +161,34 @@ def command_bake(args):
 
         target = os.path.abspath(args.save)
         temporary = target + ".partial.blend"
-        bpy.ops.wm.save_as_mainfile(filepath=temporary, check_existing=False, copy=True)
+        if args.relative_paths:
+            bake.relative_sequence_paths(os.path.dirname(target))
+        bpy.ops.wm.save_as_mainfile(filepath=temporary, check_existing=False, copy=True,
+                                    relative_remap=not args.relative_paths)
         os.replace(temporary, target)
         print(f"{PROG}: saved the baked scene to {target}")
     print(f"{PROG}: baked {len(written)} frames into {out}")
+    return 0
+
+
+def command_farm(args):
+    from .scene import farm
+
+    scene = open_blend(args.file)
+    if args.frames:
+        frames = parse_frames(args.frames, scene)
+        first, last = frames.start, frames.stop - 1
+    else:
+        first, last = scene.frame_start, scene.frame_end
+    request = farm.FarmRequest(engine=args.engine.upper(), first=first, last=last,
+                               chunk_size=args.chunk, folder=os.path.abspath(args.out))
+    try:
+        result = farm.write_farm_job(scene, request)
+    except farm.FarmError as error:
+        raise CommandError(str(error)) from None
+    print(f"{PROG}: wrote a {args.engine} job for frames {first}-{last} ({result.render_tasks} render "
+          f"tasks) into {result.folder}: {', '.join(result.files)}")
+    print(f"{PROG}: next: {result.next_steps}")
     return 0
 
 
@@ -201,7 +225,18 @@ def build_parser():
     p.add_argument("--out", default="out/bake", help="folder for the image sequence")
     p.add_argument("--format", choices=("PNG", "OPEN_EXR"), default="OPEN_EXR")
     p.add_argument("--save", help="also save the scene, using the baked sequence, to this .blend")
+    p.add_argument("--relative-paths", action="store_true",
+                   help="with --save: the saved .blend reads the sequence relative to itself (shared storage)")
     p.set_defaults(run=command_bake)
+
+    p = sub.add_parser("farm", help="write a render-farm job: bake, then render the baked file in chunks")
+    p.add_argument("engine", choices=("openjd", "flamenco"),
+                   help="openjd: an Open Job Description bundle; flamenco: a Flamenco job type and job")
+    p.add_argument("file", help="the .blend file with facetized glass")
+    p.add_argument("--frames", help="A-B or N; default: the scene's range")
+    p.add_argument("--chunk", type=int, default=1, help="frames per render task")
+    p.add_argument("--out", required=True, help="a new or empty folder for the job")
+    p.set_defaults(run=command_farm)
 
     p = sub.add_parser("bench", help="the benchmark (see bench/README.md)")
     p.add_argument("--quick", action="store_true", help="the subset that runs in a few minutes")

@@ -57,9 +57,12 @@ def _write_atlas(pixels, path, file_format):
         else:
             data[..., :3] = _linear_to_srgb(data[..., :3])
         image.pixels.foreach_set(data.ravel())
-        image.filepath_raw = temporary
-        image.file_format = file_format
-        image.save()
+        if exr:
+            _save_linear_exr(image, temporary)
+        else:
+            image.filepath_raw = temporary
+            image.file_format = file_format
+            image.save()
         os.replace(temporary, path)
     except (RuntimeError, OSError) as error:
         if os.path.exists(temporary):
@@ -67,6 +70,31 @@ def _write_atlas(pixels, path, file_format):
         raise BakeError(f"could not write {path}: {error}") from None
     finally:
         bpy.data.images.remove(image)
+
+
+def _save_linear_exr(image, path):
+    """Write a float image's own linear values into a 32-bit EXR.
+
+    image.save() writes display-encoded values into an EXR (measured with bpy
+    4.2, 4.5 and 5.3: 0.25 linear reads back as 0.537, or 1.46 in 5.3), so a
+    baked render came out brighter than the live one. A render save through a
+    scratch scene with the Standard view writes the pixels unchanged, and
+    leaves the user's scene settings alone.
+    """
+    scratch = bpy.data.scenes.new("CGR bake EXR")
+    try:
+        settings = scratch.render.image_settings
+        settings.file_format = "OPEN_EXR"
+        settings.color_mode = "RGBA"
+        settings.color_depth = "32"
+        settings.exr_codec = "ZIP"
+        scratch.view_settings.view_transform = "Standard"
+        scratch.view_settings.look = "None"
+        scratch.view_settings.exposure = 0.0
+        scratch.view_settings.gamma = 1.0
+        image.save_render(path, scene=scratch)
+    finally:
+        bpy.data.scenes.remove(scratch)
 
 
 def check_output(folder):
@@ -159,3 +187,15 @@ def bake_sequence(scene, frames, folder, file_format="OPEN_EXR", progress=None):
         if progress is not None:
             progress(done, total)
     return baked
+
+
+def relative_sequence_paths(blend_folder):
+    """Point every baked sequence at its files relative to blend_folder.
+
+    For a baked .blend saved there: the bake folder and the .blend can then be
+    moved together (to a farm's shared storage). Save with relative_remap off,
+    or Blender re-bases these paths on the folder of the file that is open.
+    """
+    for image in bpy.data.images:
+        if BAKE_KEY in image.keys():
+            image.filepath = bpy.path.relpath(bpy.path.abspath(image.filepath), start=blend_folder)

@@ -1,0 +1,101 @@
+"""The part of Blender's command line that farm jobs use, under the bpy module.
+
+    python tools/bpy_blender.py -b --command curved_glass bake FILE.blend ...
+    python tools/bpy_blender.py -b FILE.blend -o OUT/frame_#### -F PNG -s 1 -e 4 -a
+
+behave like `blender` with the same arguments, so a farm job written for a
+real Blender runs unchanged on a machine that has only the bpy module (the
+tests, a worker without a Blender install). tools/bpy-blender is the
+executable to give a job as its Blender command. Only these options are
+understood; anything else is refused, never ignored.
+"""
+
+import os
+import sys
+
+import cgr
+
+USAGE = ("usage: bpy_blender.py -b [--command curved_glass ARGS...] | "
+         "-b FILE.blend [-o PATH] [-F FORMAT] [-s N] [-e N] (-a | -f N)")
+
+
+class UsageError(Exception):
+    pass
+
+
+def _value(argv, index, option):
+    if index + 1 >= len(argv):
+        raise UsageError(f"{option} needs a value")
+    return argv[index + 1]
+
+
+def render_from_arguments(argv):
+    """Blender's rule: options act in the order given, -a and -f render at once."""
+    import bpy
+
+    rendered = False
+    index = 0
+    while index < len(argv):
+        arg = argv[index]
+        scene = bpy.context.scene
+        if arg in ("-b", "--background", "-y", "--enable-autoexec"):
+            index += 1
+            continue
+        if arg in ("-o", "--render-output"):
+            scene.render.filepath = _value(argv, index, arg)
+        elif arg in ("-F", "--render-format"):
+            scene.render.image_settings.file_format = _value(argv, index, arg)
+        elif arg in ("-s", "--frame-start"):
+            scene.frame_start = int(_value(argv, index, arg))
+        elif arg in ("-e", "--frame-end"):
+            scene.frame_end = int(_value(argv, index, arg))
+        elif arg in ("-a", "--render-anim"):
+            bpy.ops.render.render(animation=True)
+            rendered = True
+            index += 1
+            continue
+        elif arg in ("-f", "--render-frame"):
+            scene.frame_set(int(_value(argv, index, arg)))
+            bpy.ops.render.render(write_still=True)
+            rendered = True
+        elif arg.endswith(".blend") and not arg.startswith("-"):
+            bpy.ops.wm.open_mainfile(filepath=os.path.abspath(arg))
+            index += 1
+            continue
+        else:
+            raise UsageError(f"unsupported argument {arg!r}")
+        index += 2
+    if not rendered:
+        raise UsageError("nothing to do: give -a or -f N")
+    return 0
+
+
+def main(argv):
+    if "--command" in argv:
+        position = argv.index("--command")
+        if argv[position + 1:position + 2] != ["curved_glass"]:
+            raise UsageError("only --command curved_glass is available here")
+        cgr.import_addon()
+        from curved_glass_reflections import cli_commands
+
+        return cli_commands.main(argv[position + 2:])
+    return render_from_arguments(argv)
+
+
+if __name__ == "__main__":
+    try:
+        code = main(sys.argv[1:])
+    except UsageError as error:
+        print(f"bpy_blender: error: {error}\n{USAGE}", file=sys.stderr)
+        code = 2
+    except RuntimeError as error:  # a failed open or render, as Blender reports it
+        print(f"bpy_blender: error: {error}", file=sys.stderr)
+        code = 1
+    import bpy
+
+    if hasattr(bpy.types.Scene, "curved_glass"):
+        sys.modules["curved_glass_reflections"].unregister()
+    # The bpy module can deadlock in its static destructors at exit (see cgr.py).
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
