@@ -14,7 +14,7 @@ demo: setup
 	$(PYTHON) tools/demo.py --out out/demo
 
 test: setup
-	$(PYTEST) tests
+	CGR_OPENJD=$$(tools/setup_openjd.sh) CGR_REQUIRE_OPENJD=1 $(PYTEST) tests
 
 test-matrix:
 	@for v in 4.2 4.5 5.3; do \

@@ -19,10 +19,10 @@ Package layout:
 def _modules():
     # Imported here rather than at the top so that core/ stays importable in
     # plain Python, without bpy, for its own tests.
-    from .scene import properties, handlers
+    from .scene import properties, farm_properties, handlers
     from . import operators, panels, cli
 
-    return (properties, operators, panels, handlers, cli)
+    return (properties, farm_properties, operators, panels, handlers, cli)
 
 
 def register():

@@ -2,9 +2,9 @@
 
 import bpy
 
-from . import facetize, clear, update, render_animation, add_sample, bake
+from . import facetize, clear, update, render_animation, add_sample, bake, write_farm_job
 
-_modules = (facetize, clear, update, render_animation, add_sample, bake)
+_modules = (facetize, clear, update, render_animation, add_sample, bake, write_farm_job)
 classes = tuple(cls for module in _modules for cls in module.classes)
 
 

@@ -105,6 +105,8 @@ def _documents(request, scene_name):
 
 def write_farm_job(scene, request):
     """Write the job for request into request.folder; returns a FarmResult."""
+    if os.path.isabs(request.folder):
+        request = dataclasses.replace(request, folder=os.path.normpath(request.folder))
     check_request(scene, request)
     scene_name = _scene_name()
     staging = _make_staging(request.folder)

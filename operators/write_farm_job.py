@@ -1,0 +1,42 @@
+import bpy
+
+from ..scene import farm
+from ..scene.glass_objects import glass_objects
+
+
+class CURVED_GLASS_OT_write_farm_job(bpy.types.Operator):
+    """Write a render-farm job for this scene: bake the reflections, then render the baked file in chunks"""
+
+    bl_idname = "curved_glass.write_farm_job"
+    bl_label = "Write Farm Job"
+    bl_options = {"REGISTER"}
+
+    @classmethod
+    def poll(cls, context):
+        if context.scene is None or not glass_objects(context.scene):
+            cls.poll_message_set("No facetized glass in this scene: run Facetize first")
+            return False
+        return True
+
+    def execute(self, context):
+        settings = context.scene.curved_glass_farm
+        if settings.directory.startswith("//") and not bpy.data.filepath:
+            self.report({"ERROR"}, "Farm job not written: the folder is relative to the .blend, "
+                                   "which is not saved yet: save it or choose an absolute folder")
+            return {"CANCELLED"}
+        request = farm.FarmRequest(
+            engine=settings.engine, first=settings.frame_start, last=settings.frame_end,
+            chunk_size=settings.chunk_size, folder=bpy.path.abspath(settings.directory),
+        )
+        try:
+            result = farm.write_farm_job(context.scene, request)
+        except farm.FarmError as error:
+            self.report({"ERROR"}, f"Farm job not written: {error}")
+            return {"CANCELLED"}
+        settings.last_folder = result.folder
+        settings.last_next_steps = result.next_steps
+        self.report({"INFO"}, f"Wrote the farm job into {result.folder}. Next: {result.next_steps}")
+        return {"FINISHED"}
+
+
+classes = (CURVED_GLASS_OT_write_farm_job,)
