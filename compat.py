@@ -83,3 +83,13 @@ def cycles_can_denoise(scene):
     except ImportError:
         return True
     return bool(getattr(_cycles, "with_openimagedenoise", True))
+
+
+def blend_relative_path_options():
+    """Options for a path property that may start with '//'.
+
+    4.5 and later warn about such a value unless the property says it
+    supports it; 4.2 has no such option (and no warning).
+    """
+    supported = "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties
+    return {"PATH_SUPPORTS_BLEND_RELATIVE"} if supported else set()

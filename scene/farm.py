@@ -66,6 +66,13 @@ def check_request(scene, request):
             raise FarmError(f"the output folder {request.folder} is a file")
         if os.listdir(request.folder):
             raise FarmError(f"the output folder {request.folder} is not empty: choose a new or empty folder")
+    existing = os.path.dirname(request.folder)
+    while not os.path.exists(existing):
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        raise FarmError(f"cannot write the output folder {request.folder}: {existing} is a file")
+    if not os.access(existing, os.W_OK):
+        raise FarmError(f"cannot write the output folder {request.folder}: {existing} is not writable")
 
 
 def _scene_name():

@@ -7,6 +7,8 @@ not to any glass, and change nothing the reflections depend on.
 import bpy
 from bpy.props import EnumProperty, IntProperty, PointerProperty, StringProperty
 
+from .. import compat
+
 
 class CurvedGlassFarmSettings(bpy.types.PropertyGroup):
     engine: EnumProperty(
@@ -23,6 +25,7 @@ class CurvedGlassFarmSettings(bpy.types.PropertyGroup):
     chunk_size: IntProperty(name="Chunk", default=1, min=1, soft_max=100,
                             description="Frames per render task")
     directory: StringProperty(name="Folder", subtype="DIR_PATH", default="//farm/",
+                              options=compat.blend_relative_path_options(),
                               description="A new or empty folder for the job; put it on the farm's shared storage")
     # What the last Write did and what to do next, for the panel to show.
     last_folder: StringProperty(options={"SKIP_SAVE"})
