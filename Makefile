@@ -24,7 +24,7 @@ test-matrix:
 	done
 
 test-real: setup
-	CGR_REQUIRE_REAL_BLENDER=1 $(PYTEST) tests/real_blender
+	CGR_OPENJD=$$(tools/setup_openjd.sh) CGR_REQUIRE_REAL_BLENDER=1 $(PYTEST) tests/real_blender
 
 zip: setup
 	tools/blender_ext.sh build dist

@@ -170,6 +170,16 @@ def test_openjd_bundle_runs_locally_and_matches_one_process(small_scene, tmp_pat
     assert proc.returncode == 0, _output(proc)
     assert_same_frames(bundle / "render", reference, range(first, last + 1))
 
+    # Baked, the bundle moves again (the bake ran on one machine, the renders
+    # run on others): the baked .blend finds its sequences relative to itself.
+    moved = tmp_path / "elsewhere"
+    os.rename(bundle, moved)
+    shutil.rmtree(moved / "render")
+    job = run([openjd, "run", moved / "template.json", "--step", "Render", "-p", f"BlenderCommand={BPY_BLENDER}"],
+              timeout=900, env=env, cwd=tmp_path)
+    assert job.returncode == 0, _output(job)
+    assert_same_frames(moved / "render", reference, range(first, last + 1))
+
 
 def test_flamenco_job_is_written_with_its_job_type(small_scene, tmp_path):
     out = tmp_path / "flamenco"
