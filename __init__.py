@@ -13,6 +13,7 @@ Package layout:
 - operators/       one operator per file, thin adapters over core and scene
 - panels/          the sidebar UI
 - sample_scenes/   scripts that build the paper's room and a façade
+- farm/            render-farm job descriptions (Open Job Description, Flamenco)
 """
 
 

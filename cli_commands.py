@@ -186,7 +186,8 @@ def command_farm(args):
         result = farm.write_farm_job(scene, request)
     except farm.FarmError as error:
         raise CommandError(str(error)) from None
-    print(f"{PROG}: wrote a {args.engine} job for frames {first}-{last} ({result.render_tasks} render "
+    engine = {"openjd": "an Open Job Description", "flamenco": "a Flamenco"}[args.engine]
+    print(f"{PROG}: wrote {engine} job for frames {first}-{last} ({result.render_tasks} render "
           f"tasks) into {result.folder}: {', '.join(result.files)}")
     print(f"{PROG}: next: {result.next_steps}")
     return 0

@@ -24,12 +24,15 @@ class CURVED_GLASS_OT_write_farm_job(bpy.types.Operator):
             self.report({"ERROR"}, "Farm job not written: the folder is relative to the .blend, "
                                    "which is not saved yet: save it or choose an absolute folder")
             return {"CANCELLED"}
+        scene = context.scene
+        first, last = ((scene.frame_start, scene.frame_end) if settings.use_scene_range
+                       else (settings.frame_start, settings.frame_end))
         request = farm.FarmRequest(
-            engine=settings.engine, first=settings.frame_start, last=settings.frame_end,
+            engine=settings.engine, first=first, last=last,
             chunk_size=settings.chunk_size, folder=bpy.path.abspath(settings.directory),
         )
         try:
-            result = farm.write_farm_job(context.scene, request)
+            result = farm.write_farm_job(scene, request)
         except farm.FarmError as error:
             self.report({"ERROR"}, f"Farm job not written: {error}")
             return {"CANCELLED"}

@@ -25,7 +25,9 @@ class CURVED_GLASS_PT_farm(bpy.types.Panel):
         layout = self.layout
         settings = context.scene.curved_glass_farm
         layout.prop(settings, "engine")
+        layout.prop(settings, "use_scene_range")
         row = layout.row(align=True)
+        row.enabled = not settings.use_scene_range
         row.prop(settings, "frame_start")
         row.prop(settings, "frame_end")
         layout.prop(settings, "chunk_size")

@@ -5,7 +5,7 @@ not to any glass, and change nothing the reflections depend on.
 """
 
 import bpy
-from bpy.props import EnumProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
 
 from .. import compat
 
@@ -20,6 +20,8 @@ class CurvedGlassFarmSettings(bpy.types.PropertyGroup):
         ),
         default="OPENJD",
     )
+    use_scene_range: BoolProperty(name="Scene Range", default=True,
+                                  description="Bake and render the scene's frame range")
     frame_start: IntProperty(name="Start", default=1, description="First frame to bake and render")
     frame_end: IntProperty(name="End", default=250, description="Last frame to bake and render")
     chunk_size: IntProperty(name="Chunk", default=1, min=1, soft_max=100,
@@ -27,9 +29,10 @@ class CurvedGlassFarmSettings(bpy.types.PropertyGroup):
     directory: StringProperty(name="Folder", subtype="DIR_PATH", default="//farm/",
                               options=compat.blend_relative_path_options(),
                               description="A new or empty folder for the job; put it on the farm's shared storage")
-    # What the last Write did and what to do next, for the panel to show.
-    last_folder: StringProperty(options={"SKIP_SAVE"})
-    last_next_steps: StringProperty(options={"SKIP_SAVE"})
+    # What the last Write did and what to do next, for the panel to show
+    # (saved with the file: the job is still there when the file is reopened).
+    last_folder: StringProperty()
+    last_next_steps: StringProperty()
 
 
 def register():

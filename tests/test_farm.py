@@ -250,7 +250,7 @@ def test_a_failure_while_writing_leaves_nothing(addon, small_scene, tmp_path, mo
 
 def farm_settings(engine, directory, first=1, last=3, chunk=2):
     settings = bpy.context.scene.curved_glass_farm
-    settings.engine, settings.directory = engine, str(directory)
+    settings.engine, settings.directory, settings.use_scene_range = engine, str(directory), False
     settings.frame_start, settings.frame_end, settings.chunk_size = first, last, chunk
     return settings
 
@@ -303,6 +303,12 @@ def test_write_operator_refuses_bad_input(facetized_room, tmp_path):
         bpy.ops.curved_glass.write_farm_job()
     assert sorted(os.listdir(tmp_path)) == ["a_file", "studio.blend"], "nothing may be left behind"
     assert not scene.curved_glass_farm.last_folder
+    settings = farm_settings("FLAMENCO", out, first=3, last=1)
+    settings.use_scene_range = True  # the scene's own range, whatever Start and End say
+    assert bpy.ops.curved_glass.write_farm_job() == {"FINISHED"}
+    job = json.loads((out / "flamenco_job.json").read_text())
+    assert job["settings"]["frames"] == f"{scene.frame_start}-{scene.frame_end}"
+    shutil.rmtree(out)
     fresh_file()  # no glass: the button is greyed out with the reason
     with pytest.raises(RuntimeError, match="Facetize first"):
         bpy.ops.curved_glass.write_farm_job()
