@@ -64,7 +64,11 @@ def check_request(scene, request):
     if os.path.exists(request.folder):
         if not os.path.isdir(request.folder):
             raise FarmError(f"the output folder {request.folder} is a file")
-        if os.listdir(request.folder):
+        try:
+            entries = os.listdir(request.folder)
+        except OSError as error:
+            raise FarmError(f"cannot read the output folder {request.folder}: {error.strerror}") from None
+        if entries:
             raise FarmError(f"the output folder {request.folder} is not empty: choose a new or empty folder")
     existing = os.path.dirname(request.folder)
     while not os.path.exists(existing):

@@ -324,3 +324,13 @@ def test_write_operator_refuses_a_relative_folder_in_an_unsaved_file(addon):
     farm_settings("OPENJD", "//farm/")
     with pytest.raises(RuntimeError, match="not saved yet"):
         bpy.ops.curved_glass.write_farm_job()
+
+
+def test_unregister_removes_the_farm_box(addon):
+    for _ in range(2):
+        addon.unregister()
+        assert not hasattr(bpy.types.Scene, "curved_glass_farm")
+        assert not hasattr(bpy.types, "CURVED_GLASS_OT_write_farm_job")
+        assert not hasattr(bpy.types, "CURVED_GLASS_PT_farm")
+        addon.register()
+        assert hasattr(bpy.types.Scene, "curved_glass_farm") and hasattr(bpy.types, "CURVED_GLASS_PT_farm")
