@@ -13,6 +13,7 @@ understood; anything else is refused, never ignored.
 import os
 import sys
 
+import bpy
 import cgr
 
 USAGE = ("usage: bpy_blender.py -b [--command curved_glass ARGS...] | "
@@ -31,8 +32,6 @@ def _value(argv, index, option):
 
 def render_from_arguments(argv):
     """Blender's rule: options act in the order given, -a and -f render at once."""
-    import bpy
-
     rendered = False
     index = 0
     while index < len(argv):
@@ -91,8 +90,6 @@ if __name__ == "__main__":
     except RuntimeError as error:  # a failed open or render, as Blender reports it
         print(f"bpy_blender: error: {error}", file=sys.stderr)
         code = 1
-    import bpy
-
     if hasattr(bpy.types.Scene, "curved_glass"):
         sys.modules["curved_glass_reflections"].unregister()
     # The bpy module can deadlock in its static destructors at exit (see cgr.py).
