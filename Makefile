@@ -14,7 +14,7 @@ demo: setup
 	$(PYTHON) tools/demo.py --out out/demo
 
 test: setup
-	$(PYTEST) tests
+	CGR_OPENJD=$$(tools/setup_openjd.sh) CGR_REQUIRE_OPENJD=1 $(PYTEST) tests
 
 test-matrix:
 	@for v in 4.2 4.5 5.3; do \
@@ -24,7 +24,7 @@ test-matrix:
 	done
 
 test-real: setup
-	CGR_REQUIRE_REAL_BLENDER=1 $(PYTEST) tests/real_blender
+	CGR_OPENJD=$$(tools/setup_openjd.sh) CGR_REQUIRE_REAL_BLENDER=1 $(PYTEST) tests/real_blender
 
 zip: setup
 	tools/blender_ext.sh build dist

@@ -13,16 +13,17 @@ Package layout:
 - operators/       one operator per file, thin adapters over core and scene
 - panels/          the sidebar UI
 - sample_scenes/   scripts that build the paper's room and a façade
+- farm/            render-farm job descriptions (Open Job Description, Flamenco)
 """
 
 
 def _modules():
     # Imported here rather than at the top so that core/ stays importable in
     # plain Python, without bpy, for its own tests.
-    from .scene import properties, handlers
+    from .scene import properties, farm_properties, handlers
     from . import operators, panels, cli
 
-    return (properties, operators, panels, handlers, cli)
+    return (properties, farm_properties, operators, panels, handlers, cli)
 
 
 def register():
