@@ -21,7 +21,7 @@ from ..render import gpu_context, shaders
 from ..scene.draw import render_glass
 from ..scene.upload import apply_frame
 from ..scene.runtime import RUNTIME
-from . import cases, config, cubemap, curvature, features, imaging, report, viewdraw
+from . import cases, config, cubemap, curvature, features, imaging, orbit, report, viewdraw
 
 SCHEMA = "cgr-bench/1"
 
@@ -628,6 +628,12 @@ class Bench:
         self.results["features"][name] = result
         self.log(f"  {name}: {features.summary_line(name, result)}")
 
+    def orbit(self):
+        """The viewer's eye (issue 14): settled and moving update rates over a scripted orbit."""
+        result = orbit.measure_orbit(self.mode)
+        self.results["orbit"] = result
+        self.log(f"  orbit: {orbit.summary_line(result)}")
+
     def pareto(self):
         """Ours at every facet count of the facet scaling, added to the accuracy methods."""
         methods = self.results["accuracy"].get("methods")
@@ -664,6 +670,7 @@ class Bench:
         for name in self.FEATURES:
             self.section(f"features_{name}", lambda name=name: self.feature(name))
         self.section("curvature", lambda: curvature.run_section(self))
+        self.section("orbit", self.orbit)
         self.section("targets", lambda: self.results.__setitem__("targets", report.targets(self.results)))
         self.section("outputs", self.outputs)
         self.results["wall_seconds"] = round(time.perf_counter() - self.started, 2)

@@ -37,7 +37,9 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
         return True
 
     def invoke(self, context, event):
-        # Ask where the frames go, starting from the Output path's folder.
+        # Ask where the frames go, starting from the Output path's folder (unless a caller said).
+        if self.directory:
+            return self.execute(context)
         if not self.directory:
             self.directory = bpy.path.abspath(os.path.dirname(context.scene.render.filepath) or "//")
         context.window_manager.fileselect_add(self)

@@ -47,11 +47,11 @@ def run_live_update(scene, depsgraph, allow_engine=True):
     global _skipped_for_edit_mode
     if STATE.updating or STATE.rendering_with_reflections or not on_main_thread() or engine_fallback.in_progress():
         return False
-    if render_running():
-        # The render reads the atlas now: it is not redrawn under it. A batch
-        # render's frames were drawn ahead for the camera: they are uploaded.
-        if RUNTIME.prerendered and bpy.app.background:
-            upload_prerendered(scene)
+    if render_running() and not bpy.app.background:
+        return False  # a render in the UI reads the atlas now: it is not redrawn under it
+    if render_running() and RUNTIME.prerendered:
+        # A batch render's frames were drawn ahead for the camera: they are uploaded.
+        upload_prerendered(scene)
         return False
     glass = glass_objects(scene)
     if in_edit_mode(glass):

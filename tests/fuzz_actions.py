@@ -1611,7 +1611,12 @@ class Fuzzer:
                 self.restore_flags(saved_flags)
             if outcome == "FINISHED":
                 self.checks["save, reopen, update: same reflection"] += 1
-                self.compare_atlases(before, self.atlas_pixels(), 1e-5, "update after reopening")
+                # Blender's own viewport draw (the Viewport draw mode) is not bit-stable across a
+                # reopen either: its first redraw differs by float16 steps (2.4e-4; seed 55, step 218).
+                viewport = {o.curved_glass.image.name for o in self.glass()
+                            if o.curved_glass.image is not None and o.curved_glass.draw_mode == "VIEWPORT"}
+                self.compare_atlases(before, self.atlas_pixels(), 1e-5, "update after reopening",
+                                     lambda name: 2e-3 if before[name][0] in viewport else 1e-5)
         return f"{len(before)} atlas(es) compared"
 
     def register(self):

@@ -74,9 +74,12 @@ def main(argv):
         position = argv.index("--command")
         if argv[position + 1:position + 2] != ["curved_glass"]:
             raise UsageError("only --command curved_glass is available here")
-        cgr.import_addon()
+        addon = cgr.import_addon()
         from curved_glass_reflections import cli_commands
 
+        # The entry point registers the add-on, as a real Blender's extension is.
+        if not hasattr(bpy.types.Scene, "curved_glass"):
+            addon.register()
         return cli_commands.main(argv[position + 2:])
     return render_from_arguments(argv)
 

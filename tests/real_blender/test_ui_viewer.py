@@ -1,0 +1,41 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The reflection follows the person looking, in the real Blender UI under Xvfb (issue 14).
+
+tests/real_blender/scripts/ui_viewer.py orbits the 3D Viewport of the paper
+room with Live on, then checks: the settled atlas equals the one the scene
+camera draws from the viewport's eye; Render Image with Reflections renders
+the camera's reflection; an orthographic view and a quad view pane are
+followed; Live switched Solid shading to Texture colour and Clear gave it back.
+"""
+
+import json
+from pathlib import Path
+
+from test_ui import _output
+
+
+def test_the_glass_follows_the_viewport_and_renders_use_the_camera(installed_addon, tmp_path):
+    session = installed_addon
+    blend = tmp_path / "paper_room.blend"
+    proc = session.run(["-b", "--command", "curved_glass", "sample", "paper_room", "--out", blend], timeout=120)
+    assert proc.returncode == 0, _output(proc)
+    png = tmp_path / "ui_viewer.png"
+    script = Path(__file__).parent / "scripts" / "ui_viewer.py"
+    proc = session.screenshot_under_xvfb(script, png, timeout=300, extra_args=[blend])
+    results_path = png.with_name(png.name + ".json")
+    assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
+    results = json.loads(results_path.read_text())
+    print("\n" + json.dumps({k: v for k, v in results.items() if k not in ("steps",)}, indent=1))
+    assert not results["errors"], "\n".join(results["errors"])
+    assert results["facetize"] == ["FINISHED"]
+    assert "Scene camera" in results["eye_in_camera_view"], results
+    assert "3D Viewport" in results["eye_after_orbit"], results
+    assert results["orbit_changed_atlas_max"] > 0.05, "orbiting must change the reflection"
+    assert (results["settled_vs_camera_at_eye_max"] <= 1e-6 or results["settled_vs_camera_at_eye_db"] >= 45.0), results
+    assert results["render_image"] == ["FINISHED"]
+    assert results["render_vs_camera_atlas_max"] == 0.0 or results["render_vs_camera_atlas_db"] >= 45.0, results
+    assert "orthographic" in results["eye_ortho"], results
+    assert results["quad_views"] == 4 and "quad view" in results["eye_quad"], results
+    assert results["solid_color_after_live"] == "TEXTURE"
+    assert results["solid_color_after_clear"] != "TEXTURE", "Clear gives Solid shading its colour back"
+
