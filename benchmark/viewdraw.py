@@ -17,6 +17,7 @@ import numpy as np
 from gpu_extras.batch import batch_for_shader
 
 from .. import compat
+from ..core.matrices import to_matrix
 from ..core.projection import VirtualCamera
 from ..render import atlas_renderer, scene_batches, shaders
 from ..render.gpu_context import ensure_gpu
@@ -183,7 +184,7 @@ class ViewDrawer:
             atlas_renderer.draw_items(surface, self.items, textures)
             shader = self.shader
             shader.bind()
-            shader.uniform_float("view_projection", atlas_renderer.matrix(self.view_projection))
+            shader.uniform_float("view_projection", to_matrix(self.view_projection))
             shader.uniform_float("eye", (*self.camera.location, 1.0))
             shader.uniform_float("params", (float(mode), float(face), float(atlas_size[0]), float(atlas_size[1])))
             shader.uniform_sampler("image", texture)

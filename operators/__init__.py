@@ -20,9 +20,11 @@ def menu_add(self, context):
     self.layout.menu(add_sample.VIEW3D_MT_curved_glass_samples.bl_idname, icon="MATSHADERBALL")
 
 
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
+
 def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
+    _register_classes()
     bpy.types.VIEW3D_MT_object.append(menu_object)
     bpy.types.VIEW3D_MT_add.append(menu_add)
 
@@ -30,5 +32,4 @@ def register():
 def unregister():
     bpy.types.VIEW3D_MT_add.remove(menu_add)
     bpy.types.VIEW3D_MT_object.remove(menu_object)
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+    _unregister_classes()

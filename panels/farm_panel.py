@@ -44,12 +44,4 @@ class CURVED_GLASS_PT_farm(bpy.types.Panel):
 
 classes = (CURVED_GLASS_PT_farm,)
 
-
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -218,12 +218,4 @@ class CURVED_GLASS_PT_performance(_GlassTab, bpy.types.Panel):
 classes = (CURVED_GLASS_UL_glass, CURVED_GLASS_PT_main, CURVED_GLASS_PT_look, CURVED_GLASS_PT_performance,
            CURVED_GLASS_PT_stats)
 
-
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)

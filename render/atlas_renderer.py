@@ -11,7 +11,6 @@ import time
 from dataclasses import dataclass, field
 
 import gpu
-import mathutils
 import numpy as np
 
 from .. import compat
@@ -176,7 +175,3 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     timings.readback_ms = (time.perf_counter() - start) * 1000.0
     timings.rendered = len(views)
     return pixels, timings
-
-
-def matrix(array):
-    return mathutils.Matrix(np.asarray(array, dtype=np.float64).tolist())

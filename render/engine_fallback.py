@@ -42,10 +42,10 @@ import tempfile
 import time
 
 import bpy
-import mathutils
 import numpy as np
 
 from .. import compat
+from ..core.matrices import to_matrix
 from ..core.projection import blender_camera_settings
 from .atlas_renderer import RenderTimings
 
@@ -201,7 +201,7 @@ def render_atlas(width, height, views, scene, view_layer_name, hide_names, backg
             t = view.tile
             # Blender renders at least 4 x 4 pixels: render an integer multiple and reduce.
             scale = max(1, math.ceil(MIN_RESOLUTION / max(1, min(t.width, t.height))))
-            cam.matrix_world = mathutils.Matrix(np.asarray(view.camera.matrix_world, dtype=np.float64).tolist())
+            cam.matrix_world = to_matrix(view.camera.matrix_world)
             for key, value in blender_camera_settings(view.camera, t.width, t.height).items():
                 _set(cam_data, key, value)
             render.resolution_x, render.resolution_y = t.width * scale, t.height * scale

@@ -34,10 +34,10 @@ import time
 from dataclasses import dataclass
 
 import bpy
-import mathutils
 import numpy as np
 
 from .. import compat
+from ..core.matrices import to_matrix
 from .atlas_renderer import RenderTimings
 
 
@@ -69,10 +69,6 @@ def find_view3d(scene):
     return best
 
 
-def _matrix(array):
-    return mathutils.Matrix(np.asarray(array, dtype=np.float64).tolist())
-
-
 def render_atlas(width, height, views, scene, target, hide_names, shading_type, background, pool):
     """Draw each TileView with draw_view3d into its tile; returns (pixels (H, W, 4) float32, timings)."""
     timings = RenderTimings()
@@ -102,8 +98,8 @@ def render_atlas(width, height, views, scene, target, hide_names, shading_type, 
             cam = view.camera
             offscreen = pool.acquire(t.width, t.height)
             draw_start = time.perf_counter()
-            offscreen.draw_view3d(scene, view_layer, space, region, _matrix(cam.view_matrix()),
-                                  _matrix(cam.projection_matrix()), do_color_management=False,
+            offscreen.draw_view3d(scene, view_layer, space, region, to_matrix(cam.view_matrix()),
+                                  to_matrix(cam.projection_matrix()), do_color_management=False,
                                   draw_background=True)
             read_start = time.perf_counter()
             timings.draw_ms += (read_start - draw_start) * 1000.0

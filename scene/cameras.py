@@ -5,8 +5,8 @@ exactly that facet's reflection texture.
 """
 
 import bpy
-import mathutils
 
+from ..core.matrices import to_matrix
 from ..core.projection import blender_camera_settings
 from .glass_objects import FACET_CAMERA_KEY, GLASS_OWNER_KEY
 
@@ -46,7 +46,7 @@ def facet_camera_object(glass, index, collection):
 
 
 def place_camera(cam, virtual_camera, tile_width, tile_height):
-    cam.matrix_world = mathutils.Matrix(virtual_camera.matrix_world.tolist())
+    cam.matrix_world = to_matrix(virtual_camera.matrix_world)
     values = blender_camera_settings(virtual_camera, tile_width, tile_height)
     data = cam.data
     for key, value in values.items():

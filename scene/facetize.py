@@ -155,7 +155,8 @@ def apply_set(objects, scene, set_plan, values):
         reusable = list(dict.fromkeys(old_cameras))
         group_cameras = []
         for index in range(len(set_plan.group_facets)):
-            cam = reusable[index] if index < len(reusable) else cameras.facet_camera_object(objects[0], index, collection)
+            cam = (reusable[index] if index < len(reusable)
+                   else cameras.facet_camera_object(objects[0], index, collection))
             cam[FACET_CAMERA_KEY] = index
             group_cameras.append(cam)
         for extra in reusable[len(set_plan.group_facets):]:

@@ -4,6 +4,7 @@ import numpy as np
 
 from .. import compat
 from ..core.facets import surface_faces
+from ..core.matrices import to_array
 from .runtime import RUNTIME
 
 FACET_ATTRIBUTE = "facet_index"
@@ -61,7 +62,7 @@ class GlassMesh:
             if cached is not None and cached[0] == self.key:
                 self.__dict__.update(cached[1])
                 return
-        matrix = matrix_array(world)
+        matrix = to_array(world)
         co = co.astype(np.float64)
         loop_vertex = loop_vertex.astype(np.int64)
         source.calc_loop_triangles()
@@ -98,11 +99,6 @@ class GlassMesh:
         self.is_finite = bool(finite)
         if cacheable:
             RUNTIME.meshes[original.name] = (self.key, dict(self.__dict__))
-
-
-def matrix_array(matrix):
-    """A mathutils 4x4 Matrix as a float64 array, row by row (np.array(matrix) is five times slower)."""
-    return np.array((matrix[0][:], matrix[1][:], matrix[2][:], matrix[3][:]), dtype=np.float64)
 
 
 def read_facet_index(mesh):

@@ -125,9 +125,11 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
         subtype="NONE",
     )
     projection: EnumProperty(name="Projection", items=PROJECTION_ITEMS, default="WINDOW",
-                             description="How each pane's reflection image is framed", update=_share_with_set("projection"))
+                             description="How each pane's reflection image is framed",
+                             update=_share_with_set("projection"))
     correction: EnumProperty(name="Curvature", items=CORRECTION_ITEMS, default="NONE",
-                             description="How each pane's reflection image is laid on the curved glass", update=_share_with_set("correction"))
+                             description="How each pane's reflection image is laid on the curved glass",
+                             update=_share_with_set("correction"))
     correction_margin: FloatProperty(
         name="Margin",
         description="With Follow Curve: how far past its pane, as a fraction of the pane's half size, "
@@ -140,12 +142,15 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
         "Higher is sharper and slower",
         default=256,
         min=MIN_RESOLUTION,
-        max=MAX_RESOLUTION, update=_share_with_set("resolution"))
+        max=MAX_RESOLUTION,
+        update=_share_with_set("resolution"))
     draw_mode: EnumProperty(name="Draw", items=DRAW_MODE_ITEMS, default="FAST",
                             description="How the surroundings are drawn into the reflections. Viewport needs "
-                            "an open 3D Viewport; without one (background renders) Fast is used", update=_share_with_set("draw_mode"))
+                            "an open 3D Viewport; without one (background renders) Fast is used",
+                            update=_share_with_set("draw_mode"))
     viewport_shading: EnumProperty(name="Shading", items=SHADING_ITEMS, default="SOLID",
-                                   description="The viewport look used by the Viewport draw mode", update=_share_with_set("viewport_shading"))
+                                   description="The viewport look used by the Viewport draw mode",
+                                   update=_share_with_set("viewport_shading"))
     reflectivity: FloatProperty(
         name="Reflectivity",
         description="Strength of the reflection. 1 is physically plausible glass",
@@ -257,9 +262,11 @@ def _select_listed_glass(context):
 classes = (CGR_FacetItem, CGR_MaterialBackup, CGR_GlassSettings, CGR_SceneSettings)
 
 
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
+
 def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
+    _register_classes()
     bpy.types.Object.curved_glass = PointerProperty(type=CGR_GlassSettings)
     bpy.types.Scene.curved_glass = PointerProperty(type=CGR_SceneSettings)
 
@@ -267,5 +274,4 @@ def register():
 def unregister():
     del bpy.types.Scene.curved_glass
     del bpy.types.Object.curved_glass
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+    _unregister_classes()

@@ -167,7 +167,8 @@ def step_animation():
     scene.frame_set(9)
     results["frame_before"] = scene.frame_current
     with _override():
-        results["render_invoke"] = sorted(bpy.ops.curved_glass.render_animation("INVOKE_DEFAULT", directory=os.path.dirname(bpy.context.scene.render.filepath)))
+        results["render_invoke"] = sorted(bpy.ops.curved_glass.render_animation(
+            "INVOKE_DEFAULT", directory=os.path.dirname(bpy.context.scene.render.filepath)))
     window = _window()
     results["modal_running"] = [op.bl_idname for op in getattr(window, "modal_operators", [])]
 

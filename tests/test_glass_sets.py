@@ -1,0 +1,95 @@
+"""A glass set's settings are the set's: the panel says so and a change reaches every member (issue 15)."""
+
+import math
+from types import SimpleNamespace
+
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from blender_support import fresh_file, mesh_object, select_only  # noqa: E402
+from surfaces import flat_panel  # noqa: E402
+
+
+def two_panel_set():
+    fresh_file()
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0.0, -3.0, 1.0), (math.radians(90), 0.0, 0.0)
+    scene.camera = cam
+    panes = []
+    for index in range(2):
+        positions, quads = flat_panel(width=0.5, height=0.5, nx=1, ny=1, centre=(-0.4 + 0.8 * index, 0.0, 1.0))
+        panes.append(mesh_object(f"Pane {index}", positions, quads))
+    select_only(*panes)
+    assert bpy.ops.curved_glass.facetize(facets=1, resolution=16) == {"FINISHED"}
+    return scene, panes
+
+
+class RecordingLayout:
+    """Enough of UILayout for a panel's draw(): records the labels and properties it shows."""
+
+    def __init__(self, log):
+        self.log = log
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return lambda *args, **kwargs: self._call(name, args, kwargs)
+
+    def _call(self, name, args, kwargs):
+        if name == "label":
+            self.log.append(("label", kwargs.get("text", "")))
+        elif name == "prop":
+            self.log.append(("prop", args[1]))
+        return RecordingLayout(self.log)
+
+
+def test_a_setting_changed_on_one_member_applies_to_the_whole_set(addon):
+    from curved_glass_reflections.scene.glass_sets import SHARED_SETTINGS, glass_sets, read_settings
+
+    scene, (a, b) = two_panel_set()
+    assert a.curved_glass.set_id == b.curved_glass.set_id
+    a.curved_glass.reflectivity = 0.3  # from Python, as a script does; the panel's slider sets the same property
+    b.curved_glass.tint = (0.2, 0.4, 0.6)
+    a.curved_glass.correction = "VERTEX"
+    assert b.curved_glass.reflectivity == pytest.approx(0.3)
+    assert tuple(a.curved_glass.tint) == pytest.approx((0.2, 0.4, 0.6))
+    assert b.curved_glass.correction == "VERTEX"
+    assert read_settings([b, a], scene).corrected and read_settings([a, b], scene).corrected
+    for name in SHARED_SETTINGS:
+        values = {repr(tuple(v) if hasattr(v, "__len__") and not isinstance(v, str) else v)
+                  for v in (getattr(a.curved_glass, name), getattr(b.curved_glass, name))}
+        assert len(values) == 1, f"{name} differs between the members of a set"
+    # The material shows it after an update.
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    # Turning reflections off on one member turns the set off: no half-drawn set.
+    b.curved_glass.enabled = False
+    assert not a.curved_glass.enabled and glass_sets(scene) == []
+
+
+def test_the_look_panel_says_it_edits_the_set(addon):
+    from curved_glass_reflections.panels.glass_panel import CURVED_GLASS_PT_look
+
+    scene, (a, b) = two_panel_set()
+    bpy.context.view_layer.objects.active = a
+    log = []
+    CURVED_GLASS_PT_look.draw(SimpleNamespace(layout=RecordingLayout(log)), bpy.context)
+    labels = " ".join(text for kind, text in log if kind == "label")
+    assert "Glass set of 2 objects" in labels, labels
+    assert ("prop", "reflectivity") in log
+
+
+def test_cli_errors_name_the_program_once_and_frames_follow_the_scene_step(addon, capsys):
+    from curved_glass_reflections import cli_commands
+
+    assert cli_commands.main(["render"]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("curved_glass: error: ") and err[0].count("curved_glass") == 2, err
+    assert "curved_glass render --help" in err[0]
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end, scene.frame_step = 1, 10, 3
+    assert list(cli_commands.scene_frames(scene)) == [1, 4, 7, 10]
+    assert list(cli_commands.parse_frames("2-8", scene)) == [2, 5, 8]
+    scene.frame_step = 1
