@@ -280,7 +280,7 @@ def measure_dirty_tracking(mode):
         RUNTIME.previous.clear()
         frames, rendered = [], []
         timing = cases.time_updates(scene, glass, mode.feature_frames, mode.warmup,
-                                    after=lambda stats: (frames.append(pipeline_pixels(glass)),
+                                    after=lambda stats: (frames.append(atlas_pixels(glass)),
                                                          rendered.append(int(stats.rendered))))
         runs[dirty], atlases[dirty], per_frame[dirty] = timing, frames, rendered
     difference = max(float(np.abs(a - b).max()) for a, b in zip(atlases[True], atlases[False]))
@@ -300,7 +300,7 @@ def measure_dirty_tracking(mode):
     }
 
 
-def pipeline_pixels(glass):
+def atlas_pixels(glass):
     """The glass's atlas as the last update left it."""
     image = glass.curved_glass.image
     pixels = np.empty(image.size[0] * image.size[1] * 4, dtype=np.float32)

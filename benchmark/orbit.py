@@ -100,3 +100,32 @@ def summary_line(result):
     s = result["settled_ms"]
     return (f"{result['positions']} views, settled median {s['median']:.1f} ms, worst {s['max']:.1f} ms; "
             f"{result['updates_per_second_moving']:.1f} updates/s while orbiting")
+
+
+def targets(result):
+    """The issue's figures: settled within 150 ms of the last view change, >= 10 updates/s while orbiting."""
+    if not result:
+        return []
+    limits = result["targets"]
+    settled, moving = result["settled_ms"]["max"], result["updates_per_second_moving"]
+    where = f"paper room R = 80 cm, {result['facets']} facets, {result['positions']} views"
+    return [
+        {"name": "viewer's eye: the glass settles <= 150 ms after the last view change (worst view)",
+         "target": "<= 150 ms", "value": settled, "unit": "ms", "met": settled <= limits["settled_ms_max"],
+         "note": f"{where}; median {result['settled_ms']['median']} ms"},
+        {"name": "viewer's eye: >= 10 updates a second while orbiting", "target": ">= 10 /s", "value": moving,
+         "unit": "/s", "met": moving >= limits["updates_per_second_min"],
+         "note": f"{where}; the view changing every 1/60 s for {result['orbit_seconds']} s"},
+    ]
+
+
+def markdown(result):
+    if not result:
+        return []
+    s = result["settled_ms"]
+    return ["", "### Viewer's orbit", "",
+            f"Paper room R = 80 cm, {result['facets']} facets, culling and level of detail on; the view timer's "
+            f"period {result['timer_period_ms']:.0f} ms.", "",
+            "| views | settled median (ms) | settled worst (ms) | updates/s while orbiting |",
+            "|---|---|---|---|",
+            f"| {result['positions']} | {s['median']} | {s['max']} | {result['updates_per_second_moving']} |"]

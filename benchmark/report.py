@@ -257,10 +257,11 @@ def targets(results):
                     "unit": f"of {len(verdicts)} comparable cube sizes ({len(cubes) - len(verdicts)} faster than "
                             "any ours point)",
                     "met": (all(verdicts) if verdicts else None), "note": "; ".join(details)})
-    from . import curvature, features
+    from . import curvature, features, orbit
 
     out += curvature.targets(results)
     out += features.targets(results, config.TARGETS["coplanar_wall_ratio"])
+    out += orbit.targets(results.get("orbit"))
     return out
 
 
@@ -464,10 +465,11 @@ def markdown(results):
                          + f" | {_acc((e.get('accuracy') or {}).get('faceted'))} |")
         lines.append("")
 
-    from . import curvature, features
+    from . import curvature, features, orbit
 
     lines += curvature.markdown(results)
     lines += features.markdown(results)
+    lines += orbit.markdown(results.get("orbit"))
     st = results.get("setup") or {}
     lines += ["## Setup, measured apart", "",
               f"GPU start {_f(st.get('gpu_init_ms'))} ms; surface shader compilation "

@@ -44,7 +44,7 @@ class Runtime:
     meshes: dict = field(default_factory=dict)  # glass name -> (input key, mesh_io.GlassMesh fields)
     set_geometry: dict = field(default_factory=dict)  # first member's name -> (members' keys, SetGeometry)
     previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key})
-    prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> pipeline.GlassFrame
+    prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> glass_frame.GlassFrame
     facet_indices: dict = field(default_factory=dict)  # mesh name -> mesh_io.read_facet_index result
     rays: dict = field(default_factory=dict)  # glass name -> core.correction.ReflectionRays
     bvh: dict = field(default_factory=dict)  # atlas image name -> core.ray_scene.RayScene cache

@@ -133,8 +133,12 @@ def test_smoke_measures_the_scaling_features(smoke):
     wall_target = next(t for t in results["targets"] if "separate objects" in t["name"])
     assert wall_target["met"] is None, "the smoke wall has 10 panels: the 1,000-panel target is not decided"
     text = (out / "results.md").read_text(encoding="utf-8")
-    for heading in ("### Coplanar sharing", "### Culling", "### Bake", "### Dirty tracking"):
+    for heading in ("### Coplanar sharing", "### Culling", "### Bake", "### Dirty tracking", "### Viewer's orbit"):
         assert heading in text
+    orbit = results["orbit"]
+    assert orbit["positions"] == 6 and 0 < orbit["settled_ms"]["min"] <= orbit["settled_ms"]["median"]
+    assert orbit["settled_ms"]["median"] <= orbit["settled_ms"]["max"] and orbit["updates_per_second_moving"] > 0
+    assert any(t["name"].startswith("viewer's eye") for t in results["targets"])
 
 
 def test_validation_can_fail(smoke):
