@@ -16,12 +16,10 @@ import traceback
 import bpy
 import numpy as np
 
-from .. import compat
 from ..render import gpu_context, shaders
-from ..scene.draw import render_glass
-from ..scene.upload import apply_frame
 from ..scene.runtime import RUNTIME
-from . import cases, config, cubemap, curvature, features, imaging, orbit, report, viewdraw
+from . import accuracy_methods, cases, config, curvature, features, imaging, orbit, report, table3, viewdraw
+from .summaries import radius_json, radius_key
 
 SCHEMA = "cgr-bench/1"
 
@@ -42,18 +40,6 @@ def _usable_cores():
         return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
         return os.cpu_count()
-
-
-def _radius_key(radius):
-    return "inf" if radius is None or math.isinf(radius) else f"{radius:g}"
-
-
-def _radius_json(radius):
-    return None if radius is None or math.isinf(radius) else float(radius)
-
-
-def _ms_summary(values):
-    return cases.summary(values)
 
 
 class Bench:
@@ -147,7 +133,7 @@ class Bench:
 
     def smooth_reference(self, radius):
         """Cycles' perfect mirror on the smooth curved glass: (image, mask, info), cached."""
-        key = _radius_key(radius)
+        key = radius_key(radius)
         if key not in self._smooth_refs:
             m = self.mode
             scene, built = cases.build_room(radius, emission_only=True, segments=m.smooth_segments,
@@ -166,7 +152,7 @@ class Bench:
         """Cycles' perfect mirror on glass of `segments` planar columns: (image, mask, info), cached."""
         m = self.mode
         samples = samples or m.aa_samples
-        key = (_radius_key(radius), segments, samples, seed)
+        key = (radius_key(radius), segments, samples, seed)
         if key not in self._faceted_refs:
             scene, built = cases.build_room(radius, emission_only=True, segments=segments, size=m.size)
             glass = built["glass"]
@@ -187,7 +173,7 @@ class Bench:
         """
         m = self.mode
         resolution = resolution or m.texture
-        key = (_radius_key(radius), facets) + ((resolution,) if resolution != m.texture else ())
+        key = (radius_key(radius), facets) + ((resolution,) if resolution != m.texture else ())
         if key not in self._faceted_acc:
             ref, mask, info = self.faceted_reference(radius, facets)
             scene, built = cases.build_room(radius, emission_only=True, segments=facets, size=m.size)
@@ -201,7 +187,7 @@ class Bench:
 
     def smooth_accuracy(self, radius, facets):
         """Ours on the smooth curved glass (facetized into `facets`, 0 automatic) against its mirror."""
-        key = (_radius_key(radius), facets)
+        key = (radius_key(radius), facets)
         if key not in self._smooth_acc:
             m = self.mode
             ref, mask, info = self.smooth_reference(radius)
@@ -219,7 +205,7 @@ class Bench:
 
     def table2(self):
         m = self.mode
-        paper = {(_radius_key(r), f): (ms, fps) for r, f, ms, fps in config.PAPER_TABLE2}
+        paper = {(radius_key(r), f): (ms, fps) for r, f, ms, fps in config.PAPER_TABLE2}
         for radius, facets in m.table2:
             scene, built = cases.build_room(radius, emission_only=False, segments=96, size=m.size)
             glass = built["glass"]
@@ -230,10 +216,10 @@ class Bench:
             cases.set_update_options(scene, full=False)
             RUNTIME.previous.clear()
             timing_default = cases.time_updates(scene, glass, m.frames, m.warmup)
-            figure = paper.get((_radius_key(radius), facets))
+            figure = paper.get((radius_key(radius), facets))
             entry = {
-                "id": f"R{_radius_key(radius)}_F{facets or 'auto'}",
-                "params": {"radius_cm": _radius_json(radius), "facets_requested": facets, "facets": count,
+                "id": f"R{radius_key(radius)}_F{facets or 'auto'}",
+                "params": {"radius_cm": radius_json(radius), "facets_requested": facets, "facets": count,
                            "glass_segments": 96, "texture_resolution": m.texture, "projection": "WINDOW",
                            "scene_polygons": polygons, "lit": True},
                 "timings": timing,
@@ -241,7 +227,7 @@ class Bench:
                 "paper": ({"facets": facets, "ms_per_frame": figure[0], "fps": figure[1]} if figure else None),
                 "ratio_paper_over_ours": (round(figure[0] / timing["update_ms"]["median"], 2) if figure else None),
             }
-            self.log(f"  R={_radius_key(radius)} facets={count}: {timing['update_ms']['median']:.1f} ms/update")
+            self.log(f"  R={radius_key(radius)} facets={count}: {timing['update_ms']['median']:.1f} ms/update")
             accuracy_facets = count if facets == 0 else facets
             faceted = dict(self.faceted_accuracy(radius, accuracy_facets))
             if facets == 0:
@@ -258,314 +244,20 @@ class Bench:
 
     # Table 3 ---------------------------------------------------------------
 
-    def _upload_ms(self, pixels):
-        """The add-on's upload path (Image.pixels.foreach_set + update) for an array of this size."""
-        height, width = pixels.shape[:2]
-        image = bpy.data.images.get("CGR Bench Upload")
-        if image is None or tuple(image.size) != (width, height):
-            if image is not None:
-                bpy.data.images.remove(image)
-            image = bpy.data.images.new("CGR Bench Upload", width, height, alpha=True, float_buffer=True)
-        start = time.perf_counter()
-        image.pixels.foreach_set(pixels.ravel())
-        image.update()
-        return (time.perf_counter() - start) * 1000.0
-
-    def _time_cubemap(self, scene, glass, face):
-        """Per-frame regeneration of the cube map over the falling apple, warm-up excluded."""
-        m = self.mode
-        totals, draws, reads, uploads = [], [], [], []
-        centre = cubemap.glass_centre(glass)
-        for index in range(m.warmup + m.frames):
-            scene.frame_set(scene.frame_start + index)
-            depsgraph = bpy.context.evaluated_depsgraph_get()
-            start = time.perf_counter()
-            pixels, timing, _ = cubemap.render_cubemap(scene, depsgraph, glass, face, centre)
-            upload = self._upload_ms(pixels)
-            total = (time.perf_counter() - start) * 1000.0
-            if index < m.warmup:
-                continue
-            totals.append(total)
-            draws.append(timing.draw_ms)
-            reads.append(timing.readback_ms)
-            uploads.append(upload)
-        return {"generation_ms": _ms_summary(totals), "draw_ms": _ms_summary(draws),
-                "readback_ms": _ms_summary(reads), "upload_ms": _ms_summary(uploads),
-                "texture_bytes": int(6 * face * face * 16)}
-
-    def table3(self):
-        m = self.mode
-        scene, built = cases.build_room(None, emission_only=False, segments=96, size=m.size)
-        glass = built["glass"]
-        cases.facetize(glass, 1, m.texture, bare=False)
-        timing = cases.time_updates(scene, glass, m.frames, m.warmup)
-        tile = list(glass.curved_glass.facet_data[0].tile)
-        face = max(4, int(round(math.sqrt(tile[2] * tile[3]))))
-        cube = self._time_cubemap(scene, glass, face)
-        scene.frame_set(scene.frame_start)
-        depsgraph = bpy.context.evaluated_depsgraph_get()
-        frame = render_glass(glass, scene, depsgraph)
-        apply_frame(glass, scene, frame)
-        cube_pixels, _t, _c = cubemap.render_cubemap(scene, depsgraph, glass, face)
-        drawing = {}
-        for label, size in (("render_px", m.size), ("hd_px", m.hd_size)):
-            scene.render.resolution_x, scene.render.resolution_y = size
-            drawer = viewdraw.ViewDrawer(scene, glass, depsgraph, *size)
-            try:
-                ours_tex = viewdraw.texture_from_pixels(frame.pixels)
-                cube_tex = viewdraw.texture_from_pixels(cube_pixels)
-                drawing[label] = {
-                    "px": list(size),
-                    "ours_ms": _ms_summary(drawer.time_draws(ours_tex, 0, repeats=m.draw_repeats)),
-                    "cubemap_ms": _ms_summary(drawer.time_draws(cube_tex, 1, face, (3 * face, 2 * face),
-                                                                repeats=m.draw_repeats)),
-                }
-            finally:
-                drawer.free()
-        scene.render.resolution_x, scene.render.resolution_y = m.size
-        ours_gen = timing["update_ms"]["median"]
-        cube_gen = cube["generation_ms"]["median"]
-        ours_draw = drawing["render_px"]["ours_ms"]["median"]
-        cube_draw = drawing["render_px"]["cubemap_ms"]["median"]
-        accuracy = self._table3_accuracy(face)
-        p = config.PAPER_TABLE3
-        self.results["table3"] = {
-            "params": {"radius_cm": None, "facets": 1, "tile_px": tile[2:], "cube_face_px": face,
-                       "texture_resolution": m.texture, "drawing_px": list(m.size), "lit": True},
-            "ours": {"generation_ms": timing["update_ms"], "generation_split": {
-                         k: timing[k] for k in ("draw_ms", "readback_ms", "upload_ms", "other_ms")},
-                     "drawing_ms": drawing["render_px"]["ours_ms"],
-                     "drawing_hd_ms": drawing["hd_px"]["ours_ms"],
-                     "texture_bytes": timing["texture_bytes"], "accuracy": accuracy.get("ours")},
-            "cubemap": {"generation_ms": cube["generation_ms"], "generation_split": {
-                            k: cube[k] for k in ("draw_ms", "readback_ms", "upload_ms")},
-                        "drawing_ms": drawing["render_px"]["cubemap_ms"],
-                        "drawing_hd_ms": drawing["hd_px"]["cubemap_ms"],
-                        "texture_bytes": cube["texture_bytes"], "accuracy": accuracy.get("cubemap")},
-            "paper": p,
-            "ratios_paper_over_ours": {
-                "ours_generation": round(p["ours"]["generation_ms"] / ours_gen, 2),
-                "ours_drawing": round(p["ours"]["drawing_ms"] / ours_draw, 2),
-                "envmap_generation": round(p["envmap"]["generation_ms"] / cube_gen, 2),
-                "envmap_drawing": round(p["envmap"]["drawing_ms"] / cube_draw, 2),
-            },
-            "per_frame_ms": {
-                "ours_regenerated": round(ours_gen + ours_draw, 3),
-                "cubemap_regenerated": round(cube_gen + cube_draw, 3),
-                "cubemap_generated_once": round(cube_draw, 3),
-                "cubemap_generated_once_first_frame": round(cube_gen + cube_draw, 3),
-            },
-            "fit": {
-                "note": "Cost of f frames and x facets from this run: ours y = (a x + d) f, "
-                        "cube map regenerated y = (g + e) f, generated once y = g + e f.",
-                "ours_ms_per_facet_frame_a": round(ours_gen, 3), "ours_draw_ms_d": round(ours_draw, 3),
-                "cube_generation_ms_g": round(cube_gen, 3), "cube_draw_ms_e": round(cube_draw, 3),
-                "paper": config.PAPER_FIT,
-            },
-        }
-
-    def _table3_accuracy(self, face):
-        """Flat glass, emission-only room: ours and the cube map against the mirror on the same glass."""
-        m = self.mode
-        ours = self.faceted_accuracy(None, 1)
-        ref, mask, info = self.faceted_reference(None, 1)
-        scene, built = cases.build_room(None, emission_only=True, segments=1, size=m.size)
-        glass = built["glass"]
-        depsgraph = bpy.context.evaluated_depsgraph_get()
-        pixels, _t, _c = cubemap.render_cubemap(scene, depsgraph, glass, face)
-        image, missed = cubemap.reflection_image(scene, scene.camera, glass, depsgraph, mask, pixels, face, ref,
-                                                 m.cube_subsamples)
-        result = imaging.compare(image, ref, mask)
-        result.update({"reference": info, "missed_ray_fraction": round(missed, 5)})
-        return {"ours": ours, "cubemap": result}
-
     # Accuracy: cube maps, Cycles, EEVEE --------------------------------------
 
-    def _table2_entry(self, radius, facets):
+    def table2_entry(self, radius, facets):
         for entry in self.results["table2"]:
             p = entry["params"]
-            if _radius_key(radius) == _radius_key(p["radius_cm"]) and p["facets_requested"] == facets:
+            if radius_key(radius) == radius_key(p["radius_cm"]) and p["facets_requested"] == facets:
                 return entry
         return None
 
-    def _paper_case(self):
+    def paper_case(self):
         """(radius, facets) of the case the accuracy section studies: R = 80 cm at the paper's 40 facets."""
         cases_ = [c for c in self.mode.table2 if c[1]]
         fixed = [c for c in cases_ if c[0] == 80.0]
         return fixed[-1] if fixed else cases_[-1]
-
-    def accuracy(self):
-        m = self.mode
-        radius, facets = self._paper_case()
-        # These build (or reuse) files of their own, so they come before this section's scene.
-        ref, mask, ref_info = self.smooth_reference(radius)
-        ours_acc = self.smooth_accuracy(radius, facets)
-        entry = self._table2_entry(radius, facets)
-        update_ms = entry["timings"]["update_ms"]["median"] if entry else None
-        # Cube maps are timed in the lit room, as the updates of Table 2 are.
-        lit_scene, lit_built = cases.build_room(radius, emission_only=False, segments=96, size=m.size)
-        cube_timings = {face: self._time_cubemap(lit_scene, lit_built["glass"], face) for face in m.cube_faces}
-
-        # Ours on the smooth glass, and its drawing at both resolutions.
-        scene, built = cases.build_room(radius, emission_only=True, segments=m.smooth_segments, size=m.size,
-                                        smooth=True)
-        glass = built["glass"]
-        count = cases.facetize(glass, facets, m.texture)
-        depsgraph = bpy.context.evaluated_depsgraph_get()
-        frame = render_glass(glass, scene, depsgraph)
-        draws = {}
-        for label, size in (("render_px", m.size), ("hd_px", m.hd_size)):
-            scene.render.resolution_x, scene.render.resolution_y = size
-            drawer = viewdraw.ViewDrawer(scene, glass, depsgraph, *size)
-            try:
-                texture = viewdraw.texture_from_pixels(frame.pixels)
-                draws[label] = _ms_summary(drawer.time_draws(texture, 0, repeats=m.draw_repeats))
-                if label == "render_px":
-                    _ms, gpu_image = drawer.draw(texture, 0, read=True)
-            finally:
-                drawer.free()
-        scene.render.resolution_x, scene.render.resolution_y = m.size
-        gpu_acc = imaging.compare(gpu_image, ref, mask)
-        ours_frame = (update_ms or 0.0) + draws["render_px"]["median"]
-        ours_hd = (update_ms or 0.0) + draws["hd_px"]["median"]
-        methods = [{
-            "method": "ours", "facets": count, "radius_cm": _radius_json(radius),
-            "time_ms": round(ours_frame, 3), "time_hd_ms": round(ours_hd, 3),
-            "time_note": "median update (Table 2, lit room) + GPU drawing of the frame",
-            "update_ms": update_ms, "drawing_ms": draws["render_px"], "drawing_hd_ms": draws["hd_px"],
-            "psnr_db": ours_acc["psnr_db"], "ssim": ours_acc["ssim"],
-            "gpu_drawn": {"psnr_db": gpu_acc["psnr_db"], "ssim": gpu_acc["ssim"],
-                          "note": "the same reflection drawn by the GPU view (no anti-aliasing) instead of "
-                                  "displayed by Cycles"},
-        }]
-        # Cube maps (regenerated every frame) at several face sizes.
-        cube_best = None
-        for face in m.cube_faces:
-            timing = cube_timings[face]
-            scene.frame_set(scene.frame_start)
-            depsgraph = bpy.context.evaluated_depsgraph_get()
-            pixels, _t, _c = cubemap.render_cubemap(scene, depsgraph, glass, face)
-            image, missed = cubemap.reflection_image(scene, scene.camera, glass, depsgraph, mask, pixels, face,
-                                                     ref, m.cube_subsamples)
-            drawer = viewdraw.ViewDrawer(scene, glass, depsgraph, *m.size)
-            try:
-                texture = viewdraw.texture_from_pixels(pixels)
-                drawing = _ms_summary(drawer.time_draws(texture, 1, face, (3 * face, 2 * face),
-                                                        repeats=m.draw_repeats))
-            finally:
-                drawer.free()
-            acc = imaging.compare(image, ref, mask)
-            item = {"method": "cubemap", "face_px": face, "generation_ms": timing["generation_ms"],
-                    "drawing_ms": drawing,
-                    "time_ms": round(timing["generation_ms"]["median"] + drawing["median"], 3),
-                    "time_note": "regenerated every frame (lit room): six faces drawn, read back, uploaded; "
-                                 "then the frame drawn",
-                    "psnr_db": acc["psnr_db"], "ssim": acc["ssim"], "missed_ray_fraction": round(missed, 5)}
-            methods.append(item)
-            self.images[("cubemap", face)] = image
-            cube_best = face
-            self.log(f"  cube map {face} px: {item['time_ms']:.1f} ms, {acc['psnr_db']:.2f} dB")
-        self.images["cubemap_face"] = cube_best
-        # Ours at other facet counts, for the Pareto front (filled by the facet scaling).
-        sweeps = {}
-        for kind in ("smooth", "faceted"):
-            sweeps[kind] = self._cycles_sweep(kind, radius, facets, count, update_ms, draws, methods)
-        eevee = self._eevee(radius, ref, mask) if m.eevee else {
-            "skipped": True, "reason": f"left out of the {m.name} mode: its first frame compiles EEVEE's shaders, "
-                                       "about 45 s with llvmpipe and a cold shader cache; CGR_BENCH_EEVEE=1 "
-                                       "runs it"}
-        if not eevee.get("skipped"):
-            methods.append({"method": "eevee", "time_ms": eevee["seconds"] * 1000.0, "psnr_db": eevee["psnr_db"],
-                            "ssim": eevee["ssim"], "samples": eevee["samples"],
-                            "time_note": "first frame, shader compilation included"})
-        self.results["accuracy"] = {
-            "case": {"radius_cm": _radius_json(radius), "facets": count, "px": list(m.size)},
-            "reference": ref_info,
-            "methods": methods,
-            "cycles_sweep": sweeps,
-            "eevee": eevee,
-        }
-
-    def _cycles_sweep(self, kind, radius, facets, count, update_ms, draws, methods):
-        """Cycles at 1, 2, 4 ... samples against the high-sample reference; the count that matches ours."""
-        m = self.mode
-        if kind == "smooth":
-            ref, mask, info = self.smooth_reference(radius)
-            scene, built = cases.build_room(radius, emission_only=True, segments=m.smooth_segments, size=m.size,
-                                            smooth=True)
-            ours = self.smooth_accuracy(radius, facets)
-            ours_psnr, ours_ssim = ours["psnr_db"], ours["ssim"]
-        else:
-            ref, mask, info = self.faceted_reference(radius, count, samples=m.reference_samples, seed=7)
-            scene, built = cases.build_room(radius, emission_only=True, segments=count, size=m.size)
-            cases.facetize(built["glass"], count, m.texture)
-            ours_image, _s = imaging.render_linear(scene, m.aa_samples, seed=1)
-            acc = imaging.compare(ours_image, ref, mask)
-            ours_psnr, ours_ssim = acc["psnr_db"], acc["ssim"]
-        glass = built["glass"]
-        mirror = imaging.mirror_material()
-        rows = []
-        for samples in m.sweep:
-            image, seconds = cases.with_material(glass, mirror,
-                                                 lambda s=samples: imaging.render_linear(scene, s, seed=1))
-            acc = imaging.compare(image, ref, mask)
-            rows.append({"samples": samples, "seconds": round(seconds, 3), "psnr_db": acc["psnr_db"],
-                         "ssim": acc["ssim"]})
-            if kind == "smooth":
-                self.images[("cycles", samples)] = image
-                methods.append({"method": "cycles", "samples": samples, "time_ms": round(seconds * 1000.0, 3),
-                                "psnr_db": acc["psnr_db"], "ssim": acc["ssim"],
-                                "time_note": "one render call at the accuracy resolution"})
-        needed = next((r["samples"] for r in rows if r["psnr_db"] >= ours_psnr), None)
-        used = needed if needed is not None else rows[-1]["samples"]
-        scene.render.resolution_x, scene.render.resolution_y = m.hd_size
-        _image, hd_seconds = cases.with_material(glass, mirror,
-                                                 lambda: imaging.render_linear(scene, used, seed=1))
-        scene.render.resolution_x, scene.render.resolution_y = m.size
-        bench_seconds = next(r["seconds"] for r in rows if r["samples"] == used)
-        ours_ms = (update_ms or 0.0) + draws["render_px"]["median"]
-        ours_hd_ms = (update_ms or 0.0) + draws["hd_px"]["median"]
-        if kind == "smooth":
-            self.images["cycles_matched"] = used
-        return {
-            "reference": info,
-            "ours_psnr_db": ours_psnr, "ours_ssim": ours_ssim,
-            "rows": rows,
-            "samples_to_match_ours": needed,
-            "note": (None if needed is not None else
-                     f"no tested count reached ours; the times are for {used} samples, a lower bound"),
-            "cycles_ms": round(bench_seconds * 1000.0, 3),
-            "cycles_hd_ms": round(hd_seconds * 1000.0, 3),
-            "cycles_hd_samples": used,
-            "ours_ms": round(ours_ms, 3), "ours_hd_ms": round(ours_hd_ms, 3),
-            "speedup": round(bench_seconds * 1000.0 / ours_ms, 3),
-            "speedup_hd": round(hd_seconds * 1000.0 / ours_hd_ms, 3),
-            "px": list(m.size), "hd_px": list(m.hd_size),
-        }
-
-    def _eevee(self, radius, ref, mask):
-        m = self.mode
-        scene, built = cases.build_room(radius, emission_only=True, segments=m.smooth_segments, size=m.size,
-                                        smooth=True)
-        glass = built["glass"]
-        probe_data = bpy.data.lightprobes.new("Bench Sphere Probe", "SPHERE")
-        probe = bpy.data.objects.new("Bench Sphere Probe", probe_data)
-        scene.collection.objects.link(probe)
-        centre = cubemap.glass_centre(glass)
-        probe.location = (centre[0], centre[1] - 0.1, centre[2])
-        if hasattr(probe_data, "influence_distance"):
-            probe_data.influence_distance = 5.0
-        eevee = scene.eevee
-        if hasattr(eevee, "use_raytracing"):
-            eevee.use_raytracing = True
-        engine = compat.eevee_engine_id()
-        image, seconds = cases.with_material(glass, imaging.mirror_material(),
-                                             lambda: imaging.render_linear(scene, m.eevee_samples, engine=engine))
-        acc = imaging.compare(image, ref, mask)
-        self.images["eevee"] = image
-        return {"skipped": False, "engine": engine, "samples": m.eevee_samples, "seconds": round(seconds, 3),
-                "psnr_db": acc["psnr_db"], "ssim": acc["ssim"],
-                "setup": "sphere light probe at the glass centre, screen-space ray tracing on; first frame"}
 
     # Scaling -----------------------------------------------------------------
 
@@ -587,7 +279,7 @@ class Bench:
                      f"{entry['accuracy']['faceted']['psnr_db']:.1f} / {entry['accuracy']['smooth']['psnr_db']:.1f} dB")
 
     def _paper_facets(self):
-        return self._paper_case()[1]
+        return self.paper_case()[1]
 
     def scaling_polygons(self):
         m = self.mode
@@ -661,9 +353,9 @@ class Bench:
     def run(self):
         self.section("header", self.header)
         self.section("table2", self.table2)
-        self.section("table3", self.table3)
+        self.section("table3", lambda: table3.run_section(self))
         self.section("scaling_facets", self.scaling_facets)
-        self.section("accuracy", self.accuracy)
+        self.section("accuracy", lambda: accuracy_methods.run_section(self))
         self.section("pareto", self.pareto)
         self.section("scaling_polygons", self.scaling_polygons)
         self.section("scaling_resolution", self.scaling_resolution)

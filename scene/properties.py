@@ -17,7 +17,7 @@ from ..core.atlas import MAX_RESOLUTION, MIN_RESOLUTION
 from ..core.facets import MAX_FACETS
 from . import live, solid_view
 from .glass_objects import is_glass
-from .glass_sets import SHARED_SETTINGS, set_members
+from .glass_sets import set_members
 from .runtime import RUNTIME
 
 METHOD_ITEMS = (

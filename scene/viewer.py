@@ -129,7 +129,7 @@ def register():
 
 
 def unregister():
-    global _draw_handle, _viewer_region, _drawn_key
+    global _draw_handle
     if _draw_handle is not None:
         bpy.types.SpaceView3D.draw_handler_remove(_draw_handle, "WINDOW")
         _draw_handle = None

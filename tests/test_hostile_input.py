@@ -826,7 +826,7 @@ def _(env):
     mode("EDIT")
     update = env.op("update")
     check(update.status == "CANCELLED" and "Edit Mode" in update.message, f"update in edit mode: {update.message}")
-    from curved_glass_reflections.scene import handlers, live
+    from curved_glass_reflections.scene import live
 
     capture = fuzz_actions.Capture(None)
     with capture:

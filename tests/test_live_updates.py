@@ -80,8 +80,7 @@ def test_animation_render_matches_single_frames(addon, tmp_path):
 
 def test_a_live_update_does_not_ask_for_another(addon):
     """What a live update writes (atlas, material, UVs, cameras) is not taken for a user edit."""
-    from curved_glass_reflections.scene import update as scene_update, live
-    from curved_glass_reflections.scene import live
+    from curved_glass_reflections.scene import live, update as scene_update
 
     scene, built = apple_room(addon)
     glass = built["glass"]

@@ -244,7 +244,7 @@ def test_save_reload_update_gives_the_same_reflection(addon, tmp_path):
 
 
 def test_register_unregister_leaves_nothing_behind(addon):
-    from curved_glass_reflections.scene import handlers, live
+    from curved_glass_reflections.scene import handlers, live, viewer
 
     def ours(lst):
         return [f for f in lst if getattr(f, "__module__", "").startswith("curved_glass_reflections")]
@@ -260,6 +260,8 @@ def test_register_unregister_leaves_nothing_behind(addon):
         assert not hasattr(bpy.types, "CURVED_GLASS_OT_facetize")
         assert not hasattr(bpy.types, "CURVED_GLASS_PT_main")
         assert not bpy.app.timers.is_registered(live._timer_update)
+        assert not bpy.app.timers.is_registered(viewer._tick)
+        assert not bpy.app.timers.is_registered(handlers._remove_leftovers_soon)
         menu_funcs = bpy.types.VIEW3D_MT_object.draw._draw_funcs if hasattr(bpy.types.VIEW3D_MT_object.draw, "_draw_funcs") else []
         assert not [f for f in menu_funcs if f.__module__.startswith("curved_glass_reflections")]
         addon.register()
