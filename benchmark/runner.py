@@ -18,7 +18,8 @@ import numpy as np
 
 from ..render import gpu_context, shaders
 from ..scene.runtime import RUNTIME
-from . import accuracy_methods, cases, config, curvature, features, imaging, orbit, report, table3, viewdraw
+from . import (accuracy_methods, cases, config, curvature, features, features_report, imaging, orbit, report,
+               results_markdown, table3, validation, viewdraw)
 from .summaries import radius_json, radius_key
 
 SCHEMA = "cgr-bench/1"
@@ -318,7 +319,7 @@ class Bench:
         """One of benchmark/features.py's measurements, into results["features"][name]."""
         result = getattr(features, f"measure_{name}")(self.mode)
         self.results["features"][name] = result
-        self.log(f"  {name}: {features.summary_line(name, result)}")
+        self.log(f"  {name}: {features_report.summary_line(name, result)}")
 
     def orbit(self):
         """The viewer's eye (issue 14): settled and moving update rates over a scripted orbit."""
@@ -367,12 +368,12 @@ class Bench:
         self.section("outputs", self.outputs)
         self.results["wall_seconds"] = round(time.perf_counter() - self.started, 2)
         self.results["peak_rss_bytes"] = cases.peak_rss_bytes()
-        clean = report.sanitise(self.results)
-        problems = report.validate(clean)
+        clean = validation.sanitise(self.results)
+        problems = validation.validate(clean)
         clean["validation_problems"] = problems
         with open(os.path.join(self.out, "results.json"), "w", encoding="utf-8") as handle:
             json.dump(clean, handle, indent=1, allow_nan=False)
-        markdown = report.markdown(clean)
+        markdown = results_markdown.markdown(clean)
         with open(os.path.join(self.out, "results.md"), "w", encoding="utf-8") as handle:
             handle.write(markdown)
         print(markdown, flush=True)

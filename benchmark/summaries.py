@@ -15,3 +15,7 @@ def radius_json(radius):
 
 def ms_summary(values):
     return cases.summary(values)
+
+
+def radius_label(radius):
+    return "∞" if radius is None else f"{radius:g}"

@@ -40,10 +40,10 @@ def test_smoke_runs_every_section_quickly(smoke):
 
 
 def test_smoke_results_are_sane(smoke):
-    from curved_glass_reflections.benchmark import report
+    from curved_glass_reflections.benchmark import validation
 
     _code, results, _out, _s = smoke
-    assert report.validate(results) == []
+    assert validation.validate(results) == []
     header = results["header"]
     assert header["gpu"]["renderer"] and header["cpu_cores"] >= 1 and header["blender_version"]
     rows = results["table2"]
@@ -142,38 +142,38 @@ def test_smoke_measures_the_scaling_features(smoke):
 
 
 def test_validation_can_fail(smoke):
-    from curved_glass_reflections.benchmark import report
+    from curved_glass_reflections.benchmark import validation
 
     _code, results, _out, _s = smoke
     bad = copy.deepcopy(results)
     bad["table2"][0]["timings"]["update_ms"]["median"] = -1.0
-    assert any("update_ms.median" in p for p in report.validate(bad))
+    assert any("update_ms.median" in p for p in validation.validate(bad))
     bad = copy.deepcopy(results)
     bad["table2"][1]["accuracy"]["faceted"]["psnr_db"] = 300.0
-    assert any("psnr_db" in p for p in report.validate(bad))
+    assert any("psnr_db" in p for p in validation.validate(bad))
     bad = copy.deepcopy(results)
     bad["table2"][1]["timings"]["facets_rendered_per_frame"] = 0
-    assert any("re-rendered" in p for p in report.validate(bad))
+    assert any("re-rendered" in p for p in validation.validate(bad))
     bad = copy.deepcopy(results)
     bad["table2"] = []
-    assert "table2 is empty" in report.validate(bad)
+    assert "table2 is empty" in validation.validate(bad)
     bad = copy.deepcopy(results)
     bad["header"]["gpu"]["renderer"] = ""
-    assert report.validate(bad)
+    assert validation.validate(bad)
     bad = copy.deepcopy(results)
     bad["features"]["coplanar_wall"]["objects"][1]["timings"]["groups"] = 2
-    assert any("coplanar wall used 2 cameras" in p for p in report.validate(bad))
+    assert any("coplanar wall used 2 cameras" in p for p in validation.validate(bad))
     bad = copy.deepcopy(results)
     bad["features"]["bake"]["exr"]["bytes_per_frame"] = 0
-    assert any("features.bake.exr.bytes_per_frame" in p for p in report.validate(bad))
+    assert any("features.bake.exr.bytes_per_frame" in p for p in validation.validate(bad))
 
 
 def test_json_has_no_nan_or_numpy(smoke):
-    from curved_glass_reflections.benchmark import report
+    from curved_glass_reflections.benchmark import validation
 
     _code, results, out, _s = smoke
     json.loads((out / "results.json").read_text(encoding="utf-8"), parse_constant=lambda c: pytest.fail(c))
-    clean = report.sanitise({"a": np.float32(1.5), "b": float("inf"), "c": (np.int64(3),), "d": np.bool_(True)})
+    clean = validation.sanitise({"a": np.float32(1.5), "b": float("inf"), "c": (np.int64(3),), "d": np.bool_(True)})
     assert clean == {"a": 1.5, "b": None, "c": [3], "d": True}
     assert json.dumps(clean, allow_nan=False)
 

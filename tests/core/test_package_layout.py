@@ -1,10 +1,9 @@
-"""The package's shape: no import circles, no oversized add-on modules (plain Python: reads the source only)."""
+"""The package's shape: no import circles, no module over 400 lines (plain Python: reads the source only)."""
 
 import ast
 import pathlib
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-ADDON_FOLDERS = ("core", "scene", "render", "operators", "panels", "farm")
 MAX_LINES = 400
 
 
@@ -68,8 +67,7 @@ def test_the_circle_finder_finds_a_circle(tmp_path):
     assert _imports("a", modules["a"], modules) == {"b"} and _imports("b", modules["b"], modules) == {"a"}
 
 
-def test_no_add_on_module_over_400_lines():
-    long = {str(path.relative_to(ROOT)): n for name, path in _modules().items()
-            if name.split(".")[0] in ADDON_FOLDERS and (n := len(path.read_text(encoding="utf-8").splitlines()))
-            > MAX_LINES}
+def test_no_module_of_the_package_over_400_lines():
+    long = {str(path.relative_to(ROOT)): n for path in _modules().values()
+            if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_LINES}
     assert not long, f"modules over {MAX_LINES} lines: {long}"
