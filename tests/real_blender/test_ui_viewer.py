@@ -9,6 +9,8 @@ followed; Live switched Solid shading to Texture colour and Clear gave it back.
 """
 
 import json
+import os
+import shutil
 from pathlib import Path
 
 from test_ui import _output
@@ -38,4 +40,7 @@ def test_the_glass_follows_the_viewport_and_renders_use_the_camera(installed_add
     assert results["quad_views"] == 4 and "quad view" in results["eye_quad"], results
     assert results["solid_color_after_live"] == "TEXTURE"
     assert results["solid_color_after_clear"] != "TEXTURE", "Clear gives Solid shading its colour back"
+    assert results["import_rc"] == 0 and png.is_file()
+    if os.environ.get("CGR_UPDATE_DOCS_SCREENSHOT") == "1":
+        shutil.copyfile(png, Path(__file__).resolve().parents[2] / "docs" / "images" / "ui_viewer.png")
 

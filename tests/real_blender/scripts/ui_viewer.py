@@ -76,6 +76,8 @@ def step_setup():
     space = area.spaces.active
     space.region_3d.view_perspective = "CAMERA"
     space.shading.type = "SOLID"
+    space.shading.light = "FLAT"
+    space.show_region_ui = True  # the sidebar, for the screenshot
     with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
         result = bpy.ops.curved_glass.facetize(facets=16, resolution=128)
     results["facetize"] = sorted(result)
@@ -84,6 +86,12 @@ def step_setup():
 
 
 def step_camera_atlas():
+    window, area, region = _view3d()
+    ui = next(r for r in area.regions if r.type == "UI")
+    try:
+        ui.active_panel_category = "Glass"  # settable once the sidebar has drawn its tabs
+    except (AttributeError, TypeError, ValueError):
+        pass
     state["camera_atlas"] = _atlas()
     results["eye_in_camera_view"] = _stats().eye
 
@@ -225,10 +233,11 @@ def step_screenshot():
 
 
 STEPS = [(step_setup, 1.5), (None, TICK), (step_camera_atlas, TICK), (step_orbit, 0.06), (None, 1.0),
-         (step_settled, TICK), (step_wait_viewer_back, TICK), (step_render_image, TICK), (step_wait_render, TICK),
+         (step_settled, TICK), (step_wait_viewer_back, TICK), (None, TICK), (step_screenshot, TICK),
+         (step_render_image, TICK), (step_wait_render, TICK),
          (step_camera_render, TICK), (step_ortho, TICK), (None, 1.0), (step_ortho_check, TICK),
          (step_quad, TICK), (None, TICK), (step_quad_orbit, TICK), (None, 1.0), (step_quad_check, TICK),
-         (step_screenshot, TICK), (step_clear, TICK)]
+         (step_clear, TICK)]
 _index = 0
 
 
