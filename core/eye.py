@@ -58,11 +58,6 @@ def distant_eye(view_to_world, view_width, tolerance_deg=PARALLEL_TOLERANCE_DEG)
     return matrix[:3, 3] + backwards * distance, distance
 
 
-def view_eye_location(view_matrix):
-    """The eye of a perspective view matrix (world to view)."""
-    return np.linalg.inv(np.asarray(view_matrix, dtype=np.float64))[:3, 3]
-
-
 def orient_towards(normal, centre, eye):
     """normal, flipped when needed so that it points to the eye's side of the plane.
 

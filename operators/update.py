@@ -6,7 +6,7 @@ from ..render.gpu_context import GPUUnavailable
 from ..scene import renderers
 from ..scene.glass_sets import glass_sets
 from ..scene.update import iter_update_all
-from ..scene.glass_objects import glass_objects
+from ..scene.glass_objects import glass_objects, in_edit_mode
 
 
 class CURVED_GLASS_OT_update(bpy.types.Operator):
@@ -28,9 +28,9 @@ class CURVED_GLASS_OT_update(bpy.types.Operator):
         if not glass_objects(scene):
             self.report({"ERROR"}, "No facetized glass in this scene: run Facetize first")
             return {"CANCELLED"}
-        editing = [obj.name for obj in glass_objects(scene) if obj.mode == "EDIT"]
+        editing = in_edit_mode(glass_objects(scene))
         if editing:
-            self.report({"ERROR"}, f"'{editing[0]}' is in Edit Mode: switch to Object Mode to update its reflections")
+            self.report({"ERROR"}, f"'{editing}' is in Edit Mode: switch to Object Mode to update its reflections")
             return {"CANCELLED"}
         start = time.perf_counter()
         wm = context.window_manager

@@ -30,7 +30,7 @@ from .draw import render_glass
 from .eye import current_eye
 from .glass_sets import glass_sets, read_settings
 from .upload import apply_frame
-from .glass_objects import BAKE_KEY
+from .glass_objects import BAKE_KEY, in_edit_mode
 
 
 class BakeError(Exception):
@@ -130,6 +130,9 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
     sets = glass_sets(scene)
     if not sets:
         raise BakeError("the scene has no facetized glass to bake")
+    editing = in_edit_mode([m for members in sets for m in members])
+    if editing:
+        raise BakeError(f"'{editing}' is in Edit Mode: switch to Object Mode to bake its reflections")
     extension = ".exr" if file_format == "OPEN_EXR" else ".png"
     original = scene.frame_current
     written = {}

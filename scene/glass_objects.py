@@ -26,10 +26,6 @@ def glass_objects(scene):
     return sorted((obj for obj in scene.objects if is_glass(obj)), key=lambda obj: obj.name)
 
 
-def is_facet_camera(obj):
-    return obj is not None and FACET_CAMERA_KEY in obj.keys()
-
-
 def facet_camera_names(scene):
     """Names of the scene's reflection cameras, which no reflection shows."""
     # The type first: it is cheaper to read than the custom properties, on façades of thousands of objects.

@@ -6,8 +6,6 @@ all read them, so that none of those imports another for a flag.
 
 import bpy
 
-from ..render import engine_fallback
-
 
 class RenderState:
     render_running = False  # Blender renders (set by the render handlers)
@@ -23,6 +21,3 @@ def render_running():
     """Whether Blender is rendering (other than the engine fallback's own renders)."""
     return STATE.render_running or bpy.app.is_job_running("RENDER")
 
-
-def engine_fallback_running():
-    return engine_fallback.in_progress()
