@@ -38,6 +38,8 @@ def test_the_glass_follows_the_viewport_and_renders_use_the_camera(installed_add
     assert results["render_vs_camera_atlas_max"] == 0.0 or results["render_vs_camera_atlas_db"] >= 45.0, results
     assert "orthographic" in results["eye_ortho"], results
     assert results["quad_views"] == 4 and "quad view" in results["eye_quad"], results
+    assert results["windows_added"] == 1, results
+    assert results["second_window_screen"] in results["eye_second_window"], results
     assert results["solid_color_after_live"] == "TEXTURE"
     assert results["solid_color_after_clear"] != "TEXTURE", "Clear gives Solid shading its colour back"
     assert results["import_rc"] == 0 and png.is_file()

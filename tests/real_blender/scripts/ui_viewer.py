@@ -220,6 +220,36 @@ def step_quad_check():
         state.__setitem__("quad_waits", state["quad_waits"] + 1)
 
 
+def step_new_window():
+    window, area, region = _view3d()
+    before = len(bpy.context.window_manager.windows)  # the render window of Render Image may be one
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        bpy.ops.wm.window_new()
+    results["windows_added"] = len(bpy.context.window_manager.windows) - before
+
+
+def step_second_window_orbit():
+    """Navigate a 3D Viewport of the second window: it becomes the viewer."""
+    wm = bpy.context.window_manager
+    second = wm.windows[-1]  # the one window_new opened
+    areas = [a for a in second.screen.areas if a.type == "VIEW_3D"]
+    results["second_window_screen"] = second.screen.name
+    if not areas:
+        return None
+    r3d = areas[0].spaces.active.region_3d
+    r3d.view_perspective = "PERSP"
+    r3d.view_rotation = mathutils.Euler((math.radians(70), 0.0, math.radians(-25))).to_quaternion()
+    for area in second.screen.areas:
+        area.tag_redraw()
+
+
+def step_second_window_check():
+    results["eye_second_window"] = _stats().eye
+    name = results.get("second_window_screen", "?")
+    return name in results["eye_second_window"] or state.setdefault("window_waits", 0) > 8 or \
+        state.__setitem__("window_waits", state["window_waits"] + 1)
+
+
 def step_clear():
     window, area, region = _view3d()
     with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
@@ -237,6 +267,7 @@ STEPS = [(step_setup, 1.5), (None, TICK), (step_camera_atlas, TICK), (step_orbit
          (step_render_image, TICK), (step_wait_render, TICK),
          (step_camera_render, TICK), (step_ortho, TICK), (None, 1.0), (step_ortho_check, TICK),
          (step_quad, TICK), (None, TICK), (step_quad_orbit, TICK), (None, 1.0), (step_quad_check, TICK),
+         (step_new_window, 1.0), (step_second_window_orbit, TICK), (None, 1.0), (step_second_window_check, TICK),
          (step_clear, TICK)]
 _index = 0
 
