@@ -121,7 +121,10 @@ def assert_same_frames(frames_dir, reference_dir, frames):
         assert farm.shape == one.shape == (48, 64, 4)
         if not np.array_equal(farm, one):
             value = psnr(farm, one)
-            assert value >= MIN_PSNR_DB, f"frame {frame}: the farm's render is {value:.1f} dB from one process's"
+            differ = np.abs(farm - one).max(axis=2) > 0
+            assert value >= MIN_PSNR_DB, (f"frame {frame}: the farm's render is {value:.1f} dB from one process's "
+                                          f"({int(differ.sum())} pixels differ, by up to "
+                                          f"{float(np.abs(farm - one).max()):.3f})")
 
 
 @pytest.fixture(scope="module", autouse=True)
