@@ -1578,6 +1578,10 @@ class Fuzzer:
         glass = self.glass()
         saved_flags = self.full_redraw_flags() if glass else {}
         before = {}
+        # An animated object moved by hand (not keyed) keeps its place on save; whether
+        # opening the file puts it back on its animation depends on Blender's version
+        # (5.3 does, 4.2 and 4.5 do not; seed 66, step 18). Put it back first, as a frame change does.
+        self.scene().frame_set(self.scene().frame_current)
         # Panes not drawn (eye in their plane, culled) keep what they showed before,
         # which a reopened file has never seen: draw from scratch, as after reopening.
         self.forget_previous_frames()

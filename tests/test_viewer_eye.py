@@ -95,7 +95,8 @@ def test_the_viewports_eye_draws_what_the_camera_would_from_there(addon):
         at_eye = atlas(glass)
     finally:
         RUNTIME.viewer = None
-    assert np.abs(from_viewport - at_eye).max() <= 1e-6, "the viewport's eye is not the camera's at that place"
+    # Equal but for float32 rounding of the camera's stored matrix (2e-5 in bpy 5.3; an 8-bit step is 4e-3).
+    assert np.abs(from_viewport - at_eye).max() <= 1e-4, "the viewport's eye is not the camera's at that place"
     assert np.abs(from_viewport - camera_atlas).max() > 0.05, "orbiting must change the reflection"
 
 
