@@ -129,8 +129,11 @@ def draw_items(shader, items, textures):
             gpu.state.depth_mask_set(True)
 
 
-def render_atlas(width, height, views, items, lighting, background, pool, cull_objects=True):
+def render_atlas(width, height, views, items, lighting, background, pool, cull_objects=True, with_depth=False):
     """Draw each TileView into its tile; returns (pixels (H, W, 4) float32, timings).
+
+    with_depth (the Exact curvature): the depth buffer, as drawn (OpenGL
+    [0, 1] values, (H, W) float32), comes back too, in timings.extra["depth"].
 
     Tiles without a view are left at the background colour; the caller keeps
     their previous content where it wants to. cull_objects skips, per view,
@@ -168,6 +171,9 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             timings.draw_calls += int(seen.sum())
         gpu.state.scissor_test_set(False)
         gpu.state.viewport_set(0, 0, width, height)
+        if with_depth:  # EXACT: read while the offscreen is bound
+            depth = framebuffer.read_depth(0, 0, width, height)
+            timings.extra["depth"] = compat.buffer_to_array(depth, width * height).reshape(height, width).copy()
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)
         gpu.state.blend_set("NONE")

@@ -27,10 +27,11 @@ import bpy
 import numpy as np
 
 from .. import compat
-from ..core import atlas, correction, facets, planning, projection
+from ..core import atlas, correction, exact, facets, planning, projection
 from ..core.mirror import mirror_point
 from ..render import atlas_renderer, scene_batches, shaders
 from . import cameras, material, mesh_io, ray_targets, renderers
+from . import camera_data_image  # EXACT
 from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, facet_camera_names, glass_objects, is_glass
 from .runtime import RUNTIME
 
@@ -522,6 +523,8 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
     eye = scene_eye(scene, depsgraph)
     width, height = first.atlas_size
     corrected = {m.name for m in members if m.curved_glass.correction == "VERTEX"} if ray_scene is not None else ()
+    exact_names = {m.name for m in members if m.curved_glass.correction == "PIXEL"}  # EXACT
+    corrected = set(corrected) | exact_names  # EXACT: corner normals for the widening
     geometry = set_geometry(members, depsgraph, corrected)
     member_views, grouped, group_facets = geometry.members, geometry.grouped, geometry.group_facets
     group_count, tiles = geometry.group_count, geometry.tiles
@@ -529,7 +532,11 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
         view_projection, screen_w, screen_h = scene_view_projection(scene, depsgraph)
     far = _far_distance(scene)
     start = time.perf_counter()
-    reflected, fix_stats = _reflected_points(member_views, eye, ray_scene, far)
+    reflected, fix_stats = _reflected_points([mv for mv in member_views if mv.obj_name not in exact_names],  # EXACT
+                                             eye, ray_scene, far)
+    uv_reflected = reflected  # EXACT: the Exact glass keeps flat UVs (Solid/Texture), its frusta widen to the far points
+    reflected = dict(reflected, **{mv.obj_name: exact.far_points(eye, mv.glass.loop_positions, mv.glass.loop_normals, far)
+                                   for mv in member_views if mv.obj_name in exact_names})
     fix_stats.extra["ms"] = (time.perf_counter() - start) * 1000.0  # the ray casts: the correction's cost
     # The set's corner groups, already worked out, split back member by member.
     member_loop_groups = np.split(geometry.loop_groups, np.cumsum(geometry.loop_counts)[:-1])
@@ -568,7 +575,7 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
         views.append(atlas_renderer.TileView(drawn, cam))
         visible.append(seen or not culling)
     layout = atlas.AtlasLayout(width, height, [v.tile if v is not None else t for v, t in zip(views, tile_list)])
-    loop_uv = _loop_coordinates(geometry, views, layout, reflected, fix_stats)
+    loop_uv = _loop_coordinates(geometry, views, layout, uv_reflected, fix_stats)  # EXACT: uv_reflected
     return SetViews(member_views, group_facets, tile_list, views, visible, culled, width, height, loop_uv,
                     fix_stats if reflected or fix_stats.skipped else None)
 
@@ -664,6 +671,7 @@ class GlassFrame:
     culled: dict
     correction: object = None  # core.correction.CorrectionStats or None
     member_facets: list = None  # facets of each member, as members
+    exact_taus: dict = None  # EXACT: group -> mean depth, for sets with Exact curvature
 
 
 def _item_state(item):
@@ -732,8 +740,12 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None, scen
                        (view.tile.width, view.tile.height), tuple(s for s, inside in zip(states, seen) if inside))
         if not dirty or previous is None or previous[1].get(group) != keys[group]:
             draw.append(group)
+    with_depth = camera_data_image.uses_exact(members)  # EXACT
     pixels, timings = renderers.draw_atlas(members, scene, planned.width, planned.height,
-                                           [planned.views[g] for g in draw], items, lighting, background, pool)
+                                           [planned.views[g] for g in draw], items, lighting, background, pool,
+                                           with_depth=with_depth)
+    if with_depth:  # EXACT: the depth goes into the atlas alpha
+        camera_data_image.depth_into_alpha(pixels, timings, [planned.views[g] for g in draw])
     known = {}
     if previous is not None:
         # Groups not drawn this time keep what they showed before. Groups with no
@@ -754,9 +766,10 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None, scen
             known.pop(group, None)
     RUNTIME.previous[image_name] = (pixels.copy(), known)
     placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
+    taus = camera_data_image.pane_taus(pixels, placed) if with_depth else None  # EXACT
     return GlassFrame(image_name, [m.name for m in members], pixels, planned.loop_uv, placed, timings,
                       planned.facet_count, len(planned.views), planned.culled, planned.correction,
-                      [len(mv.facets) for mv in planned.members])
+                      [len(mv.facets) for mv in planned.members], taus)
 
 
 def apply_frame(obj, scene, frame):
@@ -802,6 +815,8 @@ def apply_frame(obj, scene, frame):
         if RUNTIME.last_uv.get(name) != uv_bytes:
             mesh_io.write_uvs(member.data, uv)
             RUNTIME.last_uv[name] = uv_bytes
+    if mat is not None:  # EXACT: the data image, and the material's search switched on or off
+        camera_data_image.apply(members, mat, image, frame.cameras, frame.exact_taus or {})
     start = time.perf_counter()
     image.pixels.foreach_set(frame.pixels.ravel())
     image.update()

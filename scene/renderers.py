@@ -108,7 +108,7 @@ def render_without_gpu(planned, members, image_name, scene, depsgraph):
                                planned.correction, [len(mv.facets) for mv in planned.members])
 
 
-def draw_atlas(members, scene, width, height, views, items, lighting, background, pool):
+def draw_atlas(members, scene, width, height, views, items, lighting, background, pool, with_depth=False):
     """Draw the TileViews with the GPU in the set's draw mode; returns (pixels, timings)."""
     settings = members[0].curved_glass
     names = [m.name for m in members]
@@ -124,6 +124,7 @@ def draw_atlas(members, scene, width, height, views, items, lighting, background
             set_note(names, note)
             return pixels, timings
         note = "Viewport draw mode needs an open 3D Viewport (there is none here): drawn with Fast"
-    pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool)
+    pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool,
+                                                  with_depth=with_depth)  # EXACT: with_depth
     set_note(names, note)
     return pixels, timings

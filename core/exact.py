@@ -1,0 +1,207 @@
+"""Exact curvature (correction = 'PIXEL'): a per-pixel search into the pane images.
+
+Each pane's camera also keeps its depth: for every texel, how far along the
+camera's axis (from the mirrored eye) the surface it shows lies. The glass
+material then, per shaded point S with smooth normal N,
+
+1. reflects the view ray about N: the reflected ray X(t) = S + t r;
+2. finds where that ray meets the scene the pane's camera saw, as the root
+   of g(t) = depth of X(t) - stored depth at X(t)'s image (a distance
+   impostor, Szirmay-Kalos et al. 2005; Umenhoffer et al., GPU Gems 3
+   ch. 17): LINEAR_STEPS samples first, then SECANT_STEPS steps of regula
+   falsi inside the first bracket where g changes sign;
+3. reads the pane image's colour where the hit projects.
+
+The search runs in s in [0, 1), t = tau s / (1 - s), tau the pane's mean
+distance from its glass to what it shows: dense near the glass, reaching
+infinity at s = 1. A ray that meets nothing (the sky, or further than the
+last linear sample) reads the image at its vanishing point, the direction
+seen from the camera: the right answer for anything far. Every lookup is
+clamped into the pane's own tile, so a ray that leaves the tile reads its
+border, never another pane's texels.
+
+The depth used is the view depth (along the camera's axis), not the
+Euclidean distance: the projection's homogeneous w of X(t) is exactly that
+depth, so the material compares it with no extra square root.
+
+Everything the material needs per pane lives in PaneRows: one row of a small
+float image per facet (see ROW_TEXELS). This module is numpy only; `search`
+is the same arithmetic as the node tree, for the tests and the bench.
+"""
+
+import numpy as np
+
+LINEAR_STEPS = 8
+SECANT_STEPS = 4
+# Texels of one facet's row in the data image: the projection's three rows,
+# then (the camera's location, tau), then the tile's clamp rectangle in atlas
+# coordinates (u0, v0, u1, v1).
+ROW_TEXELS = 5
+DATA_WIDTH = 8
+# The depth stored where a pane sees nothing (the world): far enough that no
+# ray sample ever lies behind it.
+SKY_DEPTH = 1.0e6
+
+
+def linear_steps():
+    """The s of each linear sample: k / (LINEAR_STEPS + 1)."""
+    return np.arange(1, LINEAR_STEPS + 1) / (LINEAR_STEPS + 1.0)
+
+
+def pane_projection(camera, tile, atlas_width, atlas_height):
+    """The 3x4 matrix M with M @ (P, 1) = (u w, v w, w): atlas coordinates (u, v) of world P, w its view depth."""
+    rotation = np.asarray(camera.rotation, dtype=np.float64)
+    centre = np.asarray(camera.location, dtype=np.float64)
+    row_w = np.append(-rotation[:, 2], rotation[:, 2] @ centre)
+    row_x = np.append(rotation[:, 0], -(rotation[:, 0] @ centre))
+    row_y = np.append(rotation[:, 1], -(rotation[:, 1] @ centre))
+    span_x = camera.right - camera.left
+    span_y = camera.top - camera.bottom
+    row_u = (tile.x / atlas_width) * row_w + (tile.width / (atlas_width * span_x)) * (row_x - camera.left * row_w)
+    row_v = (tile.y / atlas_height) * row_w + (tile.height / (atlas_height * span_y)) * (row_y - camera.bottom * row_w)
+    return np.stack((row_u, row_v, row_w))
+
+
+def clamp_rect(tile, atlas_width, atlas_height):
+    """The tile in atlas coordinates, half a texel in: lookups clamped to it read only the tile's own texels."""
+    return np.array(((tile.x + 0.5) / atlas_width, (tile.y + 0.5) / atlas_height,
+                     (tile.x + tile.width - 0.5) / atlas_width, (tile.y + tile.height - 0.5) / atlas_height))
+
+
+def view_depth(buffer_depth, near, far):
+    """OpenGL depth-buffer values in [0, 1] to view depth; SKY_DEPTH where nothing was drawn."""
+    d = np.asarray(buffer_depth, dtype=np.float64)
+    ndc = 2.0 * d - 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        depth = 2.0 * far * near / ((far + near) - ndc * (far - near))
+    return np.where((d >= 1.0 - 1e-7) | ~np.isfinite(depth), SKY_DEPTH, depth)
+
+
+def tile_depths(depth_buffer, views):
+    """View depth per texel of the whole atlas from a depth buffer (H, W), tile by tile; float32.
+
+    views: (camera, drawn tile) pairs. Texels of no view get SKY_DEPTH.
+    """
+    out = np.full(depth_buffer.shape, SKY_DEPTH, dtype=np.float32)
+    for camera, t in views:
+        block = depth_buffer[t.y:t.y + t.height, t.x:t.x + t.width]
+        out[t.y:t.y + t.height, t.x:t.x + t.width] = view_depth(block, camera.near, camera.far)
+    return out
+
+
+def mean_distance(depth_tile, near):
+    """tau: the mean distance from the pane's plane to what its tile shows (the world left out)."""
+    seen = depth_tile[depth_tile < SKY_DEPTH * 0.5]
+    if not len(seen):
+        return max(near, 1e-3)
+    return max(float(np.mean(seen)) - near, 1e-3 * max(near, 1.0))
+
+
+def pane_row(camera, tile, atlas_width, atlas_height, tau):
+    """One facet's row of the data image: (ROW_TEXELS, 4) float32."""
+    row = np.zeros((ROW_TEXELS, 4))
+    row[0:3] = pane_projection(camera, tile, atlas_width, atlas_height)
+    row[3, :3] = camera.location
+    row[3, 3] = tau
+    row[4] = clamp_rect(tile, atlas_width, atlas_height)
+    return row.astype(np.float32)
+
+
+def data_pixels(rows):
+    """The data image's pixels (len(rows), DATA_WIDTH, 4) from one (ROW_TEXELS, 4) row per facet (None: unused)."""
+    out = np.zeros((max(len(rows), 1), DATA_WIDTH, 4), dtype=np.float32)
+    for index, row in enumerate(rows):
+        if row is not None:
+            out[index, :ROW_TEXELS] = row
+    return out
+
+
+def far_points(eye, positions, normals, far):
+    """Where each corner's reflected ray is at `far`: the points a pane's frustum widens towards.
+
+    The image of a reflected ray runs from its start to its vanishing point,
+    so a frustum holding both holds wherever the ray meets the scene.
+    Returns (points, valid) as the Follow Curve ray casts do.
+    """
+    from .correction import reflect_rays
+
+    positions = np.asarray(positions, dtype=np.float64)
+    directions, valid = reflect_rays(eye, positions, normals)
+    return positions + directions * float(far), valid
+
+
+def reflect(incoming_to_eye, normal):
+    """The reflected direction of the view ray whose reversed direction is incoming_to_eye (the nodes' Incoming)."""
+    i = -np.asarray(incoming_to_eye, dtype=np.float64)
+    n = np.asarray(normal, dtype=np.float64)
+    return i - 2.0 * np.sum(i * n, axis=-1, keepdims=True) * n
+
+
+def search(row, sample_depth, points, directions):
+    """The atlas coordinates the Exact material reads for rays (points, directions): the node tree's arithmetic.
+
+    row: one pane's (ROW_TEXELS, 4); sample_depth(uv (N, 2)) -> stored view
+    depth (N,), as the material's bilinear lookup. Returns (uv (N, 2), hit (N,)).
+    """
+    m = row[0:3].astype(np.float64)
+    tau = float(row[3, 3])
+    rect = row[4].astype(np.float64)
+    s_points = np.asarray(points, dtype=np.float64)
+    h_start = s_points @ m[:, :3].T + m[:, 3]
+    h_dir = np.asarray(directions, dtype=np.float64) @ m[:, :3].T
+
+    def uv_of(h):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = h[:, :2] / h[:, 2:3]
+        uv = np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0)
+        return np.minimum(np.maximum(uv, rect[:2]), rect[2:])
+
+    def evaluate(s):
+        t = tau * s / np.maximum(1.0 - s, 1e-6)
+        h = h_start + t[:, None] * h_dir
+        uv = uv_of(h)
+        return h[:, 2] - sample_depth(uv), uv
+
+    count = len(s_points)
+    lo = np.zeros(count)
+    g_lo, _ = evaluate(lo)
+    hi = np.ones(count)
+    g_hi = np.ones(count)
+    found = np.zeros(count)
+    for s_k in linear_steps():
+        s = np.full(count, s_k)
+        g, _ = evaluate(s)
+        change = (g > 0.0) * (1.0 - found)
+        hi += change * (s - hi)
+        g_hi += change * (g - g_hi)
+        found += change
+        keep = 1.0 - found
+        lo += keep * (s - lo)
+        g_lo += keep * (g - g_lo)
+    s_new = lo
+    for _ in range(SECANT_STEPS):
+        denominator = g_lo - g_hi
+        fraction = np.clip(g_lo / np.where(np.abs(denominator) > 1e-12, denominator, -1e-12), 0.0, 1.0)
+        s_new = lo + (hi - lo) * fraction
+        g, _ = evaluate(s_new)
+        above = (g > 0.0).astype(np.float64)
+        hi += above * (s_new - hi)
+        g_hi += above * (g - g_hi)
+        lo += (1.0 - above) * (s_new - lo)
+        g_lo += (1.0 - above) * (g - g_lo)
+    _, uv_hit = evaluate(s_new)
+    uv_far = uv_of(h_dir)
+    hit = found > 0.5
+    return np.where(hit[:, None], uv_hit, uv_far), hit
+
+
+def bilinear(image, uv):
+    """Bilinear lookup of a (H, W) image at atlas coordinates (N, 2), texel centres at (i + 0.5) / size, edges extended."""
+    height, width = image.shape
+    x = np.clip(uv[:, 0] * width - 0.5, 0.0, width - 1.0)
+    y = np.clip(uv[:, 1] * height - 0.5, 0.0, height - 1.0)
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    x1, y1 = np.minimum(x0 + 1, width - 1), np.minimum(y0 + 1, height - 1)
+    fx, fy = x - x0, y - y0
+    return ((image[y0, x0] * (1 - fx) + image[y0, x1] * fx) * (1 - fy)
+            + (image[y1, x0] * (1 - fx) + image[y1, x1] * fx) * fy)

@@ -1,0 +1,112 @@
+"""The Exact curvature's per-pane data: one small float image per glass set.
+
+One row per facet of the set (the members' facets one after another; each
+member's first row is its "cgr_facet_offset" custom property), core.exact's
+row layout: the pane camera's projection to the atlas, its location and mean
+depth, the tile's clamp rectangle. The mesh keeps only static attributes
+(facet_index), so a bake can store these rows as an image sequence.
+"""
+
+import bpy
+import numpy as np
+
+from ..core import exact
+from .exact_material import OFFSET_PROPERTY
+
+DATA_KEY = "cgr_exact_data"
+
+
+def uses_exact(members):
+    return any(m.curved_glass.correction == "PIXEL" for m in members)
+
+
+def _data_image(atlas, rows):
+    name = f"{atlas.name} Exact Data"
+    image = bpy.data.images.get(name)
+    if image is not None and tuple(image.size) != (exact.DATA_WIDTH, rows):
+        image.scale(exact.DATA_WIDTH, rows)
+    if image is None:
+        image = bpy.data.images.new(name, exact.DATA_WIDTH, rows, alpha=True, float_buffer=True)
+        image[DATA_KEY] = atlas.name
+    # Matrices and positions, read as stored: no colour transform, no alpha
+    # mixed into colour, full 32-bit floats on the GPU too.
+    if image.colorspace_settings.name != "Non-Color":
+        image.colorspace_settings.name = "Non-Color"
+    if image.alpha_mode != "CHANNEL_PACKED":
+        image.alpha_mode = "CHANNEL_PACKED"
+    if image.use_half_precision:
+        image.use_half_precision = False
+    return image
+
+
+def prepare_atlas(atlas):
+    """The atlas's alpha holds the view depth: kept apart from colour, at full precision."""
+    if atlas.alpha_mode != "CHANNEL_PACKED":
+        atlas.alpha_mode = "CHANNEL_PACKED"
+    if atlas.use_half_precision:
+        atlas.use_half_precision = False
+
+
+def member_rows(members, frame_cameras, taus, width, height):
+    """The data image rows: one per facet of each member, in member order; and each member's offset."""
+    by_group = {group: (camera, tile) for group, camera, tile in frame_cameras}
+    rows, offsets = [], []
+    for member in members:
+        offsets.append(len(rows))
+        items = member.curved_glass.facet_data
+        groups = np.empty(len(items), dtype=np.int32)
+        items.foreach_get("group", groups)
+        for group in groups.tolist():
+            placed = by_group.get(group)
+            if placed is None:
+                rows.append(None)
+                continue
+            camera, tile = placed
+            rows.append(exact.pane_row(camera, tile, width, height, taus.get(group, camera.near)))
+    return rows, offsets
+
+
+def apply(members, material, atlas, frame_cameras, taus):
+    """Write the set's data image and switch its material to the Exact search (or back, when no member uses it)."""
+    from . import exact_material
+
+    if material is None or atlas is None:
+        return None
+    if not uses_exact(members):
+        exact_material.configure(material, atlas, None, 1, False)
+        return None
+    prepare_atlas(atlas)
+    width, height = atlas.size
+    rows, offsets = member_rows(members, frame_cameras, taus, width, height)
+    image = _data_image(atlas, max(len(rows), 1))
+    for member, offset in zip(members, offsets):
+        if member.get(OFFSET_PROPERTY) != offset:
+            if offset or OFFSET_PROPERTY in member:
+                member[OFFSET_PROPERTY] = offset
+    pixels = exact.data_pixels(rows)
+    image.pixels.foreach_set(pixels.ravel())
+    image.update()
+    exact_material.configure(material, atlas, image, len(pixels), True)
+    return image
+
+
+def depth_into_alpha(pixels, timings, views):
+    """Write the drawn views' view depth into the atlas alpha (SKY_DEPTH where there is no depth buffer)."""
+    depth = timings.extra.pop("depth", None)
+    for view in views:
+        t = view.tile
+        block = pixels[t.y:t.y + t.height, t.x:t.x + t.width]
+        if depth is None:
+            # No depth (the Viewport draw mode, the engine fallback): every ray
+            # reads its vanishing point, a reflection of the surroundings at infinity.
+            block[..., 3] = exact.SKY_DEPTH
+        else:
+            block[..., 3] = exact.view_depth(depth[t.y:t.y + t.height, t.x:t.x + t.width], view.camera.near,
+                                             view.camera.far)
+    return pixels
+
+
+def pane_taus(pixels, placed):
+    """tau per group: the mean distance from the pane to what its tile shows."""
+    return {group: exact.mean_distance(pixels[t.y:t.y + t.height, t.x:t.x + t.width, 3], camera.near)
+            for group, camera, t in placed}

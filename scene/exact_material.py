@@ -1,0 +1,272 @@
+"""The Exact curvature's node groups: the per-pixel search of core.exact, unrolled in shader nodes.
+
+Shader node trees have no loops in any Blender this add-on supports (4.2 to
+5.3: repeat zones exist for geometry nodes only), so the search is unrolled:
+one group per step kind, instanced LINEAR_STEPS and SECANT_STEPS times. The
+groups that read an image hold it, and node sockets cannot carry images, so
+each glass set has its own groups, named after its material.
+
+Per pixel the material reads: the face attribute facet_index (plus the
+object's "cgr_facet_offset" where a set has several objects), five texels of
+the set's data image (scene.camera_data_image) at that facet's row, then
+one atlas texel per search step (its alpha holds the view depth) and one for
+the colour. Two images, three samplers (atlas linear, data closest).
+
+The atlas image node of the UV material stays the material's active node, so
+Workbench's Solid/Texture shading keeps showing the ReflectionUV mapping.
+"""
+
+import bpy
+
+from ..core import exact
+from .mesh_io import FACET_ATTRIBUTE
+
+GROUP_NODE = "CGR Exact"
+ROWS_NODE = "CGR Exact Rows"
+OFFSET_PROPERTY = "cgr_facet_offset"
+IMAGE_NODE = "CGR Reflection"  # the UV material's atlas node (scene.material.IMAGE_NODE)
+
+STATE = ("lo", "g_lo", "hi", "g_hi", "found")
+RAY = (("h_start", "NodeSocketVector"), ("h_dir", "NodeSocketVector"), ("tau", "NodeSocketFloat"),
+       ("rect_lo", "NodeSocketVector"), ("rect_hi", "NodeSocketVector"))
+
+
+class _Builder:
+    """Small helpers over one node tree."""
+
+    def __init__(self, tree):
+        self.tree, self.nodes, self.links = tree, tree.nodes, tree.links
+        self.x = 0
+
+    def node(self, kind, **props):
+        node = self.nodes.new(kind)
+        for key, value in props.items():
+            setattr(node, key, value)
+        node.location = (self.x, 0)
+        self.x += 30
+        return node
+
+    def feed(self, socket, value):
+        if isinstance(value, (int, float)):
+            socket.default_value = value
+        elif isinstance(value, tuple):
+            socket.default_value = value
+        else:
+            self.links.new(value, socket)
+
+    def math(self, operation, a, b=None, c=None):
+        node = self.node("ShaderNodeMath", operation=operation)
+        for index, value in enumerate((a, b, c)):
+            if value is not None:
+                self.feed(node.inputs[index], value)
+        return node.outputs[0]
+
+    def vmath(self, operation, a, b=None, c=None, scale=None, out=0):
+        node = self.node("ShaderNodeVectorMath", operation=operation)
+        for index, value in enumerate((a, b, c)):
+            if value is not None:
+                self.feed(node.inputs[index], value)
+        if scale is not None:
+            self.feed(node.inputs["Scale"], scale)
+        return node.outputs[out]
+
+    def combine(self, x, y, z=0.0):
+        node = self.node("ShaderNodeCombineXYZ")
+        for index, value in enumerate((x, y, z)):
+            self.feed(node.inputs[index], value)
+        return node.outputs[0]
+
+    def separate(self, vector):
+        node = self.node("ShaderNodeSeparateXYZ")
+        self.feed(node.inputs[0], vector)
+        return node.outputs
+
+    def image(self, image, vector, interpolation):
+        node = self.node("ShaderNodeTexImage", image=image, interpolation=interpolation, extension="EXTEND")
+        self.feed(node.inputs["Vector"], vector)
+        return node.outputs["Color"], node.outputs["Alpha"]
+
+    def group(self, tree, inputs):
+        node = self.node("ShaderNodeGroup")
+        node.node_tree = tree
+        for name, value in inputs.items():
+            self.feed(node.inputs[name], value)
+        return node.outputs
+
+
+def _new_group(name, inputs, outputs):
+    tree = bpy.data.node_groups.get(name)
+    if tree is not None:
+        bpy.data.node_groups.remove(tree)
+    tree = bpy.data.node_groups.new(name, "ShaderNodeTree")
+    for socket_name, kind in inputs:
+        tree.interface.new_socket(socket_name, in_out="INPUT", socket_type=kind)
+    for socket_name, kind in outputs:
+        tree.interface.new_socket(socket_name, in_out="OUTPUT", socket_type=kind)
+    b = _Builder(tree)
+    return tree, b, b.node("NodeGroupInput").outputs, b.node("NodeGroupOutput").inputs
+
+
+def _clamped_uv(b, h, rect_lo, rect_hi):
+    x, y, z = b.separate(h)
+    uv = b.combine(b.math("DIVIDE", x, z), b.math("DIVIDE", y, z))
+    return b.vmath("MINIMUM", b.vmath("MAXIMUM", uv, rect_lo), rect_hi)
+
+
+def _eval_group(name, atlas):
+    """s -> (g, uv): the search function at one sample (core.exact.search's evaluate)."""
+    tree, b, gin, gout = _new_group(name, (("s", "NodeSocketFloat"),) + RAY,
+                                    (("g", "NodeSocketFloat"), ("uv", "NodeSocketVector")))
+    t = b.math("MULTIPLY", b.math("DIVIDE", gin["s"], b.math("MAXIMUM", b.math("SUBTRACT", 1.0, gin["s"]), 1e-6)),
+               gin["tau"])
+    h = b.vmath("MULTIPLY_ADD", gin["h_dir"], t, gin["h_start"])
+    uv = _clamped_uv(b, h, gin["rect_lo"], gin["rect_hi"])
+    _color, depth = b.image(atlas, uv, "Linear")
+    b.feed(gout["g"], b.math("SUBTRACT", b.separate(h)[2], depth))
+    b.feed(gout["uv"], uv)
+    return tree
+
+
+def _mix(b, old, new, weight):
+    """old + weight (new - old)."""
+    return b.math("MULTIPLY_ADD", weight, b.math("SUBTRACT", new, old), old)
+
+
+def _state_sockets():
+    return tuple((name, "NodeSocketFloat") for name in STATE)
+
+
+def _linear_group(name, evaluate):
+    tree, b, gin, gout = _new_group(name, (("s", "NodeSocketFloat"),) + _state_sockets() + RAY, _state_sockets())
+    ray = {key: gin[key] for key, _kind in RAY}
+    g = b.group(evaluate, dict(ray, s=gin["s"]))["g"]
+    change = b.math("MULTIPLY", b.math("GREATER_THAN", g, 0.0), b.math("SUBTRACT", 1.0, gin["found"]))
+    found = b.math("ADD", gin["found"], change)
+    keep = b.math("SUBTRACT", 1.0, found)
+    b.feed(gout["hi"], _mix(b, gin["hi"], gin["s"], change))
+    b.feed(gout["g_hi"], _mix(b, gin["g_hi"], g, change))
+    b.feed(gout["found"], found)
+    b.feed(gout["lo"], _mix(b, gin["lo"], gin["s"], keep))
+    b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, keep))
+    return tree
+
+
+def _secant_group(name, evaluate):
+    tree, b, gin, gout = _new_group(name, _state_sockets() + RAY, _state_sockets() + (("s", "NodeSocketFloat"),))
+    ray = {key: gin[key] for key, _kind in RAY}
+    denominator = b.math("SUBTRACT", gin["g_lo"], gin["g_hi"])
+    # Math DIVIDE gives 0 for a zero denominator: the step stays at lo.
+    fraction = b.math("MINIMUM", b.math("MAXIMUM", b.math("DIVIDE", gin["g_lo"], denominator), 0.0), 1.0)
+    s = b.math("MULTIPLY_ADD", b.math("SUBTRACT", gin["hi"], gin["lo"]), fraction, gin["lo"])
+    g = b.group(evaluate, dict(ray, s=s))["g"]
+    above = b.math("GREATER_THAN", g, 0.0)
+    below = b.math("SUBTRACT", 1.0, above)
+    b.feed(gout["hi"], _mix(b, gin["hi"], s, above))
+    b.feed(gout["g_hi"], _mix(b, gin["g_hi"], g, above))
+    b.feed(gout["lo"], _mix(b, gin["lo"], s, below))
+    b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, below))
+    b.feed(gout["found"], gin["found"])
+    b.feed(gout["s"], s)
+    return tree
+
+
+def _search_group(name, atlas, data, rows):
+    """Position, normal, view -> reflected colour: the whole per-pixel lookup."""
+    evaluate = _eval_group(f"{name} Eval", atlas)
+    linear = _linear_group(f"{name} Linear", evaluate)
+    secant = _secant_group(f"{name} Secant", evaluate)
+    tree, b, _gin, gout = _new_group(name, (), (("Color", "NodeSocketColor"), ("Hit", "NodeSocketFloat")))
+    geometry = b.node("ShaderNodeNewGeometry").outputs
+    facet = b.node("ShaderNodeAttribute", attribute_type="GEOMETRY", attribute_name=FACET_ATTRIBUTE)
+    offset = b.node("ShaderNodeAttribute", attribute_type="OBJECT", attribute_name=OFFSET_PROPERTY)
+    count = b.node("ShaderNodeValue")
+    count.name = count.label = ROWS_NODE
+    count.outputs[0].default_value = float(rows)
+    row = b.math("ADD", facet.outputs["Fac"], offset.outputs["Fac"])
+    v = b.math("DIVIDE", b.math("ADD", row, 0.5), count.outputs[0])
+    texels = [b.image(data, b.combine((k + 0.5) / exact.DATA_WIDTH, v), "Closest") for k in range(exact.ROW_TEXELS)]
+    position = geometry["Position"]
+    # The view ray is -Incoming; reflected about the smooth (interpolated) normal.
+    direction = b.vmath("REFLECT", b.vmath("SCALE", geometry["Incoming"], scale=-1.0), geometry["Normal"])
+
+    def affine(k, point, with_offset):
+        value = b.vmath("DOT_PRODUCT", texels[k][0], point, out=1)
+        return b.math("ADD", value, texels[k][1]) if with_offset else value
+
+    h_start = b.combine(*(affine(k, position, True) for k in range(3)))
+    h_dir = b.combine(*(affine(k, direction, False) for k in range(3)))
+    tau = texels[3][1]
+    rect = b.separate(texels[4][0])
+    rect_lo = b.combine(rect[0], rect[1])
+    rect_hi = b.combine(rect[2], texels[4][1])
+    ray = dict(h_start=h_start, h_dir=h_dir, tau=tau, rect_lo=rect_lo, rect_hi=rect_hi)
+    g0 = b.group(evaluate, dict(ray, s=0.0))["g"]
+    state = dict(lo=0.0, g_lo=g0, hi=1.0, g_hi=1.0, found=0.0)
+    for s_k in exact.linear_steps():
+        out = b.group(linear, dict(ray, s=float(s_k), **state))
+        state = {key: out[key] for key in STATE}
+    s = state["lo"]
+    for _ in range(exact.SECANT_STEPS):
+        out = b.group(secant, dict(ray, **state))
+        state = {key: out[key] for key in STATE}
+        s = out["s"]
+    uv_hit = b.group(evaluate, dict(ray, s=s))["uv"]
+    uv_far = _clamped_uv(b, h_dir, rect_lo, rect_hi)
+    found = state["found"]
+    uv = b.vmath("ADD", uv_far, b.vmath("SCALE", b.vmath("SUBTRACT", uv_hit, uv_far), scale=found))
+    color, _alpha = b.image(atlas, uv, "Linear")
+    b.feed(gout["Color"], color)
+    b.feed(gout["Hit"], found)
+    return tree
+
+
+def group_name(material):
+    return f"{GROUP_NODE} {material.name}"
+
+
+def _group_images(tree):
+    """(atlas, data) images the search groups of a material read."""
+    atlas = data = None
+    for group in (tree, bpy.data.node_groups.get(f"{tree.name} Eval")):
+        if group is None:
+            continue
+        for node in group.nodes:
+            if node.bl_idname == "ShaderNodeTexImage":
+                if node.interpolation == "Closest":
+                    data = node.image
+                else:
+                    atlas = node.image
+    return atlas, data
+
+
+def configure(material, atlas, data, rows, enabled):
+    """Switch a glass material between the UV lookup and the Exact search; builds the groups when needed."""
+    nodes, links = material.node_tree.nodes, material.node_tree.links
+    uv_node = nodes.get(IMAGE_NODE)
+    emission = next((n for n in nodes if n.bl_idname == "ShaderNodeEmission"), None)
+    if uv_node is None or emission is None:
+        return
+    group_node = nodes.get(GROUP_NODE)
+    if not enabled:
+        if group_node is not None:
+            nodes.remove(group_node)
+        if not emission.inputs["Color"].is_linked or emission.inputs["Color"].links[0].from_node != uv_node:
+            links.new(uv_node.outputs["Color"], emission.inputs["Color"])
+        return
+    name = group_name(material)
+    tree = bpy.data.node_groups.get(name)
+    if tree is None or _group_images(tree) != (atlas, data):
+        tree = _search_group(name, atlas, data, rows)
+    count = tree.nodes.get(ROWS_NODE)
+    if count is not None and count.outputs[0].default_value != float(rows):
+        count.outputs[0].default_value = float(rows)
+    if group_node is None:
+        group_node = nodes.new("ShaderNodeGroup")
+        group_node.name = group_node.label = GROUP_NODE
+        group_node.location = (uv_node.location.x, uv_node.location.y + 250)
+    if group_node.node_tree != tree:
+        group_node.node_tree = tree
+    if not emission.inputs["Color"].is_linked or emission.inputs["Color"].links[0].from_node != group_node:
+        links.new(group_node.outputs["Color"], emission.inputs["Color"])
+    # Workbench's Texture colour shows the active image node: the UV mapping.
+    nodes.active = uv_node
