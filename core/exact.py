@@ -116,18 +116,36 @@ def data_pixels(rows):
     return out
 
 
-def far_points(eye, positions, normals, far):
-    """Where each corner's reflected ray is at `far`: the points a pane's frustum widens towards.
+def box_exit(points, directions, box_min, box_max, far):
+    """How far each ray runs before it leaves the box (far for rays that never meet it, at least a tiny step)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = 1.0 / directions
+        t1 = (box_min - points) * inverse
+        t2 = (box_max - points) * inverse
+    near = np.nan_to_num(np.fmax.reduce(np.fmin(t1, t2), axis=1), nan=-np.inf)
+    exit_ = np.nan_to_num(np.fmin.reduce(np.fmax(t1, t2), axis=1), nan=np.inf)
+    meets = exit_ >= np.maximum(near, 0.0)
+    return np.where(meets, np.clip(exit_, 1e-6, far), far)
 
-    The image of a reflected ray runs from its start to its vanishing point,
-    so a frustum holding both holds wherever the ray meets the scene.
-    Returns (points, valid) as the Follow Curve ray casts do.
+
+def far_points(eye, positions, normals, far, bounds=None):
+    """Where each corner's reflected ray leaves the scene: the points a pane's frustum widens towards.
+
+    The image of a reflected ray runs from its start towards its vanishing
+    point, and whatever it meets lies inside the scene's bounds (min, max),
+    so a frustum holding the ray up to where it leaves them holds its hit.
+    Without bounds, the ray is taken to `far`. Returns (points, valid) as
+    the Follow Curve ray casts do.
     """
     from .correction import reflect_rays
 
     positions = np.asarray(positions, dtype=np.float64)
     directions, valid = reflect_rays(eye, positions, normals)
-    return positions + directions * float(far), valid
+    if bounds is None:
+        reach = np.full(len(positions), float(far))
+    else:
+        reach = box_exit(positions, directions, np.asarray(bounds[0]), np.asarray(bounds[1]), float(far))
+    return positions + directions * reach[:, None], valid
 
 
 def reflect(incoming_to_eye, normal):

@@ -16,6 +16,26 @@ from .exact_material import OFFSET_PROPERTY
 DATA_KEY = "cgr_exact_data"
 
 
+def scene_bounds(depsgraph, skip):
+    """World bounds (min, max) of everything a pane can reflect (skip: names left out), or None."""
+    corners = []
+    for inst in depsgraph.object_instances:
+        obj = inst.object
+        if obj.type not in {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCLOUD", "VOLUME"}:
+            continue
+        original = obj.original if obj.original else obj
+        if original.name in skip:
+            continue
+        box = np.array([tuple(c) for c in obj.bound_box], dtype=np.float64)
+        matrix = np.array(inst.matrix_world, dtype=np.float64)
+        corners.append(box @ matrix[:3, :3].T + matrix[:3, 3])
+    if not corners:
+        return None
+    every = np.concatenate(corners)
+    every = every[np.isfinite(every).all(axis=1)]
+    return (every.min(axis=0), every.max(axis=0)) if len(every) else None
+
+
 def uses_exact(members):
     return any(m.curved_glass.correction == "PIXEL" for m in members)
 

@@ -535,7 +535,9 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
     reflected, fix_stats = _reflected_points([mv for mv in member_views if mv.obj_name not in exact_names],  # EXACT
                                              eye, ray_scene, far)
     uv_reflected = reflected  # EXACT: the Exact glass keeps flat UVs (Solid/Texture), its frusta widen to the far points
-    reflected = dict(reflected, **{mv.obj_name: exact.far_points(eye, mv.glass.loop_positions, mv.glass.loop_normals, far)
+    bounds = camera_data_image.scene_bounds(depsgraph, {m.name for m in members}) if exact_names else None  # EXACT
+    reflected = dict(reflected, **{mv.obj_name: exact.far_points(eye, mv.glass.loop_positions, mv.glass.loop_normals,
+                                                                 far, bounds)
                                    for mv in member_views if mv.obj_name in exact_names})
     fix_stats.extra["ms"] = (time.perf_counter() - start) * 1000.0  # the ray casts: the correction's cost
     # The set's corner groups, already worked out, split back member by member.
