@@ -43,6 +43,22 @@ DATA_WIDTH = 8
 SKY_DEPTH = 1.0e6
 
 
+def fit_to_tile(camera, tile, gutter):
+    """A pane camera whose frustum (the widened pane exactly) is grown by the tile's gutter, pixels left unsquare.
+
+    Square pixels (projection.raster_extent) would shrink the whole tile's
+    resolution when a tall pane widens sideways; the Exact search reads the
+    image through its projection whatever the pixel shape, so the tile keeps
+    every texel along both axes.
+    """
+    from dataclasses import replace
+
+    grow_x = (camera.right - camera.left) * gutter / max(tile.width - 2 * gutter, 1)
+    grow_y = (camera.top - camera.bottom) * gutter / max(tile.height - 2 * gutter, 1)
+    return replace(camera, left=camera.left - grow_x, right=camera.right + grow_x,
+                   bottom=camera.bottom - grow_y, top=camera.top + grow_y)
+
+
 def linear_steps():
     """The s of each linear sample: k / (LINEAR_STEPS + 1)."""
     return np.arange(1, LINEAR_STEPS + 1) / (LINEAR_STEPS + 1.0)

@@ -569,7 +569,11 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
             facet, grew = correction.widened_facet(facet, virtual_eye, group_points[group], first.correction_margin)
             fix_stats.widened += int(grew)
         try:
-            cam = projection.facet_camera(first.projection, eye, facet, drawn.raster(), far)
+            if exact_names:  # EXACT: unsquare pixels, the whole tile kept along both axes
+                cam = exact.fit_to_tile(projection.facet_camera(first.projection, eye, facet, None, far), drawn,
+                                        atlas.GUTTER)
+            else:
+                cam = projection.facet_camera(first.projection, eye, facet, drawn.raster(), far)
         except projection.DegenerateView:
             views.append(None)
             visible.append(False)
