@@ -1,0 +1,235 @@
+"""Exact curvature (Object.curved_glass.correction = 'PIXEL'): the per-pixel search.
+
+Core (numpy only): the pane projection the material uses is the camera's;
+the search finds where a reflected ray meets a known wall; planar glass
+reads exactly its flat coordinate; rays to the sky stay inside their tile.
+In Blender (Cycles renders): planar glass renders as Flat Panes; a marker
+shows where the true mirror reflection of a smooth cylinder puts it; and
+Exact reaches 35 dB against Cycles' mirror at 16 facets, with the glass
+meshed as one row and as many rows.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from curved_glass_reflections.core import atlas, exact, projection
+from curved_glass_reflections.core.facets import Facet
+
+
+def _pane():
+    """A 1 x 0.5 m pane in the plane y = 0 facing -Y, the eye 3 m in front of it."""
+    facet = Facet(np.zeros(3), np.array([0.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]),
+                  np.array([0.5, 0.25]), np.arange(1))
+    eye = np.array([0.2, -3.0, 0.1])
+    tile = atlas.Tile(10, 20, 128, 64)
+    camera = exact.fit_to_tile(projection.window_camera(eye, facet, None, 100.0), tile, atlas.GUTTER)
+    return facet, eye, tile, camera
+
+
+def _wall_depth(camera, tile, width, height, wall_y):
+    """The atlas's view depth of the wall y = wall_y (in front of the glass, on the eye's side), texel by texel."""
+    depth = np.full((height, width), exact.SKY_DEPTH)
+    ys, xs = np.mgrid[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width]
+    u = ((xs + 0.5) - tile.x) / tile.width
+    v = ((ys + 0.5) - tile.y) / tile.height
+    tx = camera.left + u * (camera.right - camera.left)
+    ty = camera.bottom + v * (camera.top - camera.bottom)
+    rays = (camera.rotation @ np.stack((tx.ravel(), ty.ravel(), -np.ones(tx.size)))).T
+    t = (wall_y - camera.location[1]) / rays[:, 1]
+    depth[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width] = t.reshape(tx.shape)  # view depth: -z = t
+    return depth
+
+
+def test_pane_projection_is_the_cameras():
+    _facet, _eye, tile, camera = _pane()
+    width, height = 256, 128
+    m = exact.pane_projection(camera, tile, width, height)
+    points = np.array([[0.1, 2.0, 0.05], [-0.4, 1.0, 0.2], [0.3, 5.0, -0.3]])
+    h = points @ m[:, :3].T + m[:, 3]
+    layout = atlas.AtlasLayout(width, height, [tile])
+    expected = layout.to_atlas_uv(0, camera.project(points))
+    assert np.allclose(h[:, :2] / h[:, 2:], expected, atol=1e-9)
+    local = (points - camera.location) @ camera.rotation
+    assert np.allclose(h[:, 2], -local[:, 2])
+
+
+def test_depth_buffer_values_give_view_depth():
+    near, far = 2.0, 50.0
+    depth = np.array([3.0, 10.0, 49.0])
+    ndc = ((far + near) - 2.0 * far * near / depth) / (far - near)
+    assert np.allclose(exact.view_depth((ndc + 1.0) / 2.0, near, far), depth)
+    assert exact.view_depth(np.array([1.0]), near, far)[0] == exact.SKY_DEPTH
+
+
+def test_search_finds_where_a_curved_reflection_meets_a_wall():
+    """Rays reflected about normals bent away from the pane's meet a wall; the search lands on the wall point."""
+    facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    wall_y = -1.5
+    depth = _wall_depth(camera, tile, width, height, wall_y)
+    row = exact.pane_row(camera, tile, width, height, exact.mean_distance(depth[tile.y:tile.y + tile.height,
+                                                                                 tile.x:tile.x + tile.width],
+                                                                           camera.near))
+    rng = np.random.default_rng(1)
+    points = np.column_stack((rng.uniform(-0.4, 0.4, 50), np.zeros(50), rng.uniform(-0.2, 0.2, 50)))
+    # A convex bulge: normals tilt outwards with the distance from the centre.
+    normals = np.column_stack((0.15 * points[:, 0], -np.ones(50), 0.15 * points[:, 2]))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
+    directions = exact.reflect(to_eye, normals)
+    hits = points + directions * ((wall_y - points[:, 1]) / directions[:, 1])[:, None]
+    m = exact.pane_projection(camera, tile, width, height)
+    h = hits @ m[:, :3].T + m[:, 3]
+    truth = h[:, :2] / h[:, 2:]
+    uv, hit = exact.search(row, lambda q: exact.bilinear(depth, q), points, directions)
+    texels = np.abs(uv - truth) * (width, height)
+    flat = points @ m[:, :3].T + m[:, 3]
+    flat_error = np.abs(flat[:, :2] / flat[:, 2:] - truth) * (width, height)
+    print(f"\nwall search: worst {texels.max():.3f} texels off (the flat coordinate: {flat_error.max():.1f})")
+    assert hit.all()
+    assert texels.max() < 0.25
+    assert flat_error.max() > 3.0
+
+
+def test_planar_glass_reads_its_flat_coordinate():
+    facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    depth = _wall_depth(camera, tile, width, height, -1.0)
+    row = exact.pane_row(camera, tile, width, height, 1.0)
+    points = np.array([[0.3, 0.0, 0.1], [-0.45, 0.0, -0.2], [0.0, 0.0, 0.0]])
+    to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
+    directions = exact.reflect(to_eye, np.tile(facet.normal, (3, 1)))
+    uv, _hit = exact.search(row, lambda q: exact.bilinear(depth, q), points, directions)
+    layout = atlas.AtlasLayout(width, height, [tile])
+    assert np.allclose(uv, layout.to_atlas_uv(0, camera.project(points)), atol=1e-9)
+
+
+def test_rays_to_the_sky_stay_inside_their_tile():
+    facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    depth = np.full((height, width), exact.SKY_DEPTH)
+    row = exact.pane_row(camera, tile, width, height, 1.0)
+    points = np.array([[0.45, 0.0, 0.2], [-0.45, 0.0, -0.2]])
+    directions = np.array([[0.9, -0.3, 0.3], [-0.2, -0.9, 0.1]])
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    uv, hit = exact.search(row, lambda q: exact.bilinear(depth, q), points, directions)
+    rect = exact.clamp_rect(tile, width, height)
+    assert not hit.any() and np.isfinite(uv).all()
+    assert (uv >= rect[:2] - 1e-12).all() and (uv <= rect[2:] + 1e-12).all()
+
+
+# --- in Blender ----------------------------------------------------------------
+
+
+def _blender():
+    return pytest.importorskip("bpy")
+
+
+def _update(glass, correction):
+    bpy = _blender()
+    from blender_support import select_only
+
+    glass.curved_glass.correction = correction
+    select_only(glass)
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+
+
+def test_planar_glass_renders_as_flat_panes(addon):
+    _blender()
+    from curved_glass_reflections.benchmark import cases, imaging
+
+    scene, built = cases.build_room(float("inf"), emission_only=True, segments=4, size=(96, 72), rows=4)
+    glass = built["glass"]
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 1, 64)
+    renders = {}
+    for correction in ("NONE", "PIXEL"):
+        _update(glass, correction)
+        renders[correction], _ = imaging.render_linear(scene, 4, seed=3)
+    score = imaging.psnr(renders["PIXEL"], renders["NONE"], mask)
+    print(f"\nplanar glass: Exact against Flat Panes {score:.1f} dB")
+    assert score >= 50.0
+
+
+def _marker_scene(columns=96, rows=16):
+    """The smooth convex cylinder of test_curvature_correction, a bright marker on a dark wall beside the eye."""
+    _blender()
+    from test_curvature_correction import _add_marker_on_wall, _convex_scene, _exact_reflection_point
+
+    from blender_support import mesh_object  # noqa: F401
+
+    scene, glass, cam = _convex_scene()
+    eye = np.array(cam.location)
+    target = np.array((1.1, -2.6, 1.35))
+    point = _exact_reflection_point(eye, target)
+    _add_marker_on_wall(target, (point - target) / np.linalg.norm(point - target))
+    return scene, glass, cam, point
+
+
+def _green_centroid(pixels, mask):
+    green = (pixels[..., 1] > 0.3) & (pixels[..., 0] < 0.2) & mask
+    if not green.any():
+        return None
+    rows, cols = np.nonzero(green)
+    weights = pixels[rows, cols, 1]
+    return np.array((np.average(cols, weights=weights) + 0.5, np.average(rows, weights=weights) + 0.5))
+
+
+def test_marker_shows_where_the_true_mirror_reflection_is(addon):
+    """Cycles render: the marker's image centre against the projection of the shortest-path reflection point."""
+    bpy = _blender()
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+
+    from curved_glass_reflections.benchmark import cases, imaging
+
+    scene, glass, cam, point = _marker_scene()
+    width, height = 240, 180
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 8, 256)
+    projected = world_to_camera_view(scene, cam, Vector(point))
+    truth = np.array((projected.x * width, projected.y * height))
+    errors = {}
+    for correction in ("NONE", "PIXEL"):
+        _update(glass, correction)
+        pixels, _ = imaging.render_linear(scene, 8, seed=1)
+        seen = _green_centroid(pixels, mask)
+        errors[correction] = float(np.linalg.norm(seen - truth)) if seen is not None else math.inf
+    tile = glass.curved_glass.facet_data[0].tile
+    # One atlas texel on screen: the pane's screen height over its tile's height.
+    texel = (height * (1.0 / (2.0 * math.tan(cam.data.angle_y / 2.0) * 3.0))) / tile[3]
+    print(f"\nmarker: Exact {errors['PIXEL']:.2f} px from the true reflection, Flat Panes {errors['NONE']:.2f} px "
+          f"(one texel is {texel:.2f} px)")
+    assert errors["PIXEL"] <= max(1.0, texel)
+    assert errors["NONE"] > 3.0
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+
+
+@pytest.mark.parametrize("rows", [1, 16])
+def test_exact_reaches_35_db_at_16_facets(addon, rows):
+    """The bench's convex panel (90 degrees of R = 1.2 m from 3 m), 64 smooth columns, against Cycles' mirror."""
+    _blender()
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+
+    def build():
+        return curvature.build_convex_panel(64, rows, (320, 240))
+
+    scene, glass = build()
+    # The same pixel-filter samples for both renders: what is left is the mapping's error.
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, 16, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 256)
+    scores = {}
+    for correction in ("NONE", "VERTEX", "PIXEL"):
+        _update(glass, correction)
+        ours, _ = imaging.render_linear(scene, 16, seed=7)
+        scores[correction] = imaging.psnr(ours, reference, mask)
+    print(f"\nconvex panel, {rows} row(s), 16 facets: flat {scores['NONE']:.2f} dB, Follow Curve "
+          f"{scores['VERTEX']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
+    assert scores["PIXEL"] >= 35.0
+    assert scores["PIXEL"] >= scores["VERTEX"]
