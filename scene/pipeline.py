@@ -563,13 +563,14 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
         if lod and seen:
             raster_w, raster_h = planning.lod_raster(tile.width, tile.height, extent, atlas.GUTTER)
         drawn = atlas.Tile(tile.x, tile.y, raster_w, raster_h)
+        grew = False  # EXACT
         if group_points[group] is not None and first.correction_margin > 0.0:
             # The frustum grows to hold what the curve reflects, within the margin.
             virtual_eye = mirror_point(eye, facet.centre, facet.normal)
             facet, grew = correction.widened_facet(facet, virtual_eye, group_points[group], first.correction_margin)
             fix_stats.widened += int(grew)
         try:
-            if exact_names:  # EXACT: unsquare pixels, the whole tile kept along both axes
+            if exact_names and grew:  # EXACT: a widened pane keeps its whole tile along both axes (unsquare pixels)
                 cam = exact.fit_to_tile(projection.facet_camera(first.projection, eye, facet, None, far), drawn,
                                         atlas.GUTTER)
             else:

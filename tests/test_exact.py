@@ -156,15 +156,28 @@ def test_planar_glass_renders_as_flat_panes(addon):
 def _marker_scene(columns=96, rows=16):
     """The smooth convex cylinder of test_curvature_correction, a bright marker on a dark wall beside the eye."""
     _blender()
-    from test_curvature_correction import _add_marker_on_wall, _convex_scene, _exact_reflection_point
+    from test_curvature_correction import _convex_scene, _exact_reflection_point
 
-    from blender_support import mesh_object  # noqa: F401
+    from blender_support import emission_material, mesh_object
 
     scene, glass, cam = _convex_scene()
     eye = np.array(cam.location)
     target = np.array((1.1, -2.6, 1.35))
     point = _exact_reflection_point(eye, target)
-    _add_marker_on_wall(target, (point - target) / np.linalg.norm(point - target))
+    facing = (point - target) / np.linalg.norm(point - target)
+    u = np.cross(facing, (0.0, 0.0, 1.0))
+    u /= np.linalg.norm(u)
+    v = np.cross(u, facing)
+
+    def square(middle, half):
+        return [middle + half * (su * u + sv * v) for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+
+    # A dark wall behind the marker gives the rays around it a depth like its own; small enough to stay
+    # out of the camera's view.
+    mesh_object("Wall", square(target - 0.002 * facing, 0.3), [(0, 1, 2, 3)],
+                material=emission_material("Wall", (0.1, 0.1, 0.1)))
+    mesh_object("Marker", square(target, 0.03), [(0, 1, 2, 3)],
+                material=emission_material("Marker", (0.0, 1.0, 0.0), strength=5.0))
     return scene, glass, cam, point
 
 
