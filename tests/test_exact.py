@@ -234,13 +234,13 @@ def test_exact_reaches_35_db_at_16_facets(addon, rows):
     scene, glass = build()
     # The same pixel-filter samples for both renders: what is left is the mapping's error.
     reference, _ = cases.with_material(glass, imaging.mirror_material(),
-                                       lambda: imaging.render_linear(scene, 16, seed=7))
+                                       lambda: imaging.render_linear(scene, 32, seed=7))
     mask = imaging.glass_mask(scene, glass)
     cases.facetize(glass, 16, 256)
     scores = {}
     for correction in ("NONE", "VERTEX", "PIXEL"):
         _update(glass, correction)
-        ours, _ = imaging.render_linear(scene, 16, seed=7)
+        ours, _ = imaging.render_linear(scene, 32, seed=7)
         scores[correction] = imaging.psnr(ours, reference, mask)
     print(f"\nconvex panel, {rows} row(s), 16 facets: flat {scores['NONE']:.2f} dB, Follow Curve "
           f"{scores['VERTEX']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
