@@ -33,10 +33,12 @@ import numpy as np
 
 LINEAR_STEPS = 8
 SECANT_STEPS = 4
-# Texels of one facet's row in the data image: the projection's three rows,
-# then (the camera's location, tau), then the tile's clamp rectangle in atlas
-# coordinates (u0, v0, u1, v1).
-ROW_TEXELS = 5
+# Texels of one facet's row in the data image: the projection's three rows
+# (their x, y, z coefficients in RGB), then (the camera's location, tau), the
+# tile's clamp rectangle in atlas coordinates (u0, v0, u1, v1), and the three
+# rows' constant terms in RGB. Nothing that can be negative is kept in an
+# alpha channel: EEVEE reads a negative image alpha as 0.
+ROW_TEXELS = 6
 DATA_WIDTH = 8
 # The depth stored where a pane sees nothing (the world): far enough that no
 # ray sample ever lies behind it.
@@ -116,7 +118,9 @@ def mean_distance(depth_tile, near):
 def pane_row(camera, tile, atlas_width, atlas_height, tau):
     """One facet's row of the data image: (ROW_TEXELS, 4) float32."""
     row = np.zeros((ROW_TEXELS, 4))
-    row[0:3] = pane_projection(camera, tile, atlas_width, atlas_height)
+    m = pane_projection(camera, tile, atlas_width, atlas_height)
+    row[0:3, :3] = m[:, :3]
+    row[5, :3] = m[:, 3]
     row[3, :3] = camera.location
     row[3, 3] = tau
     row[4] = clamp_rect(tile, atlas_width, atlas_height)
@@ -177,7 +181,7 @@ def search(row, sample_depth, points, directions):
     row: one pane's (ROW_TEXELS, 4); sample_depth(uv (N, 2)) -> stored view
     depth (N,), as the material's bilinear lookup. Returns (uv (N, 2), hit (N,)).
     """
-    m = row[0:3].astype(np.float64)
+    m = np.column_stack((row[0:3, :3], row[5, :3])).astype(np.float64)
     tau = float(row[3, 3])
     rect = row[4].astype(np.float64)
     s_points = np.asarray(points, dtype=np.float64)

@@ -7,7 +7,7 @@ groups that read an image hold it, and node sockets cannot carry images, so
 each glass set has its own groups, named after its material.
 
 Per pixel the material reads: the face attribute facet_index (plus the
-object's "cgr_facet_offset" where a set has several objects), five texels of
+object's "cgr_facet_offset" where a set has several objects), six texels of
 the set's data image (scene.camera_data_image) at that facet's row, then
 one atlas texel per search step (its alpha holds the view depth) and one for
 the colour. Two images, three samplers (atlas linear, data closest).
@@ -189,9 +189,11 @@ def _search_group(name, atlas, data, rows):
     # The view ray is -Incoming; reflected about the smooth (interpolated) normal.
     direction = b.vmath("REFLECT", b.vmath("SCALE", geometry["Incoming"], scale=-1.0), geometry["Normal"])
 
+    offsets = b.separate(texels[5][0])
+
     def affine(k, point, with_offset):
         value = b.vmath("DOT_PRODUCT", texels[k][0], point, out=1)
-        return b.math("ADD", value, texels[k][1]) if with_offset else value
+        return b.math("ADD", value, offsets[k]) if with_offset else value
 
     h_start = b.combine(*(affine(k, position, True) for k in range(3)))
     h_dir = b.combine(*(affine(k, direction, False) for k in range(3)))
