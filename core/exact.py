@@ -37,8 +37,10 @@ SECANT_STEPS = 4
 # (their x, y, z coefficients in RGB), then (the camera's location, tau), the
 # tile's clamp rectangle in atlas coordinates (u0, v0, u1, v1), and the three
 # rows' constant terms in RGB. Nothing that can be negative is kept in an
-# alpha channel: EEVEE reads a negative image alpha as 0.
-ROW_TEXELS = 6
+# alpha channel: EEVEE reads a negative image alpha as 0. The seventh holds
+# the atlas's size (width, height, 1 / width, 1 / height), for the colour's
+# own bilinear filter.
+ROW_TEXELS = 7
 DATA_WIDTH = 8
 # The depth stored where a pane sees nothing (the world): far enough that no
 # ray sample ever lies behind it.
@@ -124,6 +126,7 @@ def pane_row(camera, tile, atlas_width, atlas_height, tau):
     row[3, :3] = camera.location
     row[3, 3] = tau
     row[4] = clamp_rect(tile, atlas_width, atlas_height)
+    row[6] = (atlas_width, atlas_height, 1.0 / atlas_width, 1.0 / atlas_height)
     return row.astype(np.float32)
 
 
@@ -179,7 +182,8 @@ def search(row, sample_depth, points, directions):
     """The atlas coordinates the Exact material reads for rays (points, directions): the node tree's arithmetic.
 
     row: one pane's (ROW_TEXELS, 4); sample_depth(uv (N, 2)) -> stored view
-    depth (N,), as the material's bilinear lookup. Returns (uv (N, 2), hit (N,)).
+    depth (N,), as the material's lookup (nearest texel there: see
+    scene.exact_material). Returns (uv (N, 2), hit (N,)).
     """
     m = np.column_stack((row[0:3, :3], row[5, :3])).astype(np.float64)
     tau = float(row[3, 3])
@@ -231,6 +235,14 @@ def search(row, sample_depth, points, directions):
     uv_far = uv_of(h_dir)
     hit = found > 0.5
     return np.where(hit[:, None], uv_hit, uv_far), hit
+
+
+def nearest(image, uv):
+    """Nearest-texel lookup of a (H, W) image at atlas coordinates (N, 2), edges extended."""
+    height, width = image.shape
+    x = np.clip(np.floor(uv[:, 0] * width).astype(int), 0, width - 1)
+    y = np.clip(np.floor(uv[:, 1] * height).astype(int), 0, height - 1)
+    return image[y, x]
 
 
 def bilinear(image, uv):

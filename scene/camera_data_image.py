@@ -11,9 +11,7 @@ import bpy
 import numpy as np
 
 from ..core import exact
-from .exact_material import OFFSET_PROPERTY
-
-DATA_KEY = "cgr_exact_data"
+from .exact_material import DATA_KEY, OFFSET_PROPERTY
 
 
 def scene_bounds(depsgraph, skip):

@@ -24,6 +24,7 @@ from .mesh_io import FACET_ATTRIBUTE
 GROUP_NODE = "CGR Exact"
 ROWS_NODE = "CGR Exact Rows"
 OFFSET_PROPERTY = "cgr_facet_offset"
+DATA_KEY = "cgr_exact_data"  # marks the data image (scene.camera_data_image)
 IMAGE_NODE = "CGR Reflection"  # the UV material's atlas node (scene.material.IMAGE_NODE)
 
 STATE = ("lo", "g_lo", "hi", "g_hi", "found")
@@ -121,7 +122,7 @@ def _eval_group(name, atlas):
                gin["tau"])
     h = b.vmath("MULTIPLY_ADD", gin["h_dir"], t, gin["h_start"])
     uv = _clamped_uv(b, h, gin["rect_lo"], gin["rect_hi"])
-    _color, depth = b.image(atlas, uv, "Linear")
+    _color, depth = b.image(atlas, uv, "Closest")
     b.feed(gout["g"], b.math("SUBTRACT", b.separate(h)[2], depth))
     b.feed(gout["uv"], uv)
     return tree
@@ -216,10 +217,34 @@ def _search_group(name, atlas, data, rows):
     uv_far = _clamped_uv(b, h_dir, rect_lo, rect_hi)
     found = state["found"]
     uv = b.vmath("ADD", uv_far, b.vmath("SCALE", b.vmath("SUBTRACT", uv_hit, uv_far), scale=found))
-    color, _alpha = b.image(atlas, uv, "Linear")
-    b.feed(gout["Color"], color)
+    b.feed(gout["Color"], _bilinear(b, atlas, uv, texels[6][0]))
     b.feed(gout["Hit"], found)
     return tree
+
+
+def _bilinear(b, atlas, uv, size):
+    """The atlas colour at uv, filtered by hand from four nearest-texel reads.
+
+    EEVEE filters a Linear image node with mipmaps chosen from the screen
+    derivatives of its coordinates, and the search's coordinates jump
+    between neighbouring pixels (pane borders, sample brackets): it blurs.
+    Nearest reads take no mipmap; Cycles and EEVEE give the same colour.
+    """
+    width, height, inv_w = b.separate(size)
+    texel = b.vmath("MULTIPLY", uv, b.combine(width, height, 1.0))
+    texel = b.vmath("SUBTRACT", texel, (0.5, 0.5, 0.0))
+    base = b.vmath("FLOOR", texel)
+    fraction = b.vmath("SUBTRACT", texel, base)
+    fx, fy, _fz = b.separate(fraction)
+    inverse = b.combine(inv_w, b.math("DIVIDE", 1.0, height), 0.0)
+    taps = []
+    for dy in (0.5, 1.5):
+        for dx in (0.5, 1.5):
+            at = b.vmath("MULTIPLY", b.vmath("ADD", base, (dx, dy, 0.0)), inverse)
+            taps.append(b.image(atlas, at, "Closest")[0])
+    bottom = b.vmath("ADD", taps[0], b.vmath("SCALE", b.vmath("SUBTRACT", taps[1], taps[0]), scale=fx))
+    top = b.vmath("ADD", taps[2], b.vmath("SCALE", b.vmath("SUBTRACT", taps[3], taps[2]), scale=fx))
+    return b.vmath("ADD", bottom, b.vmath("SCALE", b.vmath("SUBTRACT", top, bottom), scale=fy))
 
 
 def group_name(material):
@@ -233,8 +258,8 @@ def _group_images(tree):
         if group is None:
             continue
         for node in group.nodes:
-            if node.bl_idname == "ShaderNodeTexImage":
-                if node.interpolation == "Closest":
+            if node.bl_idname == "ShaderNodeTexImage" and node.image is not None:
+                if node.image.get(DATA_KEY):
                     data = node.image
                 else:
                     atlas = node.image

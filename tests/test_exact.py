@@ -28,8 +28,11 @@ def _pane():
     return facet, eye, tile, camera
 
 
+WALL_NORMAL = np.array([0.3, -1.0, 0.2]) / np.linalg.norm([0.3, -1.0, 0.2])
+
+
 def _wall_depth(camera, tile, width, height, wall_y):
-    """The atlas's view depth of the wall y = wall_y (in front of the glass, on the eye's side), texel by texel."""
+    """The atlas's view depth of a tilted wall through (0, wall_y, 0) (on the eye's side), texel by texel."""
     depth = np.full((height, width), exact.SKY_DEPTH)
     ys, xs = np.mgrid[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width]
     u = ((xs + 0.5) - tile.x) / tile.width
@@ -37,7 +40,7 @@ def _wall_depth(camera, tile, width, height, wall_y):
     tx = camera.left + u * (camera.right - camera.left)
     ty = camera.bottom + v * (camera.top - camera.bottom)
     rays = (camera.rotation @ np.stack((tx.ravel(), ty.ravel(), -np.ones(tx.size)))).T
-    t = (wall_y - camera.location[1]) / rays[:, 1]
+    t = ((np.array((0.0, wall_y, 0.0)) - camera.location) @ WALL_NORMAL) / (rays @ WALL_NORMAL)
     depth[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width] = t.reshape(tx.shape)  # view depth: -z = t
     return depth
 
@@ -79,17 +82,18 @@ def test_search_finds_where_a_curved_reflection_meets_a_wall():
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
     directions = exact.reflect(to_eye, normals)
-    hits = points + directions * ((wall_y - points[:, 1]) / directions[:, 1])[:, None]
+    along = ((np.array((0.0, wall_y, 0.0)) - points) @ WALL_NORMAL) / (directions @ WALL_NORMAL)
+    hits = points + directions * along[:, None]
     m = exact.pane_projection(camera, tile, width, height)
     h = hits @ m[:, :3].T + m[:, 3]
     truth = h[:, :2] / h[:, 2:]
-    uv, hit = exact.search(row, lambda q: exact.bilinear(depth, q), points, directions)
+    uv, hit = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     texels = np.abs(uv - truth) * (width, height)
     flat = points @ m[:, :3].T + m[:, 3]
     flat_error = np.abs(flat[:, :2] / flat[:, 2:] - truth) * (width, height)
     print(f"\nwall search: worst {texels.max():.3f} texels off (the flat coordinate: {flat_error.max():.1f})")
     assert hit.all()
-    assert texels.max() < 0.25
+    assert texels.max() < 1.0  # the depth is read at the nearest texel, as the material does
     assert flat_error.max() > 3.0
 
 
@@ -101,7 +105,7 @@ def test_planar_glass_reads_its_flat_coordinate():
     points = np.array([[0.3, 0.0, 0.1], [-0.45, 0.0, -0.2], [0.0, 0.0, 0.0]])
     to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
     directions = exact.reflect(to_eye, np.tile(facet.normal, (3, 1)))
-    uv, _hit = exact.search(row, lambda q: exact.bilinear(depth, q), points, directions)
+    uv, _hit = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     layout = atlas.AtlasLayout(width, height, [tile])
     assert np.allclose(uv, layout.to_atlas_uv(0, camera.project(points)), atol=1e-9)
 
@@ -114,7 +118,7 @@ def test_rays_to_the_sky_stay_inside_their_tile():
     points = np.array([[0.45, 0.0, 0.2], [-0.45, 0.0, -0.2]])
     directions = np.array([[0.9, -0.3, 0.3], [-0.2, -0.9, 0.1]])
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    uv, hit = exact.search(row, lambda q: exact.bilinear(depth, q), points, directions)
+    uv, hit = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     rect = exact.clamp_rect(tile, width, height)
     assert not hit.any() and np.isfinite(uv).all()
     assert (uv >= rect[:2] - 1e-12).all() and (uv <= rect[2:] + 1e-12).all()
