@@ -84,8 +84,15 @@ def member_rows(members, frame_cameras, taus, width, height):
     return rows, offsets
 
 
-def apply(members, material, atlas, frame_cameras, taus):
-    """Write the set's data image and switch its material to the Exact search (or back, when no member uses it)."""
+def apply(members, material, atlas, frame):
+    """Write the set's data image and switch its material to the Exact search (or back, when no member uses it).
+
+    frame: the pipeline's GlassFrame, before its pixels are uploaded. A frame
+    drawn without depth (the engine fallback, which renders each camera with
+    the render engine) gets SKY_DEPTH in its alpha: every ray then reads its
+    vanishing point, a reflection of the surroundings at infinity, never a
+    depth of 1.
+    """
     from . import exact_material
 
     if material is None or atlas is None:
@@ -93,9 +100,13 @@ def apply(members, material, atlas, frame_cameras, taus):
     if not uses_exact(members):
         exact_material.configure(material, atlas, None, 1, False)
         return None
+    taus = frame.exact_taus
+    if taus is None:
+        frame.pixels[..., 3] = exact.SKY_DEPTH
+        taus = {}
     prepare_atlas(atlas)
     width, height = atlas.size
-    rows, offsets = member_rows(members, frame_cameras, taus, width, height)
+    rows, offsets = member_rows(members, frame.cameras, taus, width, height)
     image = _data_image(atlas, max(len(rows), 1))
     for member, offset in zip(members, offsets):
         if member.get(OFFSET_PROPERTY) != offset:

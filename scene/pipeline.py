@@ -823,7 +823,7 @@ def apply_frame(obj, scene, frame):
             mesh_io.write_uvs(member.data, uv)
             RUNTIME.last_uv[name] = uv_bytes
     if mat is not None:  # EXACT: the data image, and the material's search switched on or off
-        camera_data_image.apply(members, mat, image, frame.cameras, frame.exact_taus or {})
+        camera_data_image.apply(members, mat, image, frame)
     start = time.perf_counter()
     image.pixels.foreach_set(frame.pixels.ravel())
     image.update()
