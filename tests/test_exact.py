@@ -250,3 +250,38 @@ def test_exact_reaches_35_db_at_16_facets(addon, rows):
           f"{scores['VERTEX']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
     assert scores["PIXEL"] >= 35.0
     assert scores["PIXEL"] >= scores["VERTEX"]
+
+
+def test_saved_exact_file_renders_the_same_without_the_addon(addon, tmp_path):
+    """The Exact material needs only its images: packed into a .blend, another process renders it unchanged.
+
+    A still frame only: baking Exact frames as image sequences (atlas and data) is not done yet.
+    """
+    bpy = _blender()
+    import pathlib
+    import subprocess
+    import sys
+
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+
+    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 256)
+    _update(glass, "PIXEL")
+    here, _ = imaging.render_linear(scene, 4, seed=3)
+    settings = glass.curved_glass
+    atlas_image = settings.image
+    data_image = bpy.data.images[f"{atlas_image.name} Exact Data"]
+    for image in (atlas_image, data_image):
+        image.pack()
+    blend = tmp_path / "exact.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    script = pathlib.Path(__file__).with_name("render_without_addon.py")
+    out = tmp_path / "render"
+    result = subprocess.run([sys.executable, str(script), "--", str(blend), str(out), "4"], capture_output=True,
+                            text=True, timeout=600)
+    assert "addon loaded: False" in result.stdout, result.stdout[-2000:] + result.stderr[-2000:]
+    there = np.load(str(out) + ".npy")
+    score = imaging.psnr(there, here, mask)
+    print(f"\nExact .blend rendered without the add-on: {score:.1f} dB against the live render")
+    assert score >= 50.0
