@@ -285,3 +285,57 @@ def test_saved_exact_file_renders_the_same_without_the_addon(addon, tmp_path):
     score = imaging.psnr(there, here, mask)
     print(f"\nExact .blend rendered without the add-on: {score:.1f} dB against the live render")
     assert score >= 50.0
+
+
+def _split_in_two(glass):
+    """The glass cut into a left and a right object (two members of one set once facetized together)."""
+    bpy = _blender()
+    import bmesh
+
+    right = glass.copy()
+    right.data = glass.data.copy()
+    right.name = glass.name + " Right"
+    bpy.context.scene.collection.objects.link(right)
+    for obj, keep_left in ((glass, True), (right, False)):
+        mesh = bmesh.new()
+        mesh.from_mesh(obj.data)
+        middle = sum(v.co.x for v in mesh.verts) / len(mesh.verts)
+        doomed = [f for f in mesh.faces if (f.calc_center_median().x > middle) == keep_left]
+        bmesh.ops.delete(mesh, geom=doomed, context="FACES")
+        mesh.to_mesh(obj.data)
+        mesh.free()
+        obj.data.update()
+    return glass, right
+
+
+def test_a_set_of_two_objects_reads_each_ones_panes(addon):
+    """Two glass objects share one atlas and data image; each finds its rows by its facet offset."""
+    bpy = _blender()
+    from blender_support import select_only
+
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+
+    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, 16, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    left, right = _split_in_two(glass)
+    for obj in (left, right):
+        obj.curved_glass.use_fresnel = False
+        obj.curved_glass.tint = (0.0, 0.0, 0.0)
+    select_only(left, right)
+    assert bpy.ops.curved_glass.facetize(facets=8, resolution=256) == {"FINISHED"}
+    assert left.curved_glass.image == right.curved_glass.image
+    scores = {}
+    for correction in ("NONE", "PIXEL"):
+        for obj in (left, right):
+            obj.curved_glass.correction = correction
+        select_only(left, right)
+        assert bpy.ops.curved_glass.update() == {"FINISHED"}
+        ours, _ = imaging.render_linear(scene, 16, seed=7)
+        scores[correction] = imaging.psnr(ours, reference, mask)
+    offsets = (left.get("cgr_facet_offset", 0), right.get("cgr_facet_offset", 0))
+    print(f"\ntwo objects, 8 panes each: Flat Panes {scores['NONE']:.2f} dB, Exact {scores['PIXEL']:.2f} dB, "
+          f"facet offsets {offsets}")
+    assert sorted(offsets) == [0, 8]
+    assert scores["PIXEL"] >= 33.0 and scores["PIXEL"] >= scores["NONE"] + 10.0
