@@ -14,7 +14,10 @@ depend on the eye, so one set of UVs serves every baked frame even when the
 camera moves. With PAPER they follow the eye; baking then needs a still camera.
 The curvature correction's coordinates follow the eye and the scene, frame by
 frame, and a UV map cannot be animated: a bake switches it to Flat Panes
-(see corrected_glass), so the baked frames and the UVs agree.
+(see corrected_glass), so the baked frames and the UVs agree. Exact glass
+keeps its setting: its atlas (depth in alpha) and its data image are baked
+as two OpenEXR sequences, <set>_<frame>.exr and <set>_exact_data_<frame>.exr,
+and its search's image nodes read them.
 """
 
 import os
@@ -24,7 +27,7 @@ import bpy
 import numpy as np
 
 from .. import compat
-from . import material, pipeline
+from . import camera_data_image, exact_material, material, pipeline
 from .glass_objects import BAKE_KEY
 
 
@@ -43,8 +46,12 @@ def _linear_to_srgb(x):
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
 
 
-def _write_atlas(pixels, path, file_format):
-    """Write float linear pixels to path, via a temporary name beside it."""
+def _write_atlas(pixels, path, file_format, raw=False):
+    """Write float linear pixels to path, via a temporary name beside it.
+
+    raw (EXACT): written as Non-Color data, every value as it is. (bpy 4.5
+    writes a Linear Rec.709 float image's colour sRGB-encoded into the EXR.)
+    """
     height, width = pixels.shape[:2]
     folder, name = os.path.split(path)
     temporary = os.path.join(folder, "." + name + ".partial" + os.path.splitext(name)[1])
@@ -53,7 +60,7 @@ def _write_atlas(pixels, path, file_format):
     try:
         data = pixels.copy()
         if exr:
-            image.colorspace_settings.name = compat.linear_colorspace()
+            image.colorspace_settings.name = "Non-Color" if raw else compat.linear_colorspace()
         else:
             data[..., :3] = _linear_to_srgb(data[..., :3])
         image.pixels.foreach_set(data.ravel())
@@ -81,7 +88,7 @@ def check_output(folder):
 def corrected_glass(scene):
     """Names of the glass a bake would switch from Follow Curve to Flat Panes."""
     return [m.name for members in pipeline.glass_sets(scene) for m in members
-            if m.curved_glass.correction != "NONE"]
+            if m.curved_glass.correction == "VERTEX"]  # EXACT: Exact glass bakes as it is
 
 
 def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
@@ -100,9 +107,14 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
     if not sets:
         raise BakeError("the scene has no facetized glass to bake")
     extension = ".exr" if file_format == "OPEN_EXR" else ".png"
+    exact_sets = [members for members in sets if camera_data_image.uses_exact(members)]  # EXACT
+    if exact_sets and file_format != "OPEN_EXR":
+        raise BakeError("Exact curvature keeps depth and camera data in float images: bake it as OpenEXR")
     original = scene.frame_current
     written = {}
-    corrected = [m for members in sets for m in members if m.curved_glass.correction != "NONE"]
+    written_data = {}  # EXACT: atlas name -> data image paths
+    # Follow Curve's coordinates are a UV map, which cannot be animated; Exact's live in images, which bake.
+    corrected = [m for members in sets for m in members if m.curved_glass.correction == "VERTEX"]
     for member in corrected:
         member.curved_glass.correction = "NONE"
     finished = False
@@ -115,8 +127,14 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
                 pipeline.apply_frame(members[0], scene, result)
                 base = sanitize(result.image_name)
                 path = os.path.join(folder, f"{base}_{frame:04d}{extension}")
-                _write_atlas(result.pixels, path, file_format)
+                exact_set = members in exact_sets  # EXACT
+                _write_atlas(result.pixels, path, file_format, raw=exact_set)
                 written.setdefault(result.image_name, []).append(path)
+                data = camera_data_image.data_pixels_of(members) if exact_set else None  # EXACT
+                if data is not None:
+                    data_path = os.path.join(folder, f"{base}_exact_data_{frame:04d}{extension}")
+                    _write_atlas(data, data_path, file_format, raw=True)
+                    written_data.setdefault(result.image_name, []).append(data_path)
             yield done, len(frames)
         finished = True
     finally:
@@ -129,6 +147,14 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
         paths = written.get(members[0].curved_glass.image.name)
         if paths:
             use_sequence(members, paths[0], max(frames), file_format)
+        data_paths = written_data.get(members[0].curved_glass.image.name)  # EXACT
+        if paths and data_paths:
+            owner = members[0].name
+            atlas_sequence = camera_data_image.load_sequence(paths[0], None, BAKE_KEY, owner)
+            data_sequence = camera_data_image.load_sequence(data_paths[0], camera_data_image.DATA_KEY, BAKE_KEY,
+                                                            owner)
+            exact_material.use_sequences(members[0].curved_glass.material, atlas_sequence, data_sequence,
+                                         max(frames))
     scene.curved_glass.live = False
 
 

@@ -38,8 +38,12 @@ def uses_exact(members):
     return any(m.curved_glass.correction == "PIXEL" for m in members)
 
 
+def data_image_name(atlas):
+    return f"{atlas.name} Exact Data"
+
+
 def _data_image(atlas, rows):
-    name = f"{atlas.name} Exact Data"
+    name = data_image_name(atlas)
     image = bpy.data.images.get(name)
     if image is not None and tuple(image.size) != (exact.DATA_WIDTH, rows):
         image.scale(exact.DATA_WIDTH, rows)
@@ -139,3 +143,29 @@ def pane_taus(pixels, placed):
     """tau per group: the mean distance from the pane to what its tile shows."""
     return {group: exact.mean_distance(pixels[t.y:t.y + t.height, t.x:t.x + t.width, 3], camera.near)
             for group, camera, t in placed}
+
+
+def data_pixels_of(members):
+    """The set's data image pixels (rows, DATA_WIDTH, 4), or None when the set has none."""
+    atlas = members[0].curved_glass.image
+    image = bpy.data.images.get(data_image_name(atlas)) if atlas is not None else None
+    if image is None:
+        return None
+    width, height = image.size
+    out = np.empty(width * height * 4, dtype=np.float32)
+    image.pixels.foreach_get(out)
+    return out.reshape(height, width, 4)
+
+
+def load_sequence(first_path, key, bake_key, owner):
+    """A baked Exact sequence (atlas or data): raw floats, alpha apart, full precision."""
+    sequence = bpy.data.images.load(first_path, check_existing=True)
+    sequence.source = "SEQUENCE"
+    # Written raw (bake._write_atlas(raw=True)): the colour is scene-linear as stored.
+    sequence.colorspace_settings.name = "Non-Color"
+    if key == DATA_KEY:
+        sequence[DATA_KEY] = owner
+    sequence.alpha_mode = "CHANNEL_PACKED"
+    sequence.use_half_precision = False
+    sequence[bake_key] = owner
+    return sequence

@@ -19,6 +19,7 @@ Workbench's Solid/Texture shading keeps showing the ReflectionUV mapping.
 import bpy
 
 from ..core import exact
+from .glass_objects import BAKE_KEY
 from .mesh_io import FACET_ATTRIBUTE
 
 GROUP_NODE = "CGR Exact"
@@ -247,6 +248,29 @@ def _bilinear(b, atlas, uv, size):
     return b.vmath("ADD", bottom, b.vmath("SCALE", b.vmath("SUBTRACT", top, bottom), scale=fy))
 
 
+def _sequence_user(node, last_frame):
+    user = node.image_user
+    user.frame_start = 1
+    user.frame_offset = 0
+    user.frame_duration = last_frame
+    user.use_auto_refresh = True
+    user.use_cyclic = False
+
+
+def use_sequences(material, atlas_sequence, data_sequence, last_frame):
+    """Point every image node of a material's search at baked sequences (frame number = file number)."""
+    tree = bpy.data.node_groups.get(group_name(material))
+    if tree is None:
+        return False
+    for group in (tree, bpy.data.node_groups.get(f"{tree.name} Eval")):
+        for node in group.nodes if group is not None else ():
+            if node.bl_idname != "ShaderNodeTexImage" or node.image is None:
+                continue
+            node.image = data_sequence if node.image.get(DATA_KEY) else atlas_sequence
+            _sequence_user(node, last_frame)
+    return True
+
+
 def group_name(material):
     return f"{GROUP_NODE} {material.name}"
 
@@ -282,7 +306,8 @@ def configure(material, atlas, data, rows, enabled):
         return
     name = group_name(material)
     tree = bpy.data.node_groups.get(name)
-    if tree is None or _group_images(tree) != (atlas, data):
+    baked = tree is not None and any(image is not None and image.get(BAKE_KEY) for image in _group_images(tree))
+    if tree is None or (_group_images(tree) != (atlas, data) and not baked):
         tree = _search_group(name, atlas, data, rows)
     count = tree.nodes.get(ROWS_NODE)
     if count is not None and count.outputs[0].default_value != float(rows):

@@ -1,6 +1,7 @@
 """Render a .blend with Cycles in a process without the add-on; writes the linear pixels to an .npy file.
 
-Usage: python render_without_addon.py -- FILE.blend OUT SAMPLES (OUT.npy, OUT.exr). Seed 3, as the test's live render.
+Usage: python render_without_addon.py -- FILE.blend OUT SAMPLES [FRAME] (OUT.npy, OUT.exr). Seed 3, as the
+tests' live renders.
 """
 import os
 import sys
@@ -8,9 +9,12 @@ import sys
 import bpy
 import numpy as np
 
-blend, out, samples = sys.argv[-3], sys.argv[-2], int(sys.argv[-1])
+args = sys.argv[sys.argv.index("--") + 1:]
+blend, out, samples = args[0], args[1], int(args[2])
 bpy.ops.wm.open_mainfile(filepath=blend)
 scene = bpy.context.scene
+if len(args) > 3:
+    scene.frame_set(int(args[3]))
 scene.render.engine = "CYCLES"
 scene.cycles.device = "CPU"
 scene.cycles.samples = samples

@@ -339,3 +339,48 @@ def test_a_set_of_two_objects_reads_each_ones_panes(addon):
           f"facet offsets {offsets}")
     assert sorted(offsets) == [0, 8]
     assert scores["PIXEL"] >= 33.0 and scores["PIXEL"] >= scores["NONE"] + 10.0
+
+
+def test_baked_exact_sequence_renders_the_same_without_the_addon(addon, tmp_path):
+    """Bake two frames of a moving camera; a process without the add-on renders each as the live update did."""
+    bpy = _blender()
+    import pathlib
+    import subprocess
+    import sys
+
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+    from curved_glass_reflections.scene import bake
+
+    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    cam = scene.camera
+    cam.keyframe_insert("location", frame=1)
+    cam.location.x += 0.3
+    cam.keyframe_insert("location", frame=2)
+    cases.facetize(glass, 16, 128)
+    mask = imaging.glass_mask(scene, glass)
+    live = {}
+    for frame in (1, 2):
+        scene.frame_set(frame)
+        _update(glass, "PIXEL")
+        live[frame], _ = imaging.render_linear(scene, 4, seed=3)
+    folder = tmp_path / "baked"
+    folder.mkdir()
+    bake.bake_sequence(scene, range(1, 3), str(folder))
+    assert glass.curved_glass.correction == "PIXEL", "Exact glass is baked as it is"
+    assert sorted(p.name for p in folder.iterdir() if "exact_data" in p.name) == [
+        f"{bake.sanitize(glass.curved_glass.image.name)}_exact_data_{f:04d}.exr" for f in (1, 2)]
+    blend = tmp_path / "baked.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    script = pathlib.Path(__file__).with_name("render_without_addon.py")
+    scores = {}
+    for frame in (1, 2):
+        out = tmp_path / f"render_{frame}"
+        result = subprocess.run([sys.executable, str(script), "--", str(blend), str(out), "4", str(frame)],
+                                capture_output=True, text=True, timeout=600)
+        assert "addon loaded: False" in result.stdout, result.stdout[-2000:] + result.stderr[-2000:]
+        scores[frame] = imaging.psnr(np.load(str(out) + ".npy"), live[frame], mask)
+    moved = imaging.psnr(live[1], live[2], mask)
+    print(f"\nbaked Exact frames rendered without the add-on: {scores[1]:.1f} / {scores[2]:.1f} dB against the "
+          f"live renders (the two live frames differ: {moved:.1f} dB)")
+    assert moved < 40.0
+    assert min(scores.values()) >= 50.0
