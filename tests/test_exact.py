@@ -384,3 +384,23 @@ def test_baked_exact_sequence_renders_the_same_without_the_addon(addon, tmp_path
           f"live renders (the two live frames differ: {moved:.1f} dB)")
     assert moved < 40.0
     assert min(scores.values()) >= 50.0
+
+
+def test_solid_texture_shading_keeps_the_flat_mapping(addon):
+    """Workbench's Texture colour shows the ReflectionUV mapping with Exact too: the panes' flat reflection."""
+    bpy = _blender()
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+
+    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 128)
+    scene.display.shading.light = "FLAT"
+    scene.display.shading.color_type = "TEXTURE"
+    renders = {}
+    for correction in ("NONE", "PIXEL"):
+        _update(glass, correction)
+        renders[correction], _ = imaging.render_linear(scene, 1, engine="BLENDER_WORKBENCH")
+    score = imaging.psnr(renders["PIXEL"], renders["NONE"], mask)
+    print(f"\nWorkbench Texture shading: Exact glass against Flat Panes {score:.1f} dB")
+    assert glass.curved_glass.material.node_tree.nodes.active.name == "CGR Reflection"
+    assert score >= 25.0
