@@ -404,3 +404,24 @@ def test_solid_texture_shading_keeps_the_flat_mapping(addon):
     print(f"\nWorkbench Texture shading: Exact glass against Flat Panes {score:.1f} dB")
     assert glass.curved_glass.material.node_tree.nodes.active.name == "CGR Reflection"
     assert score >= 25.0
+
+
+def test_eevee_renders_the_exact_search(addon):
+    """The same node tree in EEVEE: close to Cycles' mirror, far above Flat Panes (llvmpipe: the compile is slow)."""
+    _blender()
+    from curved_glass_reflections import compat
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+
+    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, 16, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 256)
+    scores = {}
+    for correction in ("NONE", "PIXEL"):
+        _update(glass, correction)
+        ours, _ = imaging.render_linear(scene, 16, engine=compat.eevee_engine_id())
+        assert np.isfinite(ours).all()
+        scores[correction] = imaging.psnr(ours, reference, mask)
+    print(f"\nEEVEE, 16 facets: Flat Panes {scores['NONE']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
+    assert scores["PIXEL"] >= 30.0 and scores["PIXEL"] >= scores["NONE"] + 8.0
