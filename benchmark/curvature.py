@@ -7,8 +7,9 @@ smooth glass (emission-only scenes, as in the accuracy section):
 * the convex test panel: a 90-degree arc of radius 1.2 m seen from 3 m in the
   same textured room (the glass swapped for the panel).
 
-Per facet count: PSNR / SSIM flat and corrected, one update's time with and
-without the correction while the apple falls (median over feature_frames),
+Per facet count: PSNR / SSIM flat, corrected (Follow Curve) and exact (the
+per-pixel search, correction 'PIXEL'), one update's time in each while the
+apple falls (median over feature_frames), each Cycles render's time,
 the correction's own time on the first update (every ray cast) and per frame
 (only rays something moved across), and what the correction reported. A
 sweep over glass rows (vertices per column) gives the density trade-off.
@@ -138,7 +139,8 @@ def _measure(bench, build, facets, reference, mask):
     scene, glass = build()
     count = cases.facetize(glass, facets, m.texture)
     entry = {"facets": count}
-    for correction in ("NONE", "VERTEX"):
+    keys = {"NONE": "flat", "VERTEX": "corrected", "PIXEL": "exact"}
+    for correction in ("NONE", "VERTEX", "PIXEL"):
         glass.curved_glass.correction = correction
         RUNTIME.rays.clear()
         RUNTIME.bvh.clear()
@@ -148,17 +150,21 @@ def _measure(bench, build, facets, reference, mask):
         pipeline.update_glass(glass, scene, depsgraph)
         first_ms = (time.perf_counter() - start) * 1000.0
         numbers = _correction_numbers(glass) if correction == "VERTEX" else {}
-        ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
+        ours, render_seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
         accuracy = imaging.compare(ours, reference, mask)
         update_ms, fix_ms = _timed_frames(scene, glass, m.feature_frames)
-        key = "corrected" if correction == "VERTEX" else "flat"
+        key = keys[correction]
         entry[key] = {"accuracy": accuracy, "first_update_ms": round(first_ms, 3),
-                      "update_ms_median": round(update_ms, 3)}
+                      "update_ms_median": round(update_ms, 3), "render_seconds": round(render_seconds, 3)}
         if numbers:
             entry[key].update(correction=numbers, correction_first_ms=numbers.get("correction_ms"),
                               correction_frame_ms_median=round(fix_ms, 3))
     entry["gain_db"] = round(entry["corrected"]["accuracy"]["psnr_db"] - entry["flat"]["accuracy"]["psnr_db"], 3)
     entry["added_ms_per_update"] = round(entry["corrected"]["update_ms_median"] - entry["flat"]["update_ms_median"], 3)
+    exact, flat = entry["exact"], entry["flat"]
+    entry["exact_over_follow_db"] = round(exact["accuracy"]["psnr_db"] - entry["corrected"]["accuracy"]["psnr_db"], 3)
+    entry["exact_update_ratio"] = round(exact["update_ms_median"] / max(flat["update_ms_median"], 1e-9), 3)
+    entry["exact_render_ratio"] = round(exact["render_seconds"] / max(flat["render_seconds"], 1e-9), 3)
     return entry
 
 
@@ -190,6 +196,7 @@ def run_section(bench):
             case["facets"].append(entry)
             bench.log(f"  {label}, {entry['facets']} facets: flat {entry['flat']['accuracy']['psnr_db']:.2f} dB, "
                       f"corrected {entry['corrected']['accuracy']['psnr_db']:.2f} dB, "
+                      f"exact {entry['exact']['accuracy']['psnr_db']:.2f} dB, "
                       f"+{entry['added_ms_per_update']:.1f} ms per update")
         out["cases"].append(case)
     # Density: the same glass with more rows costs more rays and gains accuracy.
@@ -219,7 +226,30 @@ def targets(results):
             out.append({"name": f"16 facets with curvature correction >= 25 dB ({case['scene']})",
                         "target": ">= 25 dB", "value": value, "unit": "dB", "met": value >= 25.0,
                         "note": f"flat: {sixteen['flat']['accuracy']['psnr_db']:.2f} dB"})
+    for case in section["cases"]:
+        for facets, goal in ((16, 35.0), (64, 40.0)):
+            entry = next((e for e in case["facets"] if e["facets"] == facets and "exact" in e), None)
+            if entry is not None:
+                value = entry["exact"]["accuracy"]["psnr_db"]
+                out.append({"name": f"{facets} facets with Exact curvature >= {goal:g} dB ({case['scene']})",
+                            "target": f">= {goal:g} dB", "value": value, "unit": "dB", "met": value >= goal,
+                            "note": f"Follow Curve: {entry['corrected']['accuracy']['psnr_db']:.2f} dB"})
     entries = [e for case in section["cases"] for e in case["facets"]] + list(section["density"])
+    exact_entries = [e for e in entries if "exact" in e]
+    if exact_entries:
+        below = [e for e in exact_entries if e["exact_over_follow_db"] < 0]
+        out.append({"name": "Exact never below Follow Curve (every curvature case)",
+                    "target": "exact PSNR >= corrected PSNR", "value": len(exact_entries) - len(below),
+                    "unit": f"of {len(exact_entries)} cases", "met": not below,
+                    "note": "; ".join(f"{e['facets']} facets: {e['exact_over_follow_db']:+.2f} dB" for e in below)
+                    or "none below"})
+        update = max(e["exact_update_ratio"] for e in exact_entries)
+        out.append({"name": "Exact update <= 1.3x Flat Panes (worst case)", "target": "<= 1.3x", "value": update,
+                    "unit": "x", "met": update <= 1.3, "note": "median update while the apple falls"})
+        render = max(e["exact_render_ratio"] for e in exact_entries)
+        out.append({"name": "Cycles render with Exact <= 1.25x the UV material (worst case)", "target": "<= 1.25x",
+                    "value": render, "unit": "x", "met": render <= 1.25,
+                    "note": "emission-only scenes: almost all of a sample's work is shading"})
     worse = [e for e in entries if e["gain_db"] < 0]
     out.append({"name": "the correction never makes things worse (every curvature case)",
                 "target": "corrected PSNR >= flat PSNR", "value": len(entries) - len(worse),
@@ -237,29 +267,36 @@ def markdown(results):
              f"{section['reference']['samples']} samples at {'x'.join(map(str, section['reference']['px']))}. "
              "Update times are medians over the falling apple, with every facet redrawn; the correction's own "
              "time is all rays on the first update, and only rays the apple crossed after.", "",
-             "| scene | facets | flat PSNR / SSIM | corrected PSNR / SSIM | gain dB | update ms flat / corrected "
+             "| scene | facets | flat PSNR / SSIM | corrected PSNR / SSIM | exact PSNR / SSIM | gain dB "
+             "| update ms flat / corrected / exact | render s flat / exact "
              "| correction ms first / per frame | rays (kept flat of corners) |",
-             "|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for case in section["cases"]:
         for e in case["facets"]:
             f, c = e["flat"], e["corrected"]
             n = c.get("correction", {})
+            x = e.get("exact")
+            exact_text = (f"{x['accuracy']['psnr_db']:.2f} / {x['accuracy']['ssim']:.3f}" if x else "–")
+            exact_ms = f" / {x['update_ms_median']:.1f}" if x else ""
+            render_text = (f"{f.get('render_seconds', 0):.2f} / {x.get('render_seconds', 0):.2f}" if x else "–")
             lines.append(f"| {case['scene']} | {e['facets']} | {f['accuracy']['psnr_db']:.2f} / "
                          f"{f['accuracy']['ssim']:.3f} | {c['accuracy']['psnr_db']:.2f} / {c['accuracy']['ssim']:.3f} "
-                         f"| {e['gain_db']:+.2f} | {f['update_ms_median']:.1f} / {c['update_ms_median']:.1f} | "
+                         f"| {exact_text} | {e['gain_db']:+.2f} | {f['update_ms_median']:.1f} / "
+                         f"{c['update_ms_median']:.1f}{exact_ms} | {render_text} | "
                          f"{c.get('correction_first_ms', 0):.1f} / {c.get('correction_frame_ms_median', 0):.1f} | "
                          f"{n.get('rays', '–')} ({n.get('kept_flat', '–')} of {n.get('corners', '–')}) |")
     lines.append("")
     if section["density"]:
         lines += ["### Density: rows of the glass mesh (the last room, "
                   f"{section['density'][0]['facets']} facets)", "",
-                  "| rows | rays | corrected PSNR | correction ms, first update | update ms corrected |",
-                  "|---|---|---|---|---|"]
+                  "| rows | rays | corrected PSNR | exact PSNR | correction ms, first update | update ms corrected |",
+                  "|---|---|---|---|---|---|"]
         for e in section["density"]:
             c = e["corrected"]
+            x = e.get("exact")
             lines.append(f"| {e['rows']} | {c.get('correction', {}).get('rays', '–')} | "
-                         f"{c['accuracy']['psnr_db']:.2f} | {c.get('correction_first_ms', 0):.1f} | "
-                         f"{c['update_ms_median']:.1f} |")
+                         f"{c['accuracy']['psnr_db']:.2f} | {x['accuracy']['psnr_db'] if x else float('nan'):.2f} | "
+                         f"{c.get('correction_first_ms', 0):.1f} | {c['update_ms_median']:.1f} |")
         lines.append("")
     lines += [plot_legend(results), ""]
     return lines
@@ -282,7 +319,7 @@ def write_plot(results, out):
     canvas = plots.Canvas(x_log=True)
     xs = [e["facets"] for case in section["cases"] for e in case["facets"]]
     ys = [e[k]["accuracy"]["psnr_db"] for case in section["cases"] for e in case["facets"]
-          for k in ("flat", "corrected")]
+          for k in ("flat", "corrected", "exact") if k in e]
     canvas.set_ranges(xs, ys + [25.0])
     canvas.axes("FACETS", "PSNR DB")
     canvas.hline(25.0, plots.COLORS["target"], 1, 6)
@@ -293,6 +330,8 @@ def write_plot(results, out):
         corrected = [e["corrected"]["accuracy"]["psnr_db"] for e in case["facets"]]
         canvas.line(fx, corrected, color, 3)
         canvas.markers(fx, corrected, color, "square", 4)
+        exact = [e["exact"]["accuracy"]["psnr_db"] if "exact" in e else None for e in case["facets"]]
+        canvas.line(fx, exact, color, 1, dash=3)
     path = os.path.join(out, "curvature_psnr.png")
     imaging.save_png(canvas.rgba(), path)
     return [path]
@@ -303,4 +342,4 @@ def plot_legend(results):
     names = "; ".join(f"{COLOR_NAMES[SCENE_COLORS[i % len(SCENE_COLORS)]]}: {case['scene']}"
                       for i, case in enumerate(section.get("cases", [])))
     return (f"- `curvature_psnr.png`: PSNR against facets (log) on smooth glass; dashed: flat panes, solid: with "
-            f"the curvature correction; grey dashed: 25 dB. {names}.")
+            f"the curvature correction (Follow Curve), thin dotted: Exact; grey dashed: 25 dB. {names}.")
