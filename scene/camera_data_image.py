@@ -12,6 +12,8 @@ import numpy as np
 
 from ..core import exact
 from .exact_material import DATA_KEY, OFFSET_PROPERTY
+from .glass_objects import ATLAS_KEY
+from .runtime import RUNTIME
 
 
 def scene_bounds(depsgraph, skip):
@@ -169,3 +171,38 @@ def load_sequence(first_path, key, bake_key, owner):
     sequence.use_half_precision = False
     sequence[bake_key] = owner
     return sequence
+
+
+def leftovers(obj):
+    """What Exact made for obj's glass, by name: (material, atlas); obj's facet offset goes now."""
+    if OFFSET_PROPERTY in obj:
+        del obj[OFFSET_PROPERTY]
+    settings = obj.curved_glass
+    return (settings.material.name if settings.material is not None else None,
+            settings.image.name if settings.image is not None else None)
+
+
+def remove_leftovers(names):
+    """Once the set's material and atlas are gone (clear_glass removed them), their Exact groups and data go too."""
+    from . import exact_material
+
+    material_name, atlas_name = names
+    if material_name is not None and bpy.data.materials.get(material_name) is None:
+        prefix = f"{exact_material.GROUP_NODE} {material_name}"
+        # The search group first: it holds the step groups, which hold the evaluation group.
+        for suffix in ("", " Secant", " Linear", " Eval"):
+            group = bpy.data.node_groups.get(prefix + suffix)
+            if group is not None and group.users == 0:
+                bpy.data.node_groups.remove(group)
+    if atlas_name is None:
+        return
+    atlas = bpy.data.images.get(atlas_name)
+    # The groups held the atlas too: clear_glass left it for them. Now nobody uses it, it goes as clear_glass's would.
+    if atlas is not None and atlas.users == 0 and atlas.get(ATLAS_KEY) is not None:
+        RUNTIME.previous.pop(atlas.name, None)
+        bpy.data.images.remove(atlas)
+        atlas = None
+    if atlas is None:
+        image = bpy.data.images.get(f"{atlas_name} Exact Data")
+        if image is not None and image.users == 0:
+            bpy.data.images.remove(image)

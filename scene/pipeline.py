@@ -322,6 +322,7 @@ def clear_glass(obj, scene=None):
     cameras of groups they still use) stays for them.
     """
     settings = obj.curved_glass
+    exact_leftovers = camera_data_image.leftovers(obj)  # EXACT
     others = [o for o in (scene.objects if scene is not None else bpy.data.objects)
               if o != obj and is_glass(o) and _same_set(o, obj)]
     still_used = {item.camera for o in others for item in o.curved_glass.facet_data if item.camera is not None}
@@ -360,6 +361,7 @@ def clear_glass(obj, scene=None):
     for cache in (RUNTIME.stats, RUNTIME.last_uv, RUNTIME.rays, RUNTIME.meshes, RUNTIME.fits, RUNTIME.set_geometry):
         cache.pop(obj.name, None)
     obj.property_unset("curved_glass")
+    camera_data_image.remove_leftovers(exact_leftovers)  # EXACT
 
 
 def _tile(item):

@@ -425,3 +425,28 @@ def test_eevee_renders_the_exact_search(addon):
         scores[correction] = imaging.psnr(ours, reference, mask)
     print(f"\nEEVEE, 16 facets: Flat Panes {scores['NONE']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
     assert scores["PIXEL"] >= 30.0 and scores["PIXEL"] >= scores["NONE"] + 8.0
+
+
+def test_clearing_exact_glass_leaves_nothing_behind(addon):
+    """Clear removes the search's node groups, the data image and the facet offsets with the rest."""
+    bpy = _blender()
+    from blender_support import select_only
+
+    from curved_glass_reflections.benchmark import curvature
+
+    scene, glass = curvature.build_convex_panel(32, 1, (96, 72))
+    left, right = _split_in_two(glass)
+    before = ({g.name for g in bpy.data.node_groups}, {i.name for i in bpy.data.images})
+    select_only(left, right)
+    assert bpy.ops.curved_glass.facetize(facets=4, resolution=64) == {"FINISHED"}
+    for obj in (left, right):
+        obj.curved_glass.correction = "PIXEL"
+    select_only(left, right)
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    assert any(g.name.startswith("CGR Exact") for g in bpy.data.node_groups)
+    assert "cgr_facet_offset" in right
+    select_only(left, right)
+    assert bpy.ops.curved_glass.clear() == {"FINISHED"}
+    after = ({g.name for g in bpy.data.node_groups}, {i.name for i in bpy.data.images})
+    assert after == before
+    assert "cgr_facet_offset" not in left and "cgr_facet_offset" not in right
