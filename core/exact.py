@@ -12,9 +12,9 @@ material then, per shaded point S with smooth normal N,
    falsi inside the first bracket where g changes sign;
 3. reads the pane image's colour where the hit projects.
 
-The search runs in s in [0, 1), t = tau s / (1 - s), tau the pane's mean
-distance from its glass to what it shows: dense near the glass, reaching
-infinity at s = 1. A ray that meets nothing (the sky, or further than the
+The linear samples lie at t_k = tau s_k / (1 - s_k), s_k = k / (LINEAR_STEPS
++ 1), tau the pane's mean distance from its glass to what it shows: dense
+near the glass, the last at LINEAR_STEPS tau. The secant steps work in t. A ray that meets nothing (the sky, or further than the
 last linear sample) reads the image at its vanishing point, the direction
 seen from the camera: the right answer for anything far. Every lookup is
 clamped into the pane's own tile, so a ray that leaves the tile reads its
@@ -63,9 +63,14 @@ def fit_to_tile(camera, tile, gutter):
                    bottom=camera.bottom - grow_y, top=camera.top + grow_y)
 
 
+# The far end of the bracket before anything is found: any finite point past every sample.
+FAR_T = 1.0e9
+
+
 def linear_steps():
-    """The s of each linear sample: k / (LINEAR_STEPS + 1)."""
-    return np.arange(1, LINEAR_STEPS + 1) / (LINEAR_STEPS + 1.0)
+    """The distance of each linear sample in units of tau: s / (1 - s) for s = k / (LINEAR_STEPS + 1)."""
+    s = np.arange(1, LINEAR_STEPS + 1) / (LINEAR_STEPS + 1.0)
+    return s / (1.0 - s)
 
 
 def pane_projection(camera, tile, atlas_width, atlas_height):
@@ -183,14 +188,16 @@ def search(row, sample_depth, points, directions):
 
     row: one pane's (ROW_TEXELS, 4); sample_depth(uv (N, 2)) -> stored view
     depth (N,), as the material's lookup (nearest texel there: see
-    scene.exact_material). Returns (uv (N, 2), hit (N,)).
+    scene.exact_material). Returns (uv (N, 2), hit (N,)). In float32, as
+    the GPU and Cycles' nodes compute.
     """
-    m = np.column_stack((row[0:3, :3], row[5, :3])).astype(np.float64)
-    tau = float(row[3, 3])
-    rect = row[4].astype(np.float64)
-    s_points = np.asarray(points, dtype=np.float64)
+    f32 = np.float32
+    m = np.column_stack((row[0:3, :3], row[5, :3])).astype(f32)
+    tau = f32(row[3, 3])
+    rect = row[4].astype(f32)
+    s_points = np.asarray(points, dtype=f32)
     h_start = s_points @ m[:, :3].T + m[:, 3]
-    h_dir = np.asarray(directions, dtype=np.float64) @ m[:, :3].T
+    h_dir = np.asarray(directions, dtype=f32) @ m[:, :3].T
 
     def uv_of(h):
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -198,40 +205,41 @@ def search(row, sample_depth, points, directions):
         uv = np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0)
         return np.minimum(np.maximum(uv, rect[:2]), rect[2:])
 
-    def evaluate(s):
-        t = tau * s / np.maximum(1.0 - s, 1e-6)
+    def evaluate(t):
         h = h_start + t[:, None] * h_dir
         uv = uv_of(h)
-        return h[:, 2] - sample_depth(uv), uv
+        return (h[:, 2] - sample_depth(uv)).astype(f32), uv
 
     count = len(s_points)
-    lo = np.zeros(count)
+    lo = np.zeros(count, dtype=f32)
     g_lo, _ = evaluate(lo)
-    hi = np.ones(count)
-    g_hi = np.ones(count)
-    found = np.zeros(count)
-    for s_k in linear_steps():
-        s = np.full(count, s_k)
-        g, _ = evaluate(s)
-        change = (g > 0.0) * (1.0 - found)
-        hi += change * (s - hi)
-        g_hi += change * (g - g_hi)
+    hi = np.full(count, FAR_T, dtype=f32)
+    g_hi = np.ones(count, dtype=f32)
+    found = np.zeros(count, dtype=f32)
+    for c_k in linear_steps():
+        t = np.full(count, tau * f32(c_k), dtype=f32)
+        g, _ = evaluate(t)
+        # Mixed as the nodes do (new w + old (1 - w)): exact for w in {0, 1}, even with hi at FAR_T.
+        change = (g > 0.0).astype(f32) * (f32(1.0) - found)
+        hi = t * change + hi * (1.0 - change)
+        g_hi = g * change + g_hi * (1.0 - change)
         found += change
         keep = 1.0 - found
-        lo += keep * (s - lo)
-        g_lo += keep * (g - g_lo)
-    s_new = lo
+        lo = t * keep + lo * found
+        g_lo = g * keep + g_lo * found
+    if not SECANT_STEPS:
+        _, uv_hit = evaluate(lo)
     for _ in range(SECANT_STEPS):
         denominator = g_lo - g_hi
-        fraction = np.clip(g_lo / np.where(np.abs(denominator) > 1e-12, denominator, -1e-12), 0.0, 1.0)
-        s_new = lo + (hi - lo) * fraction
-        g, _ = evaluate(s_new)
-        above = (g > 0.0).astype(np.float64)
-        hi += above * (s_new - hi)
-        g_hi += above * (g - g_hi)
-        lo += (1.0 - above) * (s_new - lo)
-        g_lo += (1.0 - above) * (g - g_lo)
-    _, uv_hit = evaluate(s_new)
+        fraction = np.clip(g_lo / np.where(np.abs(denominator) > 1e-12, denominator, f32(-1e-12)), 0.0, 1.0)
+        t = lo + (hi - lo) * fraction
+        g, uv_hit = evaluate(t)
+        above = (g > 0.0).astype(f32)
+        below = 1.0 - above
+        hi = t * above + hi * below
+        g_hi = g * above + g_hi * below
+        lo = t * below + lo * above
+        g_lo = g * below + g_lo * above
     uv_far = uv_of(h_dir)
     hit = found > 0.5
     return np.where(hit[:, None], uv_hit, uv_far), hit

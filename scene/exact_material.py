@@ -110,28 +110,31 @@ def _new_group(name, inputs, outputs):
 
 
 def _clamped_uv(b, h, rect_lo, rect_hi):
+    """(uv clamped into the tile, depth w) of homogeneous h."""
     x, y, z = b.separate(h)
     uv = b.combine(b.math("DIVIDE", x, z), b.math("DIVIDE", y, z))
-    return b.vmath("MINIMUM", b.vmath("MAXIMUM", uv, rect_lo), rect_hi)
+    return b.vmath("MINIMUM", b.vmath("MAXIMUM", uv, rect_lo), rect_hi), z
 
 
 def _eval_group(name, atlas):
-    """s -> (g, uv): the search function at one sample (core.exact.search's evaluate)."""
-    tree, b, gin, gout = _new_group(name, (("s", "NodeSocketFloat"),) + RAY,
+    """t -> (g, uv): the search function at one point of the ray (core.exact.search's evaluate)."""
+    tree, b, gin, gout = _new_group(name, (("t", "NodeSocketFloat"),) + RAY,
                                     (("g", "NodeSocketFloat"), ("uv", "NodeSocketVector")))
-    t = b.math("MULTIPLY", b.math("DIVIDE", gin["s"], b.math("MAXIMUM", b.math("SUBTRACT", 1.0, gin["s"]), 1e-6)),
-               gin["tau"])
-    h = b.vmath("MULTIPLY_ADD", gin["h_dir"], t, gin["h_start"])
-    uv = _clamped_uv(b, h, gin["rect_lo"], gin["rect_hi"])
+    h = b.vmath("MULTIPLY_ADD", gin["h_dir"], gin["t"], gin["h_start"])
+    uv, depth_here = _clamped_uv(b, h, gin["rect_lo"], gin["rect_hi"])
     _color, depth = b.image(atlas, uv, "Closest")
-    b.feed(gout["g"], b.math("SUBTRACT", b.separate(h)[2], depth))
+    b.feed(gout["g"], b.math("SUBTRACT", depth_here, depth))
     b.feed(gout["uv"], uv)
     return tree
 
 
-def _mix(b, old, new, weight):
-    """old + weight (new - old)."""
-    return b.math("MULTIPLY_ADD", weight, b.math("SUBTRACT", new, old), old)
+def _mix(b, old, new, weight, other):
+    """new weight + old other, other = 1 - weight, weight 0 or 1.
+
+    Not old + weight (new - old): with old at FAR_T that loses new to float32
+    rounding (1e9 - 1e9 + 3 is 0).
+    """
+    return b.math("MULTIPLY_ADD", new, weight, b.math("MULTIPLY", old, other))
 
 
 def _state_sockets():
@@ -139,36 +142,38 @@ def _state_sockets():
 
 
 def _linear_group(name, evaluate):
-    tree, b, gin, gout = _new_group(name, (("s", "NodeSocketFloat"),) + _state_sockets() + RAY, _state_sockets())
+    tree, b, gin, gout = _new_group(name, (("t", "NodeSocketFloat"),) + _state_sockets() + RAY, _state_sockets())
     ray = {key: gin[key] for key, _kind in RAY}
-    g = b.group(evaluate, dict(ray, s=gin["s"]))["g"]
+    g = b.group(evaluate, dict(ray, t=gin["t"]))["g"]
     change = b.math("MULTIPLY", b.math("GREATER_THAN", g, 0.0), b.math("SUBTRACT", 1.0, gin["found"]))
+    unchanged = b.math("SUBTRACT", 1.0, change)
     found = b.math("ADD", gin["found"], change)
     keep = b.math("SUBTRACT", 1.0, found)
-    b.feed(gout["hi"], _mix(b, gin["hi"], gin["s"], change))
-    b.feed(gout["g_hi"], _mix(b, gin["g_hi"], g, change))
+    b.feed(gout["hi"], _mix(b, gin["hi"], gin["t"], change, unchanged))
+    b.feed(gout["g_hi"], _mix(b, gin["g_hi"], g, change, unchanged))
     b.feed(gout["found"], found)
-    b.feed(gout["lo"], _mix(b, gin["lo"], gin["s"], keep))
-    b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, keep))
+    b.feed(gout["lo"], _mix(b, gin["lo"], gin["t"], keep, found))
+    b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, keep, found))
     return tree
 
 
 def _secant_group(name, evaluate):
-    tree, b, gin, gout = _new_group(name, _state_sockets() + RAY, _state_sockets() + (("s", "NodeSocketFloat"),))
+    tree, b, gin, gout = _new_group(name, _state_sockets() + RAY, _state_sockets() + (("uv", "NodeSocketVector"),))
     ray = {key: gin[key] for key, _kind in RAY}
     denominator = b.math("SUBTRACT", gin["g_lo"], gin["g_hi"])
     # Math DIVIDE gives 0 for a zero denominator: the step stays at lo.
     fraction = b.math("MINIMUM", b.math("MAXIMUM", b.math("DIVIDE", gin["g_lo"], denominator), 0.0), 1.0)
-    s = b.math("MULTIPLY_ADD", b.math("SUBTRACT", gin["hi"], gin["lo"]), fraction, gin["lo"])
-    g = b.group(evaluate, dict(ray, s=s))["g"]
+    t = b.math("MULTIPLY_ADD", b.math("SUBTRACT", gin["hi"], gin["lo"]), fraction, gin["lo"])
+    evaluated = b.group(evaluate, dict(ray, t=t))
+    g = evaluated["g"]
     above = b.math("GREATER_THAN", g, 0.0)
     below = b.math("SUBTRACT", 1.0, above)
-    b.feed(gout["hi"], _mix(b, gin["hi"], s, above))
-    b.feed(gout["g_hi"], _mix(b, gin["g_hi"], g, above))
-    b.feed(gout["lo"], _mix(b, gin["lo"], s, below))
-    b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, below))
+    b.feed(gout["hi"], _mix(b, gin["hi"], t, above, below))
+    b.feed(gout["g_hi"], _mix(b, gin["g_hi"], g, above, below))
+    b.feed(gout["lo"], _mix(b, gin["lo"], t, below, above))
+    b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, below, above))
     b.feed(gout["found"], gin["found"])
-    b.feed(gout["s"], s)
+    b.feed(gout["uv"], evaluated["uv"])
     return tree
 
 
@@ -204,18 +209,19 @@ def _search_group(name, atlas, data, rows):
     rect_lo = b.combine(rect[0], rect[1])
     rect_hi = b.combine(rect[2], texels[4][1])
     ray = dict(h_start=h_start, h_dir=h_dir, tau=tau, rect_lo=rect_lo, rect_hi=rect_hi)
-    g0 = b.group(evaluate, dict(ray, s=0.0))["g"]
-    state = dict(lo=0.0, g_lo=g0, hi=1.0, g_hi=1.0, found=0.0)
-    for s_k in exact.linear_steps():
-        out = b.group(linear, dict(ray, s=float(s_k), **state))
+    g0 = b.group(evaluate, dict(ray, t=0.0))["g"]
+    state = dict(lo=0.0, g_lo=g0, hi=exact.FAR_T, g_hi=1.0, found=0.0)
+    for c_k in exact.linear_steps():
+        out = b.group(linear, dict(ray, t=b.math("MULTIPLY", tau, float(c_k)), **state))
         state = {key: out[key] for key in STATE}
-    s = state["lo"]
+    uv_hit = None
     for _ in range(exact.SECANT_STEPS):
         out = b.group(secant, dict(ray, **state))
         state = {key: out[key] for key in STATE}
-        s = out["s"]
-    uv_hit = b.group(evaluate, dict(ray, s=s))["uv"]
-    uv_far = _clamped_uv(b, h_dir, rect_lo, rect_hi)
+        uv_hit = out["uv"]
+    if uv_hit is None:
+        uv_hit = b.group(evaluate, dict(ray, t=state["lo"]))["uv"]
+    uv_far, _w = _clamped_uv(b, h_dir, rect_lo, rect_hi)
     found = state["found"]
     uv = b.vmath("ADD", uv_far, b.vmath("SCALE", b.vmath("SUBTRACT", uv_hit, uv_far), scale=found))
     b.feed(gout["Color"], _bilinear(b, atlas, uv, texels[6][0]))
