@@ -252,15 +252,37 @@ def test_exact_reaches_35_db_at_16_facets(addon, rows):
     assert scores["PIXEL"] >= scores["VERTEX"]
 
 
+def _render_without_addon(blend, out, samples, frame=None):
+    """Render blend in a fresh bpy process without the add-on; its linear pixels.
+
+    Once in a dozen runs bpy 5.3's process died by a signal straight after
+    reading the file (no render started): such a death is retried once, and
+    said so; any other failure fails.
+    """
+    import pathlib
+    import subprocess
+    import sys
+
+    script = pathlib.Path(__file__).with_name("render_without_addon.py")
+    command = [sys.executable, str(script), "--", str(blend), str(out), str(samples)]
+    if frame is not None:
+        command.append(str(frame))
+    for attempt in range(2):
+        result = subprocess.run(command, capture_output=True, text=True, timeout=600)
+        if "addon loaded: False" in result.stdout:
+            return np.load(str(out) + ".npy")
+        if result.returncode >= 0 or attempt:
+            break
+        print(f"\nthe render process died by signal {-result.returncode}: run again")
+    raise AssertionError(f"exit {result.returncode}: " + result.stdout[-2000:] + result.stderr[-2000:])
+
+
 def test_saved_exact_file_renders_the_same_without_the_addon(addon, tmp_path):
     """The Exact material needs only its images: packed into a .blend, another process renders it unchanged.
 
     A still frame only: baking Exact frames as image sequences (atlas and data) is not done yet.
     """
     bpy = _blender()
-    import pathlib
-    import subprocess
-    import sys
 
     from curved_glass_reflections.benchmark import cases, curvature, imaging
 
@@ -276,12 +298,7 @@ def test_saved_exact_file_renders_the_same_without_the_addon(addon, tmp_path):
         image.pack()
     blend = tmp_path / "exact.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
-    script = pathlib.Path(__file__).with_name("render_without_addon.py")
-    out = tmp_path / "render"
-    result = subprocess.run([sys.executable, str(script), "--", str(blend), str(out), "4"], capture_output=True,
-                            text=True, timeout=600)
-    assert "addon loaded: False" in result.stdout, result.stdout[-2000:] + result.stderr[-2000:]
-    there = np.load(str(out) + ".npy")
+    there = _render_without_addon(blend, tmp_path / "render", 4)
     score = imaging.psnr(there, here, mask)
     print(f"\nExact .blend rendered without the add-on: {score:.1f} dB against the live render")
     assert score >= 50.0
@@ -344,9 +361,6 @@ def test_a_set_of_two_objects_reads_each_ones_panes(addon):
 def test_baked_exact_sequence_renders_the_same_without_the_addon(addon, tmp_path):
     """Bake two frames of a moving camera; a process without the add-on renders each as the live update did."""
     bpy = _blender()
-    import pathlib
-    import subprocess
-    import sys
 
     from curved_glass_reflections.benchmark import cases, curvature, imaging
     from curved_glass_reflections.scene import bake
@@ -371,14 +385,8 @@ def test_baked_exact_sequence_renders_the_same_without_the_addon(addon, tmp_path
         f"{bake.sanitize(glass.curved_glass.image.name)}_exact_data_{f:04d}.exr" for f in (1, 2)]
     blend = tmp_path / "baked.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
-    script = pathlib.Path(__file__).with_name("render_without_addon.py")
-    scores = {}
-    for frame in (1, 2):
-        out = tmp_path / f"render_{frame}"
-        result = subprocess.run([sys.executable, str(script), "--", str(blend), str(out), "4", str(frame)],
-                                capture_output=True, text=True, timeout=600)
-        assert "addon loaded: False" in result.stdout, result.stdout[-2000:] + result.stderr[-2000:]
-        scores[frame] = imaging.psnr(np.load(str(out) + ".npy"), live[frame], mask)
+    scores = {frame: imaging.psnr(_render_without_addon(blend, tmp_path / f"render_{frame}", 4, frame), live[frame],
+                                  mask) for frame in (1, 2)}
     moved = imaging.psnr(live[1], live[2], mask)
     print(f"\nbaked Exact frames rendered without the add-on: {scores[1]:.1f} / {scores[2]:.1f} dB against the "
           f"live renders (the two live frames differ: {moved:.1f} dB)")
