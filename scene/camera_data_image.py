@@ -52,8 +52,12 @@ def _data_image(atlas, rows):
     if image is None:
         image = bpy.data.images.new(name, exact.DATA_WIDTH, rows, alpha=True, float_buffer=True)
         image[DATA_KEY] = atlas.name
+        # Packed on save with the atlases (handlers.on_save), so a saved file renders anywhere.
+        image[ATLAS_KEY] = atlas.name
     # Matrices and positions, read as stored: no colour transform, no alpha
     # mixed into colour, full 32-bit floats on the GPU too.
+    if image.get(ATLAS_KEY) is None:  # made before data images carried it
+        image[ATLAS_KEY] = atlas.name
     if image.colorspace_settings.name != "Non-Color":
         image.colorspace_settings.name = "Non-Color"
     if image.alpha_mode != "CHANNEL_PACKED":

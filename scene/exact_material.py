@@ -327,4 +327,5 @@ def configure(material, atlas, data, rows, enabled):
     if not emission.inputs["Color"].is_linked or emission.inputs["Color"].links[0].from_node != group_node:
         links.new(group_node.outputs["Color"], emission.inputs["Color"])
     # Workbench's Texture colour shows the active image node: the UV mapping.
-    nodes.active = uv_node
+    if nodes.active != uv_node:
+        nodes.active = uv_node

@@ -278,10 +278,7 @@ def _render_without_addon(blend, out, samples, frame=None):
 
 
 def test_saved_exact_file_renders_the_same_without_the_addon(addon, tmp_path):
-    """The Exact material needs only its images: packed into a .blend, another process renders it unchanged.
-
-    A still frame only: baking Exact frames as image sequences (atlas and data) is not done yet.
-    """
+    """The Exact material needs only its images, which saving packs: another process renders the file unchanged."""
     bpy = _blender()
 
     from curved_glass_reflections.benchmark import cases, curvature, imaging
@@ -291,11 +288,6 @@ def test_saved_exact_file_renders_the_same_without_the_addon(addon, tmp_path):
     cases.facetize(glass, 16, 256)
     _update(glass, "PIXEL")
     here, _ = imaging.render_linear(scene, 4, seed=3)
-    settings = glass.curved_glass
-    atlas_image = settings.image
-    data_image = bpy.data.images[f"{atlas_image.name} Exact Data"]
-    for image in (atlas_image, data_image):
-        image.pack()
     blend = tmp_path / "exact.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
     there = _render_without_addon(blend, tmp_path / "render", 4)
