@@ -1,17 +1,18 @@
 """Exact curvature probe: PSNR of NONE / VERTEX / PIXEL against Cycles mirror, update ms, render s.
 
-Usage: W=320 H=240 S=32 SEED=7 [CASE=convex|80] [MARGIN=2] python tools/exact_probe.py ROWS FACETS RESOLUTION
+Usage: W=320 H=240 S=32 SEED=7 [CASE=convex|80] [MARGIN=2] [LIN=8 SEC=4] [PROJ=PAPER] [EVALINTERP=Linear]
+       python tools/exact_probe.py ROWS FACETS RESOLUTION
 (writes /tmp/cgr/pixel.png, ref.png, diff.png). Ends with os._exit (bpy 4.2/4.5 hang at exit).
 """
-import os, sys, time
 
-import glob
 sys.path.insert(0, os.environ.get("CGR_LINK", "/tmp/cgr/link"))  # a folder holding a link named curved_glass_reflections to this checkout
 import bpy, numpy as np
 import curved_glass_reflections as cgr
 cgr.register()
 from curved_glass_reflections.benchmark import cases, imaging, curvature
 from curved_glass_reflections.scene import pipeline
+from curved_glass_reflections.core import exact as _exact
+if os.environ.get("LIN"): _exact.LINEAR_STEPS = int(os.environ["LIN"]); _exact.SECANT_STEPS = int(os.environ["SEC"])
 from curved_glass_reflections.scene.runtime import RUNTIME
 rows = int(sys.argv[1]) if len(sys.argv) > 1 else 1
 facets = int(sys.argv[2]) if len(sys.argv) > 2 else 16
@@ -23,12 +24,17 @@ try:
     mask = imaging.glass_mask(scene, glass)
     print("mask", mask.sum(), "ref s", secs)
     ref2, _ = cases.with_material(glass, imaging.mirror_material(), lambda: imaging.render_linear(scene, SAMPLES, seed=SEED)); print("ceiling %.2f" % imaging.psnr(ref2, ref, mask))
-    cases.facetize(glass, facets, int(sys.argv[3]) if len(sys.argv) > 3 else 128)
+    cases.facetize(glass, facets, int(sys.argv[3]) if len(sys.argv) > 3 else 128, projection=os.environ.get("PROJ", "WINDOW"))
     for mode in ("NONE", "VERTEX", "PIXEL"):
         glass.curved_glass.correction = mode; glass.curved_glass.correction_margin = float(os.environ.get("MARGIN", 2.0))
         RUNTIME.rays.clear(); RUNTIME.bvh.clear()
         dg = bpy.context.evaluated_depsgraph_get()
         t = time.perf_counter(); pipeline.update_glass(glass, scene, dg); ms = (time.perf_counter()-t)*1000
+        if mode == "PIXEL" and os.environ.get("EVALINTERP"):
+            for g in bpy.data.node_groups:
+                if g.name.endswith("Eval"):
+                    for n in g.nodes:
+                        if n.bl_idname == "ShaderNodeTexImage": n.interpolation = os.environ["EVALINTERP"]
         t = time.perf_counter(); pipeline.update_glass(glass, scene, bpy.context.evaluated_depsgraph_get()); ms2 = (time.perf_counter()-t)*1000
         ours, s = imaging.render_linear(scene, SAMPLES, seed=SEED)
         print(mode, "psnr %.2f" % imaging.psnr(ours, ref, mask), "update ms %.1f %.1f" % (ms, ms2), "render s %.2f" % s, flush=True)
