@@ -4,6 +4,7 @@ Usage: W=320 H=240 S=32 SEED=7 [CASE=convex|80] [MARGIN=2] [LIN=8 SEC=4] [PROJ=P
        python tools/exact_probe.py ROWS FACETS RESOLUTION
 (writes /tmp/cgr/pixel.png, ref.png, diff.png). Ends with os._exit (bpy 4.2/4.5 hang at exit).
 """
+import os, sys, time
 
 sys.path.insert(0, os.environ.get("CGR_LINK", "/tmp/cgr/link"))  # a folder holding a link named curved_glass_reflections to this checkout
 import bpy, numpy as np
