@@ -95,10 +95,10 @@ def clamp_rect(tile, atlas_width, atlas_height):
 
 def view_depth(buffer_depth, near, far):
     """OpenGL depth-buffer values in [0, 1] to view depth; SKY_DEPTH where nothing was drawn."""
-    d = np.asarray(buffer_depth, dtype=np.float64)
+    d = np.asarray(buffer_depth)
     ndc = 2.0 * d - 1.0
     with np.errstate(divide="ignore", invalid="ignore"):
-        depth = 2.0 * far * near / ((far + near) - ndc * (far - near))
+        depth = (2.0 * far * near) / ((far + near) - ndc * (far - near))
     return np.where((d >= 1.0 - 1e-7) | ~np.isfinite(depth), SKY_DEPTH, depth)
 
 
@@ -174,6 +174,45 @@ def far_points(eye, positions, normals, far, bounds=None):
     else:
         reach = box_exit(positions, directions, np.asarray(bounds[0]), np.asarray(bounds[1]), float(far))
     return positions + directions * reach[:, None], valid
+
+
+class Memo:
+    """The last results of a pure function of arrays, by the bytes of its arguments.
+
+    While the eye and the glass stand still (most frames of an animation),
+    the widening of every pane is the same as the frame before: it is kept.
+    """
+
+    def __init__(self, function, size):
+        self.function, self.size, self.results = function, size, {}
+
+    def __call__(self, *args):
+        # Hashes of the bytes, not the bytes: a large glass's corners would be kept twice.
+        key = tuple((a.shape, hash(a.tobytes())) if isinstance(a, np.ndarray)
+                    else hash(_facet_key(a)) if hasattr(a, "half_size") else a for a in args)
+        found = self.results.get(key)
+        if found is None:
+            if len(self.results) >= self.size:
+                self.results.clear()
+            found = self.results[key] = self.function(*args)
+        return found
+
+
+def _facet_key(facet):
+    return b"".join(np.asarray(v, dtype=np.float64).tobytes()
+                    for v in (facet.centre, facet.normal, facet.axis_u, facet.axis_v, facet.half_size, facet.faces))
+
+
+def _widened(facet, virtual_eye, points, margin):
+    from .correction import widened_facet
+
+    return widened_facet(facet, virtual_eye, points, margin)
+
+
+# What the pipeline calls: far_points and correction.widened_facet, remembered.
+cached_far_points = Memo(lambda eye, positions, normals, far, low, high: far_points(
+    eye, positions, normals, far, None if low is None else (low, high)), size=64)
+cached_widened_facet = Memo(_widened, size=4096)
 
 
 def reflect(incoming_to_eye, normal):

@@ -132,8 +132,9 @@ def draw_items(shader, items, textures):
 def render_atlas(width, height, views, items, lighting, background, pool, cull_objects=True, with_depth=False):
     """Draw each TileView into its tile; returns (pixels (H, W, 4) float32, timings).
 
-    with_depth (the Exact curvature): the depth buffer, as drawn (OpenGL
-    [0, 1] values, (H, W) float32), comes back too, in timings.extra["depth"].
+    with_depth (the Exact curvature): the depth buffer over the drawn tiles,
+    as drawn (OpenGL [0, 1] values), comes back too: timings.extra["depth"]
+    is (x, y, (h, w) float32), the block's corner in the atlas and the block.
 
     Tiles without a view are left at the background colour; the caller keeps
     their previous content where it wants to. cull_objects skips, per view,
@@ -171,9 +172,13 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             timings.draw_calls += int(seen.sum())
         gpu.state.scissor_test_set(False)
         gpu.state.viewport_set(0, 0, width, height)
-        if with_depth:  # EXACT: read while the offscreen is bound
-            depth = framebuffer.read_depth(0, 0, width, height)
-            timings.extra["depth"] = compat.buffer_to_array(depth, width * height).reshape(height, width).copy()
+        if with_depth and views:  # EXACT: read while the offscreen is bound, only where tiles were drawn
+            x0 = min(v.tile.x for v in views)
+            y0 = min(v.tile.y for v in views)
+            w = max(v.tile.x + v.tile.width for v in views) - x0
+            h = max(v.tile.y + v.tile.height for v in views) - y0
+            depth = framebuffer.read_depth(x0, y0, w, h)
+            timings.extra["depth"] = (x0, y0, compat.buffer_to_array(depth, w * h).reshape(h, w).copy())
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)
         gpu.state.blend_set("NONE")

@@ -131,17 +131,18 @@ def apply(members, material, atlas, frame):
 
 def depth_into_alpha(pixels, timings, views):
     """Write the drawn views' view depth into the atlas alpha (SKY_DEPTH where there is no depth buffer)."""
-    depth = timings.extra.pop("depth", None)
+    read = timings.extra.pop("depth", None)
     for view in views:
         t = view.tile
         block = pixels[t.y:t.y + t.height, t.x:t.x + t.width]
-        if depth is None:
+        if read is None:
             # No depth (the Viewport draw mode, the engine fallback): every ray
             # reads its vanishing point, a reflection of the surroundings at infinity.
             block[..., 3] = exact.SKY_DEPTH
         else:
-            block[..., 3] = exact.view_depth(depth[t.y:t.y + t.height, t.x:t.x + t.width], view.camera.near,
-                                             view.camera.far)
+            x0, y0, depth = read
+            block[..., 3] = exact.view_depth(depth[t.y - y0:t.y - y0 + t.height, t.x - x0:t.x - x0 + t.width],
+                                             view.camera.near, view.camera.far)
     return pixels
 
 

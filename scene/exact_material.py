@@ -296,6 +296,10 @@ def _group_images(tree):
     return atlas, data
 
 
+# material name -> what configure last left it as (pointers, rows): an unchanged set skips the walk over its nodes.
+_configured = {}
+
+
 def configure(material, atlas, data, rows, enabled):
     """Switch a glass material between the UV lookup and the Exact search; builds the groups when needed."""
     nodes, links = material.node_tree.nodes, material.node_tree.links
@@ -305,6 +309,7 @@ def configure(material, atlas, data, rows, enabled):
         return
     group_node = nodes.get(GROUP_NODE)
     if not enabled:
+        _configured.pop(material.name, None)
         if group_node is not None:
             nodes.remove(group_node)
         if not emission.inputs["Color"].is_linked or emission.inputs["Color"].links[0].from_node != uv_node:
@@ -312,6 +317,10 @@ def configure(material, atlas, data, rows, enabled):
         return
     name = group_name(material)
     tree = bpy.data.node_groups.get(name)
+    state = (tree.as_pointer() if tree is not None else 0, atlas.as_pointer(), data.as_pointer(), rows,
+             group_node.as_pointer() if group_node is not None else 0)
+    if _configured.get(material.name) == state and group_node is not None and group_node.node_tree == tree:
+        return  # as the last update left it: nothing to look at again
     baked = tree is not None and any(image is not None and image.get(BAKE_KEY) for image in _group_images(tree))
     if tree is None or (_group_images(tree) != (atlas, data) and not baked):
         tree = _search_group(name, atlas, data, rows)
@@ -329,3 +338,5 @@ def configure(material, atlas, data, rows, enabled):
     # Workbench's Texture colour shows the active image node: the UV mapping.
     if nodes.active != uv_node:
         nodes.active = uv_node
+    _configured[material.name] = (tree.as_pointer(), atlas.as_pointer(), data.as_pointer(), rows,
+                                  group_node.as_pointer())

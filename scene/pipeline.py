@@ -538,9 +538,9 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
                                              eye, ray_scene, far)
     uv_reflected = reflected  # EXACT: the Exact glass keeps flat UVs (Solid/Texture), its frusta widen to the far points
     bounds = camera_data_image.scene_bounds(depsgraph, {m.name for m in members}) if exact_names else None  # EXACT
-    reflected = dict(reflected, **{mv.obj_name: exact.far_points(eye, mv.glass.loop_positions, mv.glass.loop_normals,
-                                                                 far, bounds)
-                                   for mv in member_views if mv.obj_name in exact_names})
+    reflected = dict(reflected, **{mv.obj_name: exact.cached_far_points(
+        eye, mv.glass.loop_positions, mv.glass.loop_normals, far, *(bounds or (None, None)))
+        for mv in member_views if mv.obj_name in exact_names})
     fix_stats.extra["ms"] = (time.perf_counter() - start) * 1000.0  # the ray casts: the correction's cost
     # The set's corner groups, already worked out, split back member by member.
     member_loop_groups = np.split(geometry.loop_groups, np.cumsum(geometry.loop_counts)[:-1])
@@ -569,7 +569,8 @@ def facet_views(obj, scene, depsgraph, culling=None, lod=None, ray_scene=None, m
         if group_points[group] is not None and first.correction_margin > 0.0:
             # The frustum grows to hold what the curve reflects, within the margin.
             virtual_eye = mirror_point(eye, facet.centre, facet.normal)
-            facet, grew = correction.widened_facet(facet, virtual_eye, group_points[group], first.correction_margin)
+            widen = exact.cached_widened_facet if exact_names else correction.widened_facet  # EXACT: remembered
+            facet, grew = widen(facet, virtual_eye, group_points[group], first.correction_margin)
             fix_stats.widened += int(grew)
         try:
             if exact_names and grew:  # EXACT: a widened pane keeps its whole tile along both axes (unsquare pixels)

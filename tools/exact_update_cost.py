@@ -1,0 +1,49 @@
+"""Exact's update cost against Flat Panes while the apple falls: rounds alternate the modes, best median kept.
+
+Usage: [CASE=convex|80] python tools/exact_update_cost.py (CGR_LINK: a folder with a link named
+curved_glass_reflections to this checkout). The machine is shared: alternating rounds and keeping each
+mode's best median takes the other loads out as far as that goes. Ends with os._exit.
+"""
+import os
+import sys
+import time
+
+sys.path.insert(0, os.environ.get("CGR_LINK", "/tmp/cgr/link"))
+import bpy  # noqa: E402
+import numpy as np  # noqa: E402
+
+import curved_glass_reflections as cgr  # noqa: E402
+
+cgr.register()
+from curved_glass_reflections.benchmark import cases, curvature  # noqa: E402
+from curved_glass_reflections.scene import pipeline  # noqa: E402
+
+try:
+    size = (320, 240)
+    case = os.environ.get("CASE", "convex")
+    scene, glass = (curvature.build_convex_panel(128, 16, size) if case == "convex"
+                    else curvature._room_case(float(case), 128, 16, size))
+    cases.facetize(glass, 16, 256)
+    best = {}
+    for _round in range(3):
+        for mode in ("NONE", "VERTEX", "PIXEL"):
+            glass.curved_glass.correction = mode
+            scene.frame_set(1)
+            pipeline.update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
+            times = []
+            for frame in range(2, 12):
+                scene.frame_set(frame)
+                depsgraph = bpy.context.evaluated_depsgraph_get()
+                start = time.perf_counter()
+                pipeline.update_glass(glass, scene, depsgraph)
+                times.append((time.perf_counter() - start) * 1000.0)
+            best[mode] = min(best.get(mode, 1e9), float(np.median(times)))
+    print(f"{case}: update ms (best median of 3 rounds): " + ", ".join(f"{m} {v:.1f}" for m, v in best.items())
+          + f"; Exact / Flat Panes {best['PIXEL'] / best['NONE']:.2f}x, Follow Curve / Flat Panes "
+          f"{best['VERTEX'] / best['NONE']:.2f}x", flush=True)
+except Exception:
+    import traceback
+
+    traceback.print_exc()
+sys.stdout.flush()
+os._exit(0)
