@@ -731,7 +731,8 @@ def render_glass(obj, scene, depsgraph, dirty=None, culling=None, lod=None, scen
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
     global_key = (tuple(map(tuple, lighting.positions)), tuple(map(tuple, lighting.colors)),
-                  tuple(lighting.ambient), tuple(background))
+                  tuple(lighting.ambient), tuple(background),
+                  camera_data_image.uses_exact(members))  # EXACT: a tile kept from before Exact has no depth
     previous = RUNTIME.previous.get(image_name)
     if previous is not None and previous[0].shape[:2] != (planned.height, planned.width):
         previous = None

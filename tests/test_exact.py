@@ -450,3 +450,19 @@ def test_clearing_exact_glass_leaves_nothing_behind(addon):
     after = ({g.name for g in bpy.data.node_groups}, {i.name for i in bpy.data.images})
     assert after == before
     assert "cgr_facet_offset" not in left and "cgr_facet_offset" not in right
+
+
+def test_switching_to_exact_redraws_every_pane_with_its_depth(addon):
+    """With dirty tracking on, tiles kept from a Flat Panes update would hold no depth: switching redraws them."""
+    _blender()
+    from curved_glass_reflections.benchmark import cases, imaging
+
+    scene, built = cases.build_room(float("inf"), emission_only=True, segments=4, size=(96, 72), rows=4)
+    glass = built["glass"]
+    scene.curved_glass.use_dirty = True
+    cases.facetize(glass, 1, 32)
+    _update(glass, "NONE")
+    _update(glass, "PIXEL")
+    alpha = imaging.image_pixels(glass.curved_glass.image)[..., 3]
+    x, y, w, h = glass.curved_glass.facet_data[0].tile
+    assert (alpha[y:y + h, x:x + w] > 1.0).all(), "the tile holds view depths (the wall is metres away), not alpha 1"
