@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import atlas, correction, planning, projection
+from . import atlas, correction, exact, planning, projection
 from .eye import orient_towards
 from .mirror import mirror_point
 
@@ -89,11 +89,18 @@ def plan_group_view(facet, members, tile, eye, settings, points=None):
     drawn = atlas.Tile(tile.x, tile.y, raster_w, raster_h)
     widened = False
     if points is not None and settings.widens:
-        # The frustum grows to hold what the curve reflects, within the margin.
+        # The frustum grows to hold what the curve reflects, within the margin
+        # (Exact: remembered while the eye and the glass stand still).
         virtual_eye = mirror_point(eye.location, facet.centre, facet.normal)
-        facet, widened = correction.widened_facet(facet, virtual_eye, points, settings.correction_margin)
+        widen = exact.cached_widened_facet if settings.exact else correction.widened_facet
+        facet, widened = widen(facet, virtual_eye, points, settings.correction_margin)
     try:
-        cam = projection.facet_camera(settings.projection, eye.location, facet, drawn.raster(), eye.far)
+        if settings.exact and widened:
+            # A widened Exact pane keeps every texel of its tile along both axes (pixels not square).
+            cam = exact.fit_to_tile(projection.facet_camera(settings.projection, eye.location, facet, None,
+                                                            eye.far), drawn, atlas.GUTTER)
+        else:
+            cam = projection.facet_camera(settings.projection, eye.location, facet, drawn.raster(), eye.far)
     except projection.DegenerateView:
         return GroupView(None, False, "edge-on")
     return GroupView(atlas.TileView(drawn, cam), seen or not settings.culling, "" if seen else reason, widened)

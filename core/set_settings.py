@@ -7,8 +7,8 @@ comparison with "VERTEX" wherever it matters.
 
 from dataclasses import dataclass
 
-NONE, VERTEX = "NONE", "VERTEX"
-CORRECTION_MODES = (NONE, VERTEX)
+NONE, VERTEX, PIXEL = "NONE", "VERTEX", "PIXEL"
+CORRECTION_MODES = (NONE, VERTEX, PIXEL)
 
 
 @dataclass(frozen=True)
@@ -28,9 +28,18 @@ class SetSettings:
         return self.correction == VERTEX
 
     @property
+    def exact(self):
+        """Whether each pixel searches the panes' depth for its own reflection (Exact)."""
+        return self.correction == PIXEL
+
+    @property
+    def reads_corner_normals(self):
+        return self.corrected or self.exact
+
+    @property
     def widens(self):
         """Whether reflection frusta grow to hold what the curve reflects."""
-        return self.corrected and self.correction_margin > 0.0
+        return (self.corrected or self.exact) and self.correction_margin > 0.0
 
     @property
     def tracks_changes(self):

@@ -12,7 +12,7 @@ import numpy as np
 from ..core import planning
 from ..core.ray_scene import RayScene
 from ..render import scene_batches, shaders
-from . import ray_targets, renderers
+from . import camera_data_image, ray_targets, renderers
 from .eye import current_eye
 from .glass_frame import frame_of
 from .glass_objects import facet_camera_names, glass_objects
@@ -88,8 +88,9 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
+    # Exact in the key: a tile kept from before Exact has no depth in its alpha.
     global_key = (tuple(map(tuple, lighting.positions)), tuple(map(tuple, lighting.colors)),
-                  tuple(lighting.ambient), tuple(background))
+                  tuple(lighting.ambient), tuple(background), settings.exact)
     previous = RUNTIME.previous.get(image_name)
     if previous is not None and previous[0].shape[:2] != (planned.height, planned.width):
         previous = None
@@ -98,8 +99,11 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     draw = [group for group, view in enumerate(planned.views)
             if view is not None and planned.visible[group]
             and (not tracking or previous is None or previous[1].get(group) != keys[group])]
-    pixels, timings = renderers.draw_atlas(members, settings, scene, planned.width, planned.height,
-                                           [planned.views[g] for g in draw], items, lighting, background, pool)
+    drawn = [planned.views[g] for g in draw]
+    pixels, timings = renderers.draw_atlas(members, settings, scene, planned.width, planned.height, drawn, items,
+                                           lighting, background, pool, with_depth=settings.exact)
+    if settings.exact:  # the Exact search reads each texel's depth from the atlas alpha
+        camera_data_image.depth_into_alpha(pixels, timings, drawn)
     known = {}
     if previous is not None:
         # Groups not drawn this time keep what they showed before. Groups with no
@@ -119,4 +123,6 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         else:
             known.pop(group, None)
     RUNTIME.previous[image_name] = (pixels.copy(), known)
-    return frame_of(planned, members, image_name, pixels, timings, eye)
+    placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
+    taus = camera_data_image.pane_taus(pixels, placed) if settings.exact else None
+    return frame_of(planned, members, image_name, pixels, timings, eye, taus)

@@ -17,7 +17,7 @@ import gpu
 import numpy as np
 
 from ..core import atlas, facets, planning
-from . import cameras, material, mesh_io, solid_view
+from . import camera_data_image, cameras, material, mesh_io, solid_view
 from .errors import GlassError
 from .eye import current_eye
 from .glass_objects import FACET_CAMERA_KEY, in_edit_mode, is_glass
@@ -230,6 +230,7 @@ def clear_glass(obj, scene=None):
     cameras of groups they still use) stays for them.
     """
     settings = obj.curved_glass
+    exact_leftovers = camera_data_image.leftovers(obj)
     others = [o for o in (scene.objects if scene is not None else bpy.data.objects)
               if o != obj and is_glass(o) and same_set(o, obj)]
     still_used = {item.camera for o in others for item in o.curved_glass.facet_data if item.camera is not None}
@@ -265,6 +266,7 @@ def clear_glass(obj, scene=None):
     for cache in (RUNTIME.stats, RUNTIME.last_uv, RUNTIME.rays, RUNTIME.meshes, RUNTIME.fits, RUNTIME.set_geometry):
         cache.pop(obj.name, None)
     obj.property_unset("curved_glass")
+    camera_data_image.remove_leftovers(exact_leftovers)  # the Exact groups and data image, once their set is gone
     if scene is not None and not others and not any(is_glass(o) for o in scene.objects):
         solid_view.restore_solid(scene)  # the scene's last glass: Solid viewports get their colour back
 

@@ -36,6 +36,10 @@ CORRECTION_ITEMS = (
     ("NONE", "Flat Panes", "Each pane reflects like a flat mirror, as in the paper"),
     ("VERTEX", "Follow Curve", "Look each point of the glass up where its own curved surface reflects to. "
      "Smooth curved glass with far fewer panes, for one ray per glass vertex per update"),
+    # EXACT
+    ("PIXEL", "Exact", "Each pixel of the glass looks up where its own smooth reflection meets the surroundings "
+     "each pane saw (a search against the panes' depth). Cycles and EEVEE renders, Material Preview and "
+     "Rendered viewports; Solid/Texture shading keeps the panes' flat mapping"),
 )
 EYE_ITEMS = (
     ("AUTO", "Auto", "The 3D Viewport you navigate, unless it looks through the camera; renders use the camera"),
@@ -132,7 +136,7 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
                              update=_share_with_set("correction"))
     correction_margin: FloatProperty(
         name="Margin",
-        description="With Follow Curve: how far past its pane, as a fraction of the pane's half size, "
+        description="With Follow Curve or Exact: how far past its pane, as a fraction of the pane's half size, "
         "a pane's reflection image may reach to hold what the curve reflects. More holds stronger "
         "curves, at fewer pixels per pane",
         default=2.0, min=0.0, max=8.0, update=_share_with_set("correction_margin"))

@@ -102,7 +102,7 @@ def render_without_gpu(planned, members, image_name, scene, depsgraph):
     return np.ascontiguousarray(pixels), timings
 
 
-def draw_atlas(members, settings, scene, width, height, views, items, lighting, background, pool):
+def draw_atlas(members, settings, scene, width, height, views, items, lighting, background, pool, with_depth=False):
     """Draw the TileViews with the GPU in the set's draw mode; returns (pixels, timings)."""
     names = [m.name for m in members]
     note = ""
@@ -117,6 +117,7 @@ def draw_atlas(members, settings, scene, width, height, views, items, lighting, 
             set_note(names, note)
             return pixels, timings
         note = "Viewport draw mode needs an open 3D Viewport (there is none here): drawn with Fast"
-    pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool)
+    pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool,
+                                                  with_depth=with_depth)  # EXACT: with_depth
     set_note(names, note)
     return pixels, timings

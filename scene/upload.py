@@ -4,7 +4,7 @@ import time
 
 import bpy
 
-from . import cameras, material, mesh_io
+from . import camera_data_image, cameras, material, mesh_io
 from .glass_objects import EYE_KEY
 from .glass_sets import ensure_image
 from .runtime import RUNTIME
@@ -59,6 +59,11 @@ def apply_frame(obj, scene, frame):
         if RUNTIME.last_uv.get(name) != uv_bytes:
             mesh_io.write_uvs(member.data, uv)
             RUNTIME.last_uv[name] = uv_bytes
+    # The Exact search's data image, and the material's search switched on or off.
+    camera_data_image.apply(members, mat, image, frame)
+    if tuple(image.size) != (width, height):
+        # Switching the atlas to packed alpha and full floats (Exact) reloads it at the size it was made.
+        image.scale(width, height)
     start = time.perf_counter()
     image.pixels.foreach_set(frame.pixels.ravel())
     image.update()

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import atlas, correction, facets, planning, set_planning
-from . import mesh_io
+from ..core import atlas, correction, exact, facets, planning, set_planning
+from . import camera_data_image, mesh_io
 from .errors import GlassError
 from .eye import current_eye
 from .glass_sets import read_settings, set_members
@@ -100,8 +100,8 @@ def _read_member(member, depsgraph, corrected):
 def set_geometry(members, depsgraph, corrected, caches):
     """The SetGeometry of members.
 
-    corrected: whether the set follows the curve (its members are read with
-    their corner normals). caches: the session's (scene.runtime.RUNTIME):
+    corrected: whether the set's members are read with their corner normals
+    (Follow Curve, Exact). caches: the session's (scene.runtime.RUNTIME):
     its fits and set_geometry hold what earlier updates planned.
     """
     reads = [_read_member(member, depsgraph, corrected) for member in members]
@@ -184,16 +184,24 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
     """
     width, height = members[0].curved_glass.atlas_size
     corrected = settings.corrected and ray_scene is not None
-    geometry = set_geometry(members, depsgraph, corrected, caches)
+    geometry = set_geometry(members, depsgraph, corrected or settings.exact, caches)
     member_views, group_count = geometry.members, geometry.group_count
     start = time.perf_counter()
     reflected, fix_stats = (_reflected_points(member_views, eye, ray_scene, caches) if corrected
                             else ([None] * len(member_views), correction.CorrectionStats()))
     fix_stats.extra["ms"] = (time.perf_counter() - start) * 1000.0  # the ray casts: the correction's cost
     any_reflected = any(r is not None for r in reflected)
+    # What the frusta widen to hold: the ray hits (Follow Curve), or where each corner's
+    # reflected ray leaves the scene (Exact: no ray casts; its texture coordinates stay flat).
+    widen_to = reflected
+    if settings.exact:
+        low, high = camera_data_image.scene_bounds(depsgraph, {m.name for m in members}) or (None, None)
+        widen_to = [exact.cached_far_points(eye.location, mv.glass.loop_positions, mv.glass.loop_normals, eye.far,
+                                            low, high) if mv.glass.loop_normals is not None else None
+                    for mv in member_views]
     # The set's corner groups, already worked out, split back member by member.
     member_loop_groups = np.split(geometry.loop_groups, np.cumsum(geometry.loop_counts)[:-1])
-    group_points = set_planning.points_per_group(member_loop_groups, reflected, group_count)
+    group_points = set_planning.points_per_group(member_loop_groups, widen_to, group_count)
     tile_list = [geometry.tiles.get(g, atlas.Tile(0, 0, 1, 1)) for g in range(group_count)]
     views, visible, culled = [], [], {}
     for group, facet in enumerate(geometry.group_facets):

@@ -1,0 +1,302 @@
+"""Exact curvature (correction = 'PIXEL'): a per-pixel search into the pane images.
+
+Each pane's camera also keeps its depth: for every texel, how far along the
+camera's axis (from the mirrored eye) the surface it shows lies. The glass
+material then, per shaded point S with smooth normal N,
+
+1. reflects the view ray about N: the reflected ray X(t) = S + t r;
+2. finds where that ray meets the scene the pane's camera saw, as the root
+   of g(t) = depth of X(t) - stored depth at X(t)'s image (a distance
+   impostor, Szirmay-Kalos et al. 2005; Umenhoffer et al., GPU Gems 3
+   ch. 17): LINEAR_STEPS samples first, then SECANT_STEPS steps of regula
+   falsi inside the first bracket where g changes sign;
+3. reads the pane image's colour where the hit projects.
+
+The linear samples lie at t_k = tau s_k / (1 - s_k), s_k = k / (LINEAR_STEPS
++ 1), tau the pane's mean distance from its glass to what it shows: dense
+near the glass, the last at LINEAR_STEPS tau. The secant steps work in t. A ray that meets nothing (the sky, or further than the
+last linear sample) reads the image at its vanishing point, the direction
+seen from the camera: the right answer for anything far. Every lookup is
+clamped into the pane's own tile, so a ray that leaves the tile reads its
+border, never another pane's texels.
+
+The depth used is the view depth (along the camera's axis), not the
+Euclidean distance: the projection's homogeneous w of X(t) is exactly that
+depth, so the material compares it with no extra square root.
+
+Everything the material needs per pane lives in PaneRows: one row of a small
+float image per facet (see ROW_TEXELS). This module is numpy only; `search`
+is the same arithmetic as the node tree, for the tests and the bench.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+
+from .correction import reflect_rays, widened_facet
+
+LINEAR_STEPS = 8
+SECANT_STEPS = 4
+# Texels of one facet's row in the data image: the projection's three rows
+# (their x, y, z coefficients in RGB), then (the camera's location, tau), the
+# tile's clamp rectangle in atlas coordinates (u0, v0, u1, v1), and the three
+# rows' constant terms in RGB. Nothing that can be negative is kept in an
+# alpha channel: EEVEE reads a negative image alpha as 0. The seventh holds
+# the atlas's size (width, height, 1 / width, 1 / height), for the colour's
+# own bilinear filter.
+ROW_TEXELS = 7
+DATA_WIDTH = 8
+# The depth stored where a pane sees nothing (the world): far enough that no
+# ray sample ever lies behind it.
+SKY_DEPTH = 1.0e6
+
+
+def fit_to_tile(camera, tile, gutter):
+    """A pane camera whose frustum (the widened pane exactly) is grown by the tile's gutter, pixels left unsquare.
+
+    Square pixels (projection.raster_extent) would shrink the whole tile's
+    resolution when a tall pane widens sideways; the Exact search reads the
+    image through its projection whatever the pixel shape, so the tile keeps
+    every texel along both axes.
+    """
+    grow_x = (camera.right - camera.left) * gutter / max(tile.width - 2 * gutter, 1)
+    grow_y = (camera.top - camera.bottom) * gutter / max(tile.height - 2 * gutter, 1)
+    return replace(camera, left=camera.left - grow_x, right=camera.right + grow_x,
+                   bottom=camera.bottom - grow_y, top=camera.top + grow_y)
+
+
+# The far end of the bracket before anything is found: any finite point past every sample.
+FAR_T = 1.0e9
+
+
+def linear_steps():
+    """The distance of each linear sample in units of tau: s / (1 - s) for s = k / (LINEAR_STEPS + 1)."""
+    s = np.arange(1, LINEAR_STEPS + 1) / (LINEAR_STEPS + 1.0)
+    return s / (1.0 - s)
+
+
+def pane_projection(camera, tile, atlas_width, atlas_height):
+    """The 3x4 matrix M with M @ (P, 1) = (u w, v w, w): atlas coordinates (u, v) of world P, w its view depth."""
+    rotation = np.asarray(camera.rotation, dtype=np.float64)
+    centre = np.asarray(camera.location, dtype=np.float64)
+    row_w = np.append(-rotation[:, 2], rotation[:, 2] @ centre)
+    row_x = np.append(rotation[:, 0], -(rotation[:, 0] @ centre))
+    row_y = np.append(rotation[:, 1], -(rotation[:, 1] @ centre))
+    span_x = camera.right - camera.left
+    span_y = camera.top - camera.bottom
+    row_u = (tile.x / atlas_width) * row_w + (tile.width / (atlas_width * span_x)) * (row_x - camera.left * row_w)
+    row_v = (tile.y / atlas_height) * row_w + (tile.height / (atlas_height * span_y)) * (row_y - camera.bottom * row_w)
+    return np.stack((row_u, row_v, row_w))
+
+
+def clamp_rect(tile, atlas_width, atlas_height):
+    """The tile in atlas coordinates, half a texel in: lookups clamped to it read only the tile's own texels."""
+    return np.array(((tile.x + 0.5) / atlas_width, (tile.y + 0.5) / atlas_height,
+                     (tile.x + tile.width - 0.5) / atlas_width, (tile.y + tile.height - 0.5) / atlas_height))
+
+
+def view_depth(buffer_depth, near, far):
+    """OpenGL depth-buffer values in [0, 1] to view depth; SKY_DEPTH where nothing was drawn."""
+    d = np.asarray(buffer_depth)
+    ndc = 2.0 * d - 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        depth = (2.0 * far * near) / ((far + near) - ndc * (far - near))
+    return np.where((d >= 1.0 - 1e-7) | ~np.isfinite(depth), SKY_DEPTH, depth)
+
+
+def tile_depths(depth_buffer, views):
+    """View depth per texel of the whole atlas from a depth buffer (H, W), tile by tile; float32.
+
+    views: (camera, drawn tile) pairs. Texels of no view get SKY_DEPTH.
+    """
+    out = np.full(depth_buffer.shape, SKY_DEPTH, dtype=np.float32)
+    for camera, t in views:
+        block = depth_buffer[t.y:t.y + t.height, t.x:t.x + t.width]
+        out[t.y:t.y + t.height, t.x:t.x + t.width] = view_depth(block, camera.near, camera.far)
+    return out
+
+
+def mean_distance(depth_tile, near):
+    """tau: the mean distance from the pane's plane to what its tile shows (the world left out)."""
+    seen = depth_tile[depth_tile < SKY_DEPTH * 0.5]
+    if not len(seen):
+        return max(near, 1e-3)
+    return max(float(np.mean(seen)) - near, 1e-3 * max(near, 1.0))
+
+
+def pane_row(camera, tile, atlas_width, atlas_height, tau):
+    """One facet's row of the data image: (ROW_TEXELS, 4) float32."""
+    row = np.zeros((ROW_TEXELS, 4))
+    m = pane_projection(camera, tile, atlas_width, atlas_height)
+    row[0:3, :3] = m[:, :3]
+    row[5, :3] = m[:, 3]
+    row[3, :3] = camera.location
+    row[3, 3] = tau
+    row[4] = clamp_rect(tile, atlas_width, atlas_height)
+    row[6] = (atlas_width, atlas_height, 1.0 / atlas_width, 1.0 / atlas_height)
+    return row.astype(np.float32)
+
+
+def data_pixels(rows):
+    """The data image's pixels (len(rows), DATA_WIDTH, 4) from one (ROW_TEXELS, 4) row per facet (None: unused)."""
+    out = np.zeros((max(len(rows), 1), DATA_WIDTH, 4), dtype=np.float32)
+    for index, row in enumerate(rows):
+        if row is not None:
+            out[index, :ROW_TEXELS] = row
+    return out
+
+
+def box_exit(points, directions, box_min, box_max, far):
+    """How far each ray runs before it leaves the box (far for rays that never meet it, at least a tiny step)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = 1.0 / directions
+        t1 = (box_min - points) * inverse
+        t2 = (box_max - points) * inverse
+    near = np.nan_to_num(np.fmax.reduce(np.fmin(t1, t2), axis=1), nan=-np.inf)
+    exit_ = np.nan_to_num(np.fmin.reduce(np.fmax(t1, t2), axis=1), nan=np.inf)
+    meets = exit_ >= np.maximum(near, 0.0)
+    return np.where(meets, np.clip(exit_, 1e-6, far), far)
+
+
+def far_points(eye, positions, normals, far, bounds=None):
+    """Where each corner's reflected ray leaves the scene: the points a pane's frustum widens towards.
+
+    The image of a reflected ray runs from its start towards its vanishing
+    point, and whatever it meets lies inside the scene's bounds (min, max),
+    so a frustum holding the ray up to where it leaves them holds its hit.
+    Without bounds, the ray is taken to `far`. Returns (points, valid) as
+    the Follow Curve ray casts do.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    directions, valid = reflect_rays(eye, positions, normals)
+    if bounds is None:
+        reach = np.full(len(positions), float(far))
+    else:
+        reach = box_exit(positions, directions, np.asarray(bounds[0]), np.asarray(bounds[1]), float(far))
+    return positions + directions * reach[:, None], valid
+
+
+class Memo:
+    """The last results of a pure function of arrays, by the bytes of its arguments.
+
+    While the eye and the glass stand still (most frames of an animation),
+    the widening of every pane is the same as the frame before: it is kept.
+    """
+
+    def __init__(self, function, size):
+        self.function, self.size, self.results = function, size, {}
+
+    def __call__(self, *args):
+        # Hashes of the bytes, not the bytes: a large glass's corners would be kept twice.
+        key = tuple((a.shape, hash(a.tobytes())) if isinstance(a, np.ndarray)
+                    else hash(_facet_key(a)) if hasattr(a, "half_size") else a for a in args)
+        found = self.results.get(key)
+        if found is None:
+            if len(self.results) >= self.size:
+                self.results.clear()
+            found = self.results[key] = self.function(*args)
+        return found
+
+
+def _facet_key(facet):
+    return b"".join(np.asarray(v, dtype=np.float64).tobytes()
+                    for v in (facet.centre, facet.normal, facet.axis_u, facet.axis_v, facet.half_size, facet.faces))
+
+
+def _widened(facet, virtual_eye, points, margin):
+    return widened_facet(facet, virtual_eye, points, margin)
+
+
+# What the pipeline calls: far_points and correction.widened_facet, remembered.
+cached_far_points = Memo(lambda eye, positions, normals, far, low, high: far_points(
+    eye, positions, normals, far, None if low is None else (low, high)), size=64)
+cached_widened_facet = Memo(_widened, size=4096)
+
+
+def reflect(incoming_to_eye, normal):
+    """The reflected direction of the view ray whose reversed direction is incoming_to_eye (the nodes' Incoming)."""
+    i = -np.asarray(incoming_to_eye, dtype=np.float64)
+    n = np.asarray(normal, dtype=np.float64)
+    return i - 2.0 * np.sum(i * n, axis=-1, keepdims=True) * n
+
+
+def search(row, sample_depth, points, directions):
+    """The atlas coordinates the Exact material reads for rays (points, directions): the node tree's arithmetic.
+
+    row: one pane's (ROW_TEXELS, 4); sample_depth(uv (N, 2)) -> stored view
+    depth (N,), as the material's lookup (nearest texel there: see
+    scene.exact_material). Returns (uv (N, 2), hit (N,)). In float32, as
+    the GPU and Cycles' nodes compute.
+    """
+    f32 = np.float32
+    m = np.column_stack((row[0:3, :3], row[5, :3])).astype(f32)
+    tau = f32(row[3, 3])
+    rect = row[4].astype(f32)
+    s_points = np.asarray(points, dtype=f32)
+    h_start = s_points @ m[:, :3].T + m[:, 3]
+    h_dir = np.asarray(directions, dtype=f32) @ m[:, :3].T
+
+    def uv_of(h):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = h[:, :2] / h[:, 2:3]
+        uv = np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0)
+        return np.minimum(np.maximum(uv, rect[:2]), rect[2:])
+
+    def evaluate(t):
+        h = h_start + t[:, None] * h_dir
+        uv = uv_of(h)
+        return (h[:, 2] - sample_depth(uv)).astype(f32), uv
+
+    count = len(s_points)
+    lo = np.zeros(count, dtype=f32)
+    g_lo, _ = evaluate(lo)
+    hi = np.full(count, FAR_T, dtype=f32)
+    g_hi = np.ones(count, dtype=f32)
+    found = np.zeros(count, dtype=f32)
+    for c_k in linear_steps():
+        t = np.full(count, tau * f32(c_k), dtype=f32)
+        g, _ = evaluate(t)
+        # Mixed as the nodes do (new w + old (1 - w)): exact for w in {0, 1}, even with hi at FAR_T.
+        change = (g > 0.0).astype(f32) * (f32(1.0) - found)
+        hi = t * change + hi * (1.0 - change)
+        g_hi = g * change + g_hi * (1.0 - change)
+        found += change
+        keep = 1.0 - found
+        lo = t * keep + lo * found
+        g_lo = g * keep + g_lo * found
+    if not SECANT_STEPS:
+        _, uv_hit = evaluate(lo)
+    for _ in range(SECANT_STEPS):
+        denominator = g_lo - g_hi
+        fraction = np.clip(g_lo / np.where(np.abs(denominator) > 1e-12, denominator, f32(-1e-12)), 0.0, 1.0)
+        t = lo + (hi - lo) * fraction
+        g, uv_hit = evaluate(t)
+        above = (g > 0.0).astype(f32)
+        below = 1.0 - above
+        hi = t * above + hi * below
+        g_hi = g * above + g_hi * below
+        lo = t * below + lo * above
+        g_lo = g * below + g_lo * above
+    uv_far = uv_of(h_dir)
+    hit = found > 0.5
+    return np.where(hit[:, None], uv_hit, uv_far), hit
+
+
+def nearest(image, uv):
+    """Nearest-texel lookup of a (H, W) image at atlas coordinates (N, 2), edges extended."""
+    height, width = image.shape
+    x = np.clip(np.floor(uv[:, 0] * width).astype(int), 0, width - 1)
+    y = np.clip(np.floor(uv[:, 1] * height).astype(int), 0, height - 1)
+    return image[y, x]
+
+
+def bilinear(image, uv):
+    """Bilinear lookup of a (H, W) image at atlas coordinates (N, 2), texel centres at (i + 0.5) / size, edges extended."""
+    height, width = image.shape
+    x = np.clip(uv[:, 0] * width - 0.5, 0.0, width - 1.0)
+    y = np.clip(uv[:, 1] * height - 0.5, 0.0, height - 1.0)
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    x1, y1 = np.minimum(x0 + 1, width - 1), np.minimum(y0 + 1, height - 1)
+    fx, fy = x - x0, y - y0
+    return ((image[y0, x0] * (1 - fx) + image[y0, x1] * fx) * (1 - fy)
+            + (image[y1, x0] * (1 - fx) + image[y1, x1] * fx) * fy)

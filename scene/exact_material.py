@@ -1,0 +1,342 @@
+"""The Exact curvature's node groups: the per-pixel search of core.exact, unrolled in shader nodes.
+
+Shader node trees have no loops in any Blender this add-on supports (4.2 to
+5.3: repeat zones exist for geometry nodes only), so the search is unrolled:
+one group per step kind, instanced LINEAR_STEPS and SECANT_STEPS times. The
+groups that read an image hold it, and node sockets cannot carry images, so
+each glass set has its own groups, named after its material.
+
+Per pixel the material reads: the face attribute facet_index (plus the
+object's "cgr_facet_offset" where a set has several objects), six texels of
+the set's data image (scene.camera_data_image) at that facet's row, then
+one atlas texel per search step (its alpha holds the view depth) and one for
+the colour. Two images, three samplers (atlas linear, data closest).
+
+The atlas image node of the UV material stays the material's active node, so
+Workbench's Solid/Texture shading keeps showing the ReflectionUV mapping.
+"""
+
+import bpy
+
+from ..core import exact
+from .glass_objects import BAKE_KEY
+from .mesh_io import FACET_ATTRIBUTE
+
+GROUP_NODE = "CGR Exact"
+ROWS_NODE = "CGR Exact Rows"
+OFFSET_PROPERTY = "cgr_facet_offset"
+DATA_KEY = "cgr_exact_data"  # marks the data image (scene.camera_data_image)
+IMAGE_NODE = "CGR Reflection"  # the UV material's atlas node (scene.material.IMAGE_NODE)
+
+STATE = ("lo", "g_lo", "hi", "g_hi", "found")
+RAY = (("h_start", "NodeSocketVector"), ("h_dir", "NodeSocketVector"), ("tau", "NodeSocketFloat"),
+       ("rect_lo", "NodeSocketVector"), ("rect_hi", "NodeSocketVector"))
+
+
+class _Builder:
+    """Small helpers over one node tree."""
+
+    def __init__(self, tree):
+        self.tree, self.nodes, self.links = tree, tree.nodes, tree.links
+        self.x = 0
+
+    def node(self, kind, **props):
+        node = self.nodes.new(kind)
+        for key, value in props.items():
+            setattr(node, key, value)
+        node.location = (self.x, 0)
+        self.x += 30
+        return node
+
+    def feed(self, socket, value):
+        if isinstance(value, (int, float)):
+            socket.default_value = value
+        elif isinstance(value, tuple):
+            socket.default_value = value
+        else:
+            self.links.new(value, socket)
+
+    def math(self, operation, a, b=None, c=None):
+        node = self.node("ShaderNodeMath", operation=operation)
+        for index, value in enumerate((a, b, c)):
+            if value is not None:
+                self.feed(node.inputs[index], value)
+        return node.outputs[0]
+
+    def vmath(self, operation, a, b=None, c=None, scale=None, out=0):
+        node = self.node("ShaderNodeVectorMath", operation=operation)
+        for index, value in enumerate((a, b, c)):
+            if value is not None:
+                self.feed(node.inputs[index], value)
+        if scale is not None:
+            self.feed(node.inputs["Scale"], scale)
+        return node.outputs[out]
+
+    def combine(self, x, y, z=0.0):
+        node = self.node("ShaderNodeCombineXYZ")
+        for index, value in enumerate((x, y, z)):
+            self.feed(node.inputs[index], value)
+        return node.outputs[0]
+
+    def separate(self, vector):
+        node = self.node("ShaderNodeSeparateXYZ")
+        self.feed(node.inputs[0], vector)
+        return node.outputs
+
+    def image(self, image, vector, interpolation):
+        node = self.node("ShaderNodeTexImage", image=image, interpolation=interpolation, extension="EXTEND")
+        self.feed(node.inputs["Vector"], vector)
+        return node.outputs["Color"], node.outputs["Alpha"]
+
+    def group(self, tree, inputs):
+        node = self.node("ShaderNodeGroup")
+        node.node_tree = tree
+        for name, value in inputs.items():
+            self.feed(node.inputs[name], value)
+        return node.outputs
+
+
+def _new_group(name, inputs, outputs):
+    tree = bpy.data.node_groups.get(name)
+    if tree is not None:
+        bpy.data.node_groups.remove(tree)
+    tree = bpy.data.node_groups.new(name, "ShaderNodeTree")
+    for socket_name, kind in inputs:
+        tree.interface.new_socket(socket_name, in_out="INPUT", socket_type=kind)
+    for socket_name, kind in outputs:
+        tree.interface.new_socket(socket_name, in_out="OUTPUT", socket_type=kind)
+    b = _Builder(tree)
+    return tree, b, b.node("NodeGroupInput").outputs, b.node("NodeGroupOutput").inputs
+
+
+def _clamped_uv(b, h, rect_lo, rect_hi):
+    """(uv clamped into the tile, depth w) of homogeneous h."""
+    x, y, z = b.separate(h)
+    uv = b.combine(b.math("DIVIDE", x, z), b.math("DIVIDE", y, z))
+    return b.vmath("MINIMUM", b.vmath("MAXIMUM", uv, rect_lo), rect_hi), z
+
+
+def _eval_group(name, atlas):
+    """t -> (g, uv): the search function at one point of the ray (core.exact.search's evaluate)."""
+    tree, b, gin, gout = _new_group(name, (("t", "NodeSocketFloat"),) + RAY,
+                                    (("g", "NodeSocketFloat"), ("uv", "NodeSocketVector")))
+    h = b.vmath("MULTIPLY_ADD", gin["h_dir"], gin["t"], gin["h_start"])
+    uv, depth_here = _clamped_uv(b, h, gin["rect_lo"], gin["rect_hi"])
+    _color, depth = b.image(atlas, uv, "Closest")
+    b.feed(gout["g"], b.math("SUBTRACT", depth_here, depth))
+    b.feed(gout["uv"], uv)
+    return tree
+
+
+def _mix(b, old, new, weight, other):
+    """new weight + old other, other = 1 - weight, weight 0 or 1.
+
+    Not old + weight (new - old): with old at FAR_T that loses new to float32
+    rounding (1e9 - 1e9 + 3 is 0).
+    """
+    return b.math("MULTIPLY_ADD", new, weight, b.math("MULTIPLY", old, other))
+
+
+def _state_sockets():
+    return tuple((name, "NodeSocketFloat") for name in STATE)
+
+
+def _linear_group(name, evaluate):
+    tree, b, gin, gout = _new_group(name, (("t", "NodeSocketFloat"),) + _state_sockets() + RAY, _state_sockets())
+    ray = {key: gin[key] for key, _kind in RAY}
+    g = b.group(evaluate, dict(ray, t=gin["t"]))["g"]
+    change = b.math("MULTIPLY", b.math("GREATER_THAN", g, 0.0), b.math("SUBTRACT", 1.0, gin["found"]))
+    unchanged = b.math("SUBTRACT", 1.0, change)
+    found = b.math("ADD", gin["found"], change)
+    keep = b.math("SUBTRACT", 1.0, found)
+    b.feed(gout["hi"], _mix(b, gin["hi"], gin["t"], change, unchanged))
+    b.feed(gout["g_hi"], _mix(b, gin["g_hi"], g, change, unchanged))
+    b.feed(gout["found"], found)
+    b.feed(gout["lo"], _mix(b, gin["lo"], gin["t"], keep, found))
+    b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, keep, found))
+    return tree
+
+
+def _secant_group(name, evaluate):
+    tree, b, gin, gout = _new_group(name, _state_sockets() + RAY, _state_sockets() + (("uv", "NodeSocketVector"),))
+    ray = {key: gin[key] for key, _kind in RAY}
+    denominator = b.math("SUBTRACT", gin["g_lo"], gin["g_hi"])
+    # Math DIVIDE gives 0 for a zero denominator: the step stays at lo.
+    fraction = b.math("MINIMUM", b.math("MAXIMUM", b.math("DIVIDE", gin["g_lo"], denominator), 0.0), 1.0)
+    t = b.math("MULTIPLY_ADD", b.math("SUBTRACT", gin["hi"], gin["lo"]), fraction, gin["lo"])
+    evaluated = b.group(evaluate, dict(ray, t=t))
+    g = evaluated["g"]
+    above = b.math("GREATER_THAN", g, 0.0)
+    below = b.math("SUBTRACT", 1.0, above)
+    b.feed(gout["hi"], _mix(b, gin["hi"], t, above, below))
+    b.feed(gout["g_hi"], _mix(b, gin["g_hi"], g, above, below))
+    b.feed(gout["lo"], _mix(b, gin["lo"], t, below, above))
+    b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, below, above))
+    b.feed(gout["found"], gin["found"])
+    b.feed(gout["uv"], evaluated["uv"])
+    return tree
+
+
+def _search_group(name, atlas, data, rows):
+    """Position, normal, view -> reflected colour: the whole per-pixel lookup."""
+    evaluate = _eval_group(f"{name} Eval", atlas)
+    linear = _linear_group(f"{name} Linear", evaluate)
+    secant = _secant_group(f"{name} Secant", evaluate)
+    tree, b, _gin, gout = _new_group(name, (), (("Color", "NodeSocketColor"), ("Hit", "NodeSocketFloat")))
+    geometry = b.node("ShaderNodeNewGeometry").outputs
+    facet = b.node("ShaderNodeAttribute", attribute_type="GEOMETRY", attribute_name=FACET_ATTRIBUTE)
+    offset = b.node("ShaderNodeAttribute", attribute_type="OBJECT", attribute_name=OFFSET_PROPERTY)
+    count = b.node("ShaderNodeValue")
+    count.name = count.label = ROWS_NODE
+    count.outputs[0].default_value = float(rows)
+    row = b.math("ADD", facet.outputs["Fac"], offset.outputs["Fac"])
+    v = b.math("DIVIDE", b.math("ADD", row, 0.5), count.outputs[0])
+    texels = [b.image(data, b.combine((k + 0.5) / exact.DATA_WIDTH, v), "Closest") for k in range(exact.ROW_TEXELS)]
+    position = geometry["Position"]
+    # The view ray is -Incoming; reflected about the smooth (interpolated) normal.
+    direction = b.vmath("REFLECT", b.vmath("SCALE", geometry["Incoming"], scale=-1.0), geometry["Normal"])
+
+    offsets = b.separate(texels[5][0])
+
+    def affine(k, point, with_offset):
+        value = b.vmath("DOT_PRODUCT", texels[k][0], point, out=1)
+        return b.math("ADD", value, offsets[k]) if with_offset else value
+
+    h_start = b.combine(*(affine(k, position, True) for k in range(3)))
+    h_dir = b.combine(*(affine(k, direction, False) for k in range(3)))
+    tau = texels[3][1]
+    rect = b.separate(texels[4][0])
+    rect_lo = b.combine(rect[0], rect[1])
+    rect_hi = b.combine(rect[2], texels[4][1])
+    ray = dict(h_start=h_start, h_dir=h_dir, tau=tau, rect_lo=rect_lo, rect_hi=rect_hi)
+    g0 = b.group(evaluate, dict(ray, t=0.0))["g"]
+    state = dict(lo=0.0, g_lo=g0, hi=exact.FAR_T, g_hi=1.0, found=0.0)
+    for c_k in exact.linear_steps():
+        out = b.group(linear, dict(ray, t=b.math("MULTIPLY", tau, float(c_k)), **state))
+        state = {key: out[key] for key in STATE}
+    uv_hit = None
+    for _ in range(exact.SECANT_STEPS):
+        out = b.group(secant, dict(ray, **state))
+        state = {key: out[key] for key in STATE}
+        uv_hit = out["uv"]
+    if uv_hit is None:
+        uv_hit = b.group(evaluate, dict(ray, t=state["lo"]))["uv"]
+    uv_far, _w = _clamped_uv(b, h_dir, rect_lo, rect_hi)
+    found = state["found"]
+    uv = b.vmath("ADD", uv_far, b.vmath("SCALE", b.vmath("SUBTRACT", uv_hit, uv_far), scale=found))
+    b.feed(gout["Color"], _bilinear(b, atlas, uv, texels[6][0]))
+    b.feed(gout["Hit"], found)
+    return tree
+
+
+def _bilinear(b, atlas, uv, size):
+    """The atlas colour at uv, filtered by hand from four nearest-texel reads.
+
+    EEVEE filters a Linear image node with mipmaps chosen from the screen
+    derivatives of its coordinates, and the search's coordinates jump
+    between neighbouring pixels (pane borders, sample brackets): it blurs.
+    Nearest reads take no mipmap; Cycles and EEVEE give the same colour.
+    """
+    width, height, inv_w = b.separate(size)
+    texel = b.vmath("MULTIPLY", uv, b.combine(width, height, 1.0))
+    texel = b.vmath("SUBTRACT", texel, (0.5, 0.5, 0.0))
+    base = b.vmath("FLOOR", texel)
+    fraction = b.vmath("SUBTRACT", texel, base)
+    fx, fy, _fz = b.separate(fraction)
+    inverse = b.combine(inv_w, b.math("DIVIDE", 1.0, height), 0.0)
+    taps = []
+    for dy in (0.5, 1.5):
+        for dx in (0.5, 1.5):
+            at = b.vmath("MULTIPLY", b.vmath("ADD", base, (dx, dy, 0.0)), inverse)
+            taps.append(b.image(atlas, at, "Closest")[0])
+    bottom = b.vmath("ADD", taps[0], b.vmath("SCALE", b.vmath("SUBTRACT", taps[1], taps[0]), scale=fx))
+    top = b.vmath("ADD", taps[2], b.vmath("SCALE", b.vmath("SUBTRACT", taps[3], taps[2]), scale=fx))
+    return b.vmath("ADD", bottom, b.vmath("SCALE", b.vmath("SUBTRACT", top, bottom), scale=fy))
+
+
+def _sequence_user(node, last_frame):
+    user = node.image_user
+    user.frame_start = 1
+    user.frame_offset = 0
+    user.frame_duration = last_frame
+    user.use_auto_refresh = True
+    user.use_cyclic = False
+
+
+def use_sequences(material, atlas_sequence, data_sequence, last_frame):
+    """Point every image node of a material's search at baked sequences (frame number = file number)."""
+    tree = bpy.data.node_groups.get(group_name(material))
+    if tree is None:
+        return False
+    for group in (tree, bpy.data.node_groups.get(f"{tree.name} Eval")):
+        for node in group.nodes if group is not None else ():
+            if node.bl_idname != "ShaderNodeTexImage" or node.image is None:
+                continue
+            node.image = data_sequence if node.image.get(DATA_KEY) else atlas_sequence
+            _sequence_user(node, last_frame)
+    return True
+
+
+def group_name(material):
+    return f"{GROUP_NODE} {material.name}"
+
+
+def _group_images(tree):
+    """(atlas, data) images the search groups of a material read."""
+    atlas = data = None
+    for group in (tree, bpy.data.node_groups.get(f"{tree.name} Eval")):
+        if group is None:
+            continue
+        for node in group.nodes:
+            if node.bl_idname == "ShaderNodeTexImage" and node.image is not None:
+                if node.image.get(DATA_KEY):
+                    data = node.image
+                else:
+                    atlas = node.image
+    return atlas, data
+
+
+# material name -> what configure last left it as (pointers, rows): an unchanged set skips the walk over its nodes.
+_configured = {}
+
+
+def configure(material, atlas, data, rows, enabled):
+    """Switch a glass material between the UV lookup and the Exact search; builds the groups when needed."""
+    nodes, links = material.node_tree.nodes, material.node_tree.links
+    uv_node = nodes.get(IMAGE_NODE)
+    emission = next((n for n in nodes if n.bl_idname == "ShaderNodeEmission"), None)
+    if uv_node is None or emission is None:
+        return
+    group_node = nodes.get(GROUP_NODE)
+    if not enabled:
+        _configured.pop(material.name, None)
+        if group_node is not None:
+            nodes.remove(group_node)
+        if not emission.inputs["Color"].is_linked or emission.inputs["Color"].links[0].from_node != uv_node:
+            links.new(uv_node.outputs["Color"], emission.inputs["Color"])
+        return
+    name = group_name(material)
+    tree = bpy.data.node_groups.get(name)
+    state = (tree.as_pointer() if tree is not None else 0, atlas.as_pointer(), data.as_pointer(), rows,
+             group_node.as_pointer() if group_node is not None else 0)
+    if _configured.get(material.name) == state and group_node is not None and group_node.node_tree == tree:
+        return  # as the last update left it: nothing to look at again
+    baked = tree is not None and any(image is not None and image.get(BAKE_KEY) for image in _group_images(tree))
+    if tree is None or (_group_images(tree) != (atlas, data) and not baked):
+        tree = _search_group(name, atlas, data, rows)
+    count = tree.nodes.get(ROWS_NODE)
+    if count is not None and count.outputs[0].default_value != float(rows):
+        count.outputs[0].default_value = float(rows)
+    if group_node is None:
+        group_node = nodes.new("ShaderNodeGroup")
+        group_node.name = group_node.label = GROUP_NODE
+        group_node.location = (uv_node.location.x, uv_node.location.y + 250)
+    if group_node.node_tree != tree:
+        group_node.node_tree = tree
+    if not emission.inputs["Color"].is_linked or emission.inputs["Color"].links[0].from_node != group_node:
+        links.new(group_node.outputs["Color"], emission.inputs["Color"])
+    # Workbench's Texture colour shows the active image node: the UV mapping.
+    if nodes.active != uv_node:
+        nodes.active = uv_node
+    _configured[material.name] = (tree.as_pointer(), atlas.as_pointer(), data.as_pointer(), rows,
+                                  group_node.as_pointer())

@@ -1,0 +1,468 @@
+"""Exact curvature (Object.curved_glass.correction = 'PIXEL'): the per-pixel search.
+
+Core (numpy only): the pane projection the material uses is the camera's;
+the search finds where a reflected ray meets a known wall; planar glass
+reads exactly its flat coordinate; rays to the sky stay inside their tile.
+In Blender (Cycles renders): planar glass renders as Flat Panes; a marker
+shows where the true mirror reflection of a smooth cylinder puts it; and
+Exact reaches 35 dB against Cycles' mirror at 16 facets, with the glass
+meshed as one row and as many rows.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from curved_glass_reflections.core import atlas, exact, projection
+from curved_glass_reflections.core.facets import Facet
+
+
+def _pane():
+    """A 1 x 0.5 m pane in the plane y = 0 facing -Y, the eye 3 m in front of it."""
+    facet = Facet(np.zeros(3), np.array([0.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]),
+                  np.array([0.5, 0.25]), np.arange(1))
+    eye = np.array([0.2, -3.0, 0.1])
+    tile = atlas.Tile(10, 20, 128, 64)
+    camera = exact.fit_to_tile(projection.window_camera(eye, facet, None, 100.0), tile, atlas.GUTTER)
+    return facet, eye, tile, camera
+
+
+WALL_NORMAL = np.array([0.3, -1.0, 0.2]) / np.linalg.norm([0.3, -1.0, 0.2])
+
+
+def _wall_depth(camera, tile, width, height, wall_y):
+    """The atlas's view depth of a tilted wall through (0, wall_y, 0) (on the eye's side), texel by texel."""
+    depth = np.full((height, width), exact.SKY_DEPTH)
+    ys, xs = np.mgrid[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width]
+    u = ((xs + 0.5) - tile.x) / tile.width
+    v = ((ys + 0.5) - tile.y) / tile.height
+    tx = camera.left + u * (camera.right - camera.left)
+    ty = camera.bottom + v * (camera.top - camera.bottom)
+    rays = (camera.rotation @ np.stack((tx.ravel(), ty.ravel(), -np.ones(tx.size)))).T
+    t = ((np.array((0.0, wall_y, 0.0)) - camera.location) @ WALL_NORMAL) / (rays @ WALL_NORMAL)
+    depth[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width] = t.reshape(tx.shape)  # view depth: -z = t
+    return depth
+
+
+def test_pane_projection_is_the_cameras():
+    _facet, _eye, tile, camera = _pane()
+    width, height = 256, 128
+    m = exact.pane_projection(camera, tile, width, height)
+    points = np.array([[0.1, 2.0, 0.05], [-0.4, 1.0, 0.2], [0.3, 5.0, -0.3]])
+    h = points @ m[:, :3].T + m[:, 3]
+    layout = atlas.AtlasLayout(width, height, [tile])
+    expected = layout.to_atlas_uv(0, camera.project(points))
+    assert np.allclose(h[:, :2] / h[:, 2:], expected, atol=1e-9)
+    local = (points - camera.location) @ camera.rotation
+    assert np.allclose(h[:, 2], -local[:, 2])
+
+
+def test_depth_buffer_values_give_view_depth():
+    near, far = 2.0, 50.0
+    depth = np.array([3.0, 10.0, 49.0])
+    ndc = ((far + near) - 2.0 * far * near / depth) / (far - near)
+    assert np.allclose(exact.view_depth((ndc + 1.0) / 2.0, near, far), depth)
+    assert exact.view_depth(np.array([1.0]), near, far)[0] == exact.SKY_DEPTH
+
+
+def test_search_finds_where_a_curved_reflection_meets_a_wall():
+    """Rays reflected about normals bent away from the pane's meet a wall; the search lands on the wall point."""
+    facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    wall_y = -1.5
+    depth = _wall_depth(camera, tile, width, height, wall_y)
+    row = exact.pane_row(camera, tile, width, height, exact.mean_distance(depth[tile.y:tile.y + tile.height,
+                                                                                 tile.x:tile.x + tile.width],
+                                                                           camera.near))
+    rng = np.random.default_rng(1)
+    points = np.column_stack((rng.uniform(-0.4, 0.4, 50), np.zeros(50), rng.uniform(-0.2, 0.2, 50)))
+    # A convex bulge: normals tilt outwards with the distance from the centre.
+    normals = np.column_stack((0.15 * points[:, 0], -np.ones(50), 0.15 * points[:, 2]))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
+    directions = exact.reflect(to_eye, normals)
+    along = ((np.array((0.0, wall_y, 0.0)) - points) @ WALL_NORMAL) / (directions @ WALL_NORMAL)
+    hits = points + directions * along[:, None]
+    m = exact.pane_projection(camera, tile, width, height)
+    h = hits @ m[:, :3].T + m[:, 3]
+    truth = h[:, :2] / h[:, 2:]
+    uv, hit = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    texels = np.abs(uv - truth) * (width, height)
+    flat = points @ m[:, :3].T + m[:, 3]
+    flat_error = np.abs(flat[:, :2] / flat[:, 2:] - truth) * (width, height)
+    print(f"\nwall search: worst {texels.max():.3f} texels off (the flat coordinate: {flat_error.max():.1f})")
+    assert hit.all()
+    assert texels.max() < 1.0  # the depth is read at the nearest texel, as the material does
+    assert flat_error.max() > 3.0
+
+
+def test_planar_glass_reads_its_flat_coordinate():
+    facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    depth = _wall_depth(camera, tile, width, height, -1.0)
+    row = exact.pane_row(camera, tile, width, height, 1.0)
+    points = np.array([[0.3, 0.0, 0.1], [-0.45, 0.0, -0.2], [0.0, 0.0, 0.0]])
+    to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
+    directions = exact.reflect(to_eye, np.tile(facet.normal, (3, 1)))
+    uv, _hit = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    layout = atlas.AtlasLayout(width, height, [tile])
+    assert np.allclose(uv, layout.to_atlas_uv(0, camera.project(points)), atol=1e-9)
+
+
+def test_rays_to_the_sky_stay_inside_their_tile():
+    facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    depth = np.full((height, width), exact.SKY_DEPTH)
+    row = exact.pane_row(camera, tile, width, height, 1.0)
+    points = np.array([[0.45, 0.0, 0.2], [-0.45, 0.0, -0.2]])
+    directions = np.array([[0.9, -0.3, 0.3], [-0.2, -0.9, 0.1]])
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    uv, hit = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    rect = exact.clamp_rect(tile, width, height)
+    assert not hit.any() and np.isfinite(uv).all()
+    assert (uv >= rect[:2] - 1e-12).all() and (uv <= rect[2:] + 1e-12).all()
+
+
+# --- in Blender ----------------------------------------------------------------
+
+
+def _blender():
+    return pytest.importorskip("bpy")
+
+
+def _update(glass, correction):
+    bpy = _blender()
+    from blender_support import select_only
+
+    glass.curved_glass.correction = correction
+    select_only(glass)
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+
+
+def test_planar_glass_renders_as_flat_panes(addon):
+    _blender()
+    from curved_glass_reflections.benchmark import cases, imaging
+
+    scene, built = cases.build_room(float("inf"), emission_only=True, segments=4, size=(96, 72), rows=4)
+    glass = built["glass"]
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 1, 64)
+    renders = {}
+    for correction in ("NONE", "PIXEL"):
+        _update(glass, correction)
+        renders[correction], _ = imaging.render_linear(scene, 4, seed=3)
+    score = imaging.psnr(renders["PIXEL"], renders["NONE"], mask)
+    print(f"\nplanar glass: Exact against Flat Panes {score:.1f} dB")
+    assert score >= 50.0
+
+
+def _marker_scene(columns=96, rows=16):
+    """The smooth convex cylinder of test_curvature_correction, a bright marker on a dark wall beside the eye."""
+    _blender()
+    from test_curvature_correction import _convex_scene, _exact_reflection_point
+
+    from blender_support import emission_material, mesh_object
+
+    scene, glass, cam = _convex_scene()
+    eye = np.array(cam.location)
+    target = np.array((1.1, -2.6, 1.35))
+    point = _exact_reflection_point(eye, target)
+    facing = (point - target) / np.linalg.norm(point - target)
+    u = np.cross(facing, (0.0, 0.0, 1.0))
+    u /= np.linalg.norm(u)
+    v = np.cross(u, facing)
+
+    def square(middle, half):
+        return [middle + half * (su * u + sv * v) for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+
+    # A dark wall behind the marker gives the rays around it a depth like its own; small enough to stay
+    # out of the camera's view.
+    mesh_object("Wall", square(target - 0.002 * facing, 0.3), [(0, 1, 2, 3)],
+                material=emission_material("Wall", (0.1, 0.1, 0.1)))
+    mesh_object("Marker", square(target, 0.03), [(0, 1, 2, 3)],
+                material=emission_material("Marker", (0.0, 1.0, 0.0), strength=5.0))
+    return scene, glass, cam, point
+
+
+def _green_centroid(pixels, mask):
+    green = (pixels[..., 1] > 0.3) & (pixels[..., 0] < 0.2) & mask
+    if not green.any():
+        return None
+    rows, cols = np.nonzero(green)
+    weights = pixels[rows, cols, 1]
+    return np.array((np.average(cols, weights=weights) + 0.5, np.average(rows, weights=weights) + 0.5))
+
+
+def test_marker_shows_where_the_true_mirror_reflection_is(addon):
+    """Cycles render: the marker's image centre against the projection of the shortest-path reflection point."""
+    bpy = _blender()
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+
+    from curved_glass_reflections.benchmark import cases, imaging
+
+    scene, glass, cam, point = _marker_scene()
+    width, height = 240, 180
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 8, 256)
+    projected = world_to_camera_view(scene, cam, Vector(point))
+    truth = np.array((projected.x * width, projected.y * height))
+    errors = {}
+    for correction in ("NONE", "PIXEL"):
+        _update(glass, correction)
+        pixels, _ = imaging.render_linear(scene, 8, seed=1)
+        seen = _green_centroid(pixels, mask)
+        errors[correction] = float(np.linalg.norm(seen - truth)) if seen is not None else math.inf
+    tile = glass.curved_glass.facet_data[0].tile
+    # One atlas texel on screen: the pane's screen height over its tile's height.
+    texel = (height * (1.0 / (2.0 * math.tan(cam.data.angle_y / 2.0) * 3.0))) / tile[3]
+    print(f"\nmarker: Exact {errors['PIXEL']:.2f} px from the true reflection, Flat Panes {errors['NONE']:.2f} px "
+          f"(one texel is {texel:.2f} px)")
+    assert errors["PIXEL"] <= max(1.0, texel)
+    assert errors["NONE"] > 3.0
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+
+
+@pytest.mark.parametrize("rows", [1, 16])
+def test_exact_reaches_35_db_at_16_facets(addon, rows):
+    """The bench's convex panel (90 degrees of R = 1.2 m from 3 m), 64 smooth columns, against Cycles' mirror."""
+    _blender()
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+
+    def build():
+        return curvature.build_convex_panel(64, rows, (320, 240))
+
+    scene, glass = build()
+    # The same pixel-filter samples for both renders: what is left is the mapping's error.
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, 32, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 256)
+    scores = {}
+    for correction in ("NONE", "VERTEX", "PIXEL"):
+        _update(glass, correction)
+        ours, _ = imaging.render_linear(scene, 32, seed=7)
+        scores[correction] = imaging.psnr(ours, reference, mask)
+    print(f"\nconvex panel, {rows} row(s), 16 facets: flat {scores['NONE']:.2f} dB, Follow Curve "
+          f"{scores['VERTEX']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
+    assert scores["PIXEL"] >= 35.0
+    assert scores["PIXEL"] >= scores["VERTEX"]
+
+
+def _render_without_addon(blend, out, samples, frame=None):
+    """Render blend in a fresh bpy process without the add-on; its linear pixels.
+
+    Once in a dozen runs bpy 5.3's process died by a signal straight after
+    reading the file (no render started): such a death is retried once, and
+    said so; any other failure fails.
+    """
+    import pathlib
+    import subprocess
+    import sys
+
+    script = pathlib.Path(__file__).with_name("render_without_addon.py")
+    command = [sys.executable, str(script), "--", str(blend), str(out), str(samples)]
+    if frame is not None:
+        command.append(str(frame))
+    for attempt in range(2):
+        result = subprocess.run(command, capture_output=True, text=True, timeout=600)
+        if "addon loaded: False" in result.stdout:
+            return np.load(str(out) + ".npy")
+        if result.returncode >= 0 or attempt:
+            break
+        print(f"\nthe render process died by signal {-result.returncode}: run again")
+    raise AssertionError(f"exit {result.returncode}: " + result.stdout[-2000:] + result.stderr[-2000:])
+
+
+def test_saved_exact_file_renders_the_same_without_the_addon(addon, tmp_path):
+    """The Exact material needs only its images, which saving packs: another process renders the file unchanged."""
+    bpy = _blender()
+
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+
+    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 256)
+    _update(glass, "PIXEL")
+    here, _ = imaging.render_linear(scene, 4, seed=3)
+    blend = tmp_path / "exact.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    there = _render_without_addon(blend, tmp_path / "render", 4)
+    score = imaging.psnr(there, here, mask)
+    print(f"\nExact .blend rendered without the add-on: {score:.1f} dB against the live render")
+    assert score >= 50.0
+
+
+def _split_in_two(glass):
+    """The glass cut into a left and a right object (two members of one set once facetized together)."""
+    bpy = _blender()
+    import bmesh
+
+    right = glass.copy()
+    right.data = glass.data.copy()
+    right.name = glass.name + " Right"
+    bpy.context.scene.collection.objects.link(right)
+    for obj, keep_left in ((glass, True), (right, False)):
+        mesh = bmesh.new()
+        mesh.from_mesh(obj.data)
+        middle = sum(v.co.x for v in mesh.verts) / len(mesh.verts)
+        doomed = [f for f in mesh.faces if (f.calc_center_median().x > middle) == keep_left]
+        bmesh.ops.delete(mesh, geom=doomed, context="FACES")
+        mesh.to_mesh(obj.data)
+        mesh.free()
+        obj.data.update()
+    return glass, right
+
+
+def test_a_set_of_two_objects_reads_each_ones_panes(addon):
+    """Two glass objects share one atlas and data image; each finds its rows by its facet offset."""
+    bpy = _blender()
+    from blender_support import select_only
+
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+
+    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, 16, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    left, right = _split_in_two(glass)
+    for obj in (left, right):
+        obj.curved_glass.use_fresnel = False
+        obj.curved_glass.tint = (0.0, 0.0, 0.0)
+    select_only(left, right)
+    assert bpy.ops.curved_glass.facetize(facets=8, resolution=256) == {"FINISHED"}
+    assert left.curved_glass.image == right.curved_glass.image
+    scores = {}
+    for correction in ("NONE", "PIXEL"):
+        for obj in (left, right):
+            obj.curved_glass.correction = correction
+        select_only(left, right)
+        assert bpy.ops.curved_glass.update() == {"FINISHED"}
+        ours, _ = imaging.render_linear(scene, 16, seed=7)
+        scores[correction] = imaging.psnr(ours, reference, mask)
+    offsets = (left.get("cgr_facet_offset", 0), right.get("cgr_facet_offset", 0))
+    print(f"\ntwo objects, 8 panes each: Flat Panes {scores['NONE']:.2f} dB, Exact {scores['PIXEL']:.2f} dB, "
+          f"facet offsets {offsets}")
+    assert sorted(offsets) == [0, 8]
+    assert scores["PIXEL"] >= 33.0 and scores["PIXEL"] >= scores["NONE"] + 10.0
+
+
+def test_baked_exact_sequence_renders_the_same_without_the_addon(addon, tmp_path):
+    """Bake two frames of a moving camera; a process without the add-on renders each as the live update did."""
+    bpy = _blender()
+
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+    from curved_glass_reflections.scene import bake
+
+    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    cam = scene.camera
+    cam.keyframe_insert("location", frame=1)
+    cam.location.x += 0.3
+    cam.keyframe_insert("location", frame=2)
+    cases.facetize(glass, 16, 128)
+    mask = imaging.glass_mask(scene, glass)
+    live = {}
+    for frame in (1, 2):
+        scene.frame_set(frame)
+        _update(glass, "PIXEL")
+        live[frame], _ = imaging.render_linear(scene, 4, seed=3)
+    folder = tmp_path / "baked"
+    folder.mkdir()
+    bake.bake_sequence(scene, range(1, 3), str(folder))
+    assert glass.curved_glass.correction == "PIXEL", "Exact glass is baked as it is"
+    assert sorted(p.name for p in folder.iterdir() if "exact_data" in p.name) == [
+        f"{bake.sanitize(glass.curved_glass.image.name)}_exact_data_{f:04d}.exr" for f in (1, 2)]
+    blend = tmp_path / "baked.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    scores = {frame: imaging.psnr(_render_without_addon(blend, tmp_path / f"render_{frame}", 4, frame), live[frame],
+                                  mask) for frame in (1, 2)}
+    moved = imaging.psnr(live[1], live[2], mask)
+    print(f"\nbaked Exact frames rendered without the add-on: {scores[1]:.1f} / {scores[2]:.1f} dB against the "
+          f"live renders (the two live frames differ: {moved:.1f} dB)")
+    assert moved < 40.0
+    assert min(scores.values()) >= 50.0
+
+
+def test_solid_texture_shading_keeps_the_flat_mapping(addon):
+    """Workbench's Texture colour shows the ReflectionUV mapping with Exact too: the panes' flat reflection."""
+    bpy = _blender()
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+
+    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 128)
+    scene.display.shading.light = "FLAT"
+    scene.display.shading.color_type = "TEXTURE"
+    renders = {}
+    for correction in ("NONE", "PIXEL"):
+        _update(glass, correction)
+        renders[correction], _ = imaging.render_linear(scene, 1, engine="BLENDER_WORKBENCH")
+    score = imaging.psnr(renders["PIXEL"], renders["NONE"], mask)
+    print(f"\nWorkbench Texture shading: Exact glass against Flat Panes {score:.1f} dB")
+    assert glass.curved_glass.material.node_tree.nodes.active.name == "CGR Reflection"
+    assert score >= 25.0
+
+
+def test_eevee_renders_the_exact_search(addon):
+    """The same node tree in EEVEE: close to Cycles' mirror, far above Flat Panes (llvmpipe: the compile is slow)."""
+    _blender()
+    from curved_glass_reflections import compat
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+
+    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, 16, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 256)
+    scores = {}
+    for correction in ("NONE", "PIXEL"):
+        _update(glass, correction)
+        ours, _ = imaging.render_linear(scene, 16, engine=compat.eevee_engine_id())
+        assert np.isfinite(ours).all()
+        scores[correction] = imaging.psnr(ours, reference, mask)
+    print(f"\nEEVEE, 16 facets: Flat Panes {scores['NONE']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
+    assert scores["PIXEL"] >= 30.0 and scores["PIXEL"] >= scores["NONE"] + 8.0
+
+
+def test_clearing_exact_glass_leaves_nothing_behind(addon):
+    """Clear removes the search's node groups, the data image and the facet offsets with the rest."""
+    bpy = _blender()
+    from blender_support import select_only
+
+    from curved_glass_reflections.benchmark import curvature
+
+    scene, glass = curvature.build_convex_panel(32, 1, (96, 72))
+    left, right = _split_in_two(glass)
+    before = ({g.name for g in bpy.data.node_groups}, {i.name for i in bpy.data.images})
+    select_only(left, right)
+    assert bpy.ops.curved_glass.facetize(facets=4, resolution=64) == {"FINISHED"}
+    for obj in (left, right):
+        obj.curved_glass.correction = "PIXEL"
+    select_only(left, right)
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    assert any(g.name.startswith("CGR Exact") for g in bpy.data.node_groups)
+    assert "cgr_facet_offset" in right
+    select_only(left, right)
+    assert bpy.ops.curved_glass.clear() == {"FINISHED"}
+    after = ({g.name for g in bpy.data.node_groups}, {i.name for i in bpy.data.images})
+    assert after == before
+    assert "cgr_facet_offset" not in left and "cgr_facet_offset" not in right
+
+
+def test_switching_to_exact_redraws_every_pane_with_its_depth(addon):
+    """With dirty tracking on, tiles kept from a Flat Panes update would hold no depth: switching redraws them."""
+    _blender()
+    from curved_glass_reflections.benchmark import cases, imaging
+
+    scene, built = cases.build_room(float("inf"), emission_only=True, segments=4, size=(96, 72), rows=4)
+    glass = built["glass"]
+    scene.curved_glass.use_dirty = True
+    cases.facetize(glass, 1, 32)
+    _update(glass, "NONE")
+    _update(glass, "PIXEL")
+    alpha = imaging.image_pixels(glass.curved_glass.image)[..., 3]
+    x, y, w, h = glass.curved_glass.facet_data[0].tile
+    assert (alpha[y:y + h, x:x + w] > 1.0).all(), "the tile holds view depths (the wall is metres away), not alpha 1"
