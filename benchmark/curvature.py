@@ -16,14 +16,17 @@ sweep over glass rows (vertices per column) gives the density trade-off.
 """
 
 import math
+import os
 import time
 
 import bpy
 import numpy as np
 
+from .. import sample_scenes
+from ..sample_scenes import facade
 from ..scene.update import update_glass
 from ..scene.runtime import RUNTIME
-from . import cases, imaging
+from . import cases, imaging, plots
 
 CONVEX_RADIUS = 1.2
 CONVEX_ARC = math.radians(90.0)
@@ -73,9 +76,6 @@ def build_street_facade(columns, rows, size, floors=2):
     The cylinder is the sample's (radius 12 m, 60 degrees, bulging towards the
     street) over `floors` floors; the flat wall is left out.
     """
-    from .. import sample_scenes
-    from ..sample_scenes import facade
-
     cases.fresh_file()
     built = sample_scenes.build("facade", panels_x=4, floors=floors, flat_panels_x=0, emission_only=True)
     scene = bpy.context.scene
@@ -309,10 +309,6 @@ COLOR_NAMES = {"ours": "blue", "ours_smooth": "green", "cubemap": "orange", "cyc
 
 def write_plot(results, out):
     """curvature_psnr.png: PSNR against facets per scene, flat panes dashed, corrected solid."""
-    import os
-
-    from . import plots
-
     section = results.get("curvature")
     if not section or not any(case["facets"] for case in section["cases"]):
         return []

@@ -5,7 +5,7 @@ import os
 
 import numpy as np
 
-from . import config, features_report, imaging, plots
+from . import config, curvature, features_report, imaging, orbit, plots
 
 
 def _entry(results, radius, facets):
@@ -78,8 +78,6 @@ def targets(results):
                     "unit": f"of {len(verdicts)} comparable cube sizes ({len(cubes) - len(verdicts)} faster than "
                             "any ours point)",
                     "met": (all(verdicts) if verdicts else None), "note": "; ".join(details)})
-    from . import curvature, orbit
-
     out += curvature.targets(results)
     out += features_report.targets(results, config.TARGETS["coplanar_wall_ratio"])
     out += orbit.targets(results.get("orbit"))

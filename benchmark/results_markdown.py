@@ -1,6 +1,6 @@
 """results.md: the run's figures as tables, section by section."""
 
-from . import features_report
+from . import curvature, features_report, orbit
 from .summaries import radius_label
 
 
@@ -198,8 +198,6 @@ def markdown(results):
                          + " / ".join(_f(t[k]["median"]) for k in ("draw_ms", "readback_ms", "upload_ms"))
                          + f" | {_acc((e.get('accuracy') or {}).get('faceted'))} |")
         lines.append("")
-
-    from . import curvature, orbit
 
     lines += curvature.markdown(results)
     lines += features_report.markdown(results)

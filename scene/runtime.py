@@ -6,6 +6,9 @@ redo and file loads cannot leave it pointing at freed memory.
 
 from dataclasses import dataclass, field
 
+from ..render.atlas_renderer import OffscreenPool
+from ..render.scene_batches import BatchCache
+
 
 @dataclass
 class GlassStats:
@@ -54,9 +57,6 @@ class Runtime:
     drawn_eye: dict = field(default_factory=dict)  # atlas image name -> core.eye.Eye.key it shows
 
     def caches(self):
-        from ..render.atlas_renderer import OffscreenPool
-        from ..render.scene_batches import BatchCache
-
         if self.batch_cache is None:
             self.batch_cache = BatchCache()
         if self.offscreens is None:
