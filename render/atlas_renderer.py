@@ -165,7 +165,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             timings.draw_calls += int(seen.sum())
         gpu.state.scissor_test_set(False)
         gpu.state.viewport_set(0, 0, width, height)
-        if with_depth and views:  # EXACT: read while the offscreen is bound, only where tiles were drawn
+        if with_depth and views:  # read while the offscreen is bound, only where tiles were drawn (Exact)
             x0 = min(v.tile.x for v in views)
             y0 = min(v.tile.y for v in views)
             w = max(v.tile.x + v.tile.width for v in views) - x0

@@ -141,12 +141,12 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
     if editing:
         raise BakeError(f"'{editing}' is in Edit Mode: switch to Object Mode to bake its reflections")
     extension = ".exr" if file_format == "OPEN_EXR" else ".png"
-    exact_sets = [members for members in sets if camera_data_image.uses_exact(members)]  # EXACT
+    exact_sets = [members for members in sets if read_settings(members, scene).exact]
     if exact_sets and file_format != "OPEN_EXR":
         raise BakeError("Exact curvature keeps depth and camera data in float images: bake it as OpenEXR")
     original = scene.frame_current
     written = {}
-    written_data = {}  # EXACT: atlas name -> data image paths
+    written_data = {}  # Exact: atlas name -> data image paths
     # Follow Curve's coordinates are a UV map, which cannot be animated; Exact's live in images, which bake.
     corrected = [m for members in sets if read_settings(members, scene).corrected for m in members]
     for member in corrected:
@@ -162,10 +162,10 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
                 apply_frame(members[0], scene, result)
                 base = sanitize(result.image_name)
                 path = os.path.join(folder, f"{base}_{frame:04d}{extension}")
-                exact_set = members in exact_sets  # EXACT
+                exact_set = members in exact_sets
                 _write_atlas(result.pixels, path, file_format, raw=exact_set)
                 written.setdefault(result.image_name, []).append(path)
-                data = camera_data_image.data_pixels_of(members) if exact_set else None  # EXACT
+                data = camera_data_image.data_pixels_of(members) if exact_set else None
                 if data is not None:
                     data_path = os.path.join(folder, f"{base}_exact_data_{frame:04d}{extension}")
                     _write_atlas(data, data_path, file_format, raw=True)
@@ -182,7 +182,7 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
         paths = written.get(members[0].curved_glass.image.name)
         if paths:
             use_sequence(members, paths[0], max(frames), file_format)
-        data_paths = written_data.get(members[0].curved_glass.image.name)  # EXACT
+        data_paths = written_data.get(members[0].curved_glass.image.name)
         if paths and data_paths:
             owner = members[0].name
             atlas_sequence = camera_data_image.load_sequence(paths[0], None, BAKE_KEY, owner)

@@ -37,10 +37,6 @@ def scene_bounds(depsgraph, skip):
     return (every.min(axis=0), every.max(axis=0)) if len(every) else None
 
 
-def uses_exact(members):
-    return any(m.curved_glass.correction == "PIXEL" for m in members)
-
-
 def data_image_name(atlas):
     return f"{atlas.name} Exact Data"
 
@@ -106,7 +102,7 @@ def apply(members, material, atlas, frame):
     """
     if material is None or atlas is None:
         return None
-    if not uses_exact(members):
+    if not frame.exact:
         exact_material.configure(material, atlas, None, 1, False)
         return None
     taus = frame.exact_taus

@@ -82,7 +82,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
                           correction_scene(settings, depsgraph, skip, others, image_name))
     if engine:  # no GPU: the slow path, each camera rendered with the render engine
         pixels, timings = renderers.render_without_gpu(planned, members, image_name, scene, depsgraph)
-        return frame_of(planned, members, image_name, pixels, timings, eye)
+        return frame_of(planned, members, image_name, pixels, timings, eye, exact=settings.exact)
     cache, pool = RUNTIME.caches()
     shader = shaders.surface_shader()
     items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
@@ -125,4 +125,4 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     RUNTIME.previous[image_name] = (pixels.copy(), known)
     placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
     taus = camera_data_image.pane_taus(pixels, placed) if settings.exact else None
-    return frame_of(planned, members, image_name, pixels, timings, eye, taus)
+    return frame_of(planned, members, image_name, pixels, timings, eye, taus, settings.exact)

@@ -36,7 +36,6 @@ CORRECTION_ITEMS = (
     ("NONE", "Flat Panes", "Each pane reflects like a flat mirror, as in the paper"),
     ("VERTEX", "Follow Curve", "Look each point of the glass up where its own curved surface reflects to. "
      "Smooth curved glass with far fewer panes, for one ray per glass vertex per update"),
-    # EXACT
     ("PIXEL", "Exact", "Each pixel of the glass looks up where its own smooth reflection meets the surroundings "
      "each pane saw (a search against the panes' depth). Cycles and EEVEE renders, Material Preview and "
      "Rendered viewports; Solid/Texture shading keeps the panes' flat mapping"),

@@ -18,9 +18,10 @@ def update_glass(obj, scene, depsgraph, eye=None, for_render=False, **overrides)
     overrides: SetSettings fields to replace for this update (culling, lod, dirty).
     """
     eye = current_eye(scene, depsgraph, for_render) if eye is None else eye
-    members = set_members(obj, scene)
+    glass = glass_objects(scene)  # scanned once: a façade has thousands of objects
+    members = set_members(obj, scene, glass)
     settings = read_settings(members, scene).with_overrides(**overrides)
-    return apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings))
+    return apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings, glass))
 
 
 def _report_error(members, error):
