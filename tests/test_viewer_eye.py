@@ -244,7 +244,7 @@ def test_live_does_not_go_deaf_when_its_timer_evaluates_the_depsgraph(addon):
 
 
 def test_cameras_hidden_solid_viewports_shown_and_nothing_left_when_glass_goes(addon):
-    from curved_glass_reflections.scene import leftovers
+    from curved_glass_reflections.scene import handlers, leftovers
 
     scene, built = apple_room(resolution=16)
     glass = built["glass"]
@@ -254,10 +254,14 @@ def test_cameras_hidden_solid_viewports_shown_and_nothing_left_when_glass_goes(a
     assert all(not o.hide_get() or o.hide_get() for o in collection.objects)
     # The glass deleted as a user does: its cameras and their collection go, the glass's neighbours stay.
     names = {o.name for o in collection.objects}
+    bpy.context.view_layer.update()
     bpy.data.objects.remove(glass)
     bpy.context.view_layer.update()
     assert set(o.name for o in leftovers.leftover_cameras(scene)) == names
-    assert leftovers.remove_leftovers(scene) == (len(names), 1)
+    # The depsgraph handler saw the deletion and asked for the clean-up, which runs from a timer.
+    assert bpy.app.timers.is_registered(handlers._remove_leftovers_soon)
+    bpy.app.timers.unregister(handlers._remove_leftovers_soon)
+    assert handlers._remove_leftovers_soon() is None
     assert not any("curved_glass_facet" in o.keys() for o in bpy.data.objects)
     assert not any(c.name.endswith("Reflection Cameras") for c in bpy.data.collections)
     assert built["apple"].name in bpy.data.objects
