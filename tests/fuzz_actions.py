@@ -1447,9 +1447,12 @@ class Fuzzer:
                 if other.curved_glass.material == settings.material and not other.curved_glass.material_backup:
                     # Clear cannot tell the slot it added from one the user emptied:
                     # only the add-on's own data are checked on this glass from now on.
-                    if isinstance(self.model.expected.get(other.name), dict):
-                        self.model.expected[other.name] = None
-                        self.note("the glass material of slotless glass was deleted: its added slot may stay")
+                    # So does every object sharing its mesh (linked duplicates): the slot is the mesh's.
+                    sharing = [o.name for o in bpy.data.objects if o.data is not None and o.data == other.data]
+                    for name_ in sharing:
+                        if isinstance(self.model.expected.get(name_), dict):
+                            self.model.expected[name_] = None
+                            self.note("the glass material of slotless glass was deleted: its added slot may stay")
             # Its Exact node groups (and the data image they read) lose their last user with it:
             # ordinary orphans, as the issue allows for the images and materials that do.
             for kind, extra in self.exact_extras(name).items():
