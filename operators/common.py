@@ -25,6 +25,14 @@ def poll_selection(cls, context, need_facetized=False):
     return True
 
 
+def poll_scene_camera(cls, context):
+    """The render operators' poll: they render from the scene camera."""
+    if context.scene is None or context.scene.camera is None:
+        cls.poll_message_set("The scene needs a camera to render")
+        return False
+    return True
+
+
 def end_modal(operator, context):
     """Close a modal operator's progress bar, timer and status text (they may be gone already)."""
     wm = context.window_manager

@@ -31,17 +31,13 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if context.scene is None or context.scene.camera is None:
-            cls.poll_message_set("The scene needs a camera to render")
-            return False
-        return True
+        return common.poll_scene_camera(cls, context)
 
     def invoke(self, context, event):
         # Ask where the frames go, starting from the Output path's folder (unless a caller said).
         if self.directory:
             return self.execute(context)
-        if not self.directory:
-            self.directory = bpy.path.abspath(os.path.dirname(context.scene.render.filepath) or "//")
+        self.directory = bpy.path.abspath(os.path.dirname(context.scene.render.filepath) or "//")
         context.window_manager.fileselect_add(self)
         return {"RUNNING_MODAL"}
 
@@ -98,7 +94,8 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
     def _status(context, text):
         if context.workspace is not None:
             context.workspace.status_text_set(text)
-        for area in getattr(context, "screen", None).areas if getattr(context, "screen", None) else ():
+        screen = getattr(context, "screen", None)  # tests drive this with a context of their own
+        for area in screen.areas if screen is not None else ():
             area.tag_redraw()  # the sidebar's progress bar
 
     def _finish(self, context):

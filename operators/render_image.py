@@ -14,6 +14,7 @@ from ..scene.glass_objects import glass_objects, in_edit_mode
 from ..scene.render_state import STATE
 from ..scene import viewer
 from ..scene.update import update_all
+from . import common
 
 
 class CURVED_GLASS_OT_render_image(bpy.types.Operator):
@@ -25,10 +26,7 @@ class CURVED_GLASS_OT_render_image(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if context.scene is None or context.scene.camera is None:
-            cls.poll_message_set("The scene needs a camera to render")
-            return False
-        return True
+        return common.poll_scene_camera(cls, context)
 
     def execute(self, context):
         scene = context.scene

@@ -66,21 +66,29 @@ def _remove_leftovers_soon():
     return None
 
 
-@persistent
-def on_depsgraph_update(scene, depsgraph=None):
-    count = len(scene.objects)
+def _watch_deletions(scene):
+    """Glass deleted: its cameras go, from a timer (data is not removed inside a depsgraph handler)."""
+    count = len(scene.objects)  # walks the scene's objects: not for the add-on's own updates
     if count < _object_counts.get(scene.name, 0) and leftover_cameras(scene):
-        # Glass was deleted: its cameras go, from a timer (data is not removed inside a depsgraph handler).
         if not bpy.app.timers.is_registered(_remove_leftovers_soon):
             bpy.app.timers.register(_remove_leftovers_soon, first_interval=0.0)
     _object_counts[scene.name] = count
-    if STATE.updating or not scene.curved_glass.live or depsgraph is None:
+
+
+@persistent
+def on_depsgraph_update(scene, depsgraph=None):
+    if depsgraph is None:
         return
     updates = list(depsgraph.updates)
-    skipped = live.skipped_for_edit_mode()
     # Most updates during playback are the add-on's own (the atlas, the
     # material): decided without scanning the scene for glass.
-    if not skipped and all(_is_own_by_type(update.id) for update in updates):
+    only_own = all(_is_own_by_type(update.id) for update in updates)
+    if not only_own:
+        _watch_deletions(scene)
+    if STATE.updating or not scene.curved_glass.live:
+        return
+    skipped = live.skipped_for_edit_mode()
+    if not skipped and only_own:
         return
     glass = glass_objects(scene)
     names = {obj.name for obj in glass}
