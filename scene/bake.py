@@ -204,12 +204,7 @@ def use_sequence(members, first_path, last_frame, file_format):
     if node is None:
         raise BakeError("the glass material was changed by hand: facetize the glass again")
     node.image = sequence
-    user = node.image_user
-    user.frame_start = 1
-    user.frame_offset = 0
-    user.frame_duration = last_frame
-    user.use_auto_refresh = True
-    user.use_cyclic = False
+    material.play_sequence(node, last_frame)
 
 
 def bake_sequence(scene, frames, folder, file_format="OPEN_EXR", progress=None):

@@ -19,6 +19,7 @@ Workbench's Solid/Texture shading keeps showing the ReflectionUV mapping.
 import bpy
 
 from ..core import exact
+from .material import play_sequence
 from .glass_objects import BAKE_KEY
 from .mesh_io import FACET_ATTRIBUTE
 
@@ -254,15 +255,6 @@ def _bilinear(b, atlas, uv, size):
     return b.vmath("ADD", bottom, b.vmath("SCALE", b.vmath("SUBTRACT", top, bottom), scale=fy))
 
 
-def _sequence_user(node, last_frame):
-    user = node.image_user
-    user.frame_start = 1
-    user.frame_offset = 0
-    user.frame_duration = last_frame
-    user.use_auto_refresh = True
-    user.use_cyclic = False
-
-
 def use_sequences(material, atlas_sequence, data_sequence, last_frame):
     """Point every image node of a material's search at baked sequences (frame number = file number)."""
     tree = bpy.data.node_groups.get(group_name(material))
@@ -273,7 +265,7 @@ def use_sequences(material, atlas_sequence, data_sequence, last_frame):
             if node.bl_idname != "ShaderNodeTexImage" or node.image is None:
                 continue
             node.image = data_sequence if node.image.get(DATA_KEY) else atlas_sequence
-            _sequence_user(node, last_frame)
+            play_sequence(node, last_frame)
     return True
 
 

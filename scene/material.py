@@ -128,3 +128,13 @@ def set_image(material, image):
     node = material.node_tree.nodes.get(IMAGE_NODE)
     if node is not None and node.image != image and not (node.image and node.image.get(BAKE_KEY)):
         node.image = image
+
+
+def play_sequence(node, last_frame):
+    """An image node shows its image sequence frame by frame, frames 1 to last_frame (bakes)."""
+    user = node.image_user
+    user.frame_start = 1
+    user.frame_offset = 0
+    user.frame_duration = last_frame
+    user.use_auto_refresh = True
+    user.use_cyclic = False
