@@ -2,6 +2,12 @@
 
 Rendering a facet camera with any engine, at its tile's resolution, shows
 exactly that facet's reflection texture.
+
+The cameras are children of their glass, in its collection: the Outliner
+folds them under the glass, and the add-on makes no collection of its own,
+which Blender would offer in Add > Collection Instance and every collection
+list. They are hidden in viewports and renders (nothing is drawn through
+them there); a user may show them with the Outliner's eye icon.
 """
 
 import bpy
@@ -11,37 +17,46 @@ from ..core.projection import blender_camera_settings
 from .glass_objects import FACET_CAMERA_KEY, GLASS_OWNER_KEY
 
 
-def collection_name(glass):
-    return f"{glass.name} Reflection Cameras"
+def home_collection(glass, scene):
+    """The collection a glass's cameras live in: the glass's first one in the scene."""
+    in_scene = set(scene.collection.children_recursive)
+    for collection in glass.users_collection:
+        if collection == scene.collection or collection in in_scene:
+            return collection
+    return scene.collection
 
 
-def ensure_collection(glass, scene):
-    settings = glass.curved_glass
-    collection = settings.collection
-    if collection is None:
-        collection = bpy.data.collections.new(collection_name(glass))
-        collection[GLASS_OWNER_KEY] = glass.name  # the add-on's own: removed once no glass uses it
-        settings.collection = collection
-    if collection.name not in scene.collection.children:
-        scene.collection.children.link(collection)
-        # The cameras work hidden (nothing draws through them in the viewport): the
-        # eye icon is off, so they do not clutter the glass. A user may show them.
-        for view_layer in scene.view_layers:
-            layer = view_layer.layer_collection.children.get(collection.name)
-            if layer is not None:
-                layer.hide_viewport = True
-    return collection
+def adopt(cam, glass, collection, scene):
+    """Make cam a hidden child of glass in collection, keeping where it is."""
+    if cam.name not in collection.objects:
+        collection.objects.link(cam)
+    for other in list(cam.users_collection):
+        if other != collection:
+            other.objects.unlink(cam)
+    if cam.parent != glass:
+        placed = cam.matrix_world.copy()
+        cam.parent = glass
+        cam.matrix_parent_inverse.identity()
+        cam.matrix_world = placed
+    # Hidden (the eye icon), not disabled in viewports: a disabled object is
+    # not evaluated, and its matrix_world would not follow its placement.
+    for view_layer in scene.view_layers:
+        try:
+            if not cam.hide_get(view_layer=view_layer):
+                cam.hide_set(True, view_layer=view_layer)
+        except RuntimeError:
+            pass  # its collection is excluded from that view layer: nothing to hide there
+    cam.hide_render = True
 
 
-def facet_camera_object(glass, index, collection):
+def facet_camera_object(glass, index, scene):
     name = f"{glass.name} Facet {index:03d}"
     data = bpy.data.cameras.new(name)
     data.display_size = 0.1
     cam = bpy.data.objects.new(name, data)
     cam[FACET_CAMERA_KEY] = index
     cam[GLASS_OWNER_KEY] = glass.name
-    cam.hide_render = True
-    collection.objects.link(cam)
+    adopt(cam, glass, home_collection(glass, scene), scene)
     return cam
 
 
@@ -62,10 +77,46 @@ def remove_camera(cam):
         bpy.data.cameras.remove(data)
 
 
-def remove_collection(collection):
-    """Remove the add-on's camera collection and any facet cameras left in it."""
+def is_legacy_collection(collection):
+    """A camera collection of the add-on's earlier versions, which files saved then still hold."""
+    return GLASS_OWNER_KEY in collection.keys()
+
+
+def remove_legacy_collection(collection):
+    """Remove an earlier version's camera collection and any facet cameras left in it."""
     for cam in list(collection.objects):
         if FACET_CAMERA_KEY in cam.keys():
             remove_camera(cam)
     if len(collection.objects) == 0 and len(collection.children) == 0:
         bpy.data.collections.remove(collection)
+
+
+def adopt_legacy():
+    """Files saved by earlier versions keep each set's cameras in a collection of their own: fold them in.
+
+    Every scene's glass at once, so that no scene's cameras go with a
+    collection another scene's glass still uses. Returns how many collections went.
+    """
+    adopted = set()
+    for obj in bpy.data.objects:
+        settings = getattr(obj, "curved_glass", None)
+        collection = settings.collection if settings is not None else None
+        if collection is None:
+            continue
+        settings.collection = None
+        scene = next(iter(obj.users_scene), None)
+        if scene is None:
+            continue
+        for item in settings.facet_data:
+            cam = item.camera
+            if cam is not None and cam.name not in adopted and cam.name in collection.objects:
+                # A set's members share its cameras: the first member found keeps them.
+                adopt(cam, obj, home_collection(obj, scene), scene)
+                adopted.add(cam.name)
+    removed = 0
+    for collection in list(bpy.data.collections):
+        if (is_legacy_collection(collection) and not collection.children
+                and all(FACET_CAMERA_KEY in o.keys() for o in collection.objects)):
+            remove_legacy_collection(collection)
+            removed += 1
+    return removed

@@ -134,9 +134,10 @@ def apply_set(objects, scene, set_plan, values):
     """Write a SetPlan onto its objects; on any failure, undo all of it."""
     was_facetized = [is_glass(o) for o in objects]
     old_cameras = []
-    # Sets merged into this one leave their atlas, material and collection.
-    leftovers = {tuple(d.name if d is not None else None
-                       for d in (o.curved_glass.image, o.curved_glass.material, o.curved_glass.collection))
+    if any(o.curved_glass.collection is not None for o in objects):
+        cameras.adopt_legacy()
+    # Sets merged into this one leave their atlas and material.
+    leftovers = {tuple(d.name if d is not None else None for d in (o.curved_glass.image, o.curved_glass.material))
                  for o in objects if is_glass(o)}
     try:
         for obj in objects:
@@ -151,12 +152,16 @@ def apply_set(objects, scene, set_plan, values):
             mat = material.build_material(f"{objects[0].name} Reflective Glass", image, first)
         material.apply_settings(mat, first)
         material.set_image(mat, image)
-        collection = cameras.ensure_collection(objects[0], scene)
+        home = cameras.home_collection(objects[0], scene)
         reusable = list(dict.fromkeys(old_cameras))
         group_cameras = []
         for index in range(len(set_plan.group_facets)):
-            cam = (reusable[index] if index < len(reusable)
-                   else cameras.facet_camera_object(objects[0], index, collection))
+            if index < len(reusable):
+                cam = reusable[index]
+                # A merged set's cameras move to its first member.
+                cameras.adopt(cam, objects[0], home, scene)
+            else:
+                cam = cameras.facet_camera_object(objects[0], index, scene)
             cam[FACET_CAMERA_KEY] = index
             group_cameras.append(cam)
         for extra in reusable[len(set_plan.group_facets):]:
@@ -178,7 +183,6 @@ def apply_set(objects, scene, set_plan, values):
             mesh.uv_layers.active = mesh.uv_layers[mesh_io.UV_MAP]
             settings.atlas_size = (layout.width, layout.height)
             _assign_material(obj, mat)
-            settings.collection = collection
             settings.facet_data.clear()
             for facet, group in zip(plan.facets, plan.groups):
                 tile = layout.tiles[group]
@@ -193,18 +197,9 @@ def apply_set(objects, scene, set_plan, values):
             RUNTIME.stats_for(obj.name).facets = len(plan.facets)
         RUNTIME.previous.pop(image.name, None)
         # By name, once each: several merged objects can name the same leftovers.
-        for image_name, material_name, collection_name in leftovers:
+        for image_name, material_name in leftovers:
             old_image = bpy.data.images.get(image_name) if image_name else None
             old_material = bpy.data.materials.get(material_name) if material_name else None
-            old_collection = bpy.data.collections.get(collection_name) if collection_name else None
-            if old_collection is not None and old_collection != collection:
-                # Cameras reused for the merged set move over first.
-                for cam in group_cameras:
-                    if cam.name in old_collection.objects:
-                        if cam.name not in collection.objects:
-                            collection.objects.link(cam)
-                        old_collection.objects.unlink(cam)
-                cameras.remove_collection(old_collection)
             if old_material is not None and old_material != mat and old_material.users == 0:
                 bpy.data.materials.remove(old_material)
             if old_image is not None and old_image != image and old_image.users == 0:
@@ -239,10 +234,15 @@ def clear_glass(obj, scene=None):
         item.camera = None
         if cam is not None and cam not in still_used and cam.name in bpy.data.objects:
             cameras.remove_camera(cam)
+    if scene is not None:
+        for cam in still_used:
+            if cam.parent == obj:
+                # The set's other glass goes on using it: it follows them.
+                cameras.adopt(cam, others[0], cameras.home_collection(others[0], scene), scene)
     collection = settings.collection
     settings.collection = None
-    if collection is not None and not others:
-        cameras.remove_collection(collection)
+    if collection is not None and not others and cameras.is_legacy_collection(collection):
+        cameras.remove_legacy_collection(collection)  # an earlier version's, never folded in
     _restore_materials(obj)
     mat = settings.material
     settings.material = None

@@ -14,7 +14,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from ..render import engine_fallback, gpu_context, shaders
-from . import live, viewer
+from . import cameras, live, viewer
 from .errors import GlassError
 from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, glass_objects
 from .leftovers import leftover_cameras, remove_leftovers
@@ -45,12 +45,10 @@ def _is_own_by_type(idblock):
     return isinstance(idblock, bpy.types.Object) and FACET_CAMERA_KEY in idblock.keys()
 
 
-def _is_own_update(update, glass_names, own_collections=()):
+def _is_own_update(update, glass_names):
     idblock = update.id
     if _is_own_by_type(idblock):
         return True
-    if isinstance(idblock, bpy.types.Collection) and idblock.name in own_collections:
-        return True  # the facet cameras' collection, touched when they are placed
     # Our UV writes touch the glass's geometry; only its moves matter.
     return (isinstance(idblock, bpy.types.Object) and idblock.name in glass_names
             and not update.is_updated_transform)
@@ -97,8 +95,7 @@ def on_depsgraph_update(scene, depsgraph=None):
     if skipped:
         live.request_update()
         return
-    collections = {obj.curved_glass.collection.name for obj in glass if obj.curved_glass.collection is not None}
-    if all(_is_own_update(update, names, collections) for update in updates):
+    if all(_is_own_update(update, names) for update in updates):
         return
     live.request_update()
 
@@ -169,6 +166,7 @@ def on_load(*_args):
     # Loading a file drops non-persistent timers: pending requests are gone.
     live.reset()
     STATE.render_running = False
+    cameras.adopt_legacy()  # a file saved by an earlier version
     # A batch render of this file will need the GPU from inside its render,
     # where it cannot be brought up: bring it up now.
     scene = bpy.context.scene

@@ -1,17 +1,18 @@
-"""Nothing left behind: reflection cameras and their collections whose glass is gone.
+"""Nothing left behind: reflection cameras whose glass is gone.
 
 Deleting facetized glass (Delete in the viewport, bpy.data.objects.remove)
 runs no code of the add-on, so its cameras stay. After a deletion the
 handlers schedule remove_leftovers, which removes every facet camera that no
-glass of the scene uses any more, and the add-on's camera collections left
-empty. Undo brings them back with the glass; redo removes them again. The
-atlas and material that lost their last user stay as ordinary orphans.
+glass of the scene uses any more (Blender keeps a deleted parent's children),
+and an earlier version's camera collections left empty. Undo brings them
+back with the glass; redo removes them again. The atlas and material that
+lost their last user stay as ordinary orphans.
 """
 
 import bpy
 
 from . import cameras
-from .glass_objects import FACET_CAMERA_KEY, GLASS_OWNER_KEY, glass_objects
+from .glass_objects import FACET_CAMERA_KEY, glass_objects
 
 
 def leftover_cameras(scene):
@@ -27,12 +28,10 @@ def remove_leftovers(scene):
     for cam in leftover_cameras(scene):
         cameras.remove_camera(cam)
         removed_cameras += 1
-    used = {obj.curved_glass.collection for obj in glass_objects(scene)}
     removed_collections = 0
     for collection in list(scene.collection.children):
-        if collection in used or GLASS_OWNER_KEY not in collection.keys():
-            continue
-        if len(collection.objects) == 0 and len(collection.children) == 0:
+        # An earlier version's camera collection, emptied.
+        if cameras.is_legacy_collection(collection) and not collection.objects and not collection.children:
             bpy.data.collections.remove(collection)
             removed_collections += 1
     return removed_cameras, removed_collections

@@ -195,7 +195,10 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
     material_backup: CollectionProperty(type=CGR_MaterialBackup)
     image: PointerProperty(type=bpy.types.Image)
     material: PointerProperty(type=bpy.types.Material)
-    collection: PointerProperty(type=bpy.types.Collection)
+    collection: PointerProperty(
+        type=bpy.types.Collection,
+        description="The camera collection of files saved by earlier versions, folded into the glass when read",
+    )
     atlas_size: IntVectorProperty(size=2, default=(0, 0))
     owns_uv_map: BoolProperty(default=False)
     previous_active_uv: IntProperty(default=-1)

@@ -25,9 +25,8 @@ def _group_cameras(members, frame, scene):
                 found[group] = item.camera
                 missing.discard(group)
     if missing:
-        collection = cameras.ensure_collection(members[0], scene)
         for group in sorted(missing):
-            cam = found[group] = cameras.facet_camera_object(members[0], group, collection)
+            cam = found[group] = cameras.facet_camera_object(members[0], group, scene)
             for member in members:
                 for item in member.curved_glass.facet_data:
                     if item.group == group:
@@ -48,6 +47,8 @@ def apply_frame(obj, scene, frame):
     if mat is not None:
         material.set_image(mat, image)
         material.apply_settings(mat, members[0].curved_glass)
+    if members[0].curved_glass.collection is not None:
+        cameras.adopt_legacy()  # a file saved by an earlier version
     placed = _group_cameras(members, frame, scene)
     for group, virtual_camera, tile in frame.cameras:
         cameras.place_camera(placed[group], virtual_camera, tile.width, tile.height)

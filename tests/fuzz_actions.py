@@ -20,8 +20,8 @@ Invariants (checked after every step unless said otherwise):
   loop would), a panel's poll or draw (drawn every step into a layout double
   that validates property, operator and icon names), a UI list or a menu;
 * no datablock exists that the user (this harness) did not create, unless
-  glass that is still facetized owns it (its atlas, material, camera
-  collection and cameras); glass deleted without clearing leaves its data
+  glass that is still facetized owns it (its atlas, material and
+  cameras); glass deleted without clearing leaves its data
   behind, which is tolerated and counted as "orphaned";
 * every mesh the harness made that is not facetized is exactly as the user
   left it (vertices, topology, attributes and their values, UV maps and their
@@ -1109,9 +1109,7 @@ class Fuzzer:
                                              settings.image.name if settings.image is not None else None).items():
             owned[kind] |= names
         cams = [item.camera for item in settings.facet_data if item.camera is not None]
-        if settings.collection is not None:
-            owned["collections"].add(settings.collection.name)
-            cams += [o for o in settings.collection.objects if FACET_CAMERA_KEY in o.keys()]
+        cams += [o for o in obj.children if FACET_CAMERA_KEY in o.keys()]
         for cam in cams:
             owned["objects"].add(cam.name)
             if cam.data is not None:
@@ -1174,8 +1172,7 @@ class Fuzzer:
         self.model.expected.pop(name, None)
         self.model.others.discard(name)
         if orphaned is not None:
-            # Its data may stay: its mesh, if kept, still uses the material, and
-            # the cameras' collection stays in the scene.
+            # Its data may stay: its mesh, if kept, still uses the material.
             for kind in KINDS:
                 self.model.orphans[kind] |= orphaned[kind]
             self.note("a facetized glass was deleted without clearing: its data may stay as orphans")
@@ -1422,7 +1419,7 @@ class Fuzzer:
             return "no glass"
         obj = rng.choice(glass)
         settings = obj.curved_glass
-        choice = rng.choice(["camera", "camera", "image", "collection", "material"])
+        choice = rng.choice(["camera", "camera", "image", "unparent", "material"])
         if choice == "camera":
             cams = [i.camera for i in settings.facet_data if i.camera is not None]
             if cams:
@@ -1437,10 +1434,12 @@ class Fuzzer:
             name = settings.image.name
             bpy.data.images.remove(settings.image)
             return f"deleted atlas '{name}'"
-        if choice == "collection" and settings.collection is not None:
-            name = settings.collection.name
-            bpy.data.collections.remove(settings.collection)
-            return f"deleted collection '{name}'"
+        if choice == "unparent":
+            cams = [i.camera for i in settings.facet_data if i.camera is not None and i.camera.parent is not None]
+            if cams:
+                cam = rng.choice(cams)
+                cam.parent = None
+                return f"cleared the parent of camera '{cam.name}'"
         if choice == "material" and settings.material is not None:
             name = settings.material.name
             for other in glass:

@@ -606,7 +606,7 @@ def _(env):
     mine = env.datablocks()
     env.select(obj)
     check(env.op("facetize", facets=3, resolution=16).status == "FINISHED", "facetize refused")
-    owned = [obj.curved_glass.image.name, obj.curved_glass.material.name, obj.curved_glass.collection.name]
+    owned = [obj.curved_glass.image.name, obj.curved_glass.material.name, obj.children[0].name]
     folder = env.tmp / "unicode"
     folder.mkdir()
     path = folder / "saved.blend"

@@ -95,7 +95,7 @@ def test_a_live_update_does_not_ask_for_another(addon):
         bpy.context.view_layer.update()
         live.reset()
         scene_update.update_all(scene, bpy.context.evaluated_depsgraph_get())
-        glass.curved_glass.collection.objects[0].location.x += 0.0  # a camera placed again
+        glass.children[0].location.x += 0.0  # a camera placed again
         bpy.context.view_layer.update()
         assert seen, "the update's writes reach the depsgraph"
         assert not live._requested, f"own writes asked for another update: {sorted(set(seen))}"

@@ -70,11 +70,13 @@ def test_facetize_creates_the_public_data(addon):
     assert [uv.active_render for uv in mesh.uv_layers] == [True, False], "the render UV map is untouched"
     settings = glass.curved_glass
     assert len(settings.facet_data) == 6
-    collection = settings.collection
-    assert collection.name.startswith("Glass")
-    cams = [o for o in collection.objects if o.type == "CAMERA"]
+    cams = [o for o in glass.children if o.type == "CAMERA"]
     assert sorted(c["curved_glass_facet"] for c in cams) == list(range(6))
     assert all(c["curved_glass_owner"] == "Glass" for c in cams)
+    assert all(c.users_collection == glass.users_collection[:1] for c in cams), "in the glass's collection"
+    assert all(c.hide_get() and c.hide_render for c in cams)
+    assert {item.camera for item in settings.facet_data} == set(cams)
+    assert settings.collection is None
     uv = np.empty(len(mesh.loops) * 2, dtype=np.float32)
     mesh.uv_layers["ReflectionUV"].data.foreach_get("uv", uv)
     assert 0.0 <= uv.min() and uv.max() <= 1.0 and uv.std() > 0.05

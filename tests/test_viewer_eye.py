@@ -248,12 +248,12 @@ def test_cameras_hidden_solid_viewports_shown_and_nothing_left_when_glass_goes(a
 
     scene, built = apple_room(resolution=16)
     glass = built["glass"]
-    collection = glass.curved_glass.collection
-    layer = bpy.context.view_layer.layer_collection.children[collection.name]
-    assert layer.hide_viewport, "the reflection cameras are hidden in the viewport"
-    assert all(not o.hide_get() or o.hide_get() for o in collection.objects)
-    # The glass deleted as a user does: its cameras and their collection go, the glass's neighbours stay.
-    names = {o.name for o in collection.objects}
+    cams = [o for o in glass.children if "curved_glass_facet" in o.keys()]
+    assert cams and all(o.hide_get() for o in cams), "the reflection cameras are hidden in the viewport"
+    bpy.context.view_layer.update()
+    assert not any(o.visible_get() for o in cams)
+    # The glass deleted as a user does: its cameras go, the glass's neighbours stay.
+    names = {o.name for o in cams}
     bpy.context.view_layer.update()
     bpy.data.objects.remove(glass)
     bpy.context.view_layer.update()
@@ -263,5 +263,4 @@ def test_cameras_hidden_solid_viewports_shown_and_nothing_left_when_glass_goes(a
     bpy.app.timers.unregister(handlers._remove_leftovers_soon)
     assert handlers._remove_leftovers_soon() is None
     assert not any("curved_glass_facet" in o.keys() for o in bpy.data.objects)
-    assert not any(c.name.endswith("Reflection Cameras") for c in bpy.data.collections)
     assert built["apple"].name in bpy.data.objects
