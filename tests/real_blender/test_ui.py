@@ -85,6 +85,11 @@ def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
     # The operators, run from the 3D Viewport.
     assert results["facetize"] == ["FINISHED"], results
     assert results["update"] == ["FINISHED"], results
+    # Nothing of the add-on's own is offered in Add > Collection Instance: its cameras are
+    # children of the glass in the glass's collection, not visible in the viewport.
+    assert results["collections_after"] == results["collections_before"], results
+    assert results["facet_cameras"] and all(v == [True, True, False] for v in results["facet_cameras"].values()), \
+        results["facet_cameras"]
     assert results["is_facetized"], results
     assert results["facet_count"] > 1, results
 

@@ -194,6 +194,8 @@ def step_select():
     view_layer.objects.active = glass
     glass.curved_glass.facets = FACETIZE["facets"]
     glass.curved_glass.resolution = FACETIZE["resolution"]
+    # Add > Collection Instance offers every collection of the file.
+    results["collections_before"] = sorted(c.name for c in bpy.data.collections)
 
 
 def step_facetize():
@@ -211,6 +213,11 @@ def step_update():
         ret = bpy.ops.curved_glass.update()
     results["update"] = sorted(ret)
     results["update_s"] = time.perf_counter() - start
+    results["collections_after"] = sorted(c.name for c in bpy.data.collections)
+    glass = bpy.data.objects[GLASS]
+    cams = [o for o in bpy.data.objects if "curved_glass_facet" in o.keys()]
+    results["facet_cameras"] = {o.name: [o.parent == glass, o.users_collection == glass.users_collection[:1],
+                                         o.visible_get()] for o in cams}
 
 
 def step_display_uv():
