@@ -31,7 +31,7 @@ from ..core.safe_write import write_then_rename
 from . import camera_data_image, exact_material, material
 from .draw import render_glass
 from .eye import current_eye
-from .glass_sets import glass_sets, read_settings
+from .glass_sets import drawing_order, glass_sets, read_settings
 from .upload import apply_frame
 from .glass_objects import BAKE_KEY, in_edit_mode
 
@@ -134,7 +134,7 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
     if file_format not in ("OPEN_EXR", "PNG"):
         raise BakeError(f"unknown format {file_format!r}; use OPEN_EXR or PNG")
     folder = check_output(folder)
-    sets = glass_sets(scene)
+    sets = drawing_order(glass_sets(scene))  # Viewport sets last: they show the others' atlases
     if not sets:
         raise BakeError("the scene has no facetized glass to bake")
     editing = in_edit_mode([m for members in sets for m in members])

@@ -59,6 +59,21 @@ def glass_sets(scene, glass=None):
     return sets
 
 
+def drawing_order(sets):
+    """The glass sets in the order an update draws them: Viewport draw mode last (stable otherwise).
+
+    The Viewport draw mode shows other glass as the 3D Viewport shows it,
+    reflection atlas included (Solid with Texture colour, Material Preview,
+    Rendered); Fast draws other glass from its base colour, without its atlas.
+    Drawn after the Fast sets, a Viewport set shows their reflection as this
+    update drew it, not the one before: else its atlas depended on where it
+    came in the scene's order, and two updates in a row differed after any
+    change (soak seed 20240607, step 3119). Viewport sets that see each other
+    still show each other's atlas from when it was last drawn.
+    """
+    return sorted(sets, key=lambda members: members[0].curved_glass.draw_mode == "VIEWPORT")
+
+
 def read_settings(members, scene):
     """The SetSettings of a set for this update: the set's look and the scene's update options."""
     first = members[0].curved_glass

@@ -6,7 +6,7 @@ from .draw import render_glass
 from .errors import GlassError
 from .eye import CAMERA, current_eye
 from .glass_objects import EYE_KEY, glass_objects
-from .glass_sets import glass_sets, read_settings, set_members
+from .glass_sets import drawing_order, glass_sets, read_settings, set_members
 from .runtime import RUNTIME
 from .upload import apply_frame
 
@@ -42,7 +42,7 @@ def iter_update_all(scene, depsgraph, scene_glass=None, for_render=False, **over
     frame = scene.frame_current
     # Scanned once for all sets: a façade has thousands of objects.
     glass = glass_objects(scene) if scene_glass is None else scene_glass
-    sets = glass_sets(scene, glass)
+    sets = drawing_order(glass_sets(scene, glass))  # Viewport sets last: they show the others' atlases
     # Planning kept for sets that no longer exist (their first glass deleted or renamed) goes.
     firsts = {members[0].name for members in sets}
     for name in [name for name in RUNTIME.set_geometry if name not in firsts]:

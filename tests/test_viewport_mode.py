@@ -17,7 +17,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from blender_support import fresh_file, image_pixels, psnr, select_only  # noqa: E402
+from blender_support import fresh_file, image_pixels, mesh_object, psnr, select_only  # noqa: E402
 
 # Measured on bpy 4.5 (8 cameras, 32 px tiles): 27.8 dB without textures,
 # 26.5 dB with the room's grid textures. Flat areas agree to 0.2 %; the
@@ -153,3 +153,67 @@ def test_viewport_mode_without_a_viewport_falls_back_to_fast(addon, capfd):
     glass.curved_glass.draw_mode = "FAST"
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
     assert RUNTIME.stats_for(glass.name).note == ""
+
+
+def corner_of_glass():
+    """Two panes in a corner, each in the other's reflection: A (first by name) across the view, B beside it.
+
+    A is drawn in the Viewport mode, Solid with Texture colour: it shows B
+    with B's atlas. B (Fast) reflects coloured walls, so its atlas changes
+    when the camera moves.
+    """
+    fresh_file()
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    cam.location = (-0.5, -2.0, 0.0)
+    cam.rotation_euler = (np.pi / 2, 0.0, 0.0)  # looking along +y
+    cam.data.angle = np.radians(100.0)
+    scene.world = bpy.data.worlds.new("World")
+    scene.world.color = (0.1, 0.1, 0.1)
+    a = mesh_object("A Glass", [(-1.5, 1, -1), (0.5, 1, -1), (0.5, 1, 1), (-1.5, 1, 1)], [(0, 1, 2, 3)])
+    b = mesh_object("B Glass", [(1, -2, -1), (1, 1, -1), (1, 1, 1), (1, -2, 1)], [(0, 1, 2, 3)])
+    for i, (x0, x1, y, colour) in enumerate([(-4, -2, -1, (1, 0, 0, 1)), (-2, 0, -1.2, (0, 1, 0, 1)),
+                                            (-4, -1, -4, (0, 0, 1, 1))]):
+        wall = bpy.data.materials.new(f"Wall {i}")
+        wall.diffuse_color = colour
+        mesh_object(f"Wall {i}", [(x0, y, -2), (x1, y, -2), (x1, y, 2), (x0, y, 2)], [(0, 1, 2, 3)], material=wall)
+    for glass in (a, b):
+        select_only(glass)
+        assert bpy.ops.curved_glass.facetize(facets=1, resolution=32) == {"FINISHED"}
+    return scene, a, b
+
+
+def test_viewport_mode_shows_other_glass_as_this_update_drew_it(addon):
+    """A Viewport set is drawn after the Fast sets, whatever the order of their names.
+
+    Drawn first, A showed B's atlas of the update before, so after the camera
+    moved two updates in a row gave A two different atlases (soak seed
+    20240607, step 3119: 0.008 apart, "redraw only changes vs redraw all").
+    """
+    from curved_glass_reflections.render import viewport_renderer
+
+    scene, a, b = corner_of_glass()
+    target = viewport_renderer.find_view3d(scene)
+    if target is None:
+        pytest.skip("this bpy build has no 3D Viewport in its window")
+    shading = target.space.shading
+    saved = (shading.type, shading.light, shading.color_type, shading.background_type)
+    try:
+        shading.type = "SOLID"
+        shading.light, shading.color_type, shading.background_type = "FLAT", "TEXTURE", "WORLD"
+        a.curved_glass.draw_mode = "VIEWPORT"
+        assert bpy.ops.curved_glass.update() == {"FINISHED"}
+        before = image_pixels(b.curved_glass.image).copy()
+        scene.camera.location.x += 0.2
+        scene.camera.location.z += 0.1
+        assert bpy.ops.curved_glass.update() == {"FINISHED"}
+        first = image_pixels(a.curved_glass.image).copy()
+        assert np.abs(image_pixels(b.curved_glass.image) - before).max() > 0.05, "B's reflection did not change"
+        assert bpy.ops.curved_glass.update() == {"FINISHED"}
+        second = image_pixels(a.curved_glass.image)
+    finally:
+        shading.type, shading.light, shading.color_type, shading.background_type = saved
+    # Within the viewport draw's own noise (one float16 step, see the README's limitations).
+    assert np.abs(first - second).max() <= 5e-4, "the Viewport set showed the other glass's previous reflection"
