@@ -9,8 +9,10 @@ material then, per shaded point S with smooth normal N,
    of g(t) = depth of X(t) - stored depth at X(t)'s image (a distance
    impostor, Szirmay-Kalos et al. 2005; Umenhoffer et al., GPU Gems 3
    ch. 17): LINEAR_STEPS samples first, then SECANT_STEPS steps of regula
-   falsi inside the first bracket where g changes sign;
-3. reads the pane image's colour where the hit projects.
+   falsi inside the first bracket where g changes sign with the stored
+   depth continuous (else the first sign change: see DEPTH_JUMP);
+3. reads the pane image's colour where the hit projects; where that lies
+   beyond the pane's image (OUTSIDE_TEXELS), the flat mapping's.
 
 The linear samples lie at t_k = tau s_k / (1 - s_k), s_k = k / (LINEAR_STEPS
 + 1), tau the pane's mean distance from its glass to what it shows: dense
@@ -65,6 +67,15 @@ def fit_to_tile(camera, tile, gutter):
                    bottom=camera.bottom - grow_y, top=camera.top + grow_y)
 
 
+# A sign change of g between two samples is taken first where the stored depth is continuous
+# there: where it falls by more than this factor towards the camera, the ray may have passed
+# behind a silhouette (what lies there the pane's camera never saw), so the search goes on.
+# With no continuous one, the first sign change is refined (the occluder's edge is the best
+# guess there); one that came out of the sky reads the ray's vanishing point instead.
+DEPTH_JUMP = 1.5
+# A lookup the tile clamp moved further than this many texels lies outside the pane's image:
+# the material shows the flat mapping there (see scene.exact_material).
+OUTSIDE_TEXELS = 4.0
 # The far end of the bracket before anything is found: any finite point past every sample.
 FAR_T = 1.0e9
 
@@ -225,8 +236,10 @@ def search(row, sample_depth, points, directions):
 
     row: one pane's (ROW_TEXELS, 4); sample_depth(uv (N, 2)) -> stored view
     depth (N,), as the material's lookup (nearest texel there: see
-    scene.exact_material). Returns (uv (N, 2), hit (N,)). In float32, as
-    the GPU and Cycles' nodes compute.
+    scene.exact_material). Returns (uv (N, 2), hit (N,), outside (N,)):
+    outside where the lookup lies beyond the pane's image, where the material
+    shows the flat mapping instead. In float32, as the GPU and Cycles' nodes
+    compute.
     """
     f32 = np.float32
     m = np.column_stack((row[0:3, :3], row[5, :3])).astype(f32)
@@ -248,28 +261,37 @@ def search(row, sample_depth, points, directions):
         return (h[:, 2] - sample_depth(uv)).astype(f32), uv
 
     count = len(s_points)
-    lo = np.zeros(count, dtype=f32)
-    g_lo, _ = evaluate(lo)
-    hi = np.full(count, FAR_T, dtype=f32)
-    g_hi = np.ones(count, dtype=f32)
-    found = np.zeros(count, dtype=f32)
+    zero = np.zeros(count, dtype=f32)
+    prev_t = zero.copy()
+    prev_g, _ = evaluate(prev_t)
+    # Two brackets: the first where the stored depth is continuous (smooth), and the first of
+    # any kind; each (lo, g_lo, hi, g_hi, found).
+    smooth = [zero.copy(), prev_g.copy(), np.full(count, FAR_T, dtype=f32), np.ones(count, dtype=f32), zero.copy()]
+    first = [array.copy() for array in smooth]
     for c_k in linear_steps():
         t = np.full(count, tau * f32(c_k), dtype=f32)
         g, _ = evaluate(t)
-        # Mixed as the nodes do (new w + old (1 - w)): exact for w in {0, 1}, even with hi at FAR_T.
-        change = (g > 0.0).astype(f32) * (f32(1.0) - found)
-        hi = t * change + hi * (1.0 - change)
-        g_hi = g * change + g_hi * (1.0 - change)
-        found += change
-        keep = 1.0 - found
-        lo = t * keep + lo * found
-        g_lo = g * keep + g_lo * found
+        crossing = ((g > 0.0) & (prev_g <= 0.0)).astype(f32)
+        d_prev = h_start[:, 2] + prev_t * h_dir[:, 2] - prev_g
+        d_t = h_start[:, 2] + t * h_dir[:, 2] - g
+        continuous = (d_prev < d_t * f32(DEPTH_JUMP)).astype(f32)
+        for bracket, change in ((smooth, crossing * continuous), (first, crossing)):
+            # Mixed as the nodes do (new w + old (1 - w)): exact for w in {0, 1}, even with hi at FAR_T.
+            change = change * (f32(1.0) - bracket[4])
+            for index, new_value in enumerate((prev_t, prev_g, t, g)):
+                bracket[index] = new_value * change + bracket[index] * (f32(1.0) - change)
+            bracket[4] = bracket[4] + change
+        prev_t, prev_g = t, g
+    use_smooth = smooth[4]
+    lo, g_lo, hi, g_hi = (a * use_smooth + b * (f32(1.0) - use_smooth) for a, b in zip(smooth[:4], first[:4]))
+    found = np.maximum(smooth[4], first[4])
+    t_hit = lo
     if not SECANT_STEPS:
         _, uv_hit = evaluate(lo)
     for _ in range(SECANT_STEPS):
         denominator = g_lo - g_hi
         fraction = np.clip(g_lo / np.where(np.abs(denominator) > 1e-12, denominator, f32(-1e-12)), 0.0, 1.0)
-        t = lo + (hi - lo) * fraction
+        t = t_hit = lo + (hi - lo) * fraction
         g, uv_hit = evaluate(t)
         above = (g > 0.0).astype(f32)
         below = 1.0 - above
@@ -278,8 +300,15 @@ def search(row, sample_depth, points, directions):
         lo = t * below + lo * above
         g_lo = g * below + g_lo * above
     uv_far = uv_of(h_dir)
-    hit = found > 0.5
-    return np.where(hit[:, None], uv_hit, uv_far), hit
+    # A final bracket whose near side saw the world: the ray passed behind a silhouette into the sky.
+    d_lo = h_start[:, 2] + lo * h_dir[:, 2] - g_lo
+    hit = (found > 0.5) & (d_lo < f32(SKY_DEPTH * 0.5))
+    uv = np.where(hit[:, None], uv_hit, uv_far)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h_end = np.where(hit[:, None], h_start + t_hit[:, None] * h_dir, h_dir)
+        unclamped = np.nan_to_num(h_end[:, :2] / h_end[:, 2:3], nan=0.0, posinf=0.0, neginf=0.0)
+    outside = np.linalg.norm(unclamped - uv, axis=1) > OUTSIDE_TEXELS * row[6, 2]
+    return uv, hit, outside
 
 
 def nearest(image, uv):

@@ -21,7 +21,7 @@ import bpy
 from ..core import exact
 from .material import play_sequence
 from .glass_objects import BAKE_KEY
-from .mesh_io import FACET_ATTRIBUTE
+from .mesh_io import FACET_ATTRIBUTE, UV_MAP
 
 GROUP_NODE = "CGR Exact"
 ROWS_NODE = "CGR Exact Rows"
@@ -29,7 +29,11 @@ OFFSET_PROPERTY = "cgr_facet_offset"
 DATA_KEY = "cgr_exact_data"  # marks the data image (scene.camera_data_image)
 IMAGE_NODE = "CGR Reflection"  # the UV material's atlas node (scene.material.IMAGE_NODE)
 
-STATE = ("lo", "g_lo", "hi", "g_hi", "found")
+STATE = ("lo", "g_lo", "hi", "g_hi", "found")  # a bracket, as the secant steps refine it
+# The linear steps' state: the previous sample and two brackets (core.exact.search): the first
+# where the stored depth is continuous (s_) and the first of any kind (a_).
+BRACKETS = ("s_", "a_")
+LINEAR_STATE = ("prev_t", "prev_g") + tuple(prefix + key for prefix in BRACKETS for key in STATE)
 RAY = (("h_start", "NodeSocketVector"), ("h_dir", "NodeSocketVector"), ("tau", "NodeSocketFloat"),
        ("rect_lo", "NodeSocketVector"), ("rect_hi", "NodeSocketVector"))
 
@@ -110,11 +114,16 @@ def _new_group(name, inputs, outputs):
     return tree, b, b.node("NodeGroupInput").outputs, b.node("NodeGroupOutput").inputs
 
 
-def _clamped_uv(b, h, rect_lo, rect_hi):
-    """(uv clamped into the tile, depth w) of homogeneous h."""
+def _clamped_uv(b, h, rect_lo, rect_hi, texel=None):
+    """(uv clamped into the tile, depth w) of homogeneous h; with texel (an atlas texel's width):
+    and 1 where the clamp moved it by more than exact.OUTSIDE_TEXELS."""
     x, y, z = b.separate(h)
     uv = b.combine(b.math("DIVIDE", x, z), b.math("DIVIDE", y, z))
-    return b.vmath("MINIMUM", b.vmath("MAXIMUM", uv, rect_lo), rect_hi), z
+    clamped = b.vmath("MINIMUM", b.vmath("MAXIMUM", uv, rect_lo), rect_hi)
+    if texel is None:
+        return clamped, z
+    moved = b.vmath("DISTANCE", uv, clamped, out=1)
+    return clamped, z, b.math("GREATER_THAN", moved, b.math("MULTIPLY", texel, exact.OUTSIDE_TEXELS))
 
 
 def _eval_group(name, atlas):
@@ -138,28 +147,39 @@ def _mix(b, old, new, weight, other):
     return b.math("MULTIPLY_ADD", new, weight, b.math("MULTIPLY", old, other))
 
 
-def _state_sockets():
-    return tuple((name, "NodeSocketFloat") for name in STATE)
+def _state_sockets(names=STATE):
+    return tuple((name, "NodeSocketFloat") for name in names)
 
 
 def _linear_group(name, evaluate):
-    tree, b, gin, gout = _new_group(name, (("t", "NodeSocketFloat"),) + _state_sockets() + RAY, _state_sockets())
+    tree, b, gin, gout = _new_group(name, (("t", "NodeSocketFloat"),) + _state_sockets(LINEAR_STATE) + RAY,
+                                    _state_sockets(LINEAR_STATE))
     ray = {key: gin[key] for key, _kind in RAY}
-    g = b.group(evaluate, dict(ray, t=gin["t"]))["g"]
-    change = b.math("MULTIPLY", b.math("GREATER_THAN", g, 0.0), b.math("SUBTRACT", 1.0, gin["found"]))
-    unchanged = b.math("SUBTRACT", 1.0, change)
-    found = b.math("ADD", gin["found"], change)
-    keep = b.math("SUBTRACT", 1.0, found)
-    b.feed(gout["hi"], _mix(b, gin["hi"], gin["t"], change, unchanged))
-    b.feed(gout["g_hi"], _mix(b, gin["g_hi"], g, change, unchanged))
-    b.feed(gout["found"], found)
-    b.feed(gout["lo"], _mix(b, gin["lo"], gin["t"], keep, found))
-    b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, keep, found))
+    t, prev_t, prev_g = gin["t"], gin["prev_t"], gin["prev_g"]
+    g = b.group(evaluate, dict(ray, t=t))["g"]
+    crossing = b.math("MULTIPLY", b.math("GREATER_THAN", g, 0.0),
+                      b.math("SUBTRACT", 1.0, b.math("GREATER_THAN", prev_g, 0.0)))
+    # The stored depths at both samples (the ray's depth w is linear in t): continuous, or a jump
+    # towards the camera (core.exact.DEPTH_JUMP).
+    start_z, dir_z = b.separate(gin["h_start"])[2], b.separate(gin["h_dir"])[2]
+    d_prev = b.math("SUBTRACT", b.math("MULTIPLY_ADD", prev_t, dir_z, start_z), prev_g)
+    d_t = b.math("SUBTRACT", b.math("MULTIPLY_ADD", t, dir_z, start_z), g)
+    continuous = b.math("LESS_THAN", d_prev, b.math("MULTIPLY", d_t, exact.DEPTH_JUMP))
+    for prefix, change in (("s_", b.math("MULTIPLY", crossing, continuous)), ("a_", crossing)):
+        found = gin[prefix + "found"]
+        change = b.math("MULTIPLY", change, b.math("SUBTRACT", 1.0, found))
+        unchanged = b.math("SUBTRACT", 1.0, change)
+        for key, value in (("lo", prev_t), ("g_lo", prev_g), ("hi", t), ("g_hi", g)):
+            b.feed(gout[prefix + key], _mix(b, gin[prefix + key], value, change, unchanged))
+        b.feed(gout[prefix + "found"], b.math("ADD", found, change))
+    b.feed(gout["prev_t"], t)
+    b.feed(gout["prev_g"], g)
     return tree
 
 
 def _secant_group(name, evaluate):
-    tree, b, gin, gout = _new_group(name, _state_sockets() + RAY, _state_sockets() + (("uv", "NodeSocketVector"),))
+    tree, b, gin, gout = _new_group(name, _state_sockets() + RAY,
+                                    _state_sockets() + (("uv", "NodeSocketVector"), ("t", "NodeSocketFloat")))
     ray = {key: gin[key] for key, _kind in RAY}
     denominator = b.math("SUBTRACT", gin["g_lo"], gin["g_hi"])
     # Math DIVIDE gives 0 for a zero denominator: the step stays at lo.
@@ -175,6 +195,7 @@ def _secant_group(name, evaluate):
     b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, below, above))
     b.feed(gout["found"], gin["found"])
     b.feed(gout["uv"], evaluated["uv"])
+    b.feed(gout["t"], t)
     return tree
 
 
@@ -211,22 +232,41 @@ def _search_group(name, atlas, data, rows):
     rect_hi = b.combine(rect[2], texels[4][1])
     ray = dict(h_start=h_start, h_dir=h_dir, tau=tau, rect_lo=rect_lo, rect_hi=rect_hi)
     g0 = b.group(evaluate, dict(ray, t=0.0))["g"]
-    state = dict(lo=0.0, g_lo=g0, hi=exact.FAR_T, g_hi=1.0, found=0.0)
+    bracket = dict(lo=0.0, g_lo=g0, hi=exact.FAR_T, g_hi=1.0, found=0.0)
+    state = dict(prev_t=0.0, prev_g=g0, **{prefix + key: value for prefix in BRACKETS for key, value in bracket.items()})
     for c_k in exact.linear_steps():
         out = b.group(linear, dict(ray, t=b.math("MULTIPLY", tau, float(c_k)), **state))
-        state = {key: out[key] for key in STATE}
-    uv_hit = None
+        state = {key: out[key] for key in LINEAR_STATE}
+    # The continuous bracket where there is one, else the first.
+    use_smooth = state["s_found"]
+    other = b.math("SUBTRACT", 1.0, use_smooth)
+    state = {key: _mix(b, state["a_" + key], state["s_" + key], use_smooth, other) for key in STATE[:4]} | {
+        "found": b.math("MAXIMUM", state["s_found"], state["a_found"])}
+    t_hit = state["lo"]
     for _ in range(exact.SECANT_STEPS):
-        out = b.group(secant, dict(ray, **state))
-        state = {key: out[key] for key in STATE}
-        uv_hit = out["uv"]
-    if uv_hit is None:
-        uv_hit = b.group(evaluate, dict(ray, t=state["lo"]))["uv"]
-    uv_far, _w = _clamped_uv(b, h_dir, rect_lo, rect_hi)
-    found = state["found"]
+        last = b.group(secant, dict(ray, **state))
+        state = {key: last[key] for key in STATE}
+        t_hit = last["t"]
+    texel = b.separate(texels[6][0])[2]
+    uv_hit, _w, outside_hit = _clamped_uv(b, b.vmath("MULTIPLY_ADD", h_dir, t_hit, h_start), rect_lo, rect_hi, texel)
+    uv_far, _w, outside_far = _clamped_uv(b, h_dir, rect_lo, rect_hi, texel)
+    # A final bracket whose near side saw the world: the ray passed behind a silhouette into the sky.
+    start_z, dir_z = b.separate(h_start)[2], b.separate(h_dir)[2]
+    d_lo = b.math("SUBTRACT", b.math("MULTIPLY_ADD", state["lo"], dir_z, start_z), state["g_lo"])
+    found = b.math("MULTIPLY", state["found"], b.math("LESS_THAN", d_lo, exact.SKY_DEPTH * 0.5))
     uv = b.vmath("ADD", uv_far, b.vmath("SCALE", b.vmath("SUBTRACT", uv_hit, uv_far), scale=found))
-    b.feed(gout["Color"], _bilinear(b, atlas, uv, texels[6][0]))
-    b.feed(gout["Hit"], found)
+    searched = _bilinear(b, atlas, uv, texels[6][0])
+    # What lies outside the pane's image it never saw: the flat mapping (ReflectionUV, which
+    # continues into the neighbouring panes' tiles) shows it, not a smear of the tile's border.
+    outside = b.math("ADD", outside_far, b.math("MULTIPLY", found, b.math("SUBTRACT", outside_hit, outside_far)))
+    flat_uv = b.node("ShaderNodeUVMap", uv_map=UV_MAP).outputs["UV"]
+    flat, _alpha = b.image(atlas, flat_uv, "Linear")
+    color = b.node("ShaderNodeMix", data_type="RGBA")
+    b.feed(color.inputs["Factor"], outside)
+    b.feed(color.inputs[6], searched)
+    b.feed(color.inputs[7], flat)
+    b.feed(gout["Color"], color.outputs[2])
+    b.feed(gout["Hit"], b.math("MULTIPLY", found, b.math("SUBTRACT", 1.0, outside)))
     return tree
 
 

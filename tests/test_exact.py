@@ -87,7 +87,8 @@ def test_search_finds_where_a_curved_reflection_meets_a_wall():
     m = exact.pane_projection(camera, tile, width, height)
     h = hits @ m[:, :3].T + m[:, 3]
     truth = h[:, :2] / h[:, 2:]
-    uv, hit = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, hit, outside = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    assert not outside.any()
     texels = np.abs(uv - truth) * (width, height)
     flat = points @ m[:, :3].T + m[:, 3]
     flat_error = np.abs(flat[:, :2] / flat[:, 2:] - truth) * (width, height)
@@ -105,7 +106,7 @@ def test_planar_glass_reads_its_flat_coordinate():
     points = np.array([[0.3, 0.0, 0.1], [-0.45, 0.0, -0.2], [0.0, 0.0, 0.0]])
     to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
     directions = exact.reflect(to_eye, np.tile(facet.normal, (3, 1)))
-    uv, _hit = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, _hit, _outside = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     layout = atlas.AtlasLayout(width, height, [tile])
     assert np.allclose(uv, layout.to_atlas_uv(0, camera.project(points)), atol=1e-9)
 
@@ -118,10 +119,66 @@ def test_rays_to_the_sky_stay_inside_their_tile():
     points = np.array([[0.45, 0.0, 0.2], [-0.45, 0.0, -0.2]])
     directions = np.array([[0.9, -0.3, 0.3], [-0.2, -0.9, 0.1]])
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    uv, hit = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, hit, _outside = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     rect = exact.clamp_rect(tile, width, height)
     assert not hit.any() and np.isfinite(uv).all()
     assert (uv >= rect[:2] - 1e-12).all() and (uv <= rect[2:] + 1e-12).all()
+
+
+def _ray_through_an_occluder(sky):
+    """One reflected ray of the pane, the wall it meets (or the sky), and an occluder it passes behind.
+
+    The occluder is a band of texels along the ray's image, over the stretch
+    t in [0.15, 0.35] of the way to the wall, stored 0.6 times as deep as the
+    ray there: the pane's camera sees it in front of where the ray runs.
+    """
+    facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    wall_y = -1.5
+    depth = np.full((height, width), exact.SKY_DEPTH) if sky else _wall_depth(camera, tile, width, height, wall_y)
+    point = np.array([[0.1, 0.0, 0.05]])
+    normal = np.array([[0.08, -1.0, 0.05]]) / np.linalg.norm([0.08, -1.0, 0.05])
+    direction = exact.reflect((eye - point) / np.linalg.norm(eye - point), normal)
+    t_wall = float(((np.array((0.0, wall_y, 0.0)) - point[0]) @ WALL_NORMAL) / (direction[0] @ WALL_NORMAL))
+    m = exact.pane_projection(camera, tile, width, height)
+    for t in np.linspace(0.15, 0.35, 60) * t_wall:
+        h = (point[0] + t * direction[0]) @ m[:, :3].T + m[:, 3]
+        x, y = int(h[0] / h[2] * width), int(h[1] / h[2] * height)
+        depth[y - 2:y + 3, x - 2:x + 3] = 0.6 * h[2]
+    # tau sets where the linear samples fall: two inside the band, two in front of the wall after it.
+    row = exact.pane_row(camera, tile, width, height, t_wall / 2.5)
+    h = (point[0] + t_wall * direction[0]) @ m[:, :3].T + m[:, 3]
+    return row, depth, point, direction, h[:2] / h[2], (width, height)
+
+
+def test_search_goes_on_past_a_silhouette_the_ray_passes_behind():
+    row, depth, point, direction, wall_uv, size = _ray_through_an_occluder(sky=False)
+    uv, hit, outside = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    assert hit.all() and not outside.any()
+    assert np.abs((uv[0] - wall_uv) * size).max() < 1.0, "the wall behind the occluder, not the occluder's edge"
+
+
+def test_a_ray_into_the_sky_behind_a_silhouette_reads_its_vanishing_point():
+    row, depth, point, direction, _wall_uv, size = _ray_through_an_occluder(sky=True)
+    uv, hit, _outside = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    m = np.column_stack((row[0:3, :3], row[5, :3]))
+    h = m[:, :3] @ direction[0]
+    assert not hit.any()
+    assert np.allclose(uv[0], np.clip(h[:2] / h[2], row[4, :2], row[4, 2:]), atol=1e-6)
+
+
+def test_a_lookup_beyond_the_panes_image_is_told_apart():
+    facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    depth = _wall_depth(camera, tile, width, height, -1.5)
+    row = exact.pane_row(camera, tile, width, height, 1.5)
+    points = np.array([[0.45, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    # The first ray is bent far sideways: its hit lies well outside the pane's frustum.
+    normals = np.array([[0.6, -1.0, 0.0], [0.0, -1.0, 0.0]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
+    _uv, _hit, outside = exact.search(row, lambda q: exact.nearest(depth, q), points, exact.reflect(to_eye, normals))
+    assert outside.tolist() == [True, False]
 
 
 # --- in Blender ----------------------------------------------------------------
