@@ -226,8 +226,10 @@ def scene_lighting(scene, depsgraph):
             ambient = tuple(c * strength for c in color[:3])
     positions, colors = [], []
     for inst in depsgraph.object_instances:
+        if len(positions) >= 4:
+            break
         obj = inst.object
-        if obj.type != "LIGHT" or len(positions) >= 4:
+        if obj.type != "LIGHT":
             continue
         light = obj.data
         m = inst.matrix_world
@@ -279,11 +281,9 @@ def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha):
     items = []
     for inst in depsgraph.object_instances:
         obj = inst.object
-        if obj.type not in DRAWABLE_TYPES:
-            continue
-        original = obj.original if obj.original else obj
-        name = original.name
-        if name in skip_names:
+        # The name first (an evaluated object has its original's): a wall's thousand panels are skipped at once.
+        name = obj.name
+        if name in skip_names or obj.type not in DRAWABLE_TYPES:
             continue
         batches, fingerprint = cache.batches(obj, shader)
         if not batches:

@@ -59,19 +59,20 @@ def _view_keys(planned, items, global_key, tracking):
     return keys
 
 
-def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=None, **overrides):
+def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=None, members=None, **overrides):
     """Draw the reflections of obj's glass set for the eye (core.eye.Eye); returns a GlassFrame.
 
     eye: current_eye(scene, depsgraph) when not given. settings: the set's
     SetSettings, read here when not given, with overrides (culling, lod,
-    dirty) applied. scene_glass: glass_objects(scene), where the caller has it.
+    dirty) applied. scene_glass: glass_objects(scene), and members:
+    set_members(obj, scene), where the caller has them.
     """
     eye = current_eye(scene, depsgraph) if eye is None else eye
     engine = renderers.engine_needed()
     if engine:
         renderers.check_engine_allowed()
     glass = glass_objects(scene) if scene_glass is None else scene_glass  # scanned once: a façade has thousands
-    members = set_members(obj, scene, glass)
+    members = set_members(obj, scene, glass) if members is None else members
     settings = (read_settings(members, scene) if settings is None else settings).with_overrides(**overrides)
     image = members[0].curved_glass.image
     image_name = image.name if image is not None else members[0].name

@@ -20,7 +20,7 @@ from ..core import atlas, facets, planning
 from . import camera_data_image, cameras, material, mesh_io, solid_view
 from .errors import GlassError
 from .eye import current_eye
-from .glass_objects import FACET_CAMERA_KEY, in_edit_mode, is_glass
+from .glass_objects import FACET_CAMERA_KEY, forget_glass_scan, in_edit_mode, is_glass
 from .glass_sets import ensure_image, same_set, set_members
 from .runtime import RUNTIME
 
@@ -190,6 +190,7 @@ def apply_set(objects, scene, set_plan, values):
                 item.normal = facet.normal
             settings.plan_id = plan_id
             RUNTIME.last_uv.pop(obj.name, None)
+            RUNTIME.reads.pop(obj.name, None)
             RUNTIME.stats_for(obj.name).facets = len(plan.facets)
         RUNTIME.previous.pop(image.name, None)
         # By name, once each: several merged objects can name the same leftovers.
@@ -214,6 +215,8 @@ def apply_set(objects, scene, set_plan, values):
             if not was:
                 clear_glass(obj, scene)
         raise
+    finally:
+        forget_glass_scan()  # these objects are glass now (or again not, after a failure)
 
 
 def _restore_active_uv(mesh, active, render):
@@ -263,7 +266,9 @@ def clear_glass(obj, scene=None):
             mesh.uv_layers.remove(layer)
         _restore_active_uv(mesh, settings.previous_active_uv, settings.previous_render_uv)
     settings.facet_data.clear()
-    for cache in (RUNTIME.stats, RUNTIME.last_uv, RUNTIME.rays, RUNTIME.meshes, RUNTIME.fits, RUNTIME.set_geometry):
+    forget_glass_scan()
+    for cache in (RUNTIME.stats, RUNTIME.last_uv, RUNTIME.rays, RUNTIME.meshes, RUNTIME.fits, RUNTIME.set_geometry,
+                  RUNTIME.reads):
         cache.pop(obj.name, None)
     obj.property_unset("curved_glass")
     camera_data_image.remove_leftovers(exact_leftovers)  # the Exact groups and data image, once their set is gone

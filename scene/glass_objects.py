@@ -1,5 +1,7 @@
 """Finding the glass the add-on manages."""
 
+import numpy as np
+
 FACET_CAMERA_KEY = "curved_glass_facet"
 GLASS_OWNER_KEY = "curved_glass_owner"
 ATLAS_KEY = "curved_glass_atlas"  # on the atlas images
@@ -21,9 +23,40 @@ def is_glass(obj):
     )
 
 
+# scene session_uid -> (its objects' names and session ids, where its glass is among them, sorted by name)
+_SCANS = {}
+
+
+def forget_glass_scan():
+    """Called wherever objects become glass or stop being it: facetize, clear, undo, redo, file loads."""
+    _SCANS.clear()
+
+
 def glass_objects(scene):
-    """Objects of the scene that have been facetized, in a stable order."""
-    return sorted((obj for obj in scene.objects if is_glass(obj)), key=lambda obj: obj.name)
+    """Objects of the scene that have been facetized, in a stable order.
+
+    Finding them reads every object of the scene (about 3 us each): a façade
+    has thousands, and every update, handler and panel asks. Which objects
+    are glass changes only where forget_glass_scan is called (and when one
+    is converted to another type), so the scan is kept while the scene holds
+    the same objects (names and session ids).
+    """
+    objects = scene.objects
+    names = objects.keys()
+    uids = np.empty(len(names), dtype=np.int32)
+    objects.foreach_get("session_uid", uids)
+    key = (names, uids.tobytes())
+    listed = list(objects)
+    cached = _SCANS.get(scene.session_uid)
+    if cached is not None and cached[0] == key:
+        glass = [listed[index] for index in cached[1]]
+        if all(obj.type == "MESH" for obj in glass):  # an object converted to a curve in place stops being glass
+            return glass
+    # is_glass inlined: the type first, then whether the add-on ever stored anything on the object.
+    found = sorted((obj.name, index) for index, obj in enumerate(listed)
+                   if obj.type == "MESH" and obj.is_property_set("curved_glass") and len(obj.curved_glass.facet_data))
+    _SCANS[scene.session_uid] = (key, [index for _name, index in found])
+    return [listed[index] for _name, index in found]
 
 
 def facet_camera_names(scene):

@@ -28,9 +28,10 @@ def set_members(obj, scene, glass=None):
     has it already.
     """
     settings = obj.curved_glass
-    if settings.set_id:
+    set_id = settings.set_id
+    if set_id:
         glass = glass_objects(scene) if glass is None else glass
-        return [o for o in glass if o.curved_glass.set_id == settings.set_id] or [obj]
+        return [o for o in glass if o.curved_glass.set_id == set_id] or [obj]
     image = settings.image
     if image is None:
         return [obj]
@@ -69,23 +70,32 @@ def read_settings(members, scene):
                        lod=bool(shared.use_lod), dirty=bool(shared.use_dirty))
 
 
-def ensure_set_id(objects):
-    """One set id on all of objects: theirs when they already share one, else a new one."""
-    ids = {obj.curved_glass.set_id for obj in objects}
+def ensure_set_id(objects, settings=None):
+    """One set id on all of objects: theirs when they already share one, else a new one.
+
+    settings: the objects' curved_glass, where the caller has them.
+    """
+    settings = [obj.curved_glass for obj in objects] if settings is None else settings
+    ids = {s.set_id for s in settings}
     if len(ids) == 1 and "" not in ids:
         return next(iter(ids))
     # Random, not derived from names: glass appended from another file keeps
     # its id and must not join a set of this file by chance.
     set_id = uuid.uuid4().hex
-    for obj in objects:
-        obj.curved_glass.set_id = set_id
+    for s in settings:
+        s.set_id = set_id
     return set_id
 
 
-def ensure_image(objects, width, height):
-    """The set's atlas at this size, made anew when it was deleted; every member points at it."""
-    ensure_set_id(objects)
-    images = [o.curved_glass.image for o in objects]
+def ensure_image(objects, width, height, members_of_set=False):
+    """The set's atlas at this size, made anew when it was deleted; every member points at it.
+
+    members_of_set: objects are set_members() of this update, which share the first's set id where it has one.
+    """
+    settings = [o.curved_glass for o in objects]  # read once: a wall has a thousand members
+    if not (members_of_set and settings[0].set_id):
+        ensure_set_id(objects, settings)
+    images = [s.image for s in settings]
     image = next((i for i in images if i is not None), None)
     if image is not None and tuple(image.size) != (width, height):
         image.scale(width, height)
@@ -94,7 +104,7 @@ def ensure_image(objects, width, height):
         image.colorspace_settings.name = compat.linear_colorspace()
         image.file_format = "OPEN_EXR"
         image[ATLAS_KEY] = objects[0].name
-    for obj, had in zip(objects, images):
+    for s, had in zip(settings, images):
         if had != image:
-            obj.curved_glass.image = image
+            s.image = image
     return image

@@ -14,9 +14,9 @@ import bpy
 from bpy.app.handlers import persistent
 
 from ..render import engine_fallback, gpu_context, shaders
-from . import live, viewer
+from . import changes, live, viewer
 from .errors import GlassError
-from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, glass_objects
+from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, forget_glass_scan, glass_objects
 from .leftovers import leftover_cameras, remove_leftovers
 from .render_state import STATE
 from .runtime import RUNTIME
@@ -183,6 +183,10 @@ def on_load(*_args):
 @persistent
 def on_undo(*_args):
     RUNTIME.last_uv.clear()
+    # Undo puts back data the journal saw change and may report nothing of it: read all glass anew.
+    RUNTIME.reads.clear()
+    changes.JOURNAL.reset()
+    forget_glass_scan()  # and find it anew: undo may have facetized or cleared some
     if RUNTIME.batch_cache is not None:
         RUNTIME.batch_cache.clear()
 
@@ -234,11 +238,13 @@ def register():
     for handler_list, function in _HANDLERS:
         if function not in handler_list:
             handler_list.append(function)
+    changes.register()  # after the others: its handler goes first
     viewer.register()
 
 
 def unregister():
     viewer.unregister()
+    changes.unregister()
     for handler_list, function in _HANDLERS:
         while function in handler_list:
             handler_list.remove(function)

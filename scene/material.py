@@ -120,8 +120,10 @@ def apply_settings(material, settings):
     tint = nodes.get(TINT_NODE)
     if tint is not None and tuple(tint.inputs["Vector"].default_value) != tuple(settings.tint):
         tint.inputs["Vector"].default_value = tuple(settings.tint)
-    if tuple(material.diffuse_color) != (*settings.tint, 0.3):
-        material.diffuse_color = (*settings.tint, 0.3)
+    # Compared within a float32 step: the colour is stored in float32, and 0.3 is not one.
+    wanted_color = (*settings.tint, 0.3)
+    if any(abs(have - want) > 1e-6 for have, want in zip(material.diffuse_color, wanted_color)):
+        material.diffuse_color = wanted_color
 
 
 def set_image(material, image):

@@ -12,6 +12,57 @@ UV_MAP = "ReflectionUV"
 CACHED_LOOPS = 65536  # glass up to this many face corners keeps its last read (GlassMesh)
 
 
+class MeshInputs:
+    """What a GlassMesh is computed from, read as stored (float32, int32: foreach_get's fastest case).
+
+    key says whether anything changed since the last read (None: not
+    cached). Reading these is all an update costs for glass that did not
+    change, so each property is read once and nothing more is read.
+    """
+
+    __slots__ = ("name", "uses_evaluated", "source", "world", "counts", "co", "loop_vertex", "key")
+
+
+def read_inputs(obj, depsgraph, with_normals=False):
+    """The MeshInputs of a glass object: the evaluated mesh where its topology matches the original."""
+    original = obj.original if obj.original else obj
+    evaluated = original.evaluated_get(depsgraph) if depsgraph else original
+    base = original.data
+    base_vertices, base_loops, base_polygons = base.vertices, base.loops, base.polygons
+    counts = (len(base_vertices), len(base_loops), len(base_polygons))
+    found = MeshInputs()
+    found.name = original.name
+    found.uses_evaluated = False
+    if evaluated.type == "MESH":
+        mesh = evaluated.data
+        vertices, loops, polygons = mesh.vertices, mesh.loops, mesh.polygons
+        found.uses_evaluated = (len(vertices), len(loops), len(polygons)) == counts
+    if found.uses_evaluated:
+        found.source, world = mesh, evaluated.matrix_world
+    else:
+        found.source, world = base, original.matrix_world
+        vertices, loops, polygons = base_vertices, base_loops, base_polygons
+    found.world, found.counts = world, counts
+    co = found.co = np.empty(counts[0] * 3, dtype=np.float32)
+    vertices.foreach_get("co", co)
+    loop_vertex = found.loop_vertex = np.empty(counts[1], dtype=np.int32)
+    loops.foreach_get("vertex_index", loop_vertex)
+    # While the key is the same as last time (most glass between most frames),
+    # the last result is reused. Corner normals also follow shading flags, so
+    # glass that needs them is always read; so is very large glass, which the
+    # cache would hold twice.
+    found.key = None
+    if not with_normals and counts[1] <= CACHED_LOOPS:
+        # The corners per face too: the corners alone do not say where one face ends.
+        loop_total = np.empty(counts[2], dtype=np.int32)
+        polygons.foreach_get("loop_total", loop_total)
+        # A frozen copy of the matrix, not its hash: float hashes collide (-1.0 and -2.0 alike).
+        # Compared, it counts entries within a float32 step as equal, far below what a pane shows.
+        found.key = (found.uses_evaluated, counts, world.copy().freeze(), co.tobytes(), loop_vertex.tobytes(),
+                     loop_total.tobytes())
+    return found
+
+
 class GlassMesh:
     """World-space geometry of a glass object, ready for core/.
 
@@ -19,54 +70,23 @@ class GlassMesh:
     the original, because UVs and attributes are written on the original mesh
     and must line up loop for loop. Otherwise the original mesh is used with
     the object's world matrix, and `uses_evaluated` is False.
+    inputs: its MeshInputs (read_inputs), where the caller has read them.
     """
 
-    def __init__(self, obj, depsgraph, with_normals=False):
-        original = obj.original if obj.original else obj
-        evaluated = original.evaluated_get(depsgraph) if depsgraph else original
-        mesh = evaluated.data if evaluated.type == "MESH" else None
-        base = original.data
-        # For small panels the property reads are most of the cost: each is read once.
-        base_vertices, base_loops, base_polygons = base.vertices, base.loops, base.polygons
-        counts = (len(base_vertices), len(base_loops), len(base_polygons))
-        self.uses_evaluated = False
-        if mesh is not None:
-            vertices, loops, polygons = mesh.vertices, mesh.loops, mesh.polygons
-            self.uses_evaluated = (len(vertices), len(loops), len(polygons)) == counts
-        if self.uses_evaluated:
-            source, world = mesh, evaluated.matrix_world
-        else:
-            source, world = base, original.matrix_world
-            vertices, loops, polygons = base_vertices, base_loops, base_polygons
-        # Read as stored (float32, int32), foreach_get's fastest case.
-        co = np.empty(counts[0] * 3, dtype=np.float32)
-        vertices.foreach_get("co", co)
-        loop_vertex = np.empty(counts[1], dtype=np.int32)
-        loops.foreach_get("vertex_index", loop_vertex)
-        # What the rest is computed from: while it is the same as last time
-        # (most glass between most frames), the last result is reused. Corner
-        # normals also follow shading flags, so glass that needs them is always
-        # read; so is very large glass, which the cache would hold twice.
-        # self.key says whether anything changed (None: not cached).
-        cacheable = not with_normals and counts[1] <= CACHED_LOOPS
-        self.key = None
-        if cacheable:
-            # The corners per face too: the corners alone do not say where one face ends.
-            loop_total = np.empty(counts[2], dtype=np.int32)
-            polygons.foreach_get("loop_total", loop_total)
-            # A frozen copy of the matrix, not its hash: float hashes collide (-1.0 and -2.0 alike).
-            # Compared, it counts entries within a float32 step as equal, far below what a pane shows.
-            self.key = (self.uses_evaluated, counts, world.copy().freeze(), co.tobytes(), loop_vertex.tobytes(),
-                        loop_total.tobytes())
-            cached = RUNTIME.meshes.get(original.name)
+    def __init__(self, obj, depsgraph, with_normals=False, inputs=None):
+        found = read_inputs(obj, depsgraph, with_normals) if inputs is None else inputs
+        self.uses_evaluated = found.uses_evaluated
+        self.key = found.key
+        if self.key is not None:
+            cached = RUNTIME.meshes.get(found.name)
             if cached is not None and cached[0] == self.key:
                 self.__dict__.update(cached[1])
                 return
-        matrix = to_array(world)
-        co = co.astype(np.float64)
-        loop_vertex = loop_vertex.astype(np.int64)
+        source = found.source
+        matrix = to_array(found.world)
+        loop_vertex = found.loop_vertex.astype(np.int64)
         source.calc_loop_triangles()
-        co = co.reshape(-1, 3) @ matrix[:3, :3].T + matrix[:3, 3]
+        co = found.co.astype(np.float64).reshape(-1, 3) @ matrix[:3, :3].T + matrix[:3, 3]
         tri_count = len(source.loop_triangles)
         tris = np.empty(tri_count * 3, dtype=np.int64)
         source.loop_triangles.foreach_get("vertices", tris)
@@ -80,7 +100,7 @@ class GlassMesh:
         if np.linalg.det(matrix[:3, :3]) < 0:
             tris = tris.reshape(-1, 3)[:, ::-1].ravel()
         self.matrix_world = matrix
-        self.surface = surface_faces(co, tris.reshape(-1, 3), tri_face, len(base.polygons))
+        self.surface = surface_faces(co, tris.reshape(-1, 3), tri_face, found.counts[2])
         self.loop_positions = co[loop_vertex]
         self.loop_face = np.repeat(np.arange(len(loop_start)), loop_total)
         # Corner normals, as shading sees them: smooth where the mesh is smooth,
@@ -97,8 +117,8 @@ class GlassMesh:
             self.loop_normals = np.divide(world, length, out=np.zeros_like(world), where=length > 1e-12)
         finite = np.isfinite(co).all()
         self.is_finite = bool(finite)
-        if cacheable:
-            RUNTIME.meshes[original.name] = (self.key, dict(self.__dict__))
+        if self.key is not None:
+            RUNTIME.meshes[found.name] = (self.key, dict(self.__dict__))
 
 
 def read_facet_index(mesh):

@@ -52,10 +52,22 @@ SHADING_ITEMS = (
 )
 
 
+def _planning_data_changed(self, _context):
+    """Planning reuses a glass's last read while Blender reports no change to it (scene/changes.py).
+
+    The facet data and plan id are no depsgraph data: a write of them forgets that read.
+    """
+    owner = self.id_data
+    if owner is not None:
+        RUNTIME.reads.pop(owner.name, None)
+
+
 class CGR_FacetItem(bpy.types.PropertyGroup):
     camera: PointerProperty(type=bpy.types.Object, name="Camera")
-    group: IntProperty(name="Group", description="Coplanar facets of a glass set share a group, its camera and tile")
-    tile: IntVectorProperty(name="Tile", size=4, description="x, y, width, height in the atlas")
+    group: IntProperty(name="Group", description="Coplanar facets of a glass set share a group, its camera and tile",
+                       update=_planning_data_changed)
+    tile: IntVectorProperty(name="Tile", size=4, description="x, y, width, height in the atlas",
+                            update=_planning_data_changed)
     centre: FloatVectorProperty(name="Centre", size=3, subtype="TRANSLATION")
     normal: FloatVectorProperty(name="Normal", size=3, subtype="DIRECTION")
     visible: BoolProperty(name="Visible", default=True)
@@ -190,7 +202,7 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
     facet_data: CollectionProperty(type=CGR_FacetItem)
     plan_id: StringProperty(
         description="New each time facetize writes the facet data, which planning then need not read again",
-        default="",
+        default="", update=_planning_data_changed,
     )
     material_backup: CollectionProperty(type=CGR_MaterialBackup)
     image: PointerProperty(type=bpy.types.Image)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from ..render.atlas_renderer import OffscreenPool
 from ..render.scene_batches import BatchCache
+from .glass_objects import forget_glass_scan
 
 
 @dataclass
@@ -46,6 +47,7 @@ class Runtime:
     fits: dict = field(default_factory=dict)  # glass name -> (geometry key, fitted facets)
     meshes: dict = field(default_factory=dict)  # glass name -> (input key, mesh_io.GlassMesh fields)
     set_geometry: dict = field(default_factory=dict)  # first member's name -> (members' keys, SetGeometry)
+    reads: dict = field(default_factory=dict)  # glass name -> its last read for planning (scene/views.py)
     previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key})
     prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> glass_frame.GlassFrame
     facet_indices: dict = field(default_factory=dict)  # mesh name -> mesh_io.read_facet_index result
@@ -70,6 +72,7 @@ class Runtime:
         return stats
 
     def reset(self):
+        forget_glass_scan()
         if self.batch_cache is not None:
             self.batch_cache.clear()
         if self.offscreens is not None:
@@ -83,6 +86,7 @@ class Runtime:
         self.fits.clear()
         self.meshes.clear()
         self.set_geometry.clear()
+        self.reads.clear()
         self.rays.clear()
         self.facet_indices.clear()
         self.bvh.clear()

@@ -21,7 +21,7 @@ def update_glass(obj, scene, depsgraph, eye=None, for_render=False, **overrides)
     glass = glass_objects(scene)  # scanned once: a façade has thousands of objects
     members = set_members(obj, scene, glass)
     settings = read_settings(members, scene).with_overrides(**overrides)
-    return apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings, glass))
+    return apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings, glass, members), members)
 
 
 def _report_error(members, error):
@@ -59,10 +59,10 @@ def iter_update_all(scene, depsgraph, scene_glass=None, for_render=False, **over
             image = obj.curved_glass.image
             ahead = RUNTIME.prerendered.get((image.name if image else obj.name, frame))
             if ahead is not None:
-                apply_frame(obj, scene, ahead)
+                apply_frame(obj, scene, ahead, members)
             else:
                 settings = read_settings(members, scene).with_overrides(**overrides)
-                apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings, glass))
+                apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings, glass, members), members)
             results = {m.name: None for m in members}
         except GlassError as error:
             results = _report_error(members, error)

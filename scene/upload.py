@@ -35,15 +35,31 @@ def _group_cameras(members, frame, scene):
     return found
 
 
-def apply_frame(obj, scene, frame):
-    """Write the frame of obj's set; returns obj's GlassStats."""
+def _frame_members(frame, members):
+    """(name, object) of each member of the frame that still exists, and whether they are members.
+
+    members: set_members() of this update, where the caller has them.
+    """
+    if members is not None:
+        names = [m.name for m in members]
+        if names == frame.members:
+            return list(zip(names, members)), True
     objects = bpy.data.objects
     # Looking a name up in bpy.data walks the list: a set of many glass builds a table once.
     find = objects.get if len(frame.members) < 16 else {o.name: o for o in objects}.get
     found = [(name, member) for name, member in zip(frame.members, map(find, frame.members)) if member is not None]
+    return found, False
+
+
+def apply_frame(obj, scene, frame, members=None):
+    """Write the frame of obj's set; returns obj's GlassStats.
+
+    members: the set's objects as the caller found them (used where they are the frame's).
+    """
+    found, members_of_set = _frame_members(frame, members)
     members = [member for _name, member in found]
     height, width = frame.pixels.shape[:2]
-    image = ensure_image(members, width, height)
+    image = ensure_image(members, width, height, members_of_set)
     mat = members[0].curved_glass.material
     if mat is not None:
         material.set_image(mat, image)
@@ -83,15 +99,13 @@ def _write_stats(found, frame, width, height):
     status = (f"{timings.rendered}/{frame.group_count} cameras redrawn in {timings.total_ms:.1f} ms"
               + (f" (culled: {culled})" if culled else ""))
     member_facets = dict(zip(frame.members, frame.member_facets)) if frame.member_facets else {}
+    # The same for every member, worked out once: a wall has a thousand.
+    shared = {"groups": frame.group_count, "rendered": timings.rendered, "draw_ms": timings.draw_ms,
+              "readback_ms": timings.readback_ms, "upload_ms": timings.upload_ms,
+              "texture_bytes": width * height * 16, "status": status, "error": "",
+              "correction_stats": frame.correction, "eye": frame.eye.label if frame.eye is not None else ""}
     for name, member in found:
         stats = RUNTIME.stats_for(name)
         facet_count = member_facets.get(name)
         stats.facets = len(member.curved_glass.facet_data) if facet_count is None else facet_count
-        stats.groups = frame.group_count
-        stats.rendered = timings.rendered
-        stats.draw_ms, stats.readback_ms, stats.upload_ms = timings.draw_ms, timings.readback_ms, timings.upload_ms
-        stats.texture_bytes = width * height * 16
-        stats.status = status
-        stats.error = ""
-        stats.correction_stats = frame.correction
-        stats.eye = frame.eye.label if frame.eye is not None else ""
+        stats.__dict__.update(shared)

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import atlas, correction, exact, facets, planning, set_planning
-from . import camera_data_image, mesh_io
+from . import camera_data_image, changes, mesh_io
+from .changes import JOURNAL
 from .errors import GlassError
 from .eye import current_eye
 from .glass_sets import read_settings, set_members
@@ -26,6 +27,7 @@ class MemberView:
     facets: list
     facet_index: np.ndarray
     groups: np.ndarray  # group per facet
+    tiles: list = None  # (x, y, w, h) per facet, as its facet data says
 
 
 @dataclass
@@ -46,6 +48,7 @@ class SetGeometry:
     loop_order: np.ndarray  # the corners sorted by group
     group_spans: list  # (group, start, end) into loop_order, for groups >= 0
     loop_counts: list  # corners per member
+    member_loop_groups: list  # loop_groups split member by member
 
 
 @dataclass
@@ -78,23 +81,71 @@ def facet_data(items):
     return groups.astype(np.int64), tiles.reshape(-1, 4), groups.tobytes() + tiles.tobytes()
 
 
-def _read_member(member, depsgraph, corrected):
-    """What planning reads from one member each update: (glass, facet index, key).
+def _read_member(member, depsgraph, corrected, trust=None):
+    """What planning reads from one member each update: (mesh_io.MeshInputs, facet index, key).
 
     key says whether anything planning uses changed since the last read; it is
     None where that cannot be known (glass read with its corner normals).
+    trust: changes.trusted(depsgraph), kept with the read for _read_members.
     """
-    facet_raw, facet_index, facet_count = mesh_io.read_facet_index(member.data)
+    stamp = JOURNAL.stamp()  # taken first: a change reported from now on is newer than this read
     settings = member.curved_glass
+    facet_raw, facet_index, facet_count = mesh_io.read_facet_index(member.data)
     if facet_index is None or facet_count != len(settings.facet_data):
         raise GlassError(f"'{member.name}' was edited since it was facetized: facetize it again")
-    glass = mesh_io.GlassMesh(member, depsgraph, with_normals=corrected)
-    if glass.key is None:
-        return glass, facet_index, None
+    inputs = mesh_io.read_inputs(member, depsgraph, with_normals=corrected)
+    if inputs.key is None:
+        return inputs, facet_index, None
     # Only facetize writes the facet data, and it renews plan_id when it does;
     # glass from files made before plan_id has its facet data read instead.
-    plan = settings.plan_id or facet_data(settings.facet_data)[2]
-    return glass, facet_index, (member.name, glass.key, facet_raw, plan)
+    plan_id = settings.plan_id
+    key = (inputs.name, inputs.key, facet_raw, plan_id or facet_data(settings.facet_data)[2])
+    if plan_id:  # glass without one is read every update: nothing reports edits of its facet data
+        RUNTIME.reads[member.name] = (stamp, trust, member.session_uid, member.data.session_uid, facet_index, key)
+    return inputs, facet_index, key
+
+
+def _read_members(members, depsgraph, corrected, trust):
+    """_read_member of each member, where the journal (scene/changes.py) allows reusing the last read.
+
+    A member's last read is reused while the journal names neither it nor its
+    mesh changed since (then its MeshInputs are None: nothing was read).
+    """
+    if trust is None:
+        return [_read_member(member, depsgraph, corrected) for member in members]
+    last_reads, changed, valid_from = RUNTIME.reads, JOURNAL.changed, JOURNAL.valid_from
+    out = []
+    for member in members:
+        # Inlined, cheapest checks first: this is all an update reads of a wall's unchanged panels.
+        last = last_reads.get(member.name)
+        if last is not None:
+            stamp, pointer, object_uid, mesh_uid = last[:4]
+            # Its facet data and plan id are not read: writing them forgets the read (scene/properties.py).
+            if (pointer == trust and stamp >= valid_from and changed.get(object_uid, 0) < stamp
+                    and changed.get(mesh_uid, 0) < stamp and object_uid == member.session_uid
+                    and mesh_uid == member.data.session_uid and member.visible_get()):
+                out.append((None, last[4], last[5]))
+                continue
+        out.append(_read_member(member, depsgraph, corrected, trust))
+    return out
+
+
+def _member_view(member, depsgraph, corrected, inputs, facet_index, caches, trust):
+    """The MemberView of a member read anew (inputs None: read it now)."""
+    if inputs is None:
+        inputs, facet_index, _key = _read_member(member, depsgraph, corrected, trust)
+    glass = mesh_io.GlassMesh(member, depsgraph, with_normals=corrected, inputs=inputs)
+    # Refitting costs more than the rest of the planning: reuse the fit
+    # while the glass's world-space geometry is unchanged.
+    fit_key = (hash(glass.surface.positions.tobytes()), hash(facet_index.tobytes()))
+    fit = caches.fits.get(member.name)
+    if fit is not None and fit[0] == fit_key:
+        fitted = fit[1]
+    else:
+        fitted = facets.fit_facets(glass.surface, facet_index)
+        caches.fits[member.name] = (fit_key, fitted)
+    groups, tile_values, _raw = facet_data(member.curved_glass.facet_data)
+    return MemberView(member.name, glass, fitted, facet_index, groups, tile_values.tolist())
 
 
 def set_geometry(members, depsgraph, corrected, caches):
@@ -104,43 +155,41 @@ def set_geometry(members, depsgraph, corrected, caches):
     (Follow Curve, Exact). caches: the session's (scene.runtime.RUNTIME):
     its fits and set_geometry hold what earlier updates planned.
     """
-    reads = [_read_member(member, depsgraph, corrected) for member in members]
+    trust = changes.trusted(depsgraph) if not corrected else None
+    reads = _read_members(members, depsgraph, corrected, trust)
     signature = tuple(read[2] for read in reads)
     cache_key = members[0].name
     cached = caches.set_geometry.get(cache_key)
     if None not in signature and cached is not None and cached[0] == signature:
         return cached[1]
+    # Members that did not change keep their view of the last planning: a panel moved
+    # in a wall of a thousand reads and fits that one panel only.
+    kept = {key: mv for key, mv in zip(cached[0], cached[1].members) if key is not None} if cached else {}
     member_views, tiles, group_count = [], {}, 0
-    for member, (glass, facet_index, _key) in zip(members, reads):
-        # Refitting costs more than the rest of the planning: reuse the fit
-        # while the glass's world-space geometry is unchanged.
-        fit_key = (hash(glass.surface.positions.tobytes()), hash(facet_index.tobytes()))
-        fit = caches.fits.get(member.name)
-        if fit is not None and fit[0] == fit_key:
-            fitted = fit[1]
-        else:
-            fitted = facets.fit_facets(glass.surface, facet_index)
-            caches.fits[member.name] = (fit_key, fitted)
-        groups, tile_values, _raw = facet_data(member.curved_glass.facet_data)
-        for group, tile in zip(groups.tolist(), tile_values.tolist()):
+    for member, (inputs, facet_index, key) in zip(members, reads):
+        mv = kept.get(key) if key is not None else None
+        if mv is None:
+            mv = _member_view(member, depsgraph, corrected, inputs, facet_index, caches, trust)
+        for group, tile in zip(mv.groups.tolist(), mv.tiles):
             if group not in tiles:
                 tiles[group] = atlas.Tile(*tile)
-        group_count = max(group_count, int(groups.max()) + 1)
-        member_views.append(MemberView(member.name, glass, fitted, facet_index, groups))
+        group_count = max(group_count, int(mv.groups.max()) + 1)
+        member_views.append(mv)
     grouped = [[] for _ in range(group_count)]
     for mv in member_views:
         for facet, group in zip(mv.facets, mv.groups):
             grouped[group].append(facet)
     # Groups left empty (their glass was cleared from the set) are skipped.
     group_facets = [planning.group_facet(m) if m else None for m in grouped]
-    loop_groups = [set_planning.corner_groups(mv.facet_index, mv.glass.loop_face, mv.groups) for mv in member_views]
-    counts = [len(g) for g in loop_groups]
-    loop_groups = np.concatenate(loop_groups) if loop_groups else np.zeros(0, dtype=np.int64)
+    member_loop_groups = [set_planning.corner_groups(mv.facet_index, mv.glass.loop_face, mv.groups)
+                          for mv in member_views]
+    counts = [len(g) for g in member_loop_groups]
+    loop_groups = np.concatenate(member_loop_groups) if member_loop_groups else np.zeros(0, dtype=np.int64)
     positions = (np.concatenate([mv.glass.loop_positions for mv in member_views]) if member_views
                  else np.zeros((0, 3)))
     order, spans = set_planning.group_spans(loop_groups)
     geometry = SetGeometry(member_views, grouped, group_facets, tiles, group_count, loop_groups, positions,
-                           order, spans, counts)
+                           order, spans, counts, member_loop_groups)
     if None not in signature:
         caches.set_geometry[cache_key] = (signature, geometry)
     else:
@@ -199,9 +248,8 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
         widen_to = [exact.cached_far_points(eye.location, mv.glass.loop_positions, mv.glass.loop_normals, eye.far,
                                             low, high) if mv.glass.loop_normals is not None else None
                     for mv in member_views]
-    # The set's corner groups, already worked out, split back member by member.
-    member_loop_groups = np.split(geometry.loop_groups, np.cumsum(geometry.loop_counts)[:-1])
-    group_points = set_planning.points_per_group(member_loop_groups, widen_to, group_count)
+    group_points = (set_planning.points_per_group(geometry.member_loop_groups, widen_to, group_count)
+                    if any(w is not None for w in widen_to) else [None] * group_count)
     tile_list = [geometry.tiles.get(g, atlas.Tile(0, 0, 1, 1)) for g in range(group_count)]
     views, visible, culled = [], [], {}
     for group, facet in enumerate(geometry.group_facets):
@@ -219,7 +267,7 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
         uv, kept_flat = set_planning.loop_coordinates(geometry.loop_positions, geometry.loop_order,
                                                       geometry.group_spans, views, layout, all_reflected)
         fix_stats.outside += kept_flat
-        bounds = np.cumsum([0] + geometry.loop_counts)
+        bounds = np.cumsum([0] + geometry.loop_counts).tolist()
         loop_uv = {mv.obj_name: uv[a:b] for mv, a, b in zip(member_views, bounds[:-1], bounds[1:])}
     return SetViews(member_views, geometry.group_facets, tile_list, views, visible, culled, width, height, loop_uv,
                     fix_stats if any_reflected or fix_stats.skipped else None)

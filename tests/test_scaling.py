@@ -124,7 +124,7 @@ def test_set_planning_is_reused_only_while_nothing_changed(addon):
         return scene_views.plan_views(wall[0], scene, bpy.context.evaluated_depsgraph_get())
 
     def from_scratch():
-        for cache in (RUNTIME.set_geometry, RUNTIME.meshes, RUNTIME.fits, RUNTIME.facet_indices):
+        for cache in (RUNTIME.set_geometry, RUNTIME.meshes, RUNTIME.fits, RUNTIME.facet_indices, RUNTIME.reads):
             cache.clear()
         return plan()
 

@@ -65,7 +65,7 @@ def main(argv=None):
                 "images": len(bpy.data.images),
                 "runtime_entries": sum(len(getattr(RUNTIME, n, ())) for n in (
                     "stats", "last_uv", "previous", "prerendered", "meshes", "fits", "set_geometry", "rays",
-                    "facet_indices")),
+                    "facet_indices", "reads")),
                 "invariant_checks": sum(f.checks.values()),
             }
             samples.append(sample)
