@@ -17,7 +17,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from blender_support import fresh_file, image_pixels, mesh_object, psnr, select_only  # noqa: E402
+from blender_support import emission_material, fresh_file, image_pixels, mesh_object, psnr, select_only  # noqa: E402
 
 # Measured on bpy 4.5 (8 cameras, 32 px tiles): 27.8 dB without textures,
 # 26.5 dB with the room's grid textures. Flat areas agree to 0.2 %; the
@@ -176,8 +176,9 @@ def corner_of_glass():
     b = mesh_object("B Glass", [(1, -2, -1), (1, 1, -1), (1, 1, 1), (1, -2, 1)], [(0, 1, 2, 3)])
     for i, (x0, x1, y, colour) in enumerate([(-4, -2, -1, (1, 0, 0, 1)), (-2, 0, -1.2, (0, 1, 0, 1)),
                                             (-4, -1, -4, (0, 0, 1, 1))]):
-        wall = bpy.data.materials.new(f"Wall {i}")
-        wall.diffuse_color = colour
+        # Emissive: Blender 5's materials and worlds are node trees, whose default colours the
+        # Fast renderer reads; glowing walls look the same in every version.
+        wall = emission_material(f"Wall {i}", colour[:3])
         mesh_object(f"Wall {i}", [(x0, y, -2), (x1, y, -2), (x1, y, 2), (x0, y, 2)], [(0, 1, 2, 3)], material=wall)
     for glass in (a, b):
         select_only(glass)
