@@ -47,7 +47,7 @@ import numpy as np
 from .. import compat
 from ..core.matrices import to_matrix
 from ..core.projection import blender_camera_settings
-from .atlas_renderer import RenderTimings
+from .atlas_renderer import RenderTimings, zero_non_finite
 
 FORCE_ENV = "CGR_FORCE_ENGINE_FALLBACK"
 # Engines that draw with OpenGL themselves: without a GPU they cannot render.
@@ -234,7 +234,7 @@ def render_atlas(width, height, views, scene, view_layer_name, hide_names, backg
         shutil.rmtree(folder, ignore_errors=True)
         if failed:
             print("curved_glass: could not restore after the engine render: " + "; ".join(failed))
-    pixels = np.nan_to_num(pixels, nan=0.0, posinf=0.0, neginf=0.0)
+    pixels = zero_non_finite(pixels)
     pixels[..., 3] = 1.0
     timings.rendered = len(views)
     return pixels, timings

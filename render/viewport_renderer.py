@@ -38,7 +38,7 @@ import numpy as np
 
 from .. import compat
 from ..core.matrices import to_matrix
-from .atlas_renderer import RenderTimings
+from .atlas_renderer import RenderTimings, zero_non_finite
 
 
 @dataclass
@@ -123,7 +123,7 @@ def render_atlas(width, height, views, scene, target, hide_names, shading_type, 
         view_layer.update()
     # Hiding and evaluating cost time too: count it as drawing.
     timings.draw_ms = (time.perf_counter() - start) * 1000.0 - timings.readback_ms
-    pixels = np.nan_to_num(pixels, nan=0.0, posinf=0.0, neginf=0.0)
+    pixels = zero_non_finite(pixels)
     pixels[..., 3] = 1.0
     timings.rendered = len(views)
     return pixels, timings
