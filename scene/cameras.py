@@ -49,14 +49,15 @@ def adopt(cam, glass, collection, scene):
     cam.hide_render = True
 
 
-def facet_camera_object(glass, index, scene):
+def facet_camera_object(glass, index, collection, scene):
+    """A new facet camera, a hidden child of glass in collection (home_collection)."""
     name = f"{glass.name} Facet {index:03d}"
     data = bpy.data.cameras.new(name)
     data.display_size = 0.1
     cam = bpy.data.objects.new(name, data)
     cam[FACET_CAMERA_KEY] = index
     cam[GLASS_OWNER_KEY] = glass.name
-    adopt(cam, glass, home_collection(glass, scene), scene)
+    adopt(cam, glass, collection, scene)
     return cam
 
 

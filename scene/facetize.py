@@ -161,7 +161,7 @@ def apply_set(objects, scene, set_plan, values):
                 # A merged set's cameras move to its first member.
                 cameras.adopt(cam, objects[0], home, scene)
             else:
-                cam = cameras.facet_camera_object(objects[0], index, scene)
+                cam = cameras.facet_camera_object(objects[0], index, home, scene)
             cam[FACET_CAMERA_KEY] = index
             group_cameras.append(cam)
         for extra in reusable[len(set_plan.group_facets):]:

@@ -25,8 +25,9 @@ def _group_cameras(members, frame, scene):
                 found[group] = item.camera
                 missing.discard(group)
     if missing:
+        home = cameras.home_collection(members[0], scene)
         for group in sorted(missing):
-            cam = found[group] = cameras.facet_camera_object(members[0], group, scene)
+            cam = found[group] = cameras.facet_camera_object(members[0], group, home, scene)
             for member in members:
                 for item in member.curved_glass.facet_data:
                     if item.group == group:
