@@ -78,12 +78,12 @@ def remove_camera(cam):
         bpy.data.cameras.remove(data)
 
 
-def is_legacy_collection(collection):
+def _is_legacy_collection(collection):
     """A camera collection of the add-on's earlier versions, which files saved then still hold."""
     return GLASS_OWNER_KEY in collection.keys()
 
 
-def remove_legacy_collection(collection):
+def _remove_legacy_collection(collection):
     """Remove an earlier version's camera collection and any facet cameras left in it."""
     for cam in list(collection.objects):
         if FACET_CAMERA_KEY in cam.keys():
@@ -116,8 +116,8 @@ def adopt_legacy():
                 adopted.add(cam.name)
     removed = 0
     for collection in list(bpy.data.collections):
-        if (is_legacy_collection(collection) and not collection.children
+        if (_is_legacy_collection(collection) and not collection.children
                 and all(FACET_CAMERA_KEY in o.keys() for o in collection.objects)):
-            remove_legacy_collection(collection)
+            _remove_legacy_collection(collection)
             removed += 1
     return removed

@@ -228,6 +228,8 @@ def clear_glass(obj, scene=None):
     cameras of groups they still use) stays for them.
     """
     settings = obj.curved_glass
+    if settings.collection is not None:
+        cameras.adopt_legacy()  # an earlier version's camera collection: its cameras come under their glass
     exact_leftovers = camera_data_image.leftovers(obj)
     others = [o for o in (scene.objects if scene is not None else bpy.data.objects)
               if o != obj and is_glass(o) and same_set(o, obj)]
@@ -242,10 +244,6 @@ def clear_glass(obj, scene=None):
             if cam.parent == obj:
                 # The set's other glass goes on using it: it follows them.
                 cameras.adopt(cam, others[0], cameras.home_collection(others[0], scene), scene)
-    collection = settings.collection
-    settings.collection = None
-    if collection is not None and not others and cameras.is_legacy_collection(collection):
-        cameras.remove_legacy_collection(collection)  # an earlier version's, never folded in
     _restore_materials(obj)
     mat = settings.material
     settings.material = None

@@ -9,8 +9,6 @@ back with the glass; redo removes them again. The atlas and material that
 lost their last user stay as ordinary orphans.
 """
 
-import bpy
-
 from . import cameras
 from .glass_objects import FACET_CAMERA_KEY, glass_objects
 
@@ -28,10 +26,5 @@ def remove_leftovers(scene):
     for cam in leftover_cameras(scene):
         cameras.remove_camera(cam)
         removed_cameras += 1
-    removed_collections = 0
-    for collection in list(scene.collection.children):
-        # An earlier version's camera collection, emptied.
-        if cameras.is_legacy_collection(collection) and not collection.objects and not collection.children:
-            bpy.data.collections.remove(collection)
-            removed_collections += 1
-    return removed_cameras, removed_collections
+    # An earlier version's camera collections that this left empty go with them.
+    return removed_cameras, cameras.adopt_legacy()

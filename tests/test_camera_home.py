@@ -139,3 +139,29 @@ def test_an_earlier_versions_collection_is_folded_in_at_the_first_update_too(add
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
     assert legacy_name not in bpy.data.collections
     assert all(c.parent == glass[0] for c in facet_cameras()) and len(facet_cameras()) == 3
+
+
+def test_clearing_glass_of_an_earlier_version_leaves_nothing(addon):
+    scene, house, glass = building()
+    collections = sorted(c.name for c in bpy.data.collections)
+    select_only(*glass)
+    assert bpy.ops.curved_glass.facetize(facets=3, resolution=16) == {"FINISHED"}
+    make_legacy(scene, glass[0])
+    # Cleared before any update folded the earlier layout in.
+    assert bpy.ops.curved_glass.clear() == {"FINISHED"}
+    assert not facet_cameras()
+    assert sorted(c.name for c in bpy.data.collections) == collections
+
+
+def test_deleting_glass_of_an_earlier_version_leaves_nothing(addon):
+    from curved_glass_reflections.scene import leftovers
+
+    scene, house, glass = building()
+    collections = sorted(c.name for c in bpy.data.collections)
+    select_only(*glass)
+    assert bpy.ops.curved_glass.facetize(facets=3, resolution=16) == {"FINISHED"}
+    make_legacy(scene, glass[0])
+    bpy.data.objects.remove(glass[0])
+    assert leftovers.remove_leftovers(scene) == (3, 1)
+    assert not facet_cameras()
+    assert sorted(c.name for c in bpy.data.collections) == collections
