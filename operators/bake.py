@@ -4,7 +4,6 @@ from bpy.props import EnumProperty, IntProperty, StringProperty
 from ..render.gpu_context import GPUUnavailable
 from ..scene import bake
 from ..scene.errors import GlassError
-from ..scene.glass_objects import glass_objects
 from . import common
 
 
@@ -29,10 +28,7 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if context.scene is None or not glass_objects(context.scene):
-            cls.poll_message_set("No facetized glass in this scene: run Facetize first")
-            return False
-        return True
+        return common.poll_scene_glass(cls, context)
 
     def _frames(self):
         if self.frame_end < self.frame_start:

@@ -1,6 +1,6 @@
 """Shared by the operators: which objects they act on, and how they report."""
 
-from ..scene.glass_objects import is_glass
+from ..scene.glass_objects import glass_objects, is_glass
 
 
 def selected_meshes(context):
@@ -21,6 +21,14 @@ def poll_selection(cls, context, need_facetized=False):
             "The selected glass is not facetized yet: run Facetize first" if need_facetized
             else "Select a mesh object: only meshes can be glass"
         )
+        return False
+    return True
+
+
+def poll_scene_glass(cls, context):
+    """The poll of operators that act on all glass of the scene."""
+    if context.scene is None or not glass_objects(context.scene):
+        cls.poll_message_set("No facetized glass in this scene: run Facetize first")
         return False
     return True
 

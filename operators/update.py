@@ -7,6 +7,7 @@ from ..scene import renderers
 from ..scene.glass_sets import glass_sets
 from ..scene.update import iter_update_all
 from ..scene.glass_objects import glass_objects, in_edit_mode
+from . import common
 
 
 class CURVED_GLASS_OT_update(bpy.types.Operator):
@@ -18,10 +19,7 @@ class CURVED_GLASS_OT_update(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if context.scene is None or not glass_objects(context.scene):
-            cls.poll_message_set("No facetized glass in this scene: run Facetize first")
-            return False
-        return True
+        return common.poll_scene_glass(cls, context)
 
     def execute(self, context):
         scene = context.scene

@@ -1,7 +1,7 @@
 import bpy
 
 from ..scene import farm
-from ..scene.glass_objects import glass_objects
+from . import common
 
 
 class CURVED_GLASS_OT_write_farm_job(bpy.types.Operator):
@@ -13,10 +13,7 @@ class CURVED_GLASS_OT_write_farm_job(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if context.scene is None or not glass_objects(context.scene):
-            cls.poll_message_set("No facetized glass in this scene: run Facetize first")
-            return False
-        return True
+        return common.poll_scene_glass(cls, context)
 
     def execute(self, context):
         settings = context.scene.curved_glass_farm
