@@ -262,8 +262,13 @@ def search(row, sample_depth, points, directions):
 
     count = len(s_points)
     zero = np.zeros(count, dtype=f32)
+    def stored_depth(t, g):
+        """The stored depth compared at t: the ray's depth w (linear in t) less g."""
+        return h_start[:, 2] + t * h_dir[:, 2] - g
+
     prev_t = zero.copy()
     prev_g, _ = evaluate(prev_t)
+    prev_d = stored_depth(prev_t, prev_g)
     # Two brackets: the first where the stored depth is continuous (smooth), and the first of
     # any kind; each (lo, g_lo, hi, g_hi, found).
     smooth = [zero.copy(), prev_g.copy(), np.full(count, FAR_T, dtype=f32), np.ones(count, dtype=f32), zero.copy()]
@@ -272,16 +277,15 @@ def search(row, sample_depth, points, directions):
         t = np.full(count, tau * f32(c_k), dtype=f32)
         g, _ = evaluate(t)
         crossing = ((g > 0.0) & (prev_g <= 0.0)).astype(f32)
-        d_prev = h_start[:, 2] + prev_t * h_dir[:, 2] - prev_g
-        d_t = h_start[:, 2] + t * h_dir[:, 2] - g
-        continuous = (d_prev < d_t * f32(DEPTH_JUMP)).astype(f32)
+        d_t = stored_depth(t, g)
+        continuous = (prev_d < d_t * f32(DEPTH_JUMP)).astype(f32)
         for bracket, change in ((smooth, crossing * continuous), (first, crossing)):
             # Mixed as the nodes do (new w + old (1 - w)): exact for w in {0, 1}, even with hi at FAR_T.
             change = change * (f32(1.0) - bracket[4])
             for index, new_value in enumerate((prev_t, prev_g, t, g)):
                 bracket[index] = new_value * change + bracket[index] * (f32(1.0) - change)
             bracket[4] = bracket[4] + change
-        prev_t, prev_g = t, g
+        prev_t, prev_g, prev_d = t, g, d_t
     use_smooth = smooth[4]
     lo, g_lo, hi, g_hi = (a * use_smooth + b * (f32(1.0) - use_smooth) for a, b in zip(smooth[:4], first[:4]))
     found = np.maximum(smooth[4], first[4])
@@ -301,8 +305,7 @@ def search(row, sample_depth, points, directions):
         g_lo = g * below + g_lo * above
     uv_far = uv_of(h_dir)
     # A final bracket whose near side saw the world: the ray passed behind a silhouette into the sky.
-    d_lo = h_start[:, 2] + lo * h_dir[:, 2] - g_lo
-    hit = (found > 0.5) & (d_lo < f32(SKY_DEPTH * 0.5))
+    hit = (found > 0.5) & (stored_depth(lo, g_lo) < f32(SKY_DEPTH * 0.5))
     uv = np.where(hit[:, None], uv_hit, uv_far)
     with np.errstate(divide="ignore", invalid="ignore"):
         h_end = np.where(hit[:, None], h_start + t_hit[:, None] * h_dir, h_dir)

@@ -30,10 +30,10 @@ DATA_KEY = "cgr_exact_data"  # marks the data image (scene.camera_data_image)
 IMAGE_NODE = "CGR Reflection"  # the UV material's atlas node (scene.material.IMAGE_NODE)
 
 STATE = ("lo", "g_lo", "hi", "g_hi", "found")  # a bracket, as the secant steps refine it
-# The linear steps' state: the previous sample and two brackets (core.exact.search): the first
+# The linear steps' state: the previous sample (t, g and its stored depth) and two brackets (core.exact.search): the first
 # where the stored depth is continuous (s_) and the first of any kind (a_).
 BRACKETS = ("s_", "a_")
-LINEAR_STATE = ("prev_t", "prev_g") + tuple(prefix + key for prefix in BRACKETS for key in STATE)
+LINEAR_STATE = ("prev_t", "prev_g", "prev_d") + tuple(prefix + key for prefix in BRACKETS for key in STATE)
 RAY = (("h_start", "NodeSocketVector"), ("h_dir", "NodeSocketVector"), ("tau", "NodeSocketFloat"),
        ("rect_lo", "NodeSocketVector"), ("rect_hi", "NodeSocketVector"))
 
@@ -151,19 +151,22 @@ def _state_sockets(names=STATE):
     return tuple((name, "NodeSocketFloat") for name in names)
 
 
+def _stored_depth(b, h_start, h_dir, t, g):
+    """The stored depth the search compared with at t: the ray's depth w (linear in t) less g."""
+    w = b.math("MULTIPLY_ADD", t, b.separate(h_dir)[2], b.separate(h_start)[2])
+    return b.math("SUBTRACT", w, g)
+
+
 def _linear_group(name, evaluate):
     tree, b, gin, gout = _new_group(name, (("t", "NodeSocketFloat"),) + _state_sockets(LINEAR_STATE) + RAY,
                                     _state_sockets(LINEAR_STATE))
     ray = {key: gin[key] for key, _kind in RAY}
-    t, prev_t, prev_g = gin["t"], gin["prev_t"], gin["prev_g"]
+    t, prev_t, prev_g, d_prev = gin["t"], gin["prev_t"], gin["prev_g"], gin["prev_d"]
     g = b.group(evaluate, dict(ray, t=t))["g"]
     crossing = b.math("MULTIPLY", b.math("GREATER_THAN", g, 0.0),
                       b.math("SUBTRACT", 1.0, b.math("GREATER_THAN", prev_g, 0.0)))
-    # The stored depths at both samples (the ray's depth w is linear in t): continuous, or a jump
-    # towards the camera (core.exact.DEPTH_JUMP).
-    start_z, dir_z = b.separate(gin["h_start"])[2], b.separate(gin["h_dir"])[2]
-    d_prev = b.math("SUBTRACT", b.math("MULTIPLY_ADD", prev_t, dir_z, start_z), prev_g)
-    d_t = b.math("SUBTRACT", b.math("MULTIPLY_ADD", t, dir_z, start_z), g)
+    # The stored depths at both samples: continuous, or a jump towards the camera (core.exact.DEPTH_JUMP).
+    d_t = _stored_depth(b, gin["h_start"], gin["h_dir"], t, g)
     continuous = b.math("LESS_THAN", d_prev, b.math("MULTIPLY", d_t, exact.DEPTH_JUMP))
     for prefix, change in (("s_", b.math("MULTIPLY", crossing, continuous)), ("a_", crossing)):
         found = gin[prefix + "found"]
@@ -174,6 +177,7 @@ def _linear_group(name, evaluate):
         b.feed(gout[prefix + "found"], b.math("ADD", found, change))
     b.feed(gout["prev_t"], t)
     b.feed(gout["prev_g"], g)
+    b.feed(gout["prev_d"], d_t)
     return tree
 
 
@@ -233,7 +237,7 @@ def _search_group(name, atlas, data, rows):
     ray = dict(h_start=h_start, h_dir=h_dir, tau=tau, rect_lo=rect_lo, rect_hi=rect_hi)
     g0 = b.group(evaluate, dict(ray, t=0.0))["g"]
     bracket = dict(lo=0.0, g_lo=g0, hi=exact.FAR_T, g_hi=1.0, found=0.0)
-    state = dict(prev_t=0.0, prev_g=g0, **{prefix + key: value for prefix in BRACKETS for key, value in bracket.items()})
+    state = dict(prev_t=0.0, prev_g=g0, prev_d=_stored_depth(b, h_start, h_dir, 0.0, g0), **{prefix + key: value for prefix in BRACKETS for key, value in bracket.items()})
     for c_k in exact.linear_steps():
         out = b.group(linear, dict(ray, t=b.math("MULTIPLY", tau, float(c_k)), **state))
         state = {key: out[key] for key in LINEAR_STATE}
@@ -251,8 +255,7 @@ def _search_group(name, atlas, data, rows):
     uv_hit, _w, outside_hit = _clamped_uv(b, b.vmath("MULTIPLY_ADD", h_dir, t_hit, h_start), rect_lo, rect_hi, texel)
     uv_far, _w, outside_far = _clamped_uv(b, h_dir, rect_lo, rect_hi, texel)
     # A final bracket whose near side saw the world: the ray passed behind a silhouette into the sky.
-    start_z, dir_z = b.separate(h_start)[2], b.separate(h_dir)[2]
-    d_lo = b.math("SUBTRACT", b.math("MULTIPLY_ADD", state["lo"], dir_z, start_z), state["g_lo"])
+    d_lo = _stored_depth(b, h_start, h_dir, state["lo"], state["g_lo"])
     found = b.math("MULTIPLY", state["found"], b.math("LESS_THAN", d_lo, exact.SKY_DEPTH * 0.5))
     uv = b.vmath("ADD", uv_far, b.vmath("SCALE", b.vmath("SUBTRACT", uv_hit, uv_far), scale=found))
     searched = _bilinear(b, atlas, uv, texels[6][0])
