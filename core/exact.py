@@ -16,8 +16,10 @@ material then, per shaded point S with smooth normal N,
 
 The linear samples lie at t_k = tau s_k / (1 - s_k), s_k = k / (LINEAR_STEPS
 + 1), tau the pane's mean distance from its glass to what it shows: dense
-near the glass, the last at LINEAR_STEPS tau. The secant steps work in t. A ray that meets nothing (the sky, or further than the
-last linear sample) reads the image at its vanishing point, the direction
+near the glass, the last at LINEAR_STEPS tau. The linear steps keep only
+where each bracket starts; its far end is the next sample (next_sample).
+The secant steps work in t. A ray that meets nothing (the sky, or further
+than the last linear sample) reads the image at its vanishing point, the direction
 seen from the camera: the right answer for anything far. Every lookup is
 clamped into the pane's own tile, so a ray that leaves the tile reads its
 border, never another pane's texels.
@@ -231,6 +233,17 @@ def reflect(incoming_to_eye, normal):
     return i - 2.0 * np.sum(i * n, axis=-1, keepdims=True) * n
 
 
+def next_sample(lo, tau):
+    """The linear sample after the one at lo (0: the first): t = tau c with c = s / (1 - s) a step of s further.
+
+    The search keeps only where its bracket starts; the other end follows from it.
+    """
+    f32 = np.float32
+    c = lo / np.maximum(tau, f32(1e-30))
+    s = c / (f32(1.0) + c) + f32(1.0 / (LINEAR_STEPS + 1.0))
+    return tau * s / (f32(1.0) - s)
+
+
 def search(row, sample_depth, points, directions):
     """The atlas coordinates the Exact material reads for rays (points, directions): the node tree's arithmetic.
 
@@ -256,56 +269,49 @@ def search(row, sample_depth, points, directions):
         return np.minimum(np.maximum(uv, rect[:2]), rect[2:])
 
     def evaluate(t):
+        """(g, stored depth, uv) at t: g > 0 where the ray lies behind what the pane's camera saw there."""
         h = h_start + t[:, None] * h_dir
         uv = uv_of(h)
-        return (h[:, 2] - sample_depth(uv)).astype(f32), uv
+        stored = np.asarray(sample_depth(uv), dtype=f32)
+        return (h[:, 2] - stored).astype(f32), stored, uv
 
     count = len(s_points)
-    zero = np.zeros(count, dtype=f32)
-    def stored_depth(t, g):
-        """The stored depth compared at t: the ray's depth w (linear in t) less g."""
-        return h_start[:, 2] + t * h_dir[:, 2] - g
-
-    prev_t = zero.copy()
-    prev_g, _ = evaluate(prev_t)
-    prev_d = stored_depth(prev_t, prev_g)
-    # Two brackets: the first where the stored depth is continuous (smooth), and the first of
-    # any kind; each (lo, g_lo, hi, g_hi, found).
-    smooth = [zero.copy(), prev_g.copy(), np.full(count, FAR_T, dtype=f32), np.ones(count, dtype=f32), zero.copy()]
-    first = [array.copy() for array in smooth]
+    far = np.full(count, FAR_T, dtype=f32)
+    prev_t = np.zeros(count, dtype=f32)
+    g, prev_d, _ = evaluate(prev_t)
+    prev_behind = (g > 0.0).astype(f32)
+    # Where each bracket starts: the first sign change where the stored depth is continuous
+    # (smooth_lo), and the first of any kind (first_lo); FAR_T until one is found. A sign
+    # change at a sample puts its previous sample in: max(prev_t, 0) = prev_t, else FAR_T.
+    smooth_lo, first_lo = far.copy(), far.copy()
     for c_k in linear_steps():
         t = np.full(count, tau * f32(c_k), dtype=f32)
-        g, _ = evaluate(t)
-        crossing = ((g > 0.0) & (prev_g <= 0.0)).astype(f32)
-        d_t = stored_depth(t, g)
+        g, d_t, _ = evaluate(t)
+        behind = (g > 0.0).astype(f32)
+        crossing = (behind > prev_behind).astype(f32)
         continuous = (prev_d < d_t * f32(DEPTH_JUMP)).astype(f32)
-        for bracket, change in ((smooth, crossing * continuous), (first, crossing)):
-            # Mixed as the nodes do (new w + old (1 - w)): exact for w in {0, 1}, even with hi at FAR_T.
-            change = change * (f32(1.0) - bracket[4])
-            for index, new_value in enumerate((prev_t, prev_g, t, g)):
-                bracket[index] = new_value * change + bracket[index] * (f32(1.0) - change)
-            bracket[4] = bracket[4] + change
-        prev_t, prev_g, prev_d = t, g, d_t
-    use_smooth = smooth[4]
-    lo, g_lo, hi, g_hi = (a * use_smooth + b * (f32(1.0) - use_smooth) for a, b in zip(smooth[:4], first[:4]))
-    found = np.maximum(smooth[4], first[4])
+        for starts, change in ((smooth_lo, crossing * continuous), (first_lo, crossing)):
+            np.minimum(starts, np.maximum(prev_t, (f32(1.0) - change) * f32(FAR_T)), out=starts)
+        prev_t, prev_behind, prev_d = t, behind, d_t
+    use_smooth = (smooth_lo < f32(FAR_T * 0.5)).astype(f32)
+    lo = first_lo * (f32(1.0) - use_smooth) + smooth_lo * use_smooth
+    found = (lo < f32(FAR_T * 0.5)).astype(f32)
+    hi = next_sample(lo, tau)
+    g_lo, d_lo, uv_hit = evaluate(lo)
+    g_hi, _d_hi, _uv = evaluate(hi)
     t_hit = lo
-    if not SECANT_STEPS:
-        _, uv_hit = evaluate(lo)
     for _ in range(SECANT_STEPS):
         denominator = g_lo - g_hi
         fraction = np.clip(g_lo / np.where(np.abs(denominator) > 1e-12, denominator, f32(-1e-12)), 0.0, 1.0)
         t = t_hit = lo + (hi - lo) * fraction
-        g, uv_hit = evaluate(t)
+        g, d_t, uv_hit = evaluate(t)
         above = (g > 0.0).astype(f32)
-        below = 1.0 - above
-        hi = t * above + hi * below
-        g_hi = g * above + g_hi * below
-        lo = t * below + lo * above
-        g_lo = g * below + g_lo * above
+        below = f32(1.0) - above
+        hi, g_hi = t * above + hi * below, g * above + g_hi * below
+        lo, g_lo, d_lo = t * below + lo * above, g * below + g_lo * above, d_t * below + d_lo * above
     uv_far = uv_of(h_dir)
     # A final bracket whose near side saw the world: the ray passed behind a silhouette into the sky.
-    hit = (found > 0.5) & (stored_depth(lo, g_lo) < f32(SKY_DEPTH * 0.5))
+    hit = (found > 0.5) & (d_lo < f32(SKY_DEPTH * 0.5))
     uv = np.where(hit[:, None], uv_hit, uv_far)
     with np.errstate(divide="ignore", invalid="ignore"):
         h_end = np.where(hit[:, None], h_start + t_hit[:, None] * h_dir, h_dir)

@@ -7,10 +7,16 @@ groups that read an image hold it, and node sockets cannot carry images, so
 each glass set has its own groups, named after its material.
 
 Per pixel the material reads: the face attribute facet_index (plus the
-object's "cgr_facet_offset" where a set has several objects), six texels of
-the set's data image (scene.camera_data_image) at that facet's row, then
-one atlas texel per search step (its alpha holds the view depth) and one for
-the colour. Two images, three samplers (atlas linear, data closest).
+object's "cgr_facet_offset" where a set has several objects), seven texels
+of the set's data image (scene.camera_data_image) at that facet's row, then
+one atlas texel per search step (its alpha holds the view depth), four for
+the colour and one for the flat mapping. Two images, three samplers (atlas
+linear, atlas and data closest).
+
+Cycles runs every node for every sample that meets the glass, so the steps
+carry as little as they can: a linear step keeps only where each bracket
+starts (a minimum), and the bracket's far end and values are worked out
+once after the last one (core.exact.search says the same in numpy).
 
 The atlas image node of the UV material stays the material's active node, so
 Workbench's Solid/Texture shading keeps showing the ReflectionUV mapping.
@@ -28,12 +34,15 @@ ROWS_NODE = "CGR Exact Rows"
 OFFSET_PROPERTY = "cgr_facet_offset"
 DATA_KEY = "cgr_exact_data"  # marks the data image (scene.camera_data_image)
 IMAGE_NODE = "CGR Reflection"  # the UV material's atlas node (scene.material.IMAGE_NODE)
+# Which build of the search a group holds: raised whenever its nodes change, so files saved
+# with an earlier one get the current search at their next update.
+VERSION_KEY = "cgr_exact_version"
+TREE_VERSION = 2
 
-STATE = ("lo", "g_lo", "hi", "g_hi", "found")  # a bracket, as the secant steps refine it
-# The linear steps' state: the previous sample (t, g and its stored depth) and two brackets (core.exact.search): the first
-# where the stored depth is continuous (s_) and the first of any kind (a_).
-BRACKETS = ("s_", "a_")
-LINEAR_STATE = ("prev_t", "prev_g", "prev_d") + tuple(prefix + key for prefix in BRACKETS for key in STATE)
+STATE = ("lo", "g_lo", "d_lo", "hi", "g_hi")  # a bracket, as the secant steps refine it (d_lo: the stored depth at lo)
+# The linear steps' state (core.exact.search): the previous sample (t, whether the ray lay behind the stored depth there,
+# and that depth) and where two brackets start: the first where the stored depth is continuous, and the first of any kind.
+LINEAR_STATE = ("prev_t", "prev_behind", "prev_d", "smooth_lo", "first_lo")
 RAY = (("h_start", "NodeSocketVector"), ("h_dir", "NodeSocketVector"), ("tau", "NodeSocketFloat"),
        ("rect_lo", "NodeSocketVector"), ("rect_hi", "NodeSocketVector"))
 
@@ -117,8 +126,9 @@ def _new_group(name, inputs, outputs):
 def _clamped_uv(b, h, rect_lo, rect_hi, texel=None):
     """(uv clamped into the tile, depth w) of homogeneous h; with texel (an atlas texel's width):
     and 1 where the clamp moved it by more than exact.OUTSIDE_TEXELS."""
-    x, y, z = b.separate(h)
-    uv = b.combine(b.math("DIVIDE", x, z), b.math("DIVIDE", y, z))
+    _x, _y, z = b.separate(h)
+    # h / w, its third coordinate 1 (the rectangle's too).
+    uv = b.vmath("SCALE", h, scale=b.math("DIVIDE", 1.0, z))
     clamped = b.vmath("MINIMUM", b.vmath("MAXIMUM", uv, rect_lo), rect_hi)
     if texel is None:
         return clamped, z
@@ -127,13 +137,15 @@ def _clamped_uv(b, h, rect_lo, rect_hi, texel=None):
 
 
 def _eval_group(name, atlas):
-    """t -> (g, uv): the search function at one point of the ray (core.exact.search's evaluate)."""
+    """t -> (g, stored depth, uv): the search function at one point of the ray (core.exact.search's evaluate)."""
     tree, b, gin, gout = _new_group(name, (("t", "NodeSocketFloat"),) + RAY,
-                                    (("g", "NodeSocketFloat"), ("uv", "NodeSocketVector")))
+                                    (("g", "NodeSocketFloat"), ("depth", "NodeSocketFloat"),
+                                     ("uv", "NodeSocketVector")))
     h = b.vmath("MULTIPLY_ADD", gin["h_dir"], gin["t"], gin["h_start"])
     uv, depth_here = _clamped_uv(b, h, gin["rect_lo"], gin["rect_hi"])
     _color, depth = b.image(atlas, uv, "Closest")
     b.feed(gout["g"], b.math("SUBTRACT", depth_here, depth))
+    b.feed(gout["depth"], depth)
     b.feed(gout["uv"], uv)
     return tree
 
@@ -147,36 +159,40 @@ def _mix(b, old, new, weight, other):
     return b.math("MULTIPLY_ADD", new, weight, b.math("MULTIPLY", old, other))
 
 
+def _pick(b, factor, when_zero, when_one):
+    """when_one where factor is 1, when_zero where it is 0: one Mix node (both values finite and alike in size)."""
+    node = b.node("ShaderNodeMix", data_type="FLOAT")
+    b.feed(node.inputs[0], factor)
+    b.feed(node.inputs[2], when_zero)
+    b.feed(node.inputs[3], when_one)
+    return node.outputs[0]
+
+
 def _state_sockets(names=STATE):
     return tuple((name, "NodeSocketFloat") for name in names)
 
 
-def _stored_depth(b, h_start, h_dir, t, g):
-    """The stored depth the search compared with at t: the ray's depth w (linear in t) less g."""
-    w = b.math("MULTIPLY_ADD", t, b.separate(h_dir)[2], b.separate(h_start)[2])
-    return b.math("SUBTRACT", w, g)
+def _earliest(b, starts, prev_t, change):
+    """min(starts, prev_t where change is 1, else FAR_T): where the first such bracket starts (t >= 0)."""
+    candidate = b.math("MAXIMUM", prev_t, b.math("MULTIPLY_ADD", change, -exact.FAR_T, exact.FAR_T))
+    return b.math("MINIMUM", starts, candidate)
 
 
 def _linear_group(name, evaluate):
     tree, b, gin, gout = _new_group(name, (("t", "NodeSocketFloat"),) + _state_sockets(LINEAR_STATE) + RAY,
                                     _state_sockets(LINEAR_STATE))
     ray = {key: gin[key] for key, _kind in RAY}
-    t, prev_t, prev_g, d_prev = gin["t"], gin["prev_t"], gin["prev_g"], gin["prev_d"]
-    g = b.group(evaluate, dict(ray, t=t))["g"]
-    crossing = b.math("MULTIPLY", b.math("GREATER_THAN", g, 0.0),
-                      b.math("SUBTRACT", 1.0, b.math("GREATER_THAN", prev_g, 0.0)))
-    # The stored depths at both samples: continuous, or a jump towards the camera (core.exact.DEPTH_JUMP).
-    d_t = _stored_depth(b, gin["h_start"], gin["h_dir"], t, g)
-    continuous = b.math("LESS_THAN", d_prev, b.math("MULTIPLY", d_t, exact.DEPTH_JUMP))
-    for prefix, change in (("s_", b.math("MULTIPLY", crossing, continuous)), ("a_", crossing)):
-        found = gin[prefix + "found"]
-        change = b.math("MULTIPLY", change, b.math("SUBTRACT", 1.0, found))
-        unchanged = b.math("SUBTRACT", 1.0, change)
-        for key, value in (("lo", prev_t), ("g_lo", prev_g), ("hi", t), ("g_hi", g)):
-            b.feed(gout[prefix + key], _mix(b, gin[prefix + key], value, change, unchanged))
-        b.feed(gout[prefix + "found"], b.math("ADD", found, change))
+    t = gin["t"]
+    evaluated = b.group(evaluate, dict(ray, t=t))
+    behind = b.math("GREATER_THAN", evaluated["g"], 0.0)
+    crossing = b.math("GREATER_THAN", behind, gin["prev_behind"])
+    # Continuous: the stored depth did not jump towards the camera (core.exact.DEPTH_JUMP).
+    d_t = evaluated["depth"]
+    continuous = b.math("LESS_THAN", gin["prev_d"], b.math("MULTIPLY", d_t, exact.DEPTH_JUMP))
+    b.feed(gout["smooth_lo"], _earliest(b, gin["smooth_lo"], gin["prev_t"], b.math("MULTIPLY", crossing, continuous)))
+    b.feed(gout["first_lo"], _earliest(b, gin["first_lo"], gin["prev_t"], crossing))
     b.feed(gout["prev_t"], t)
-    b.feed(gout["prev_g"], g)
+    b.feed(gout["prev_behind"], behind)
     b.feed(gout["prev_d"], d_t)
     return tree
 
@@ -192,15 +208,21 @@ def _secant_group(name, evaluate):
     evaluated = b.group(evaluate, dict(ray, t=t))
     g = evaluated["g"]
     above = b.math("GREATER_THAN", g, 0.0)
-    below = b.math("SUBTRACT", 1.0, above)
-    b.feed(gout["hi"], _mix(b, gin["hi"], t, above, below))
-    b.feed(gout["g_hi"], _mix(b, gin["g_hi"], g, above, below))
-    b.feed(gout["lo"], _mix(b, gin["lo"], t, below, above))
-    b.feed(gout["g_lo"], _mix(b, gin["g_lo"], g, below, above))
-    b.feed(gout["found"], gin["found"])
+    b.feed(gout["hi"], _pick(b, above, gin["hi"], t))
+    b.feed(gout["g_hi"], _pick(b, above, gin["g_hi"], g))
+    b.feed(gout["lo"], _pick(b, above, t, gin["lo"]))
+    b.feed(gout["g_lo"], _pick(b, above, g, gin["g_lo"]))
+    b.feed(gout["d_lo"], _pick(b, above, evaluated["depth"], gin["d_lo"]))
     b.feed(gout["uv"], evaluated["uv"])
     b.feed(gout["t"], t)
     return tree
+
+
+def _next_sample(b, lo, tau):
+    """core.exact.next_sample: the linear sample after the one at lo."""
+    c = b.math("DIVIDE", lo, b.math("MAXIMUM", tau, 1e-30))
+    s = b.math("ADD", b.math("DIVIDE", c, b.math("ADD", c, 1.0)), 1.0 / (exact.LINEAR_STEPS + 1.0))
+    return b.math("DIVIDE", b.math("MULTIPLY", tau, s), b.math("SUBTRACT", 1.0, s))
 
 
 def _search_group(name, atlas, data, rows):
@@ -232,21 +254,24 @@ def _search_group(name, atlas, data, rows):
     h_dir = b.combine(*(affine(k, direction, False) for k in range(3)))
     tau = texels[3][1]
     rect = b.separate(texels[4][0])
-    rect_lo = b.combine(rect[0], rect[1])
-    rect_hi = b.combine(rect[2], texels[4][1])
+    # z = 1: the third coordinate of h / w, so the clamp leaves it (and the outside test) alone.
+    rect_lo = b.combine(rect[0], rect[1], 1.0)
+    rect_hi = b.combine(rect[2], texels[4][1], 1.0)
     ray = dict(h_start=h_start, h_dir=h_dir, tau=tau, rect_lo=rect_lo, rect_hi=rect_hi)
-    g0 = b.group(evaluate, dict(ray, t=0.0))["g"]
-    bracket = dict(lo=0.0, g_lo=g0, hi=exact.FAR_T, g_hi=1.0, found=0.0)
-    state = dict(prev_t=0.0, prev_g=g0, prev_d=_stored_depth(b, h_start, h_dir, 0.0, g0), **{prefix + key: value for prefix in BRACKETS for key, value in bracket.items()})
+    start = b.group(evaluate, dict(ray, t=0.0))
+    state = dict(prev_t=0.0, prev_behind=b.math("GREATER_THAN", start["g"], 0.0), prev_d=start["depth"],
+                 smooth_lo=exact.FAR_T, first_lo=exact.FAR_T)
     for c_k in exact.linear_steps():
         out = b.group(linear, dict(ray, t=b.math("MULTIPLY", tau, float(c_k)), **state))
         state = {key: out[key] for key in LINEAR_STATE}
-    # The continuous bracket where there is one, else the first.
-    use_smooth = state["s_found"]
-    other = b.math("SUBTRACT", 1.0, use_smooth)
-    state = {key: _mix(b, state["a_" + key], state["s_" + key], use_smooth, other) for key in STATE[:4]} | {
-        "found": b.math("MAXIMUM", state["s_found"], state["a_found"])}
-    t_hit = state["lo"]
+    # The continuous bracket where there is one, else the first; its far end is the next sample.
+    use_smooth = b.math("LESS_THAN", state["smooth_lo"], exact.FAR_T * 0.5)
+    lo = _mix(b, state["first_lo"], state["smooth_lo"], use_smooth, b.math("SUBTRACT", 1.0, use_smooth))
+    found = b.math("LESS_THAN", lo, exact.FAR_T * 0.5)
+    hi = _next_sample(b, lo, tau)
+    at_lo = b.group(evaluate, dict(ray, t=lo))
+    state = dict(lo=lo, g_lo=at_lo["g"], d_lo=at_lo["depth"], hi=hi, g_hi=b.group(evaluate, dict(ray, t=hi))["g"])
+    t_hit = lo
     for _ in range(exact.SECANT_STEPS):
         last = b.group(secant, dict(ray, **state))
         state = {key: last[key] for key in STATE}
@@ -255,8 +280,7 @@ def _search_group(name, atlas, data, rows):
     uv_hit, _w, outside_hit = _clamped_uv(b, b.vmath("MULTIPLY_ADD", h_dir, t_hit, h_start), rect_lo, rect_hi, texel)
     uv_far, _w, outside_far = _clamped_uv(b, h_dir, rect_lo, rect_hi, texel)
     # A final bracket whose near side saw the world: the ray passed behind a silhouette into the sky.
-    d_lo = _stored_depth(b, h_start, h_dir, state["lo"], state["g_lo"])
-    found = b.math("MULTIPLY", state["found"], b.math("LESS_THAN", d_lo, exact.SKY_DEPTH * 0.5))
+    found = b.math("MULTIPLY", found, b.math("LESS_THAN", state["d_lo"], exact.SKY_DEPTH * 0.5))
     uv = b.vmath("ADD", uv_far, b.vmath("SCALE", b.vmath("SUBTRACT", uv_hit, uv_far), scale=found))
     searched = _bilinear(b, atlas, uv, texels[6][0])
     # What lies outside the pane's image it never saw: the flat mapping (ReflectionUV, which
@@ -357,8 +381,10 @@ def configure(material, atlas, data, rows, enabled):
     if _configured.get(material.name) == state and group_node is not None and group_node.node_tree == tree:
         return  # as the last update left it: nothing to look at again
     baked = tree is not None and any(image is not None and image.get(BAKE_KEY) for image in _group_images(tree))
-    if tree is None or (_group_images(tree) != (atlas, data) and not baked):
+    # A live tree an earlier version built is rebuilt (a baked one reads its own sequences as they were written).
+    if tree is None or (not baked and (_group_images(tree) != (atlas, data) or tree.get(VERSION_KEY) != TREE_VERSION)):
         tree = _search_group(name, atlas, data, rows)
+        tree[VERSION_KEY] = TREE_VERSION
     count = tree.nodes.get(ROWS_NODE)
     if count is not None and count.outputs[0].default_value != float(rows):
         count.outputs[0].default_value = float(rows)

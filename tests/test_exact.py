@@ -523,3 +523,31 @@ def test_switching_to_exact_redraws_every_pane_with_its_depth(addon):
     alpha = imaging.image_pixels(glass.curved_glass.image)[..., 3]
     x, y, w, h = glass.curved_glass.facet_data[0].tile
     assert (alpha[y:y + h, x:x + w] > 1.0).all(), "the tile holds view depths (the wall is metres away), not alpha 1"
+
+
+def test_a_search_tree_an_earlier_version_built_is_rebuilt(addon, tmp_path):
+    """A saved file keeps the node groups it was saved with: an older build of the search is replaced at the next update."""
+    bpy = _blender()
+    from curved_glass_reflections.benchmark import cases
+    from curved_glass_reflections.scene import exact_material
+
+    _scene, built = cases.build_room(80.0, emission_only=True, segments=8, size=(96, 72), rows=2)
+    glass_name = built["glass"].name
+    cases.facetize(built["glass"], 4, 32)
+    _update(built["glass"], "PIXEL")
+    group = exact_material.group_name(built["glass"].material_slots[0].material)
+    tree = bpy.data.node_groups[group]
+    assert tree[exact_material.VERSION_KEY] == exact_material.TREE_VERSION
+    # As an earlier version saved it: no version, and a node this build never makes.
+    del tree[exact_material.VERSION_KEY]
+    tree.nodes.new("ShaderNodeValue").name = "from an earlier version"
+    path = str(tmp_path / "earlier.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    assert "from an earlier version" in bpy.data.node_groups[group].nodes
+    glass = bpy.data.objects[glass_name]
+    _update(glass, "PIXEL")
+    tree = bpy.data.node_groups[group]
+    assert tree[exact_material.VERSION_KEY] == exact_material.TREE_VERSION
+    assert "from an earlier version" not in tree.nodes
+    assert glass.material_slots[0].material.node_tree.nodes[exact_material.GROUP_NODE].node_tree == tree
