@@ -76,7 +76,7 @@ def fit_to_tile(camera, tile, gutter):
 # guess there); one that came out of the sky reads the ray's vanishing point instead.
 DEPTH_JUMP = 1.5
 # A lookup the tile clamp moved further than this many texels lies outside the pane's image:
-# the material shows the flat mapping there (see scene.exact_material).
+# the material shows the flat mapping there (see scene.exact_nodes).
 OUTSIDE_TEXELS = 4.0
 # The far end of the bracket before anything is found: any finite point past every sample.
 FAR_T = 1.0e9
@@ -249,7 +249,7 @@ def search(row, sample_depth, points, directions):
 
     row: one pane's (ROW_TEXELS, 4); sample_depth(uv (N, 2)) -> stored view
     depth (N,), as the material's lookup (nearest texel there: see
-    scene.exact_material). Returns (uv (N, 2), hit (N,), outside (N,)):
+    scene.exact_nodes). Returns (uv (N, 2), hit (N,), outside (N,)):
     outside where the lookup lies beyond the pane's image, where the material
     shows the flat mapping instead. In float32, as the GPU and Cycles' nodes
     compute.

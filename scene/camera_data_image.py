@@ -12,7 +12,8 @@ import numpy as np
 
 from ..core import exact
 from . import exact_material
-from .exact_material import DATA_KEY, OFFSET_PROPERTY
+from .exact_material import DATA_KEY
+from .exact_nodes import OFFSET_PROPERTY
 from .glass_objects import ATLAS_KEY
 from .runtime import RUNTIME
 

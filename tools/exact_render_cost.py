@@ -10,7 +10,7 @@ import bpy, numpy as np
 import curved_glass_reflections as cgr
 cgr.register()
 from curved_glass_reflections.benchmark import cases, imaging, curvature
-from curved_glass_reflections.scene import exact_material, update as scene_update
+from curved_glass_reflections.scene import update as scene_update
 from curved_glass_reflections.core import exact
 try:
     scene, glass = curvature.build_convex_panel(128, 16, (320, 240))
