@@ -93,7 +93,7 @@ def plan_group_view(facet, members, tile, eye, settings, points=None):
         # (Exact: remembered while the eye and the glass stand still).
         virtual_eye = mirror_point(eye.location, facet.centre, facet.normal)
         widen = exact.cached_widened_facet if settings.exact else correction.widened_facet
-        facet, widened = widen(facet, virtual_eye, points, settings.correction_margin)
+        facet, widened = widen(facet, virtual_eye, points, settings.frustum_margin(eye.parallel))
     try:
         if settings.exact and widened:
             # A widened Exact pane keeps every texel of its tile along both axes (pixels not square).

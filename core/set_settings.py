@@ -9,6 +9,12 @@ from dataclasses import dataclass
 
 NONE, VERTEX, PIXEL = "NONE", "VERTEX", "PIXEL"
 CORRECTION_MODES = (NONE, VERTEX, PIXEL)
+MAX_MARGIN = 8.0  # the Margin setting's largest value
+# An orthographic view sees the glass along parallel rays: each pane's own frustum is then a
+# narrow tube, not a cone that already spreads with the eye's rays, and what the curve reflects
+# fans out of it further (measured on the bench's convex panel: it needs about four times the
+# widening a perspective view 3 m away does).
+PARALLEL_MARGIN_SCALE = 4.0
 
 
 @dataclass(frozen=True)
@@ -40,6 +46,12 @@ class SetSettings:
     def widens(self):
         """Whether reflection frusta grow to hold what the curve reflects."""
         return (self.corrected or self.exact) and self.correction_margin > 0.0
+
+    def frustum_margin(self, parallel):
+        """How far a pane's frustum may widen for an eye (core.eye.Eye.parallel: an orthographic view)."""
+        if parallel:
+            return min(self.correction_margin * PARALLEL_MARGIN_SCALE, MAX_MARGIN)
+        return self.correction_margin
 
     @property
     def tracks_changes(self):

@@ -15,6 +15,7 @@ from bpy.props import (
 
 from ..core.atlas import MAX_RESOLUTION, MIN_RESOLUTION
 from ..core.facets import MAX_FACETS
+from ..core.set_settings import MAX_MARGIN, PARALLEL_MARGIN_SCALE
 from . import live, solid_view
 from .glass_objects import is_glass
 from .glass_sets import set_members
@@ -149,8 +150,9 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
         name="Margin",
         description="With Follow Curve or Exact: how far past its pane, as a fraction of the pane's half size, "
         "a pane's reflection image may reach to hold what the curve reflects. More holds stronger "
-        "curves, at fewer pixels per pane",
-        default=2.0, min=0.0, max=8.0, update=_share_with_set("correction_margin"))
+        "curves, at fewer pixels per pane. An orthographic view, whose panes see along parallel rays, "
+        f"reaches {PARALLEL_MARGIN_SCALE:g} times as far (at most {MAX_MARGIN:g})",
+        default=2.0, min=0.0, max=MAX_MARGIN, update=_share_with_set("correction_margin"))
     resolution: IntProperty(
         name="Resolution",
         description="Pixels along the long side of each pane's reflection image. "

@@ -309,6 +309,31 @@ def test_exact_reaches_35_db_at_16_facets(addon, rows):
     assert scores["PIXEL"] >= scores["VERTEX"]
 
 
+def test_exact_in_an_orthographic_camera(addon):
+    """An elevation: the convex panel seen by an orthographic camera (parallel rays), against Cycles' mirror."""
+    _blender()
+    from curved_glass_reflections.benchmark import cases, curvature, imaging
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, glass = curvature.build_convex_panel(64, 16, (320, 240))
+    scene.camera.data.type = "ORTHO"
+    scene.camera.data.ortho_scale = 3.0
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, 32, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 256)
+    scores = {}
+    for correction in ("VERTEX", "PIXEL"):
+        _update(glass, correction)
+        ours, _ = imaging.render_linear(scene, 32, seed=7)
+        scores[correction] = imaging.psnr(ours, reference, mask)
+    assert "orthographic" in RUNTIME.stats_for(glass.name).eye
+    print(f"\nconvex panel, orthographic, 16 facets: Follow Curve {scores['VERTEX']:.2f} dB, "
+          f"Exact {scores['PIXEL']:.2f} dB")
+    assert scores["PIXEL"] >= 35.0
+    assert scores["PIXEL"] >= scores["VERTEX"]
+
+
 def _render_without_addon(blend, out, samples, frame=None):
     """Render blend in a fresh bpy process without the add-on; its linear pixels.
 

@@ -129,3 +129,34 @@ def test_set_settings_decide_the_curvature_mode_in_one_place():
     assert not SetSettings(draw_mode="VIEWPORT").tracks_changes
     assert SetSettings().with_overrides(culling=False, lod=None).culling is False
     assert projection.facet_camera  # the camera builder the plans use
+
+
+def test_an_orthographic_views_panes_may_widen_further():
+    """Parallel rays see each pane through a narrow tube: its frustum may widen four times as far (at most 8)."""
+    from dataclasses import replace
+
+    from curved_glass_reflections.core import set_settings
+
+    settings = SetSettings(correction="PIXEL", correction_margin=2.0, culling=False, lod=False)
+    assert settings.frustum_margin(False) == 2.0
+    assert settings.frustum_margin(True) == set_settings.MAX_MARGIN == 8.0
+    assert SetSettings(correction_margin=0.5).frustum_margin(True) == 0.5 * set_settings.PARALLEL_MARGIN_SCALE
+    assert SetSettings(correction_margin=0.0).frustum_margin(True) == 0.0
+
+    pane = _panel_facets(8)[4]
+    perspective = _eye(pane.centre - 3.0 * pane.normal, target=pane.centre)
+    parallel = replace(perspective, parallel=True)
+    # What the curve reflects reaches six half sizes to the side of the pane, seen from its mirrored eye.
+    virtual_eye = perspective.location - 2 * ((perspective.location - pane.centre) @ pane.normal) * pane.normal
+    wide = pane.centre + pane.axis_u * 6.0 * pane.half_size[0]
+    points = np.array([virtual_eye + (wide - virtual_eye) * 1.5])
+    tile = atlas.Tile(0, 0, 64, 64)
+
+    def width(eye):
+        view = set_planning.plan_group_view(pane, [pane], tile, eye, settings, points).view
+        return view.camera.right - view.camera.left
+
+    # Both are fitted to the same tile (its gutter grows both alike): the widening is their ratio.
+    pane_width = 2.0 * pane.half_size[0] / 3.0
+    assert width(perspective) > 2.9 * pane_width, "it widened, capped at 1 + 2 half sizes"
+    assert width(parallel) == pytest.approx(2.0 * width(perspective), rel=1e-6), "all six half sizes held"
