@@ -77,6 +77,7 @@ class Mode:
     curvature_density_rows: tuple = (1, 4, 16, 64)
     curvature_density_facets: int = 16
     curvature_facade: bool = True  # the street façade case too
+    curvature_orthographic: bool = True  # the convex panel in an orthographic camera too (an elevation)
 
 
 def _table2_cases():
@@ -110,6 +111,7 @@ SMOKE = Mode(
     feature_frames=2, wall_panels=(1, 10), street_facets=16, bake_frames=2, bake_facets=8, dirty_facets=8,
     curvature_columns=16, curvature_rows=4, curvature_radii=(80.0,), curvature_facets=(4,),
     curvature_density_rows=(1, 4), curvature_density_facets=4, curvature_facade=False,
+    curvature_orthographic=False,
 )
 
 

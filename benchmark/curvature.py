@@ -5,7 +5,10 @@ smooth glass (emission-only scenes, as in the accuracy section):
 
 * the paper's room, R = 200 / 100 / 80 cm: concave glass, seen from inside;
 * the convex test panel: a 90-degree arc of radius 1.2 m seen from 3 m in the
-  same textured room (the glass swapped for the panel).
+  same textured room (the glass swapped for the panel);
+* the same panel seen by an orthographic camera along the same axis (an
+  elevation: parallel rays);
+* the street façade: a curved curtain wall seen from the street.
 
 Per facet count: PSNR / SSIM flat, corrected (Follow Curve) and exact (the
 per-pixel search, correction 'PIXEL'), one update's time in each while the
@@ -31,6 +34,7 @@ from . import cases, imaging, plots
 CONVEX_RADIUS = 1.2
 CONVEX_ARC = math.radians(90.0)
 CONVEX_DISTANCE = 3.0
+ORTHOGRAPHIC_WIDTH = 3.0  # metres the orthographic camera shows across
 
 
 def build_convex_panel(columns, rows, size):
@@ -67,6 +71,14 @@ def build_convex_panel(columns, rows, size):
         mesh.flip_normals()
     glass = bpy.data.objects.new("Convex Panel", mesh)
     scene.collection.objects.link(glass)
+    return scene, glass
+
+
+def build_orthographic_panel(columns, rows, size):
+    """The convex panel seen by an orthographic camera along the same axis: an elevation of curved glass."""
+    scene, glass = build_convex_panel(columns, rows, size)
+    scene.camera.data.type = "ORTHO"
+    scene.camera.data.ortho_scale = ORTHOGRAPHIC_WIDTH
     return scene, glass
 
 
@@ -184,6 +196,9 @@ def run_section(bench):
                (lambda r=r, rows=rows: _room_case(r, columns, rows, m.size))) for r in m.curvature_radii]
     scenes.append(("convex panel: 90 degrees of R = 1.2 m seen from 3 m", None,
                    lambda: build_convex_panel(columns, rows, m.size)))
+    if m.curvature_orthographic:
+        scenes.append((f"convex panel seen by an orthographic camera ({ORTHOGRAPHIC_WIDTH:g} m wide)", None,
+                       lambda: build_orthographic_panel(columns, rows, m.size)))
     if m.curvature_facade:
         scenes.append(("convex façade from the street: 60 degrees of R = 12 m, 2 floors", None,
                        lambda: build_street_facade(columns, rows, m.size)))

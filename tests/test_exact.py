@@ -315,9 +315,8 @@ def test_exact_in_an_orthographic_camera(addon):
     from curved_glass_reflections.benchmark import cases, curvature, imaging
     from curved_glass_reflections.scene.runtime import RUNTIME
 
-    scene, glass = curvature.build_convex_panel(64, 16, (320, 240))
-    scene.camera.data.type = "ORTHO"
-    scene.camera.data.ortho_scale = 3.0
+    scene, glass = curvature.build_orthographic_panel(64, 16, (320, 240))
+    assert scene.camera.data.type == "ORTHO"
     reference, _ = cases.with_material(glass, imaging.mirror_material(),
                                        lambda: imaging.render_linear(scene, 32, seed=7))
     mask = imaging.glass_mask(scene, glass)
