@@ -20,7 +20,7 @@ class MeshInputs:
     change, so each property is read once and nothing more is read.
     """
 
-    __slots__ = ("name", "uses_evaluated", "source", "world", "counts", "co", "loop_vertex", "key")
+    __slots__ = ("name", "uses_evaluated", "source", "world", "counts", "co", "loop_vertex", "normals", "key")
 
 
 def read_inputs(obj, depsgraph, with_normals=False):
@@ -47,19 +47,20 @@ def read_inputs(obj, depsgraph, with_normals=False):
     vertices.foreach_get("co", co)
     loop_vertex = found.loop_vertex = np.empty(counts[1], dtype=np.int32)
     loops.foreach_get("vertex_index", loop_vertex)
+    # Corner normals follow more than the corners (shading flags, sharp edges, custom
+    # normals, Smooth by Angle): glass that needs them has them read, and in its key.
+    found.normals = compat.corner_normals(found.source) if with_normals else None
     # While the key is the same as last time (most glass between most frames),
-    # the last result is reused. Corner normals also follow shading flags, so
-    # glass that needs them is always read; so is very large glass, which the
-    # cache would hold twice.
+    # the last result is reused. Very large glass is always read: the cache would hold it twice.
     found.key = None
-    if not with_normals and counts[1] <= CACHED_LOOPS:
+    if counts[1] <= CACHED_LOOPS:
         # The corners per face too: the corners alone do not say where one face ends.
         loop_total = np.empty(counts[2], dtype=np.int32)
         polygons.foreach_get("loop_total", loop_total)
         # A frozen copy of the matrix, not its hash: float hashes collide (-1.0 and -2.0 alike).
         # Compared, it counts entries within a float32 step as equal, far below what a pane shows.
         found.key = (found.uses_evaluated, counts, world.copy().freeze(), co.tobytes(), loop_vertex.tobytes(),
-                     loop_total.tobytes())
+                     loop_total.tobytes(), None if found.normals is None else found.normals.tobytes())
     return found
 
 
@@ -106,8 +107,8 @@ class GlassMesh:
         # Corner normals, as shading sees them: smooth where the mesh is smooth,
         # the face's own where it is flat. World space, through the normal matrix.
         self.loop_normals = None
-        if with_normals:
-            normals = compat.corner_normals(source).reshape(-1, 3).astype(np.float64)
+        if found.normals is not None:
+            normals = found.normals.reshape(-1, 3).astype(np.float64)
             try:
                 normal_matrix = np.linalg.inv(matrix[:3, :3]).T
             except np.linalg.LinAlgError:

@@ -85,7 +85,7 @@ def _read_member(member, depsgraph, corrected, trust=None):
     """What planning reads from one member each update: (mesh_io.MeshInputs, facet index, key).
 
     key says whether anything planning uses changed since the last read; it is
-    None where that cannot be known (glass read with its corner normals).
+    None where that cannot be known (very large glass: mesh_io.CACHED_LOOPS).
     trust: changes.trusted(depsgraph), kept with the read for _read_members.
     """
     stamp = JOURNAL.stamp()  # taken first: a change reported from now on is newer than this read

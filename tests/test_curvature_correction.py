@@ -287,6 +287,32 @@ def test_recasting_what_changed_equals_recasting_everything(addon):
     assert 0 < total_recast < total_rays / 4
 
 
+@pytest.mark.parametrize("edit", ["flat shading", "sharp edges"])
+def test_a_shading_edit_alone_is_seen_by_the_next_update(addon, edit):
+    """The glass's last read is kept while nothing changed: its corner normals are part of what says so."""
+    from curved_glass_reflections.benchmark import cases
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, glass, _built = _room(80.0, 32, 4, smooth=True)
+    cases.facetize(glass, 8, 64)
+    smooth, _ = _update(glass, "VERTEX")
+    assert np.array_equal(_update(glass, "VERTEX")[0], smooth), "nothing changed: the same coordinates"
+    if edit == "flat shading":
+        glass.data.polygons.foreach_set("use_smooth", [False] * len(glass.data.polygons))
+        glass.data.update()
+    else:
+        # Faces still smooth-shaded, every edge marked sharp: only the corner normals differ.
+        sharp = glass.data.attributes.get("sharp_edge") or glass.data.attributes.new("sharp_edge", "BOOLEAN", "EDGE")
+        sharp.data.foreach_set("value", [True] * len(glass.data.edges))
+        glass.data.update()
+    edited, _ = _update(glass, "VERTEX")
+    RUNTIME.meshes.clear()
+    RUNTIME.set_geometry.clear()
+    fresh, _ = _update(glass, "VERTEX")
+    assert np.allclose(edited, fresh, atol=1e-7), "the update after the edit read the glass anew"
+    assert np.abs(edited - smooth).max() > 1e-3, "flat-shaded corners reflect as the flat panes do"
+
+
 def test_glass_too_dense_for_rays_stays_flat_and_says_so(addon, monkeypatch):
     from curved_glass_reflections.benchmark import cases
     from curved_glass_reflections.core import correction
