@@ -19,10 +19,10 @@ The linear samples lie at t_k = tau s_k / (1 - s_k), s_k = k / (LINEAR_STEPS
 near the glass, the last at LINEAR_STEPS tau. The linear steps keep only
 where each bracket starts; its far end is the next sample (next_sample).
 The secant steps work in t. A ray that meets nothing (the sky, or further
-than the last linear sample) reads the image at its vanishing point, the direction
-seen from the camera: the right answer for anything far. Every lookup is
-clamped into the pane's own tile, so a ray that leaves the tile reads its
-border, never another pane's texels.
+than the last linear sample) reads the image at its vanishing point, the
+direction seen from the camera: the right answer for anything far. Every
+lookup is clamped into the pane's own tile, so a ray that leaves the tile
+reads its border, never another pane's texels.
 
 The depth used is the view depth (along the camera's axis), not the
 Euclidean distance: the projection's homogeneous w of X(t) is exactly that
@@ -32,8 +32,6 @@ Everything the material needs per pane lives in PaneRows: one row of a small
 float image per facet (see ROW_TEXELS). This module is numpy only; `search`
 is the same arithmetic as the node tree, for the tests and the bench.
 """
-
-from dataclasses import replace
 
 import numpy as np
 
@@ -53,20 +51,6 @@ DATA_WIDTH = 8
 # The depth stored where a pane sees nothing (the world): far enough that no
 # ray sample ever lies behind it.
 SKY_DEPTH = 1.0e6
-
-
-def fit_to_tile(camera, tile, gutter):
-    """A pane camera whose frustum (the widened pane exactly) is grown by the tile's gutter, pixels left unsquare.
-
-    Square pixels (projection.raster_extent) would shrink the whole tile's
-    resolution when a tall pane widens sideways; the Exact search reads the
-    image through its projection whatever the pixel shape, so the tile keeps
-    every texel along both axes.
-    """
-    grow_x = (camera.right - camera.left) * gutter / max(tile.width - 2 * gutter, 1)
-    grow_y = (camera.top - camera.bottom) * gutter / max(tile.height - 2 * gutter, 1)
-    return replace(camera, left=camera.left - grow_x, right=camera.right + grow_x,
-                   bottom=camera.bottom - grow_y, top=camera.top + grow_y)
 
 
 # A sign change of g between two samples is taken first where the stored depth is continuous

@@ -22,7 +22,7 @@ PAPER (as published)
     facet, so linearly interpolated coordinates are only exact at the vertices.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -260,6 +260,20 @@ def facet_camera(projection, eye, facet, raster=None, far=1000.0):
             and np.isfinite(camera.clip_plane).all()):
         raise DegenerateView("the facet or the eye is not finite")
     return camera
+
+
+def fit_to_tile(camera, tile, gutter):
+    """A pane camera whose frustum (the widened pane exactly) is grown by the tile's gutter, pixels left unsquare.
+
+    Square pixels (raster_extent) would shrink the whole tile's
+    resolution when a tall pane widens sideways; the Exact search and Follow
+    Curve's corners read the image through its projection whatever the pixel
+    shape, so the tile keeps every texel along both axes.
+    """
+    grow_x = (camera.right - camera.left) * gutter / max(tile.width - 2 * gutter, 1)
+    grow_y = (camera.top - camera.bottom) * gutter / max(tile.height - 2 * gutter, 1)
+    return replace(camera, left=camera.left - grow_x, right=camera.right + grow_x,
+                   bottom=camera.bottom - grow_y, top=camera.top + grow_y)
 
 
 def blender_camera_settings(camera, width, height):

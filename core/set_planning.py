@@ -95,9 +95,11 @@ def plan_group_view(facet, members, tile, eye, settings, points=None):
         widen = exact.cached_widened_facet if settings.exact else correction.widened_facet
         facet, widened = widen(facet, virtual_eye, points, settings.frustum_margin(eye.parallel))
     try:
-        if settings.exact and widened:
-            # A widened Exact pane keeps every texel of its tile along both axes (pixels not square).
-            cam = exact.fit_to_tile(projection.facet_camera(settings.projection, eye.location, facet, None,
+        if widened:
+            # A widened pane keeps every texel of its tile along both axes (pixels not square): square
+            # ones would grow the frustum along the other axis as well, spreading the tile over what
+            # no corner or pixel reads (an orthographic view's panes grew seven times taller).
+            cam = projection.fit_to_tile(projection.facet_camera(settings.projection, eye.location, facet, None,
                                                             eye.far), drawn, atlas.GUTTER)
         else:
             cam = projection.facet_camera(settings.projection, eye.location, facet, drawn.raster(), eye.far)

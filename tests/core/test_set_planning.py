@@ -160,3 +160,14 @@ def test_an_orthographic_views_panes_may_widen_further():
     pane_width = 2.0 * pane.half_size[0] / 3.0
     assert width(perspective) > 2.9 * pane_width, "it widened, capped at 1 + 2 half sizes"
     assert width(parallel) == pytest.approx(2.0 * width(perspective), rel=1e-6), "all six half sizes held"
+    # Follow Curve widens alike, and a pane widened sideways keeps its height: square pixels would
+    # have grown it as much as its width.
+    follow = replace(settings, correction="VERTEX")
+    for eye in (perspective, parallel):
+        exact_view = set_planning.plan_group_view(pane, [pane], tile, eye, settings, points).view
+        follow_view = set_planning.plan_group_view(pane, [pane], tile, eye, follow, points).view
+        np.testing.assert_allclose([follow_view.camera.left, follow_view.camera.right, follow_view.camera.bottom,
+                                    follow_view.camera.top], [exact_view.camera.left, exact_view.camera.right,
+                                                              exact_view.camera.bottom, exact_view.camera.top])
+        height = exact_view.camera.top - exact_view.camera.bottom
+        assert height < 1.1 * 2.0 * pane.half_size[1] / 3.0
