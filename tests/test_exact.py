@@ -283,26 +283,34 @@ def test_marker_shows_where_the_true_mirror_reflection_is(addon):
     bpy.ops.wm.read_factory_settings(use_empty=True)
 
 
+def _scores_against_mirror(scene, glass, corrections, samples, engine="CYCLES"):
+    """PSNR of glass facetized into 16 panes (256 px) under each correction, against Cycles' mirror on it.
+
+    The same pixel-filter samples for the mirror and Cycles renders: what is left is the mapping's error.
+    """
+    from curved_glass_reflections.benchmark import cases, imaging
+
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, samples, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 256)
+    scores = {}
+    for correction in corrections:
+        _update(glass, correction)
+        ours, _ = imaging.render_linear(scene, samples, engine=engine, seed=7)
+        assert np.isfinite(ours).all()
+        scores[correction] = imaging.psnr(ours, reference, mask)
+    return scores
+
+
 @pytest.mark.parametrize("rows", [1, 16])
 def test_exact_reaches_35_db_at_16_facets(addon, rows):
     """The bench's convex panel (90 degrees of R = 1.2 m from 3 m), 64 smooth columns, against Cycles' mirror."""
     _blender()
-    from curved_glass_reflections.benchmark import cases, curvature, imaging
+    from curved_glass_reflections.benchmark import curvature
 
-    def build():
-        return curvature.build_convex_panel(64, rows, (320, 240))
-
-    scene, glass = build()
-    # The same pixel-filter samples for both renders: what is left is the mapping's error.
-    reference, _ = cases.with_material(glass, imaging.mirror_material(),
-                                       lambda: imaging.render_linear(scene, 32, seed=7))
-    mask = imaging.glass_mask(scene, glass)
-    cases.facetize(glass, 16, 256)
-    scores = {}
-    for correction in ("NONE", "VERTEX", "PIXEL"):
-        _update(glass, correction)
-        ours, _ = imaging.render_linear(scene, 32, seed=7)
-        scores[correction] = imaging.psnr(ours, reference, mask)
+    scene, glass = curvature.build_convex_panel(64, rows, (320, 240))
+    scores = _scores_against_mirror(scene, glass, ("NONE", "VERTEX", "PIXEL"), 32)
     print(f"\nconvex panel, {rows} row(s), 16 facets: flat {scores['NONE']:.2f} dB, Follow Curve "
           f"{scores['VERTEX']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
     assert scores["PIXEL"] >= 35.0
@@ -312,20 +320,12 @@ def test_exact_reaches_35_db_at_16_facets(addon, rows):
 def test_exact_in_an_orthographic_camera(addon):
     """An elevation: the convex panel seen by an orthographic camera (parallel rays), against Cycles' mirror."""
     _blender()
-    from curved_glass_reflections.benchmark import cases, curvature, imaging
+    from curved_glass_reflections.benchmark import curvature
     from curved_glass_reflections.scene.runtime import RUNTIME
 
     scene, glass = curvature.build_orthographic_panel(64, 16, (320, 240))
     assert scene.camera.data.type == "ORTHO"
-    reference, _ = cases.with_material(glass, imaging.mirror_material(),
-                                       lambda: imaging.render_linear(scene, 32, seed=7))
-    mask = imaging.glass_mask(scene, glass)
-    cases.facetize(glass, 16, 256)
-    scores = {}
-    for correction in ("VERTEX", "PIXEL"):
-        _update(glass, correction)
-        ours, _ = imaging.render_linear(scene, 32, seed=7)
-        scores[correction] = imaging.psnr(ours, reference, mask)
+    scores = _scores_against_mirror(scene, glass, ("VERTEX", "PIXEL"), 32)
     assert "orthographic" in RUNTIME.stats_for(glass.name).eye
     print(f"\nconvex panel, orthographic, 16 facets: Follow Curve {scores['VERTEX']:.2f} dB, "
           f"Exact {scores['PIXEL']:.2f} dB")
@@ -491,19 +491,10 @@ def test_eevee_renders_the_exact_search(addon):
     """The same node tree in EEVEE: close to Cycles' mirror, far above Flat Panes (llvmpipe: the compile is slow)."""
     _blender()
     from curved_glass_reflections import compat
-    from curved_glass_reflections.benchmark import cases, curvature, imaging
+    from curved_glass_reflections.benchmark import curvature
 
     scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
-    reference, _ = cases.with_material(glass, imaging.mirror_material(),
-                                       lambda: imaging.render_linear(scene, 16, seed=7))
-    mask = imaging.glass_mask(scene, glass)
-    cases.facetize(glass, 16, 256)
-    scores = {}
-    for correction in ("NONE", "PIXEL"):
-        _update(glass, correction)
-        ours, _ = imaging.render_linear(scene, 16, engine=compat.eevee_engine_id())
-        assert np.isfinite(ours).all()
-        scores[correction] = imaging.psnr(ours, reference, mask)
+    scores = _scores_against_mirror(scene, glass, ("NONE", "PIXEL"), 16, engine=compat.eevee_engine_id())
     print(f"\nEEVEE, 16 facets: Flat Panes {scores['NONE']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
     assert scores["PIXEL"] >= 30.0 and scores["PIXEL"] >= scores["NONE"] + 8.0
 

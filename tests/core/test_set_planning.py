@@ -1,11 +1,12 @@
 """The planning moved into core/: corners, groups, cameras, coordinates, the eye. Plain Python, no bpy."""
 
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from curved_glass_reflections.core import atlas, eye as core_eye, facets, planning, projection, set_planning
+from curved_glass_reflections.core import atlas, eye as core_eye, facets, planning, projection, set_planning, set_settings
 from curved_glass_reflections.core.set_settings import SetSettings
 from surfaces import cylinder_panel
 
@@ -133,10 +134,6 @@ def test_set_settings_decide_the_curvature_mode_in_one_place():
 
 def test_an_orthographic_views_panes_may_widen_further():
     """Parallel rays see each pane through a narrow tube: its frustum may widen four times as far (at most 8)."""
-    from dataclasses import replace
-
-    from curved_glass_reflections.core import set_settings
-
     settings = SetSettings(correction="PIXEL", correction_margin=2.0, culling=False, lod=False)
     assert settings.frustum_margin(False) == 2.0
     assert settings.frustum_margin(True) == set_settings.MAX_MARGIN == 8.0
