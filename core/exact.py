@@ -1,8 +1,9 @@
 """Exact curvature (correction = 'PIXEL'): a per-pixel search into the pane images.
 
 Each pane's camera also keeps its depth: for every texel, how far along the
-camera's axis (from the mirrored eye) the surface it shows lies. The glass
-material then, per shaded point S with smooth normal N,
+camera's axis (from the mirrored eye) the surface it shows lies. Then, at
+update time on the GPU (render/exact_pass.py), for every texel of the
+glass's own image, a point S of the smooth glass with smooth normal N:
 
 1. reflects the view ray about N: the reflected ray X(t) = S + t r;
 2. finds where that ray meets the scene the pane's camera saw, as the root
@@ -26,11 +27,11 @@ reads its border, never another pane's texels.
 
 The depth used is the view depth (along the camera's axis), not the
 Euclidean distance: the projection's homogeneous w of X(t) is exactly that
-depth, so the material compares it with no extra square root.
+depth, so the search compares it with no extra square root.
 
-Everything the material needs per pane lives in PaneRows: one row of a small
-float image per facet (see ROW_TEXELS). This module is numpy only; `search`
-is the same arithmetic as the node tree, for the tests and the bench.
+Everything the search needs per pane lives in one row of a small float
+texture per group (see ROW_TEXELS). This module is numpy only; `search` is
+the same arithmetic as the GPU pass's shader, for the tests and the bench.
 """
 
 import numpy as np
@@ -39,13 +40,11 @@ from .correction import reflect_rays, widened_facet
 
 LINEAR_STEPS = 8
 SECANT_STEPS = 4
-# Texels of one facet's row in the data image: the projection's three rows
+# Texels of one pane's row in the data texture: the projection's three rows
 # (their x, y, z coefficients in RGB), then (the camera's location, tau), the
 # tile's clamp rectangle in atlas coordinates (u0, v0, u1, v1), and the three
-# rows' constant terms in RGB. Nothing that can be negative is kept in an
-# alpha channel: EEVEE reads a negative image alpha as 0. The seventh holds
-# the atlas's size (width, height, 1 / width, 1 / height), for the colour's
-# own bilinear filter.
+# rows' constant terms in RGB. The seventh holds the atlas's size (width,
+# height, 1 / width, 1 / height), for the colour's bilinear filter.
 ROW_TEXELS = 7
 DATA_WIDTH = 8
 # The depth stored where a pane sees nothing (the world): far enough that no
@@ -60,10 +59,37 @@ SKY_DEPTH = 1.0e6
 # guess there); one that came out of the sky reads the ray's vanishing point instead.
 DEPTH_JUMP = 1.5
 # A lookup the tile clamp moved further than this many texels lies outside the pane's image:
-# the material shows the flat mapping there (see scene.exact_nodes).
+# the flat mapping is shown there.
 OUTSIDE_TEXELS = 4.0
 # The far end of the bracket before anything is found: any finite point past every sample.
 FAR_T = 1.0e9
+
+
+def rectangle_coordinates(facet, tile, points, gutter):
+    """Tile coordinates (N, 2) in [0, 1] of points on (or near) a facet: along its rectangle's axes, inside the gutter.
+
+    The glass's own image maps each pane this way: orthographically onto its
+    rectangle, so the coordinates depend on neither the eye nor the frame
+    (a bake's one UV map serves every frame).
+    """
+    local = np.asarray(points, dtype=np.float64) - np.asarray(facet.centre, dtype=np.float64)
+    out = np.empty((len(local), 2))
+    for axis, (direction, half, size) in enumerate(((facet.axis_u, facet.half_size[0], tile.width),
+                                                    (facet.axis_v, facet.half_size[1], tile.height))):
+        along = 0.5 + (local @ np.asarray(direction, dtype=np.float64)) / (2.0 * max(float(half), 1e-12))
+        out[:, axis] = (gutter + along * max(size - 2 * gutter, 1)) / size
+    return out
+
+
+def rectangle_points(facet, tile, tile_uv, gutter):
+    """The points of a facet's plane at tile coordinates (N, 2): rectangle_coordinates' inverse."""
+    uv = np.asarray(tile_uv, dtype=np.float64)
+    point = np.repeat(np.asarray(facet.centre, dtype=np.float64)[None], len(uv), axis=0)
+    for axis, (direction, half, size) in enumerate(((facet.axis_u, facet.half_size[0], tile.width),
+                                                    (facet.axis_v, facet.half_size[1], tile.height))):
+        along = (uv[:, axis] * size - gutter) / max(size - 2 * gutter, 1)
+        point += ((2.0 * along - 1.0) * float(half))[:, None] * np.asarray(direction, dtype=np.float64)[None]
+    return point
 
 
 def linear_steps():
@@ -229,14 +255,13 @@ def next_sample(lo, tau):
 
 
 def search(row, sample_depth, points, directions):
-    """The atlas coordinates the Exact material reads for rays (points, directions): the node tree's arithmetic.
+    """The atlas coordinates the Exact search reads for rays (points, directions): the GPU pass's arithmetic.
 
     row: one pane's (ROW_TEXELS, 4); sample_depth(uv (N, 2)) -> stored view
-    depth (N,), as the material's lookup (nearest texel there: see
-    scene.exact_nodes). Returns (uv (N, 2), hit (N,), outside (N,)):
-    outside where the lookup lies beyond the pane's image, where the material
-    shows the flat mapping instead. In float32, as the GPU and Cycles' nodes
-    compute.
+    depth (N,), as the shader's lookup (the nearest texel). Returns (uv (N, 2),
+    hit (N,), outside (N,)): outside where the lookup lies beyond the pane's
+    image, where the flat mapping is shown instead. In float32, as the GPU
+    computes.
     """
     f32 = np.float32
     m = np.column_stack((row[0:3, :3], row[5, :3])).astype(f32)

@@ -108,12 +108,58 @@ def plan_group_view(facet, members, tile, eye, settings, points=None):
     return GroupView(atlas.TileView(drawn, cam), seen or not settings.culling, "" if seen else reason, widened)
 
 
+# At this many texels per screen pixel or more, the glass's image is sampled at its nearest
+# texel: the renderer's pixel samples then average the texels each pixel covers, where EEVEE's
+# mipmaps (linear filtering) would blur across the tiles' gutters into the next pane (measured:
+# EEVEE 26.5 dB linear, 32.6 dB nearest, Cycles 34.0 either way, on the convex panel at 16 panes).
+NEAREST_DENSITY = 1.5
+
+
+def image_interpolation(facets, tiles, eye):
+    """How the material samples the glass's image: "Closest" where every pane is minified on screen, else "Linear".
+
+    facets: each group's Facet, tiles: the Tile each is drawn at (None for
+    groups that show nothing); eye: core.eye.Eye. A pane's density is its
+    tile's long side over its rectangle's longest side on screen, in pixels.
+    A pane partly behind the eye counts as magnified.
+    """
+    placed = [(f, t) for f, t in zip(facets, tiles) if f is not None and t is not None]
+    if not placed:
+        return "Linear"
+    signs = np.array(((-1, -1), (1, -1), (1, 1), (-1, 1)), dtype=np.float64)
+    corners = np.array([[f.centre + a * f.half_size[0] * f.axis_u + b * f.half_size[1] * f.axis_v for a, b in signs]
+                        for f, _t in placed])
+    clip = np.concatenate((corners, np.ones(corners.shape[:2] + (1,))), axis=2) @ np.asarray(eye.view_projection).T
+    if (clip[..., 3] <= 1e-9).any():
+        return "Linear"
+    screen = clip[..., :2] / clip[..., 3:4] * (0.5 * np.asarray(eye.screen, dtype=np.float64))
+    extent = np.max(np.linalg.norm(screen[:, :, None] - screen[:, None, :], axis=3), axis=(1, 2))
+    texels = np.array([max(t.width, t.height) for _f, t in placed], dtype=np.float64)
+    return "Closest" if (texels >= NEAREST_DENSITY * extent).all() else "Linear"
+
+
 def oriented(facet, eye):
     """The facet with its normal on the eye's side (its rectangle axes kept right-handed)."""
     normal = orient_towards(facet.normal, facet.centre, eye)
     if normal is facet.normal or np.array_equal(normal, facet.normal):
         return facet
     return type(facet)(**{**facet.__dict__, "normal": normal, "axis_u": -facet.axis_u})
+
+
+def rectangle_loop_coordinates(positions, order, spans, facets, views, layout):
+    """Exact's atlas coordinate of every corner, (corners, 2) float32: each group's corners onto its rectangle.
+
+    facets: the groups' Facets as the glass gives them (not turned to the eye),
+    so the coordinates stay put while the eye moves.
+    """
+    uv = np.zeros((len(positions), 2), dtype=np.float64)
+    for group, start, end in spans:
+        if views[group] is None or facets[group] is None:
+            continue
+        picked = order[start:end]
+        tile_uv = exact.rectangle_coordinates(facets[group], views[group].tile, positions[picked], atlas.GUTTER)
+        uv[picked] = layout.to_atlas_uv(group, tile_uv)
+    return np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
 
 
 def loop_coordinates(positions, order, spans, views, layout, reflected=None):

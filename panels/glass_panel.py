@@ -146,9 +146,6 @@ class CURVED_GLASS_PT_look(_GlassTab, bpy.types.Panel):
         col.prop(settings, "correction")
         if settings.correction in {"VERTEX", "PIXEL"}:
             col.prop(settings, "correction_margin")
-        if settings.correction == "PIXEL":
-            _wrapped(self.layout, "Exact shows in Cycles and EEVEE renders, Material Preview and Rendered views; "
-                     "Solid/Texture views show the flat panes", icon="INFO")
         col.prop(settings, "draw_mode")
         if settings.draw_mode == "VIEWPORT":
             col.prop(settings, "viewport_shading")

@@ -15,9 +15,9 @@ camera moves. With PAPER they follow the eye; baking then needs a still camera.
 The curvature correction's coordinates follow the eye and the scene, frame by
 frame, and a UV map cannot be animated: a bake switches it to Flat Panes
 (see corrected_glass), so the baked frames and the UVs agree. Exact glass
-keeps its setting: its atlas (depth in alpha) and its data image are baked
-as two OpenEXR sequences, <set>_<frame>.exr and <set>_exact_data_<frame>.exr,
-and its search's image nodes read them.
+keeps its setting: its image follows the eye and the scene, but its
+coordinates are the flat panes' (scene/exact_image.py), so its frames bake
+as any other set's do.
 """
 
 import os
@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import compat
 from ..core.safe_write import write_then_rename
-from . import camera_data_image, exact_material, material
+from . import material
 from .draw import render_glass
 from .eye import current_eye
 from .glass_sets import drawing_order, glass_sets, read_settings
@@ -51,19 +51,15 @@ def _linear_to_srgb(x):
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
 
 
-def _write_atlas(pixels, path, file_format, raw=False):
-    """Write float linear pixels to path, via a temporary name beside it.
-
-    raw (EXACT): written as Non-Color data, every value as it is. (bpy 4.5
-    writes a Linear Rec.709 float image's colour sRGB-encoded into the EXR.)
-    """
+def _write_atlas(pixels, path, file_format):
+    """Write float linear pixels to path, via a temporary name beside it."""
     height, width = pixels.shape[:2]
     exr = file_format == "OPEN_EXR"
     image = bpy.data.images.new("CGR bake frame", width, height, alpha=True, float_buffer=exr)
     try:
         data = pixels.copy()
         if exr:
-            image.colorspace_settings.name = "Non-Color" if raw else compat.linear_colorspace()
+            image.colorspace_settings.name = compat.linear_colorspace()
         else:
             data[..., :3] = _linear_to_srgb(data[..., :3])
         image.pixels.foreach_set(data.ravel())
@@ -141,13 +137,9 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
     if editing:
         raise BakeError(f"'{editing}' is in Edit Mode: switch to Object Mode to bake its reflections")
     extension = ".exr" if file_format == "OPEN_EXR" else ".png"
-    exact_sets = [members for members in sets if read_settings(members, scene).exact]
-    if exact_sets and file_format != "OPEN_EXR":
-        raise BakeError("Exact curvature keeps depth and camera data in float images: bake it as OpenEXR")
     original = scene.frame_current
     written = {}
-    written_data = {}  # Exact: atlas name -> data image paths
-    # Follow Curve's coordinates are a UV map, which cannot be animated; Exact's live in images, which bake.
+    # Follow Curve's coordinates are a UV map, which cannot be animated; Exact's are the flat panes', which bake.
     corrected = [m for members in sets if read_settings(members, scene).corrected for m in members]
     for member in corrected:
         member.curved_glass.correction = "NONE"
@@ -162,14 +154,8 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
                 apply_frame(members[0], scene, result)
                 base = sanitize(result.image_name)
                 path = os.path.join(folder, f"{base}_{frame:04d}{extension}")
-                exact_set = members in exact_sets
-                _write_atlas(result.pixels, path, file_format, raw=exact_set)
+                _write_atlas(result.pixels, path, file_format)
                 written.setdefault(result.image_name, []).append(path)
-                data = camera_data_image.data_pixels_of(members) if exact_set else None
-                if data is not None:
-                    data_path = os.path.join(folder, f"{base}_exact_data_{frame:04d}{extension}")
-                    _write_atlas(data, data_path, file_format, raw=True)
-                    written_data.setdefault(result.image_name, []).append(data_path)
             yield done, len(frames)
         finished = True
     finally:
@@ -182,14 +168,6 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
         paths = written.get(members[0].curved_glass.image.name)
         if paths:
             use_sequence(members, paths[0], max(frames), file_format)
-        data_paths = written_data.get(members[0].curved_glass.image.name)
-        if paths and data_paths:
-            owner = members[0].name
-            atlas_sequence = camera_data_image.load_sequence(paths[0], None, BAKE_KEY, owner)
-            data_sequence = camera_data_image.load_sequence(data_paths[0], camera_data_image.DATA_KEY, BAKE_KEY,
-                                                            owner)
-            exact_material.use_sequences(members[0].curved_glass.material, atlas_sequence, data_sequence,
-                                         max(frames))
     scene.curved_glass.live = False
 
 

@@ -10,9 +10,10 @@ data here: the GlassFrame goes to scene/upload.py.
 import numpy as np
 
 from ..core import planning
+from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
 from ..render import scene_batches, shaders
-from . import camera_data_image, ray_targets, renderers
+from . import exact_image, ray_targets, renderers
 from .eye import current_eye
 from .glass_frame import frame_of
 from .glass_objects import facet_camera_names, glass_objects
@@ -74,6 +75,10 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     glass = glass_objects(scene) if scene_glass is None else scene_glass  # scanned once: a façade has thousands
     members = set_members(obj, scene, glass) if members is None else members
     settings = (read_settings(members, scene) if settings is None else settings).with_overrides(**overrides)
+    exact_shown_flat = engine and settings.exact
+    if exact_shown_flat:
+        # Exact's search runs on the GPU: without one the panes are shown flat.
+        settings = settings.with_overrides(correction=NONE)
     image = members[0].curved_glass.image
     image_name = image.name if image is not None else members[0].name
     member_names = {m.name for m in members}
@@ -82,8 +87,9 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     planned = facet_views(members, eye, settings, depsgraph, RUNTIME,
                           correction_scene(settings, depsgraph, skip, others, image_name))
     if engine:  # no GPU: the slow path, each camera rendered with the render engine
-        pixels, timings = renderers.render_without_gpu(planned, members, image_name, scene, depsgraph)
-        return frame_of(planned, members, image_name, pixels, timings, eye, exact=settings.exact)
+        pixels, timings = renderers.render_without_gpu(planned, members, image_name, scene, depsgraph,
+                                                       exact_shown_flat)
+        return frame_of(planned, members, image_name, pixels, timings, eye)
     cache, pool = RUNTIME.caches()
     shader = shaders.surface_shader()
     items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
@@ -104,7 +110,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     pixels, timings = renderers.draw_atlas(members, settings, scene, planned.width, planned.height, drawn, items,
                                            lighting, background, pool, with_depth=settings.exact)
     if settings.exact:  # the Exact search reads each texel's depth from the atlas alpha
-        camera_data_image.depth_into_alpha(pixels, timings, drawn)
+        exact_image.depth_into_alpha(pixels, timings, drawn)
     known = {}
     if previous is not None:
         # Groups not drawn this time keep what they showed before. Groups with no
@@ -124,6 +130,6 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         else:
             known.pop(group, None)
     RUNTIME.previous[image_name] = (pixels.copy(), known)
-    placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
-    taus = camera_data_image.pane_taus(pixels, placed) if settings.exact else None
-    return frame_of(planned, members, image_name, pixels, timings, eye, taus, settings.exact)
+    if settings.exact:  # the glass's own image: the search's colour at every texel
+        pixels = exact_image.exact_pixels(planned, pixels, eye, background, pool, timings)
+    return frame_of(planned, members, image_name, pixels, timings, eye)

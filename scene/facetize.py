@@ -17,7 +17,7 @@ import gpu
 import numpy as np
 
 from ..core import atlas, facets, planning
-from . import camera_data_image, cameras, material, mesh_io, solid_view
+from . import cameras, legacy_exact, material, mesh_io, solid_view
 from .errors import GlassError
 from .eye import current_eye
 from .glass_objects import FACET_CAMERA_KEY, forget_glass_scan, in_edit_mode, is_glass
@@ -230,7 +230,8 @@ def clear_glass(obj, scene=None):
     settings = obj.curved_glass
     if settings.collection is not None:
         cameras.adopt_legacy()  # an earlier version's camera collection: its cameras come under their glass
-    exact_leftovers = camera_data_image.leftovers(obj)
+    legacy_exact.forget_offset(obj)
+    legacy_exact.remove_search(settings.material)  # a file saved when Exact searched in the material
     others = [o for o in (scene.objects if scene is not None else bpy.data.objects)
               if o != obj and is_glass(o) and same_set(o, obj)]
     still_used = {item.camera for o in others for item in o.curved_glass.facet_data if item.camera is not None}
@@ -269,7 +270,6 @@ def clear_glass(obj, scene=None):
                   RUNTIME.reads):
         cache.pop(obj.name, None)
     obj.property_unset("curved_glass")
-    camera_data_image.remove_leftovers(exact_leftovers)  # the Exact groups and data image, once their set is gone
     if scene is not None and not others and not any(is_glass(o) for o in scene.objects):
         solid_view.restore_solid(scene)  # the scene's last glass: Solid viewports get their colour back
 

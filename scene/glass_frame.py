@@ -21,13 +21,12 @@ class GlassFrame:
     correction: object = None  # core.correction.CorrectionStats or None
     member_facets: list = None  # facets of each member, as members
     eye: object = None  # the core.eye.Eye it was drawn for
-    exact_taus: dict = None  # group -> mean depth of its tile, for sets with Exact curvature
-    exact: bool = False  # the set's curvature is Exact (its SetSettings, decided when it was drawn)
+    interpolation: str = "Linear"  # how the material samples the image (SetViews.interpolation)
 
 
-def frame_of(planned, members, image_name, pixels, timings, eye, exact_taus=None, exact=False):
+def frame_of(planned, members, image_name, pixels, timings, eye):
     """The GlassFrame of a planned set (scene.views.SetViews) and its drawn atlas."""
     placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
     return GlassFrame(image_name, [m.name for m in members], np.ascontiguousarray(pixels), planned.loop_uv, placed,
                       timings, planned.facet_count, len(planned.views), planned.culled, planned.correction,
-                      [len(mv.facets) for mv in planned.members], eye, exact_taus, exact)
+                      [len(mv.facets) for mv in planned.members], eye, planned.interpolation)

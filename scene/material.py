@@ -126,10 +126,15 @@ def apply_settings(material, settings):
         material.diffuse_color = wanted_color
 
 
-def set_image(material, image):
+def set_image(material, image, interpolation="Linear"):
+    """The material shows the set's live image, sampled as the planning chose (a baked sequence is left as it is)."""
     node = material.node_tree.nodes.get(IMAGE_NODE)
-    if node is not None and node.image != image and not (node.image and node.image.get(BAKE_KEY)):
+    if node is None or (node.image and node.image.get(BAKE_KEY)):
+        return
+    if node.image != image:
         node.image = image
+    if node.interpolation != interpolation:
+        node.interpolation = interpolation
 
 
 def play_sequence(node, last_frame):

@@ -93,6 +93,9 @@ class GlassMesh:
         source.loop_triangles.foreach_get("vertices", tris)
         tri_face = np.empty(tri_count, dtype=np.int64)
         source.loop_triangles.foreach_get("polygon_index", tri_face)
+        # The triangles by corner: the Exact pass draws the glass at its texture coordinates.
+        self.loop_tris = np.empty(tri_count * 3, dtype=np.int32)
+        source.loop_triangles.foreach_get("loops", self.loop_tris)
         loop_start = np.empty(len(source.polygons), dtype=np.int64)
         source.polygons.foreach_get("loop_start", loop_start)
         loop_total = np.empty(len(source.polygons), dtype=np.int64)

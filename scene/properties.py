@@ -37,9 +37,9 @@ CORRECTION_ITEMS = (
     ("NONE", "Flat Panes", "Each pane reflects like a flat mirror, as in the paper"),
     ("VERTEX", "Follow Curve", "Look each point of the glass up where its own curved surface reflects to. "
      "Smooth curved glass with far fewer panes, for one ray per glass vertex per update"),
-    ("PIXEL", "Exact", "Each pixel of the glass looks up where its own smooth reflection meets the surroundings "
-     "each pane saw (a search against the panes' depth). Cycles and EEVEE renders, Material Preview and "
-     "Rendered viewports; Solid/Texture shading keeps the panes' flat mapping"),
+    ("PIXEL", "Exact", "Each texel of the glass's reflection image shows where its own smooth reflection meets "
+     "the surroundings each pane saw (a search against the panes' depth, on the GPU at every update). Every "
+     "engine and viewport shading shows it"),
 )
 EYE_ITEMS = (
     ("AUTO", "Auto", "The 3D Viewport you navigate, unless it looks through the camera; renders use the camera"),

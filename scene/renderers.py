@@ -78,8 +78,11 @@ def check_engine_allowed():
             "render with `--command curved_glass render`, or bake the reflections first")
 
 
-def render_without_gpu(planned, members, image_name, scene, depsgraph):
-    """Without GPU drawing: (pixels, timings) of a planned glass set, each camera rendered with the engine."""
+def render_without_gpu(planned, members, image_name, scene, depsgraph, exact_shown_flat=False):
+    """Without GPU drawing: (pixels, timings) of a planned glass set, each camera rendered with the engine.
+
+    exact_shown_flat: the set's curvature is Exact, whose search needs the GPU: the note says it is shown flat.
+    """
     draw = [g for g, view in enumerate(planned.views) if view is not None and planned.visible[g]]
     engine = engine_fallback.engine_for(scene)
     try:
@@ -98,7 +101,8 @@ def render_without_gpu(planned, members, image_name, scene, depsgraph):
     RUNTIME.previous[image_name] = (pixels.copy(), {})
     label = engine_fallback.engine_label(engine)
     reason = "Engine fallback forced" if engine_forced() else "No GPU"
-    set_note([m.name for m in members], f"{reason}: reflections rendered with {label}, {len(draw)} cameras, slow")
+    flat = "; Exact needs GPU drawing, panes shown flat" if exact_shown_flat else ""
+    set_note([m.name for m in members], f"{reason}: reflections rendered with {label}, {len(draw)} cameras, slow{flat}")
     return np.ascontiguousarray(pixels), timings
 
 

@@ -4,7 +4,7 @@ import time
 
 import bpy
 
-from . import camera_data_image, cameras, material, mesh_io
+from . import cameras, legacy_exact, material, mesh_io
 from .glass_objects import EYE_KEY
 from .glass_sets import ensure_image
 from .runtime import RUNTIME
@@ -62,7 +62,7 @@ def apply_frame(obj, scene, frame, members=None):
     image = ensure_image(members, width, height, members_of_set)
     mat = members[0].curved_glass.material
     if mat is not None:
-        material.set_image(mat, image)
+        material.set_image(mat, image, frame.interpolation)
         material.apply_settings(mat, members[0].curved_glass)
     if members[0].curved_glass.collection is not None:
         cameras.adopt_legacy()  # a file saved by an earlier version
@@ -77,11 +77,11 @@ def apply_frame(obj, scene, frame, members=None):
         if RUNTIME.last_uv.get(name) != uv_bytes:
             mesh_io.write_uvs(member.data, uv)
             RUNTIME.last_uv[name] = uv_bytes
-    # The Exact search's data image, and the material's search switched on or off.
-    camera_data_image.apply(members, mat, image, frame)
-    if tuple(image.size) != (width, height):
-        # Switching the atlas to packed alpha and full floats (Exact) reloads it at the size it was made.
-        image.scale(width, height)
+    if legacy_exact.remove_search(mat):  # a file saved when Exact searched in the material
+        for member in members:
+            legacy_exact.forget_offset(member)
+        if tuple(image.size) != (width, height):
+            image.scale(width, height)
     start = time.perf_counter()
     image.pixels.foreach_set(frame.pixels.ravel())
     image.update()

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import atlas, correction, exact, facets, planning, set_planning
-from . import camera_data_image, changes, mesh_io
+from . import changes, exact_image, mesh_io
 from .changes import JOURNAL
 from .errors import GlassError
 from .eye import current_eye
@@ -65,6 +65,8 @@ class SetViews:
     height: int
     loop_uv: dict  # obj name -> (loops, 2) float32
     correction: object = None  # core.correction.CorrectionStats, when the curvature correction ran
+    member_loop_groups: list = None  # the group of every corner, member by member (-1: no facet)
+    interpolation: str = "Linear"  # how the material samples the image (core.set_planning.image_interpolation)
 
     @property
     def facet_count(self):
@@ -244,7 +246,7 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
     # reflected ray leaves the scene (Exact: no ray casts; its texture coordinates stay flat).
     widen_to = reflected
     if settings.exact:
-        low, high = camera_data_image.scene_bounds(depsgraph, {m.name for m in members}) or (None, None)
+        low, high = exact_image.scene_bounds(depsgraph, {m.name for m in members}) or (None, None)
         widen_to = [exact.cached_far_points(eye.location, mv.glass.loop_positions, mv.glass.loop_normals, eye.far,
                                             low, high) if mv.glass.loop_normals is not None else None
                     for mv in member_views]
@@ -264,13 +266,19 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
     loop_uv = {}
     if geometry.loop_counts:
         all_reflected = _all_corners(reflected, geometry.loop_counts) if any_reflected else None
-        uv, kept_flat = set_planning.loop_coordinates(geometry.loop_positions, geometry.loop_order,
-                                                      geometry.group_spans, views, layout, all_reflected)
-        fix_stats.outside += kept_flat
+        if settings.exact:
+            uv = set_planning.rectangle_loop_coordinates(geometry.loop_positions, geometry.loop_order,
+                                                         geometry.group_spans, geometry.group_facets, views, layout)
+        else:
+            uv, kept_flat = set_planning.loop_coordinates(geometry.loop_positions, geometry.loop_order,
+                                                          geometry.group_spans, views, layout, all_reflected)
+            fix_stats.outside += kept_flat
         bounds = np.cumsum([0] + geometry.loop_counts).tolist()
         loop_uv = {mv.obj_name: uv[a:b] for mv, a, b in zip(member_views, bounds[:-1], bounds[1:])}
     return SetViews(member_views, geometry.group_facets, tile_list, views, visible, culled, width, height, loop_uv,
-                    fix_stats if any_reflected or fix_stats.skipped else None)
+                    fix_stats if any_reflected or fix_stats.skipped else None, geometry.member_loop_groups,
+                    set_planning.image_interpolation(
+                        geometry.group_facets, [v.tile if v is not None else None for v in views], eye))
 
 
 def plan_views(obj, scene, depsgraph, eye=None, **overrides):

@@ -1,8 +1,9 @@
-"""Exact curvature (Object.curved_glass.correction = 'PIXEL'): the per-pixel search.
+"""Exact curvature (Object.curved_glass.correction = 'PIXEL'): the per-texel search.
 
-Core (numpy only): the pane projection the material uses is the camera's;
+Core (numpy only): the pane projection the search uses is the camera's;
 the search finds where a reflected ray meets a known wall; planar glass
 reads exactly its flat coordinate; rays to the sky stay inside their tile.
+On the GPU: the pass's shader finds what the numpy search finds.
 In Blender (Cycles renders): planar glass renders as Flat Panes; a marker
 shows where the true mirror reflection of a smooth cylinder puts it; and
 Exact reaches 35 dB against Cycles' mirror at 16 facets, with the glass
@@ -195,6 +196,71 @@ def _update(glass, correction):
     glass.curved_glass.correction = correction
     select_only(glass)
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
+
+
+def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon):
+    """The shader of render/exact_pass.py against core.exact.search, texel by texel, on a bent glass before a wall.
+
+    The glass is one quad whose position and normal are affine in its texture coordinates, so the
+    GPU's interpolation gives each texel exactly the point and normal numpy computes for it.
+    """
+    _blender()
+    from curved_glass_reflections.render import exact_pass
+    from curved_glass_reflections.render.atlas_renderer import OffscreenPool
+    from curved_glass_reflections.render.gpu_context import ensure_gpu
+
+    ensure_gpu()
+    facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    depth = _wall_depth(camera, tile, width, height, -1.5)
+    row = exact.pane_row(camera, tile, width, height,
+                         exact.mean_distance(depth[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width],
+                                             camera.near))
+    ys, xs = np.mgrid[0:height, 0:width]
+    atlas_pixels = np.stack(((xs + 0.5) / width, (ys + 0.5) / height, np.full(xs.shape, 0.5), depth),
+                            axis=2).astype(np.float32)
+    # The glass: x in [-0.4, 0.4], z in [-0.2, 0.2] on the pane's plane, drawn over the tile's inner texels;
+    # its normals bend outwards (a convex bulge), affine in (s, t).
+    corners_st = np.array(((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)))
+    uv0 = np.array(((tile.x + 4) / width, (tile.y + 4) / height))
+    uv1 = np.array(((tile.x + tile.width - 4) / width, (tile.y + tile.height - 4) / height))
+
+    def surface(st):
+        points = np.column_stack((-0.4 + 0.8 * st[:, 0], np.zeros(len(st)), -0.2 + 0.4 * st[:, 1]))
+        normals = np.column_stack((0.15 * points[:, 0], -np.ones(len(st)), 0.15 * points[:, 2]))
+        return points, normals
+
+    points, normals = surface(corners_st)
+    quad = ((uv0 + corners_st * (uv1 - uv0)).astype(np.float32), points.astype(np.float32),
+            normals.astype(np.float32), np.zeros(4, np.float32), np.array(((0, 1, 2), (0, 2, 3)), np.int32))
+    empty = (np.zeros((0, 2), np.float32), np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
+             np.zeros(0, np.float32), np.zeros((0, 3), np.int32))
+    pool = OffscreenPool()
+    try:
+        gpu_pixels = exact_pass.search_image(atlas_pixels, exact.data_pixels([row]), quad, empty, eye,
+                                             (0.0, 0.0, 0.0), pool)
+    finally:
+        pool.release()
+    texel_uv = np.column_stack(((xs.ravel() + 0.5) / width, (ys.ravel() + 0.5) / height))
+    st = (texel_uv - uv0) / (uv1 - uv0)
+    inside = ((st > 0.01) & (st < 0.99)).all(axis=1)
+    points, normals = surface(st[inside])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    directions = exact.reflect((eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True), normals)
+    uv, _hit, outside = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    m = exact.pane_projection(camera, tile, width, height)
+    flat = points @ m[:, :3].T + m[:, 3]
+    flat_uv = np.clip(flat[:, :2] / flat[:, 2:], row[4, :2], row[4, 2:])
+    uv = np.where(outside[:, None], flat_uv, uv)
+    expected = np.column_stack([exact.bilinear(atlas_pixels[..., c], uv) for c in range(2)])
+    found = gpu_pixels.reshape(-1, 4)[inside][:, :2]
+    texels = np.abs(found - expected).max(axis=1) * width
+    moved = np.abs(expected - flat_uv).max(axis=1) * width
+    print(f"\nGPU pass against numpy: {inside.sum()} texels, median {np.median(texels):.4f}, 99th percentile "
+          f"{np.percentile(texels, 99):.3f} texels apart (the curve moves them a median {np.median(moved):.1f})")
+    assert np.median(moved) > 3.0
+    assert np.percentile(texels, 99) < 0.05
+    assert (texels < 1.0).mean() >= 0.995
 
 
 def test_planar_glass_renders_as_flat_panes(addon):
@@ -399,7 +465,7 @@ def _split_in_two(glass):
 
 
 def test_a_set_of_two_objects_reads_each_ones_panes(addon):
-    """Two glass objects share one atlas and data image; each finds its rows by its facet offset."""
+    """Two glass objects share one atlas; each one's texels search its own panes (a wrong pane scores far lower)."""
     bpy = _blender()
     from blender_support import select_only
 
@@ -424,10 +490,7 @@ def test_a_set_of_two_objects_reads_each_ones_panes(addon):
         assert bpy.ops.curved_glass.update() == {"FINISHED"}
         ours, _ = imaging.render_linear(scene, 16, seed=7)
         scores[correction] = imaging.psnr(ours, reference, mask)
-    offsets = (left.get("cgr_facet_offset", 0), right.get("cgr_facet_offset", 0))
-    print(f"\ntwo objects, 8 panes each: Flat Panes {scores['NONE']:.2f} dB, Exact {scores['PIXEL']:.2f} dB, "
-          f"facet offsets {offsets}")
-    assert sorted(offsets) == [0, 8]
+    print(f"\ntwo objects, 8 panes each: Flat Panes {scores['NONE']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
     assert scores["PIXEL"] >= 33.0 and scores["PIXEL"] >= scores["NONE"] + 10.0
 
 
@@ -454,8 +517,8 @@ def test_baked_exact_sequence_renders_the_same_without_the_addon(addon, tmp_path
     folder.mkdir()
     bake.bake_sequence(scene, range(1, 3), str(folder))
     assert glass.curved_glass.correction == "PIXEL", "Exact glass is baked as it is"
-    assert sorted(p.name for p in folder.iterdir() if "exact_data" in p.name) == [
-        f"{bake.sanitize(glass.curved_glass.image.name)}_exact_data_{f:04d}.exr" for f in (1, 2)]
+    assert sorted(p.name for p in folder.iterdir()) == [
+        f"{bake.sanitize(glass.curved_glass.image.name)}_{f:04d}.exr" for f in (1, 2)]
     blend = tmp_path / "baked.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
     scores = {frame: imaging.psnr(_render_without_addon(blend, tmp_path / f"render_{frame}", 4, frame), live[frame],
@@ -467,9 +530,13 @@ def test_baked_exact_sequence_renders_the_same_without_the_addon(addon, tmp_path
     assert min(scores.values()) >= 50.0
 
 
-def test_solid_texture_shading_keeps_the_flat_mapping(addon):
-    """Workbench's Texture colour shows the ReflectionUV mapping with Exact too: the panes' flat reflection."""
-    bpy = _blender()
+def test_solid_texture_shading_shows_the_exact_reflection(addon):
+    """Workbench's Texture colour shows the glass's image: what Exact changes over Flat Panes, Cycles shows too.
+
+    Workbench blends the glass differently from Cycles (its own transparency), so the renders are
+    compared by their change: Exact minus Flat Panes, pixel by pixel, must agree in both engines.
+    """
+    _blender()
     from curved_glass_reflections.benchmark import cases, curvature, imaging
 
     scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
@@ -477,14 +544,17 @@ def test_solid_texture_shading_keeps_the_flat_mapping(addon):
     cases.facetize(glass, 16, 128)
     scene.display.shading.light = "FLAT"
     scene.display.shading.color_type = "TEXTURE"
-    renders = {}
+    workbench, cycles = {}, {}
     for correction in ("NONE", "PIXEL"):
         _update(glass, correction)
-        renders[correction], _ = imaging.render_linear(scene, 1, engine="BLENDER_WORKBENCH")
-    score = imaging.psnr(renders["PIXEL"], renders["NONE"], mask)
-    print(f"\nWorkbench Texture shading: Exact glass against Flat Panes {score:.1f} dB")
-    assert glass.curved_glass.material.node_tree.nodes.active.name == "CGR Reflection"
-    assert score >= 25.0
+        workbench[correction], _ = imaging.render_linear(scene, 1, engine="BLENDER_WORKBENCH")
+        cycles[correction], _ = imaging.render_linear(scene, 16, seed=7)
+    change_workbench = (workbench["PIXEL"] - workbench["NONE"])[mask][:, :3].ravel()
+    change_cycles = (cycles["PIXEL"] - cycles["NONE"])[mask][:, :3].ravel()
+    agreement = float(np.corrcoef(change_workbench, change_cycles)[0, 1])
+    print(f"\nWorkbench Texture shading: its Exact-minus-Flat change correlates {agreement:.3f} with Cycles'")
+    assert np.abs(change_workbench).max() > 0.05
+    assert agreement >= 0.9
 
 
 def test_eevee_renders_the_exact_search(addon):
@@ -500,7 +570,7 @@ def test_eevee_renders_the_exact_search(addon):
 
 
 def test_clearing_exact_glass_leaves_nothing_behind(addon):
-    """Clear removes the search's node groups, the data image and the facet offsets with the rest."""
+    """Clear removes Exact glass's image, material and cameras: the file's data is as before facetizing."""
     bpy = _blender()
     from blender_support import select_only
 
@@ -508,61 +578,104 @@ def test_clearing_exact_glass_leaves_nothing_behind(addon):
 
     scene, glass = curvature.build_convex_panel(32, 1, (96, 72))
     left, right = _split_in_two(glass)
-    before = ({g.name for g in bpy.data.node_groups}, {i.name for i in bpy.data.images})
+
+    def data():
+        return tuple(frozenset(x.name for x in collection) for collection in
+                     (bpy.data.node_groups, bpy.data.images, bpy.data.materials, bpy.data.objects))
+
+    before = data()
     select_only(left, right)
     assert bpy.ops.curved_glass.facetize(facets=4, resolution=64) == {"FINISHED"}
     for obj in (left, right):
         obj.curved_glass.correction = "PIXEL"
     select_only(left, right)
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
-    assert any(g.name.startswith("CGR Exact") for g in bpy.data.node_groups)
-    assert "cgr_facet_offset" in right
+    assert data() != before
     select_only(left, right)
     assert bpy.ops.curved_glass.clear() == {"FINISHED"}
-    after = ({g.name for g in bpy.data.node_groups}, {i.name for i in bpy.data.images})
-    assert after == before
-    assert "cgr_facet_offset" not in left and "cgr_facet_offset" not in right
+    assert data() == before
 
 
 def test_switching_to_exact_redraws_every_pane_with_its_depth(addon):
-    """With dirty tracking on, tiles kept from a Flat Panes update would hold no depth: switching redraws them."""
+    """With dirty tracking on, tiles kept from a Flat Panes update hold no depth: switching redraws them.
+
+    The image after Flat Panes then Exact is the image a first Exact update gives.
+    """
     _blender()
     from curved_glass_reflections.benchmark import cases, imaging
+    from curved_glass_reflections.scene.runtime import RUNTIME
 
-    scene, built = cases.build_room(float("inf"), emission_only=True, segments=4, size=(96, 72), rows=4)
+    scene, built = cases.build_room(80.0, emission_only=True, segments=16, size=(96, 72), rows=4)
     glass = built["glass"]
     scene.curved_glass.use_dirty = True
-    cases.facetize(glass, 1, 32)
+    cases.facetize(glass, 4, 32)
     _update(glass, "NONE")
     _update(glass, "PIXEL")
-    alpha = imaging.image_pixels(glass.curved_glass.image)[..., 3]
-    x, y, w, h = glass.curved_glass.facet_data[0].tile
-    assert (alpha[y:y + h, x:x + w] > 1.0).all(), "the tile holds view depths (the wall is metres away), not alpha 1"
+    switched = imaging.image_pixels(glass.curved_glass.image)
+    RUNTIME.previous.clear()
+    _update(glass, "NONE")
+    flat = imaging.image_pixels(glass.curved_glass.image)
+    RUNTIME.previous.clear()
+    _update(glass, "PIXEL")
+    fresh = imaging.image_pixels(glass.curved_glass.image)
+    assert np.abs(fresh - flat).max() > 0.05, "the curve changes what the glass shows"
+    assert np.abs(switched - fresh).max() < 1e-5
 
 
-def test_a_search_tree_an_earlier_version_built_is_rebuilt(addon, tmp_path):
-    """A saved file keeps the node groups it was saved with: an older build of the search is replaced at the next update."""
+def _earlier_search(bpy, glass):
+    """What an earlier version's Exact put in a file: the search group in the material, a data image, an offset."""
+    material = glass.curved_glass.material
+    atlas = glass.curved_glass.image
+    data = bpy.data.images.new(f"{atlas.name} Exact Data", 8, 4, float_buffer=True)
+    groups = []
+    for suffix in ("", " Secant", " Linear", " Eval"):
+        groups.append(bpy.data.node_groups.new(f"CGR Exact {material.name}{suffix}", "ShaderNodeTree"))
+    search, eval_group = groups[0], groups[3]
+    eval_group.nodes.new("ShaderNodeTexImage").image = data
+    search.nodes.new("ShaderNodeGroup").node_tree = eval_group
+    for group in (groups[1], groups[2]):
+        search.nodes.new("ShaderNodeGroup").node_tree = group
+    search.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
+    nodes = material.node_tree.nodes
+    node = nodes.new("ShaderNodeGroup")
+    node.name = "CGR Exact"
+    node.node_tree = search
+    emission = next(n for n in nodes if n.bl_idname == "ShaderNodeEmission")
+    material.node_tree.links.new(node.outputs["Color"], emission.inputs["Color"])
+    glass["cgr_facet_offset"] = 0
+    return data.name
+
+
+@pytest.mark.parametrize("then", ["update", "clear"])
+def test_a_file_saved_with_the_in_material_search_is_brought_up_to_date(addon, tmp_path, then):
+    """Earlier versions searched in the material; reopened, the glass reads its image again, and their data goes."""
     bpy = _blender()
+    from blender_support import select_only
+
     from curved_glass_reflections.benchmark import cases
-    from curved_glass_reflections.scene import exact_material
 
     _scene, built = cases.build_room(80.0, emission_only=True, segments=8, size=(96, 72), rows=2)
-    glass_name = built["glass"].name
-    cases.facetize(built["glass"], 4, 32)
-    _update(built["glass"], "PIXEL")
-    group = exact_material.group_name(built["glass"].material_slots[0].material)
-    tree = bpy.data.node_groups[group]
-    assert tree[exact_material.VERSION_KEY] == exact_material.TREE_VERSION
-    # As an earlier version saved it: no version, and a node this build never makes.
-    del tree[exact_material.VERSION_KEY]
-    tree.nodes.new("ShaderNodeValue").name = "from an earlier version"
+    glass = built["glass"]
+    groups_before = {g.name for g in bpy.data.node_groups}
+    cases.facetize(glass, 4, 32)
+    _update(glass, "PIXEL")
+    data_name = _earlier_search(bpy, glass)
+    glass_name = glass.name
     path = str(tmp_path / "earlier.blend")
     bpy.ops.wm.save_as_mainfile(filepath=path)
     bpy.ops.wm.open_mainfile(filepath=path)
-    assert "from an earlier version" in bpy.data.node_groups[group].nodes
     glass = bpy.data.objects[glass_name]
-    _update(glass, "PIXEL")
-    tree = bpy.data.node_groups[group]
-    assert tree[exact_material.VERSION_KEY] == exact_material.TREE_VERSION
-    assert "from an earlier version" not in tree.nodes
-    assert glass.material_slots[0].material.node_tree.nodes[exact_material.GROUP_NODE].node_tree == tree
+    material = glass.curved_glass.material
+    assert "CGR Exact" in material.node_tree.nodes
+    if then == "update":
+        _update(glass, "PIXEL")
+        nodes = material.node_tree.nodes
+        assert "CGR Exact" not in nodes
+        emission = next(n for n in nodes if n.bl_idname == "ShaderNodeEmission")
+        assert emission.inputs["Color"].links[0].from_node.name == "CGR Reflection"
+    else:
+        select_only(glass)
+        assert bpy.ops.curved_glass.clear() == {"FINISHED"}
+    assert {g.name for g in bpy.data.node_groups} == groups_before
+    assert data_name not in bpy.data.images
+    assert "cgr_facet_offset" not in glass

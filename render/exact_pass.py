@@ -1,0 +1,247 @@
+"""The Exact curvature's search, run on the GPU at update time into the glass's own image.
+
+The pane images (colour, with each texel's view depth in alpha) are drawn
+as for every curvature. This pass then draws the glass itself into an image
+of the same layout, each triangle at its texture coordinates: every texel
+is a point S of the smooth glass, with its smooth normal N. Its fragment
+reflects the eye's ray about N and searches the pane image for where the
+reflected ray meets the scene, as core.exact.search does in numpy (the same
+steps, the same constants), and writes the colour found there.
+
+The material then reads that image through the glass's texture coordinates,
+as Flat Panes' does: a final render, EEVEE or any viewport shading pays one
+texture lookup for the exact reflection.
+
+A tile's texels outside every triangle (its gutter, and the corners of a
+pane that is not a rectangle) get the flat plane's reflection: a quad over
+the whole tile, drawn behind the triangles, so the texture filter at a
+pane's edge never reads the background.
+"""
+
+import gpu
+import numpy as np
+from gpu_extras.batch import batch_for_shader
+
+from .. import compat
+from ..core import exact
+
+LIB = f"""
+#define LINEAR_STEPS {exact.LINEAR_STEPS}
+#define SECANT_STEPS {exact.SECANT_STEPS}
+#define DEPTH_JUMP {exact.DEPTH_JUMP:.6f}
+#define OUTSIDE_TEXELS {exact.OUTSIDE_TEXELS:.6f}
+#define FAR_T {exact.FAR_T:.6e}
+#define SKY_DEPTH {exact.SKY_DEPTH:.6e}
+"""
+
+VERTEX = """
+void main()
+{
+  world_pos = pos;
+  world_nor = nor;
+  /* The pane's data, once per corner rather than once per texel. */
+  int pane = int(group + 0.5);
+  row_u = texelFetch(rows, ivec2(0, pane), 0);
+  row_v = texelFetch(rows, ivec2(1, pane), 0);
+  row_w = texelFetch(rows, ivec2(2, pane), 0);
+  row_eye = texelFetch(rows, ivec2(3, pane), 0);
+  row_rect = texelFetch(rows, ivec2(4, pane), 0);
+  row_k = texelFetch(rows, ivec2(5, pane), 0);
+  row_size = texelFetch(rows, ivec2(6, pane), 0);
+  /* Drawn at its texture coordinate: the texel the material will read for this point. */
+  gl_Position = vec4(uv * 2.0 - 1.0, layer, 1.0);
+}
+"""
+
+FRAGMENT = """
+vec2 uv_of(vec3 h, vec4 rect)
+{
+  vec2 uv = abs(h.z) > 1e-30 ? h.xy / h.z : vec2(0.0);
+  if (any(isnan(uv)) || any(isinf(uv))) {
+    uv = vec2(0.0);
+  }
+  return clamp(uv, rect.xy, rect.zw);
+}
+
+float stored_depth(vec2 uv)
+{
+  ivec2 size = textureSize(atlas, 0);
+  ivec2 texel = clamp(ivec2(floor(uv * vec2(size))), ivec2(0), size - 1);
+  return texelFetch(atlas, texel, 0).a;
+}
+
+vec3 colour_at(vec2 uv)
+{
+  ivec2 size = textureSize(atlas, 0);
+  vec2 x = clamp(uv * vec2(size) - 0.5, vec2(0.0), vec2(size - 1));
+  ivec2 a = ivec2(floor(x));
+  ivec2 b = min(a + 1, size - 1);
+  vec2 f = x - vec2(a);
+  vec3 c00 = texelFetch(atlas, a, 0).rgb;
+  vec3 c10 = texelFetch(atlas, ivec2(b.x, a.y), 0).rgb;
+  vec3 c01 = texelFetch(atlas, ivec2(a.x, b.y), 0).rgb;
+  vec3 c11 = texelFetch(atlas, b, 0).rgb;
+  return mix(mix(c00, c10, f.x), mix(c01, c11, f.x), f.y);
+}
+
+float next_sample(float lo, float tau)
+{
+  float c = lo / max(tau, 1e-30);
+  float s = c / (1.0 + c) + 1.0 / (float(LINEAR_STEPS) + 1.0);
+  return tau * s / (1.0 - s);
+}
+
+void main()
+{
+  vec3 cu = row_u.xyz, cv = row_v.xyz, cw = row_w.xyz;
+  float tau = row_eye.w;
+  vec4 rect = row_rect;
+  vec3 k = row_k.xyz;
+  vec4 size = row_size;
+  vec3 n = normalize(world_nor);
+  vec3 i = world_pos - eye.xyz;
+  i = length(i) > 0.0 ? normalize(i) : vec3(0.0, 0.0, -1.0);
+  vec3 d = i - 2.0 * dot(i, n) * n;
+  vec3 h_start = vec3(dot(cu, world_pos), dot(cv, world_pos), dot(cw, world_pos)) + k;
+  vec3 h_dir = vec3(dot(cu, d), dot(cv, d), dot(cw, d));
+
+  float prev_t = 0.0;
+  float prev_d = stored_depth(uv_of(h_start, rect));
+  float prev_behind = h_start.z - prev_d > 0.0 ? 1.0 : 0.0;
+  float smooth_lo = FAR_T, first_lo = FAR_T;
+  for (int step = 1; step <= LINEAR_STEPS; step++) {
+    float s = float(step) / (float(LINEAR_STEPS) + 1.0);
+    float t = tau * (s / (1.0 - s));
+    vec3 h = h_start + t * h_dir;
+    float d_t = stored_depth(uv_of(h, rect));
+    float behind = h.z - d_t > 0.0 ? 1.0 : 0.0;
+    float crossing = behind > prev_behind ? 1.0 : 0.0;
+    float continuous = prev_d < d_t * DEPTH_JUMP ? 1.0 : 0.0;
+    smooth_lo = min(smooth_lo, max(prev_t, (1.0 - crossing * continuous) * FAR_T));
+    first_lo = min(first_lo, max(prev_t, (1.0 - crossing) * FAR_T));
+    prev_t = t;
+    prev_behind = behind;
+    prev_d = d_t;
+  }
+  float lo = smooth_lo < FAR_T * 0.5 ? smooth_lo : first_lo;
+  bool found = lo < FAR_T * 0.5;
+  float hi = next_sample(lo, tau);
+  vec3 h_lo = h_start + lo * h_dir;
+  vec2 uv_hit = uv_of(h_lo, rect);
+  float d_lo = stored_depth(uv_hit);
+  float g_lo = h_lo.z - d_lo;
+  vec3 h_hi = h_start + hi * h_dir;
+  float g_hi = h_hi.z - stored_depth(uv_of(h_hi, rect));
+  float t_hit = lo;
+  for (int step = 0; step < SECANT_STEPS; step++) {
+    float denominator = g_lo - g_hi;
+    float fraction = clamp(g_lo / (abs(denominator) > 1e-12 ? denominator : -1e-12), 0.0, 1.0);
+    float t = lo + (hi - lo) * fraction;
+    t_hit = t;
+    vec3 h = h_start + t * h_dir;
+    uv_hit = uv_of(h, rect);
+    float d_t = stored_depth(uv_hit);
+    float g = h.z - d_t;
+    if (g > 0.0) {
+      hi = t;
+      g_hi = g;
+    }
+    else {
+      lo = t;
+      g_lo = g;
+      d_lo = d_t;
+    }
+  }
+  bool hit = found && d_lo < SKY_DEPTH * 0.5;
+  vec3 h_end = hit ? h_start + t_hit * h_dir : h_dir;
+  vec2 uv = hit ? uv_hit : uv_of(h_dir, rect);
+  vec2 unclamped = abs(h_end.z) > 1e-30 ? h_end.xy / h_end.z : vec2(0.0);
+  if (any(isnan(unclamped)) || any(isinf(unclamped))) {
+    unclamped = vec2(0.0);
+  }
+  if (length(unclamped - uv) > OUTSIDE_TEXELS * size.z) {
+    /* Beyond the pane's image: the flat mapping. */
+    uv = uv_of(h_start, rect);
+  }
+  frag_color = vec4(colour_at(uv), 1.0);
+}
+"""
+
+_shader = None
+
+
+def search_shader():
+    """The search shader, built once per session."""
+    global _shader
+    if _shader is None:
+        info = gpu.types.GPUShaderCreateInfo()
+        info.vertex_in(0, "VEC2", "uv")
+        info.vertex_in(1, "VEC3", "pos")
+        info.vertex_in(2, "VEC3", "nor")
+        info.vertex_in(3, "FLOAT", "group")
+        interface = gpu.types.GPUStageInterfaceInfo("cgr_exact_interface")
+        interface.smooth("VEC3", "world_pos")
+        interface.smooth("VEC3", "world_nor")
+        for name in ("row_u", "row_v", "row_w", "row_eye", "row_rect", "row_k", "row_size"):
+            interface.flat("VEC4", name)
+        info.vertex_out(interface)
+        info.push_constant("VEC4", "eye")
+        info.push_constant("FLOAT", "layer")
+        info.sampler(0, "FLOAT_2D", "atlas")
+        info.sampler(1, "FLOAT_2D", "rows")
+        info.fragment_out(0, "VEC4", "frag_color")
+        info.typedef_source(LIB)
+        info.vertex_source(VERTEX)
+        info.fragment_source(FRAGMENT)
+        _shader = gpu.shader.create_from_info(info)
+    return _shader
+
+
+def release():
+    global _shader
+    _shader = None
+
+
+def _texture(pixels):
+    height, width = pixels.shape[:2]
+    data = gpu.types.Buffer("FLOAT", width * height * 4, np.ascontiguousarray(pixels, dtype=np.float32).ravel())
+    return gpu.types.GPUTexture((width, height), format="RGBA32F", data=data)
+
+
+def search_image(atlas_pixels, rows, triangles, quads, eye_location, background, pool):
+    """The glass's image: per texel, the colour its smooth reflection meets (H, W, 4) float32.
+
+    atlas_pixels: the pane images, view depth in alpha (H, W, 4); rows: the
+    (groups, DATA_WIDTH, 4) pane data, one row per group; triangles and
+    quads: (uv, pos, nor, group, indices) of the glass's triangles and of
+    the tiles' flat quads (see glass_vertices and tile_quads).
+    """
+    height, width = atlas_pixels.shape[:2]
+    atlas = _texture(atlas_pixels)
+    data = _texture(rows)
+    shader = search_shader()
+    offscreen = pool.acquire(width, height)
+    with offscreen.bind():
+        framebuffer = gpu.state.active_framebuffer_get()
+        framebuffer.clear(color=(*background[:3], 1.0), depth=1.0)
+        gpu.state.depth_test_set("LESS_EQUAL")
+        gpu.state.depth_mask_set(True)
+        gpu.state.face_culling_set("NONE")
+        gpu.state.blend_set("NONE")
+        shader.bind()
+        shader.uniform_float("eye", (*np.asarray(eye_location, dtype=np.float64).tolist(), 1.0))
+        shader.uniform_sampler("atlas", atlas)
+        shader.uniform_sampler("rows", data)
+        # The triangles first, in front: the quads then fill only the texels no triangle covers.
+        for layer, part in ((-0.5, triangles), (0.5, quads)):
+            uv, pos, nor, group, indices = part
+            if not len(indices):
+                continue
+            batch = batch_for_shader(shader, "TRIS", {"uv": uv, "pos": pos, "nor": nor, "group": group},
+                                     indices=indices)
+            shader.uniform_float("layer", layer)
+            batch.draw(shader)
+        gpu.state.depth_test_set("NONE")
+        gpu.state.depth_mask_set(False)
+    pixels = compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
+    return pixels

@@ -1,0 +1,131 @@
+"""The Exact curvature's image: what render/exact_pass.py draws, gathered from a planned set.
+
+The pane images are drawn with their depth; then the glass's own triangles,
+at their texture coordinates, with their world positions and smooth normals
+(the members' corners, as the planning read them), and one flat quad per
+tile, go to the GPU search. Each group's row of pane data (core.exact's
+layout) is the search's per-pane input.
+"""
+
+import time
+
+import numpy as np
+
+from ..core import atlas, exact
+from ..render import exact_pass
+
+
+def scene_bounds(depsgraph, skip):
+    """World bounds (min, max) of everything a pane can reflect (skip: names left out), or None."""
+    corners = []
+    for inst in depsgraph.object_instances:
+        obj = inst.object
+        if obj.type not in {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCLOUD", "VOLUME"}:
+            continue
+        original = obj.original if obj.original else obj
+        if original.name in skip:
+            continue
+        box = np.array([tuple(c) for c in obj.bound_box], dtype=np.float64)
+        matrix = np.array(inst.matrix_world, dtype=np.float64)
+        corners.append(box @ matrix[:3, :3].T + matrix[:3, 3])
+    if not corners:
+        return None
+    every = np.concatenate(corners)
+    every = every[np.isfinite(every).all(axis=1)]
+    return (every.min(axis=0), every.max(axis=0)) if len(every) else None
+
+
+def depth_into_alpha(pixels, timings, views):
+    """Write the drawn views' view depth into the atlas alpha (SKY_DEPTH where there is no depth buffer)."""
+    read = timings.extra.pop("depth", None)
+    for view in views:
+        t = view.tile
+        block = pixels[t.y:t.y + t.height, t.x:t.x + t.width]
+        if read is None:
+            # No depth (the Viewport draw mode): every ray reads its vanishing
+            # point, a reflection of the surroundings at infinity.
+            block[..., 3] = exact.SKY_DEPTH
+        else:
+            x0, y0, depth = read
+            block[..., 3] = exact.view_depth(depth[t.y - y0:t.y - y0 + t.height, t.x - x0:t.x - x0 + t.width],
+                                             view.camera.near, view.camera.far)
+    return pixels
+
+
+def pane_taus(pixels, planned):
+    """tau per group: the mean distance from the pane to what its tile shows."""
+    return {group: exact.mean_distance(pixels[v.tile.y:v.tile.y + v.tile.height, v.tile.x:v.tile.x + v.tile.width, 3],
+                                       v.camera.near)
+            for group, v in enumerate(planned.views) if v is not None}
+
+
+def pane_rows(planned, taus):
+    """(groups, DATA_WIDTH, 4) float32: each group's camera, tile and mean depth, zeros where it has no view."""
+    rows = [None if view is None else exact.pane_row(view.camera, view.tile, planned.width, planned.height,
+                                                   taus.get(group, view.camera.near))
+            for group, view in enumerate(planned.views)]
+    return exact.data_pixels(rows)
+
+
+def glass_triangles(planned):
+    """(uv, pos, nor, group, indices) of every member's triangles whose corners all belong to a drawn pane."""
+    parts, offset = [], 0
+    groups_of = planned.member_loop_groups or []
+    for mv, loop_groups in zip(planned.members, groups_of):
+        uv = planned.loop_uv.get(mv.obj_name)
+        glass = mv.glass
+        if uv is None or glass.loop_normals is None or not len(glass.loop_tris):
+            continue
+        tris = glass.loop_tris.reshape(-1, 3).astype(np.int64)
+        tri_groups = loop_groups[tris]
+        drawn = np.array([planned.views[g] is not None if g >= 0 else False for g in range(len(planned.views))]
+                         + [False], dtype=bool)
+        keep = (tri_groups >= 0).all(axis=1) & drawn[tri_groups].all(axis=1)
+        parts.append((uv, glass.loop_positions, glass.loop_normals, loop_groups, tris[keep] + offset))
+        offset += len(uv)
+    if not parts:
+        return _empty()
+    return (np.concatenate([p[0] for p in parts]).astype(np.float32),
+            np.concatenate([p[1] for p in parts]).astype(np.float32),
+            np.concatenate([p[2] for p in parts]).astype(np.float32),
+            np.concatenate([p[3] for p in parts]).astype(np.float32),
+            np.concatenate([p[4] for p in parts]).astype(np.int32))
+
+
+def tile_quads(planned):
+    """(uv, pos, nor, group, indices): each drawn tile whole, its points on its pane's plane (the flat reflection)."""
+    uv, pos, nor, group = [], [], [], []
+    corners = np.array(((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)))
+    for g, (view, facet) in enumerate(zip(planned.views, planned.group_facets)):
+        if view is None or facet is None:
+            continue
+        t = view.tile
+        pos.append(exact.rectangle_points(facet, t, corners, atlas.GUTTER))
+        uv.append(np.column_stack(((t.x + corners[:, 0] * t.width) / planned.width,
+                                   (t.y + corners[:, 1] * t.height) / planned.height)))
+        nor.append(np.repeat(np.asarray(facet.normal, dtype=np.float64)[None], 4, axis=0))
+        group.append(np.full(4, g))
+    if not uv:
+        return _empty()
+    base = (np.arange(len(uv)) * 4)[:, None]
+    indices = (base + np.array((0, 1, 2, 0, 2, 3))).reshape(-1, 3)
+    return (np.concatenate(uv).astype(np.float32), np.concatenate(pos).astype(np.float32),
+            np.concatenate(nor).astype(np.float32), np.concatenate(group).astype(np.float32),
+            indices.astype(np.int32))
+
+
+def _empty():
+    return (np.zeros((0, 2), np.float32), np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
+            np.zeros(0, np.float32), np.zeros((0, 3), np.int32))
+
+
+def exact_pixels(planned, atlas_pixels, eye, background, pool, timings):
+    """The set's image under Exact: the search's colour at every texel of the glass (timings.extra["search_ms"])."""
+    start = time.perf_counter()
+    rows = pane_rows(planned, pane_taus(atlas_pixels, planned))
+    pixels = exact_pass.search_image(atlas_pixels, rows, glass_triangles(planned), tile_quads(planned), eye.location,
+                                     background, pool)
+    searched = (time.perf_counter() - start) * 1000.0
+    timings.extra["search_ms"] = searched
+    timings.draw_ms += searched
+    return pixels
