@@ -118,27 +118,6 @@ def clamp_rect(tile, atlas_width, atlas_height):
                      (tile.x + tile.width - 0.5) / atlas_width, (tile.y + tile.height - 0.5) / atlas_height))
 
 
-def view_depth(buffer_depth, near, far):
-    """OpenGL depth-buffer values in [0, 1] to view depth; SKY_DEPTH where nothing was drawn."""
-    d = np.asarray(buffer_depth)
-    ndc = 2.0 * d - 1.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        depth = (2.0 * far * near) / ((far + near) - ndc * (far - near))
-    return np.where((d >= 1.0 - 1e-7) | ~np.isfinite(depth), SKY_DEPTH, depth)
-
-
-def tile_depths(depth_buffer, views):
-    """View depth per texel of the whole atlas from a depth buffer (H, W), tile by tile; float32.
-
-    views: (camera, drawn tile) pairs. Texels of no view get SKY_DEPTH.
-    """
-    out = np.full(depth_buffer.shape, SKY_DEPTH, dtype=np.float32)
-    for camera, t in views:
-        block = depth_buffer[t.y:t.y + t.height, t.x:t.x + t.width]
-        out[t.y:t.y + t.height, t.x:t.x + t.width] = view_depth(block, camera.near, camera.far)
-    return out
-
-
 def mean_distance(depth_tile, near):
     """tau: the mean distance from the pane's plane to what its tile shows (the world left out)."""
     seen = depth_tile[depth_tile < SKY_DEPTH * 0.5]

@@ -14,7 +14,7 @@ import gpu
 import numpy as np
 
 from .. import compat
-from ..core import planning
+from ..core import exact, planning
 from . import shaders
 from .gpu_context import ensure_gpu
 
@@ -111,13 +111,19 @@ class ImageTextures:
         return texture
 
 
-def draw_items(shader, items, textures):
+def draw_items(shader, items, textures, depth_alpha=False):
+    """Draw the items, opaque ones first; depth_alpha: opaque ones write their view depth into alpha.
+
+    Translucent items then blend their colour only, so the alpha keeps the depth of what lies behind them.
+    """
     opaque = [item for item in items if item.alpha >= 1.0]
     glass = [item for item in items if item.alpha < 1.0]
     for group, blended in ((opaque, False), (glass, True)):
         if blended:
             gpu.state.blend_set("ALPHA")
             gpu.state.depth_mask_set(False)
+            if depth_alpha:
+                gpu.state.color_mask_set(True, True, True, False)
         for item in group:
             shader.uniform_float("model", item.matrix)
             for slot, batch in item.batches:
@@ -126,20 +132,23 @@ def draw_items(shader, items, textures):
                 rgba[3] *= item.alpha
                 shader.uniform_float("base_color", rgba)
                 shader.uniform_float("emission", look.emission)
-                shader.uniform_float("flags", (1.0 if look.image is not None else 0.0, 1.0 if look.unlit else 0.0, 0, 0))
+                shader.uniform_float("flags", (1.0 if look.image is not None else 0.0, 1.0 if look.unlit else 0.0,
+                                               1.0 if depth_alpha and not blended else 0.0, 0))
                 shader.uniform_sampler("image", textures.get(look.image))
                 batch.draw(shader)
         if blended:
             gpu.state.blend_set("NONE")
             gpu.state.depth_mask_set(True)
+            if depth_alpha:
+                gpu.state.color_mask_set(True, True, True, True)
 
 
 def render_atlas(width, height, views, items, lighting, background, pool, cull_objects=True, with_depth=False):
     """Draw each TileView into its tile; returns (pixels (H, W, 4) float32, timings).
 
-    with_depth (the Exact curvature): the depth buffer over the drawn tiles,
-    as drawn (OpenGL [0, 1] values), comes back too: timings.extra["depth"]
-    is (x, y, (h, w) float32), the block's corner in the atlas and the block.
+    with_depth (the Exact curvature): each texel's alpha holds the view depth
+    of what it shows (core.exact.SKY_DEPTH where nothing was drawn), and
+    timings.extra["depth_in_alpha"] says so.
 
     Tiles without a view are left at the background colour; the caller keeps
     their previous content where it wants to. cull_objects skips, per view,
@@ -153,7 +162,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     textures = ImageTextures()
     with offscreen.bind():
         framebuffer = gpu.state.active_framebuffer_get()
-        framebuffer.clear(color=(*background[:3], 1.0), depth=1.0)
+        framebuffer.clear(color=(*background[:3], exact.SKY_DEPTH if with_depth else 1.0), depth=1.0)
         gpu.state.depth_test_set("LESS_EQUAL")
         # Depth writes are off by default: without them the last face drawn wins.
         gpu.state.depth_mask_set(True)
@@ -173,17 +182,10 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             # Only what the view can see: each draw call costs, even when nothing of it lands.
             seen = (planning.boxes_in_frustum(planning.frustum_planes(cam), boxes) if cull_objects
                     else np.ones(len(items), dtype=bool))
-            draw_items(shader, [item for item, inside in zip(items, seen) if inside], textures)
+            draw_items(shader, [item for item, inside in zip(items, seen) if inside], textures, with_depth)
             timings.draw_calls += int(seen.sum())
         gpu.state.scissor_test_set(False)
         gpu.state.viewport_set(0, 0, width, height)
-        if with_depth and views:  # read while the offscreen is bound, only where tiles were drawn (Exact)
-            x0 = min(v.tile.x for v in views)
-            y0 = min(v.tile.y for v in views)
-            w = max(v.tile.x + v.tile.width for v in views) - x0
-            h = max(v.tile.y + v.tile.height for v in views) - y0
-            depth = framebuffer.read_depth(x0, y0, w, h)
-            timings.extra["depth"] = (x0, y0, compat.buffer_to_array(depth, w * h).reshape(h, w).copy())
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)
         gpu.state.blend_set("NONE")
@@ -194,7 +196,10 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     # A reflection is opaque (translucent surroundings blend over what lies
     # behind them), and degenerate objects (zero scale) must not put NaN in it.
     zero_non_finite(pixels)
-    pixels[..., 3] = 1.0
+    if with_depth:
+        timings.extra["depth_in_alpha"] = True
+    else:
+        pixels[..., 3] = 1.0
     timings.readback_ms = (time.perf_counter() - start) * 1000.0
     timings.rendered = len(views)
     return pixels, timings

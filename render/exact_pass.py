@@ -65,9 +65,8 @@ vec2 uv_of(vec3 h, vec4 rect)
 
 float stored_depth(vec2 uv)
 {
-  ivec2 size = textureSize(atlas, 0);
-  ivec2 texel = clamp(ivec2(floor(uv * vec2(size))), ivec2(0), size - 1);
-  return texelFetch(atlas, texel, 0).a;
+  /* uv is clamped into the tile already: its texel lies inside the atlas. */
+  return texelFetch(atlas, ivec2(uv * row_size.xy), 0).a;
 }
 
 vec3 colour_at(vec2 uv)

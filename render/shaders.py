@@ -63,7 +63,8 @@ void main()
     }
     color += base.rgb * irradiance;
   }
-  frag_color = vec4(color, base.a);
+  /* flags.z: the alpha holds the view depth instead (the Exact search's depth): 1 / w is the clip w. */
+  frag_color = vec4(color, flags.z > 0.5 ? 1.0 / gl_FragCoord.w : base.a);
 }
 """
 

@@ -129,7 +129,10 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
             known[group] = keys[group]
         else:
             known.pop(group, None)
-    RUNTIME.previous[image_name] = (pixels.copy(), known)
+    kept = (pixels.copy(), known)
     if settings.exact:  # the glass's own image: the search's colour at every texel
-        pixels = exact_image.exact_pixels(planned, pixels, eye, background, pool, timings)
+        earlier = previous[2] if previous is not None and len(previous) > 2 else None
+        pixels, state = exact_image.exact_pixels(planned, pixels, eye, background, pool, timings, draw, earlier)
+        kept += (state,)
+    RUNTIME.previous[image_name] = kept
     return frame_of(planned, members, image_name, pixels, timings, eye)

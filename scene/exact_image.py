@@ -36,19 +36,15 @@ def scene_bounds(depsgraph, skip):
 
 
 def depth_into_alpha(pixels, timings, views):
-    """Write the drawn views' view depth into the atlas alpha (SKY_DEPTH where there is no depth buffer)."""
-    read = timings.extra.pop("depth", None)
+    """Where the drawing kept no depth (the Viewport draw mode), the drawn views' alpha gets SKY_DEPTH.
+
+    Every ray then reads its vanishing point: a reflection of the surroundings at infinity.
+    """
+    if timings.extra.pop("depth_in_alpha", False):
+        return pixels
     for view in views:
         t = view.tile
-        block = pixels[t.y:t.y + t.height, t.x:t.x + t.width]
-        if read is None:
-            # No depth (the Viewport draw mode): every ray reads its vanishing
-            # point, a reflection of the surroundings at infinity.
-            block[..., 3] = exact.SKY_DEPTH
-        else:
-            x0, y0, depth = read
-            block[..., 3] = exact.view_depth(depth[t.y - y0:t.y - y0 + t.height, t.x - x0:t.x - x0 + t.width],
-                                             view.camera.near, view.camera.far)
+        pixels[t.y:t.y + t.height, t.x:t.x + t.width, 3] = exact.SKY_DEPTH
     return pixels
 
 
@@ -67,8 +63,8 @@ def pane_rows(planned, taus):
     return exact.data_pixels(rows)
 
 
-def glass_triangles(planned):
-    """(uv, pos, nor, group, indices) of every member's triangles whose corners all belong to a drawn pane."""
+def glass_triangles(planned, groups):
+    """(uv, pos, nor, group, indices) of every member's triangles whose corners all belong to one of the groups."""
     parts, offset = [], 0
     groups_of = planned.member_loop_groups or []
     for mv, loop_groups in zip(planned.members, groups_of):
@@ -78,7 +74,7 @@ def glass_triangles(planned):
             continue
         tris = glass.loop_tris.reshape(-1, 3).astype(np.int64)
         tri_groups = loop_groups[tris]
-        drawn = np.array([planned.views[g] is not None if g >= 0 else False for g in range(len(planned.views))]
+        drawn = np.array([g in groups and planned.views[g] is not None for g in range(len(planned.views))]
                          + [False], dtype=bool)
         keep = (tri_groups >= 0).all(axis=1) & drawn[tri_groups].all(axis=1)
         parts.append((uv, glass.loop_positions, glass.loop_normals, loop_groups, tris[keep] + offset))
@@ -92,12 +88,12 @@ def glass_triangles(planned):
             np.concatenate([p[4] for p in parts]).astype(np.int32))
 
 
-def tile_quads(planned):
-    """(uv, pos, nor, group, indices): each drawn tile whole, its points on its pane's plane (the flat reflection)."""
+def tile_quads(planned, groups):
+    """(uv, pos, nor, group, indices): the groups' tiles whole, their points on their panes' planes (the flat reflection)."""
     uv, pos, nor, group = [], [], [], []
     corners = np.array(((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)))
     for g, (view, facet) in enumerate(zip(planned.views, planned.group_facets)):
-        if view is None or facet is None:
+        if view is None or facet is None or g not in groups:
             continue
         t = view.tile
         pos.append(exact.rectangle_points(facet, t, corners, atlas.GUTTER))
@@ -119,13 +115,35 @@ def _empty():
             np.zeros(0, np.float32), np.zeros((0, 3), np.int32))
 
 
-def exact_pixels(planned, atlas_pixels, eye, background, pool, timings):
-    """The set's image under Exact: the search's colour at every texel of the glass (timings.extra["search_ms"])."""
+def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None):
+    """The set's image under Exact: the search's colour at every texel of the glass; returns (pixels, state).
+
+    redrawn: the groups whose pane images were drawn this update. earlier:
+    the state the last update returned (None: none). A group's texels
+    depend only on its pane image, the eye (which moves every camera, so
+    every group is redrawn) and the glass; while the glass is unchanged only
+    the redrawn groups are searched again and the rest keep their texels.
+    timings.extra["search_ms"] holds the pass's time, which counts as drawing.
+    """
     start = time.perf_counter()
-    rows = pane_rows(planned, pane_taus(atlas_pixels, planned))
-    pixels = exact_pass.search_image(atlas_pixels, rows, glass_triangles(planned), tile_quads(planned), eye.location,
-                                     background, pool)
-    searched = (time.perf_counter() - start) * 1000.0
-    timings.extra["search_ms"] = searched
-    timings.draw_ms += searched
-    return pixels
+    glass_key = tuple(mv.glass.key for mv in planned.members)
+    reusable = (earlier is not None and None not in glass_key and earlier[1] == glass_key
+                and earlier[0].shape == atlas_pixels.shape)
+    groups = set(redrawn) if reusable else {g for g, v in enumerate(planned.views) if v is not None}
+    if reusable and not groups:
+        pixels = earlier[0]
+    else:
+        rows = pane_rows(planned, pane_taus(atlas_pixels, planned))
+        searched = exact_pass.search_image(atlas_pixels, rows, glass_triangles(planned, groups),
+                                           tile_quads(planned, groups), eye.location, background, pool)
+        if reusable:
+            pixels = earlier[0].copy()
+            for g in groups:
+                t = planned.views[g].tile
+                pixels[t.y:t.y + t.height, t.x:t.x + t.width] = searched[t.y:t.y + t.height, t.x:t.x + t.width]
+        else:
+            pixels = searched
+    elapsed = (time.perf_counter() - start) * 1000.0
+    timings.extra["search_ms"] = elapsed
+    timings.draw_ms += elapsed
+    return pixels, (pixels, glass_key)

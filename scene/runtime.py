@@ -48,7 +48,7 @@ class Runtime:
     meshes: dict = field(default_factory=dict)  # glass name -> (input key, mesh_io.GlassMesh fields)
     set_geometry: dict = field(default_factory=dict)  # first member's name -> (members' keys, SetGeometry)
     reads: dict = field(default_factory=dict)  # glass name -> its last read for planning (scene/views.py)
-    previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key})
+    previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key}[, Exact's state])
     prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> glass_frame.GlassFrame
     facet_indices: dict = field(default_factory=dict)  # mesh name -> mesh_io.read_facet_index result
     rays: dict = field(default_factory=dict)  # glass name -> core.correction.ReflectionRays

@@ -59,14 +59,6 @@ def test_pane_projection_is_the_cameras():
     assert np.allclose(h[:, 2], -local[:, 2])
 
 
-def test_depth_buffer_values_give_view_depth():
-    near, far = 2.0, 50.0
-    depth = np.array([3.0, 10.0, 49.0])
-    ndc = ((far + near) - 2.0 * far * near / depth) / (far - near)
-    assert np.allclose(exact.view_depth((ndc + 1.0) / 2.0, near, far), depth)
-    assert exact.view_depth(np.array([1.0]), near, far)[0] == exact.SKY_DEPTH
-
-
 def test_search_finds_where_a_curved_reflection_meets_a_wall():
     """Rays reflected about normals bent away from the pane's meet a wall; the search lands on the wall point."""
     facet, eye, tile, camera = _pane()
@@ -620,6 +612,44 @@ def test_switching_to_exact_redraws_every_pane_with_its_depth(addon):
     fresh = imaging.image_pixels(glass.curved_glass.image)
     assert np.abs(fresh - flat).max() > 0.05, "the curve changes what the glass shows"
     assert np.abs(switched - fresh).max() < 1e-5
+
+
+def test_only_what_changed_is_searched_again_and_the_image_is_a_fresh_ones(addon):
+    """With the add-on's defaults (redraw only what changed), the falling apple redraws a few panes: only their
+    texels are searched again, and the image is the one a first update gives. A shading edit (the normals
+    alone) is seen too."""
+    bpy = _blender()
+    from curved_glass_reflections.benchmark import cases, imaging
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, built = cases.build_room(80.0, emission_only=True, segments=32, size=(160, 120), smooth=True,
+                                    full=False, rows=4)
+    glass = built["glass"]
+    cases.facetize(glass, 8, 64)
+    scene.frame_set(1)
+    _update(glass, "PIXEL")
+
+    def fresh():
+        kept = dict(RUNTIME.previous)
+        RUNTIME.previous.clear()
+        _update(glass, "PIXEL")
+        image = imaging.image_pixels(glass.curved_glass.image).copy()
+        RUNTIME.previous.clear()
+        RUNTIME.previous.update(kept)
+        return image
+
+    scene.frame_set(12)  # the apple has fallen past some panes
+    _update(glass, "PIXEL")
+    stats = RUNTIME.stats_for(glass.name)
+    assert 0 < stats.rendered < len(glass.curved_glass.facet_data), "only the panes that see the apple"
+    assert np.abs(imaging.image_pixels(glass.curved_glass.image) - fresh()).max() < 1e-5
+    before = imaging.image_pixels(glass.curved_glass.image).copy()
+    glass.data.polygons.foreach_set("use_smooth", [False] * len(glass.data.polygons))
+    glass.data.update()
+    _update(glass, "PIXEL")
+    flat_shaded = imaging.image_pixels(glass.curved_glass.image)
+    assert np.abs(flat_shaded - before).max() > 0.05, "flat shading changes the reflection"
+    assert np.abs(flat_shaded - fresh()).max() < 1e-5
 
 
 def _earlier_search(bpy, glass):
