@@ -4,10 +4,14 @@ Every method is compared with the same high-sample Cycles reference of a
 perfect mirror on the smooth glass (the bench's run records it).
 """
 
+import time
+
 import bpy
+import numpy as np
 
 from .. import compat
 from ..scene.draw import render_glass
+from ..scene.update import update_glass
 from . import cases, cubemap, imaging, viewdraw
 from .summaries import ms_summary, radius_json
 from .table3 import time_cubemap
@@ -89,6 +93,7 @@ def run_section(bench):
     sweeps = {}
     for kind in ("smooth", "faceted"):
         sweeps[kind] = _cycles_sweep(bench, kind, radius, facets, count, update_ms, draws, methods)
+    sweeps["smooth_exact"] = _exact_sweep(bench, radius, facets, sweeps["smooth"], draws)
     eevee = _eevee(bench, radius, ref, mask) if m.eevee else {
         "skipped": True, "reason": f"left out of the {m.name} mode: its first frame compiles EEVEE's shaders, "
                                    "about 45 s with llvmpipe and a cold shader cache; CGR_BENCH_EEVEE=1 "
@@ -161,6 +166,74 @@ def _cycles_sweep(bench, kind, radius, facets, count, update_ms, draws, methods)
         "speedup_hd": round(hd_seconds * 1000.0 / ours_hd_ms, 3),
         "px": list(m.size), "hd_px": list(m.hd_size),
     }
+
+def _exact_update_ms(bench, radius, facets):
+    """Exact's median update in the lit room (as Table 2 times Flat Panes), the apple falling."""
+    m = bench.mode
+    scene, built = cases.build_room(radius, emission_only=False, segments=96, size=m.size, smooth=True)
+    glass = built["glass"]
+    cases.facetize(glass, facets, m.texture, bare=False)
+    glass.curved_glass.correction = "PIXEL"
+    times = []
+    for frame in range(1, 2 + m.feature_frames):
+        scene.frame_set(frame)
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        start = time.perf_counter()
+        update_glass(glass, scene, depsgraph)
+        if frame > 1:  # the first builds the shaders and caches
+            times.append((time.perf_counter() - start) * 1000.0)
+    return float(np.median(times))
+
+
+def _exact_sweep(bench, radius, facets, smooth, draws):
+    """The smooth glass with Exact curvature against the smooth sweep's Cycles renders (the same rows).
+
+    Only the 1920 x 1080 Cycles render at the sample count that matches Exact is new.
+    """
+    m = bench.mode
+    ref, mask, info = bench.smooth_reference(radius)
+    scene, built = cases.build_room(radius, emission_only=True, segments=m.smooth_segments, size=m.size,
+                                    smooth=True)
+    glass = built["glass"]
+    cases.facetize(glass, facets, m.texture)
+    glass.curved_glass.correction = "PIXEL"
+    update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
+    ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
+    acc = imaging.compare(ours, ref, mask)
+    bench.images["smooth_exact"] = ours
+    rows = smooth["rows"]
+    needed = next((r["samples"] for r in rows if r["psnr_db"] >= acc["psnr_db"]), None)
+    used = needed if needed is not None else rows[-1]["samples"]
+    if used == smooth["cycles_hd_samples"]:
+        hd_seconds = smooth["cycles_hd_ms"] / 1000.0
+    else:
+        scene.render.resolution_x, scene.render.resolution_y = m.hd_size
+        _image, hd_seconds = cases.with_material(glass, imaging.mirror_material(),
+                                                 lambda: imaging.render_linear(scene, used, seed=1))
+        scene.render.resolution_x, scene.render.resolution_y = m.size
+    update_ms = _exact_update_ms(bench, radius, facets)
+    bench_seconds = next(r["seconds"] for r in rows if r["samples"] == used)
+    # The material is the UV lookup: drawing the frame costs what Flat Panes' does.
+    ours_ms = update_ms + draws["render_px"]["median"]
+    ours_hd_ms = update_ms + draws["hd_px"]["median"]
+    bench.log(f"  smooth glass with Exact: {acc['psnr_db']:.2f} dB, update {update_ms:.1f} ms, Cycles needs "
+              f"{needed} samples")
+    return {
+        "reference": info, "curvature": "PIXEL",
+        "ours_psnr_db": acc["psnr_db"], "ours_ssim": acc["ssim"], "ours_update_ms": round(update_ms, 3),
+        "rows": rows,
+        "samples_to_match_ours": needed,
+        "note": (None if needed is not None else
+                 f"no tested count reached ours; the times are for {used} samples, a lower bound"),
+        "cycles_ms": round(bench_seconds * 1000.0, 3),
+        "cycles_hd_ms": round(hd_seconds * 1000.0, 3),
+        "cycles_hd_samples": used,
+        "ours_ms": round(ours_ms, 3), "ours_hd_ms": round(ours_hd_ms, 3),
+        "speedup": round(bench_seconds * 1000.0 / ours_ms, 3),
+        "speedup_hd": round(hd_seconds * 1000.0 / ours_hd_ms, 3),
+        "px": list(m.size), "hd_px": list(m.hd_size),
+    }
+
 
 def _eevee(bench, radius, ref, mask):
     m = bench.mode

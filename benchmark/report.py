@@ -38,7 +38,8 @@ def targets(results):
                     "value": psnr, "unit": "dB", "met": psnr >= config.TARGETS["psnr_faceted_db"],
                     "note": f"lowest over the fixed-count Table 2 cases: {min(fixed):.2f} dB"})
     sweeps = (results.get("accuracy") or {}).get("cycles_sweep") or {}
-    for kind, label in (("faceted", "the faceted glass"), ("smooth", "the smooth curved glass")):
+    for kind, label in (("faceted", "the faceted glass"), ("smooth", "the smooth curved glass"),
+                        ("smooth_exact", "the smooth curved glass with Exact curvature")):
         s = sweeps.get(kind)
         if not s:
             continue

@@ -147,7 +147,8 @@ def markdown(results):
         lines.append("")
         for kind, sweep in (acc.get("cycles_sweep") or {}).items():
             ref = sweep["reference"]
-            lines += [f"### Cycles samples to reach our accuracy: {kind} glass", "",
+            glass = "smooth glass, Exact curvature" if kind == "smooth_exact" else f"{kind} glass"
+            lines += [f"### Cycles samples to reach our accuracy: {glass}", "",
                       f"Against Cycles at {ref['samples']} samples (seed {ref['seed']}, {ref['seconds']:.1f} s); ours "
                       f"{sweep['ours_psnr_db']:.2f} dB / {sweep['ours_ssim']:.3f}.", "",
                       "| samples | seconds | PSNR dB | SSIM |", "|---|---|---|---|"]

@@ -141,7 +141,7 @@ def validate(results):
         if not _positive(m.get("time_ms")):
             problems.append(f"accuracy.methods[{i}] ({m.get('method')}).time_ms = {m.get('time_ms')!r}")
         _check_accuracy(problems, f"accuracy.methods[{i}] ({m.get('method')})", m, low=5.0, high=100.0)
-    for kind in ("smooth", "faceted"):
+    for kind in ("smooth", "faceted", "smooth_exact"):
         sweep = (acc.get("cycles_sweep") or {}).get(kind)
         if not isinstance(sweep, dict):
             problems.append(f"accuracy.cycles_sweep.{kind} is missing")

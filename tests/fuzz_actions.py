@@ -1081,23 +1081,6 @@ class Fuzzer:
         candidates = [o for o in self.meshes() if not glass_only or self.is_glass(o)]
         return self.rng.choice(candidates) if candidates else None
 
-    def exact_extras(self, material_name=None, image_name=None):
-        """What the Exact curvature adds to a material and an atlas: its node groups, its data image (by name)."""
-        bpy = self.bpy
-        extras = {"node_groups": set(), "images": set()}
-        if material_name is not None:
-            for suffix in ("", " Eval", " Linear", " Secant"):
-                name = f"CGR Exact {material_name}{suffix}"
-                if name in bpy.data.node_groups:
-                    extras["node_groups"].add(name)
-                    group = bpy.data.node_groups[name]
-                    for node in group.nodes:
-                        if getattr(node, "image", None) is not None:
-                            extras["images"].add(node.image.name)
-        if image_name is not None and f"{image_name} Exact Data" in bpy.data.images:
-            extras["images"].add(f"{image_name} Exact Data")
-        return extras
-
     def owned_by(self, obj):
         owned = {kind: set() for kind in KINDS}
         settings = obj.curved_glass
@@ -1105,9 +1088,6 @@ class Fuzzer:
             owned["images"].add(settings.image.name)
         if settings.material is not None:
             owned["materials"].add(settings.material.name)
-        for kind, names in self.exact_extras(settings.material.name if settings.material is not None else None,
-                                             settings.image.name if settings.image is not None else None).items():
-            owned[kind] |= names
         cams = [item.camera for item in settings.facet_data if item.camera is not None]
         cams += [o for o in obj.children if FACET_CAMERA_KEY in o.keys()]
         for cam in cams:
@@ -1131,8 +1111,6 @@ class Fuzzer:
                         for node in (mat.node_tree.nodes if mat.node_tree else ()):
                             if getattr(node, "image", None) is not None:
                                 held["images"].add(node.image.name)
-                                for kind, extra in self.exact_extras(mat.name, node.image.name).items():
-                                    held[kind] |= extra
         return held
 
     def owned(self):
@@ -1452,10 +1430,6 @@ class Fuzzer:
                         if isinstance(self.model.expected.get(name_), dict):
                             self.model.expected[name_] = None
                             self.note("the glass material of slotless glass was deleted: its added slot may stay")
-            # Its Exact node groups (and the data image they read) lose their last user with it:
-            # ordinary orphans, as the issue allows for the images and materials that do.
-            for kind, extra in self.exact_extras(name).items():
-                self.model.orphans[kind] |= extra
             bpy.data.materials.remove(settings.material)
             return f"deleted material '{name}'"
         return "nothing deleted"
@@ -1738,10 +1712,6 @@ class Fuzzer:
                 for node in mat.node_tree.nodes:
                     if getattr(node, "image", None) is not None:
                         model.orphans["images"].add(node.image.name)
-                        for kind, extra in self.exact_extras(mat.name, node.image.name).items():
-                            model.orphans[kind] |= extra
-                for kind, extra in self.exact_extras(mat.name).items():
-                    model.orphans[kind] |= extra
         held = self.held_by_orphan_meshes()
         leaks = {}
         for kind in KINDS:

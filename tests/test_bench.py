@@ -72,6 +72,10 @@ def test_smoke_results_are_sane(smoke):
     assert [r["samples"] for r in sweep["rows"]] == [1, 4]
     # More samples converge on the reference.
     assert sweep["rows"][1]["psnr_db"] > sweep["rows"][0]["psnr_db"]
+    # Exact on the same smooth glass, against the same Cycles renders: closer to the mirror than the flat panes.
+    exact = results["accuracy"]["cycles_sweep"]["smooth_exact"]
+    assert exact["rows"] == sweep["rows"] and exact["ours_update_ms"] > 0
+    assert exact["ours_psnr_db"] > sweep["ours_psnr_db"]
     assert results["targets"] and all(t["met"] in (True, False, None) for t in results["targets"])
 
 

@@ -109,3 +109,34 @@ def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
     if os.environ.get("CGR_UPDATE_DOCS_SCREENSHOT") == "1":
         DOCS_SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(png, DOCS_SCREENSHOT)
+
+
+def test_exact_from_the_sidebar(installed_addon, tmp_path):
+    """A user switches the paper room's glass to Exact in the panel and updates: the GPU search runs in the UI.
+
+    In Solid/Texture shading (the material is the UV lookup for every curvature, so the viewport shows
+    the Exact image as it shows Flat Panes'), 8 panes, so the curve between pane corners is large.
+    """
+    session = installed_addon
+    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
+    blend = tmp_path / "paper_room.blend"
+    proc = session.run(["-b", "--command", "curved_glass", "sample", "paper_room", "--out", blend], timeout=120)
+    assert proc.returncode == 0 and blend.is_file(), _output(proc)
+    png = tmp_path / "ui_exact.png"
+    env = {**UI_ENV, "CGR_UI_FACETS": "8", "CGR_UI_CORRECTION": "PIXEL"}
+    proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=240,
+                                         extra_args=[blend, "--enable-event-simulate"], env=env)
+    results_path = png.with_name(png.name + ".json")
+    assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
+    results = json.loads(results_path.read_text())
+    print(f"\nExact from the sidebar: update {results.get('curvature_update_s', 0):.2f} s, the image changed by "
+          f"up to {results.get('curvature_changed_max')}, GPU {results.get('gpu_renderer')}")
+    assert proc.returncode == 0, _output(proc)
+    assert not results["errors"], "the UI script failed:\n" + "\n".join(results["errors"])
+    assert results["facetize"] == ["FINISHED"] and results["update"] == ["FINISHED"], results
+    assert results["curvature_update"] == ["FINISHED"], results
+    assert results["curvature_image_finite"], results
+    assert results["curvature_changed_max"] > 0.05, "Exact's image is Flat Panes' image"
+    assert results["atlas_std"] > 0.02, results
+    stats = session.png_stats(png)
+    assert not stats.blank and stats.distinct_colours >= 256, stats

@@ -13,7 +13,9 @@ sidebar is on screen, exactly as when the buttons are pressed).
 Settings from the environment: CGR_UI_FACETS and CGR_UI_RESOLUTION (the
 glass's Panes and Resolution before Facetize; 12 and 128), CGR_UI_FRAME (the
 frame to show; 1), CGR_UI_SHADING (SOLID, with texture colour, or MATERIAL;
-SOLID), CGR_UI_ACTIVE_REFLECTION_UV=1 (see step_display_uv).
+SOLID), CGR_UI_ACTIVE_REFLECTION_UV=1 (see step_display_uv), CGR_UI_CORRECTION (a
+Curvature to switch to after the first update, as the panel's dropdown does, then
+updated again; see step_curvature).
 """
 
 import json
@@ -34,6 +36,7 @@ FACETIZE = {"facets": int(os.environ.get("CGR_UI_FACETS", "12")),
 REFLECTION_UV = "ReflectionUV"  # scene/mesh_io.py UV_MAP
 FRAME = int(os.environ.get("CGR_UI_FRAME", "1"))
 SHADING = os.environ.get("CGR_UI_SHADING", "SOLID")
+CORRECTION = os.environ.get("CGR_UI_CORRECTION", "")
 
 results = {"errors": [], "steps": [], "panel_draw_calls": 0, "started": time.time()}
 
@@ -220,6 +223,35 @@ def step_update():
                                          o.visible_get()] for o in cams}
 
 
+def _image_pixels(image):
+    import numpy as np
+
+    pixels = np.empty(image.size[0] * image.size[1] * image.channels, dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    return pixels.reshape(image.size[1], image.size[0], image.channels)
+
+
+def step_curvature():
+    """With CGR_UI_CORRECTION: the Curvature dropdown set as a click sets it, then Update again."""
+    if not CORRECTION:
+        return
+    import numpy as np
+
+    glass = bpy.data.objects[GLASS]
+    before = _image_pixels(glass.curved_glass.image).copy()
+    glass.curved_glass.correction = CORRECTION
+    start = time.perf_counter()
+    with _override():
+        ret = bpy.ops.curved_glass.update()
+    results["curvature"] = CORRECTION
+    results["curvature_update"] = sorted(ret)
+    results["curvature_update_s"] = time.perf_counter() - start
+    after = _image_pixels(glass.curved_glass.image)
+    results["curvature_changed_max"] = float(np.abs(after[..., :3] - before[..., :3]).max()) \
+        if after.shape == before.shape else None
+    results["curvature_image_finite"] = bool(np.isfinite(after).all())
+
+
 def step_display_uv():
     """Solid/Texture shading (Workbench) maps images with the mesh's *active*
     UV map and ignores the material's UV Map node; the add-on leaves the
@@ -298,6 +330,7 @@ STEPS = [
     (step_select, TICK),
     (step_facetize, TICK),
     (step_update, TICK),
+    (step_curvature, TICK),
     (step_display_uv, TICK),
     (step_wait_shaders, 1.0),
     (None, TICK),  # a few redraws with the reflections on screen
