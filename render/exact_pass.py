@@ -1,21 +1,23 @@
 """The Exact curvature's search, run on the GPU at update time into the glass's own image.
 
 The pane images (colour, with each texel's view depth in alpha) are drawn
-as for every curvature. This pass then draws the glass itself into an image
-of the same layout, each triangle at its texture coordinates: every texel
-is a point S of the smooth glass, with its smooth normal N. Its fragment
-reflects the eye's ray about N and searches the pane image for where the
-reflected ray meets the scene, as core.exact.search does in numpy (the same
-steps, the same constants), and writes the colour found there.
+as for every curvature. The glass's own image has the same layout, and each
+of its texels is a point S of the smooth glass with its smooth normal N:
+the surface image, drawn once while the glass and its layout stay as they
+are (the glass's triangles at their texture coordinates, writing position
+and normal). Each update then draws one quad per tile: its fragment reads
+S and N there, reflects the eye's ray about N and searches the pane image
+for where the reflected ray meets the scene, as core.exact.search does in
+numpy (the same steps, the same constants), and writes the colour found.
 
 The material then reads that image through the glass's texture coordinates,
 as Flat Panes' does: a final render, EEVEE or any viewport shading pays one
 texture lookup for the exact reflection.
 
 A tile's texels outside every triangle (its gutter, and the corners of a
-pane that is not a rectangle) get the flat plane's reflection: a quad over
-the whole tile, drawn behind the triangles, so the texture filter at a
-pane's edge never reads the background.
+pane that is not a rectangle) take the quad's own point and normal, on the
+pane's plane: the flat reflection, so the texture filter at a pane's edge
+never reads the background.
 """
 
 import gpu
@@ -48,8 +50,23 @@ void main()
   row_rect = texelFetch(rows, ivec2(4, pane), 0);
   row_k = texelFetch(rows, ivec2(5, pane), 0);
   row_size = texelFetch(rows, ivec2(6, pane), 0);
+  gl_Position = vec4(uv * 2.0 - 1.0, 0.0, 1.0);
+}
+"""
+
+SURFACE_VERTEX = """
+void main()
+{
+  value = which > 0.5 ? nor : pos;
   /* Drawn at its texture coordinate: the texel the material will read for this point. */
-  gl_Position = vec4(uv * 2.0 - 1.0, layer, 1.0);
+  gl_Position = vec4(uv * 2.0 - 1.0, 0.0, 1.0);
+}
+"""
+
+SURFACE_FRAGMENT = """
+void main()
+{
+  frag_color = vec4(value, 1.0);
 }
 """
 
@@ -97,11 +114,15 @@ void main()
   vec4 rect = row_rect;
   vec3 k = row_k.xyz;
   vec4 size = row_size;
-  vec3 n = normalize(world_nor);
-  vec3 i = world_pos - eye.xyz;
+  /* The smooth glass's point and normal at this texel; the pane's plane where no triangle lies. */
+  ivec2 texel = ivec2(gl_FragCoord.xy);
+  vec4 surface = texelFetch(surface_pos, texel, 0);
+  vec3 world = surface.a > 0.5 ? surface.xyz : world_pos;
+  vec3 n = normalize(surface.a > 0.5 ? texelFetch(surface_nor, texel, 0).xyz : world_nor);
+  vec3 i = world - eye.xyz;
   i = length(i) > 0.0 ? normalize(i) : vec3(0.0, 0.0, -1.0);
   vec3 d = i - 2.0 * dot(i, n) * n;
-  vec3 h_start = vec3(dot(cu, world_pos), dot(cv, world_pos), dot(cw, world_pos)) + k;
+  vec3 h_start = vec3(dot(cu, world), dot(cv, world), dot(cw, world)) + k;
   vec3 h_dir = vec3(dot(cu, d), dot(cv, d), dot(cw, d));
 
   float prev_t = 0.0;
@@ -167,6 +188,26 @@ void main()
 """
 
 _shader = None
+_surface_shader = None
+
+
+def surface_shader():
+    """The shader that writes the glass's position or normal at its texture coordinates."""
+    global _surface_shader
+    if _surface_shader is None:
+        info = gpu.types.GPUShaderCreateInfo()
+        info.vertex_in(0, "VEC2", "uv")
+        info.vertex_in(1, "VEC3", "pos")
+        info.vertex_in(2, "VEC3", "nor")
+        interface = gpu.types.GPUStageInterfaceInfo("cgr_exact_surface_interface")
+        interface.smooth("VEC3", "value")
+        info.vertex_out(interface)
+        info.push_constant("FLOAT", "which")
+        info.fragment_out(0, "VEC4", "frag_color")
+        info.vertex_source(SURFACE_VERTEX)
+        info.fragment_source(SURFACE_FRAGMENT)
+        _surface_shader = gpu.shader.create_from_info(info)
+    return _surface_shader
 
 
 def search_shader():
@@ -185,9 +226,10 @@ def search_shader():
             interface.flat("VEC4", name)
         info.vertex_out(interface)
         info.push_constant("VEC4", "eye")
-        info.push_constant("FLOAT", "layer")
         info.sampler(0, "FLOAT_2D", "atlas")
         info.sampler(1, "FLOAT_2D", "rows")
+        info.sampler(2, "FLOAT_2D", "surface_pos")
+        info.sampler(3, "FLOAT_2D", "surface_nor")
         info.fragment_out(0, "VEC4", "frag_color")
         info.typedef_source(LIB)
         info.vertex_source(VERTEX)
@@ -197,8 +239,8 @@ def search_shader():
 
 
 def release():
-    global _shader
-    _shader = None
+    global _shader, _surface_shader
+    _shader = _surface_shader = None
 
 
 def _texture(pixels):
@@ -207,13 +249,40 @@ def _texture(pixels):
     return gpu.types.GPUTexture((width, height), format="RGBA32F", data=data)
 
 
-def search_image(atlas_pixels, rows, triangles, quads, eye_location, background, pool):
+def surface_image(width, height, triangles, pool):
+    """(position, normal) textures of the glass at every texel its triangles cover (alpha 1 there, else 0).
+
+    triangles: (uv, pos, nor, indices) of the glass, uv its texture coordinates.
+    """
+    shader = surface_shader()
+    uv, pos, nor, indices = triangles
+    batch = (batch_for_shader(shader, "TRIS", {"uv": uv, "pos": pos, "nor": nor}, indices=indices)
+             if len(indices) else None)
+    offscreen = pool.acquire(width, height)
+    out = []
+    for which in (0.0, 1.0):
+        with offscreen.bind():
+            framebuffer = gpu.state.active_framebuffer_get()
+            framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0))
+            gpu.state.depth_test_set("NONE")
+            gpu.state.face_culling_set("NONE")
+            gpu.state.blend_set("NONE")
+            if batch is not None:
+                shader.bind()
+                shader.uniform_float("which", which)
+                batch.draw(shader)
+        # Read back and kept as a texture of its own: the pooled offscreen is drawn into next.
+        out.append(gpu.types.GPUTexture((width, height), format="RGBA32F", data=offscreen.texture_color.read()))
+    return tuple(out)
+
+
+def search_image(atlas_pixels, rows, quads, surface, eye_location, background, pool):
     """The glass's image: per texel, the colour its smooth reflection meets (H, W, 4) float32.
 
     atlas_pixels: the pane images, view depth in alpha (H, W, 4); rows: the
-    (groups, DATA_WIDTH, 4) pane data, one row per group; triangles and
-    quads: (uv, pos, nor, group, indices) of the glass's triangles and of
-    the tiles' flat quads (see glass_vertices and tile_quads).
+    (groups, DATA_WIDTH, 4) pane data, one row per group; quads: (uv, pos,
+    nor, group, indices) of the tiles to search, their points on their
+    panes' planes; surface: surface_image's textures, of the same size.
     """
     height, width = atlas_pixels.shape[:2]
     atlas = _texture(atlas_pixels)
@@ -222,25 +291,19 @@ def search_image(atlas_pixels, rows, triangles, quads, eye_location, background,
     offscreen = pool.acquire(width, height)
     with offscreen.bind():
         framebuffer = gpu.state.active_framebuffer_get()
-        framebuffer.clear(color=(*background[:3], 1.0), depth=1.0)
-        gpu.state.depth_test_set("LESS_EQUAL")
-        gpu.state.depth_mask_set(True)
+        framebuffer.clear(color=(*background[:3], 1.0))
+        gpu.state.depth_test_set("NONE")
         gpu.state.face_culling_set("NONE")
         gpu.state.blend_set("NONE")
-        shader.bind()
-        shader.uniform_float("eye", (*np.asarray(eye_location, dtype=np.float64).tolist(), 1.0))
-        shader.uniform_sampler("atlas", atlas)
-        shader.uniform_sampler("rows", data)
-        # The triangles first, in front: the quads then fill only the texels no triangle covers.
-        for layer, part in ((-0.5, triangles), (0.5, quads)):
-            uv, pos, nor, group, indices = part
-            if not len(indices):
-                continue
-            batch = batch_for_shader(shader, "TRIS", {"uv": uv, "pos": pos, "nor": nor, "group": group},
-                                     indices=indices)
-            shader.uniform_float("layer", layer)
-            batch.draw(shader)
-        gpu.state.depth_test_set("NONE")
-        gpu.state.depth_mask_set(False)
+        uv, pos, nor, group, indices = quads
+        if len(indices):
+            shader.bind()
+            shader.uniform_float("eye", (*np.asarray(eye_location, dtype=np.float64).tolist(), 1.0))
+            shader.uniform_sampler("atlas", atlas)
+            shader.uniform_sampler("rows", data)
+            shader.uniform_sampler("surface_pos", surface[0])
+            shader.uniform_sampler("surface_nor", surface[1])
+            batch_for_shader(shader, "TRIS", {"uv": uv, "pos": pos, "nor": nor, "group": group},
+                             indices=indices).draw(shader)
     pixels = compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
     return pixels

@@ -63,10 +63,11 @@ def pane_rows(planned, taus):
     return exact.data_pixels(rows)
 
 
-def glass_triangles(planned, groups):
-    """(uv, pos, nor, group, indices) of every member's triangles whose corners all belong to one of the groups."""
+def glass_triangles(planned):
+    """(uv, pos, nor, indices) of every member's triangles whose corners all belong to a drawn pane."""
     parts, offset = [], 0
     groups_of = planned.member_loop_groups or []
+    drawn = np.array([v is not None for v in planned.views] + [False], dtype=bool)
     for mv, loop_groups in zip(planned.members, groups_of):
         uv = planned.loop_uv.get(mv.obj_name)
         glass = mv.glass
@@ -74,18 +75,13 @@ def glass_triangles(planned, groups):
             continue
         tris = glass.loop_tris.reshape(-1, 3).astype(np.int64)
         tri_groups = loop_groups[tris]
-        drawn = np.array([g in groups and planned.views[g] is not None for g in range(len(planned.views))]
-                         + [False], dtype=bool)
         keep = (tri_groups >= 0).all(axis=1) & drawn[tri_groups].all(axis=1)
-        parts.append((uv, glass.loop_positions, glass.loop_normals, loop_groups, tris[keep] + offset))
+        parts.append((uv, glass.loop_positions, glass.loop_normals, tris[keep] + offset))
         offset += len(uv)
     if not parts:
-        return _empty()
-    return (np.concatenate([p[0] for p in parts]).astype(np.float32),
-            np.concatenate([p[1] for p in parts]).astype(np.float32),
-            np.concatenate([p[2] for p in parts]).astype(np.float32),
-            np.concatenate([p[3] for p in parts]).astype(np.float32),
-            np.concatenate([p[4] for p in parts]).astype(np.int32))
+        return (np.zeros((0, 2), np.float32), np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
+                np.zeros((0, 3), np.int32))
+    return tuple(np.concatenate([p[k] for p in parts]).astype(np.float32 if k < 3 else np.int32) for k in range(4))
 
 
 def tile_quads(planned, groups):
@@ -119,24 +115,29 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     """The set's image under Exact: the search's colour at every texel of the glass; returns (pixels, state).
 
     redrawn: the groups whose pane images were drawn this update. earlier:
-    the state the last update returned (None: none). A group's texels
-    depend only on its pane image, the eye (which moves every camera, so
-    every group is redrawn) and the glass; while the glass is unchanged only
-    the redrawn groups are searched again and the rest keep their texels.
-    timings.extra["search_ms"] holds the pass's time, which counts as drawing.
+    the state the last update returned (None: none). The surface image
+    (position and normal per texel) is drawn again only when the glass or
+    its tiles changed. A group's texels depend only on its pane image, the
+    eye (which moves every camera, so every group is redrawn) and the
+    glass; while the glass is unchanged only the redrawn groups are searched
+    again and the rest keep their texels. timings.extra["search_ms"] holds
+    the pass's time, which counts as drawing.
     """
     start = time.perf_counter()
     glass_key = tuple(mv.glass.key for mv in planned.members)
-    reusable = (earlier is not None and None not in glass_key and earlier[1] == glass_key
-                and earlier[0].shape == atlas_pixels.shape)
-    groups = set(redrawn) if reusable else {g for g, v in enumerate(planned.views) if v is not None}
-    if reusable and not groups:
+    layout = (atlas_pixels.shape, tuple((v.tile.x, v.tile.y, v.tile.width, v.tile.height) if v is not None else None
+                                        for v in planned.views))
+    same_glass = earlier is not None and None not in glass_key and earlier[1] == (glass_key, layout)
+    surface = earlier[2] if same_glass else exact_pass.surface_image(planned.width, planned.height,
+                                                                     glass_triangles(planned), pool)
+    groups = set(redrawn) if same_glass else {g for g, v in enumerate(planned.views) if v is not None}
+    if same_glass and not groups:
         pixels = earlier[0]
     else:
         rows = pane_rows(planned, pane_taus(atlas_pixels, planned))
-        searched = exact_pass.search_image(atlas_pixels, rows, glass_triangles(planned, groups),
-                                           tile_quads(planned, groups), eye.location, background, pool)
-        if reusable:
+        searched = exact_pass.search_image(atlas_pixels, rows, tile_quads(planned, groups), surface, eye.location,
+                                           background, pool)
+        if same_glass:
             pixels = earlier[0].copy()
             for g in groups:
                 t = planned.views[g].tile
@@ -146,4 +147,4 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     elapsed = (time.perf_counter() - start) * 1000.0
     timings.extra["search_ms"] = elapsed
     timings.draw_ms += elapsed
-    return pixels, (pixels, glass_key)
+    return pixels, (pixels, (glass_key, layout), surface)

@@ -225,11 +225,11 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon):
     points, normals = surface(corners_st)
     quad = ((uv0 + corners_st * (uv1 - uv0)).astype(np.float32), points.astype(np.float32),
             normals.astype(np.float32), np.zeros(4, np.float32), np.array(((0, 1, 2), (0, 2, 3)), np.int32))
-    empty = (np.zeros((0, 2), np.float32), np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
-             np.zeros(0, np.float32), np.zeros((0, 3), np.int32))
     pool = OffscreenPool()
     try:
-        gpu_pixels = exact_pass.search_image(atlas_pixels, exact.data_pixels([row]), quad, empty, eye,
+        # The surface image from the quad's triangles, then the search over the same quad.
+        textures = exact_pass.surface_image(width, height, (quad[0], quad[1], quad[2], quad[4]), pool)
+        gpu_pixels = exact_pass.search_image(atlas_pixels, exact.data_pixels([row]), quad, textures, eye,
                                              (0.0, 0.0, 0.0), pool)
     finally:
         pool.release()
