@@ -146,13 +146,18 @@ def _cycles_sweep(bench, kind, radius, facets, count, update_ms, draws, methods)
     _image, hd_seconds = cases.with_material(glass, mirror,
                                              lambda: imaging.render_linear(scene, used, seed=1))
     scene.render.resolution_x, scene.render.resolution_y = m.size
-    bench_seconds = next(r["seconds"] for r in rows if r["samples"] == used)
-    ours_ms = (update_ms or 0.0) + draws["render_px"]["median"]
-    ours_hd_ms = (update_ms or 0.0) + draws["hd_px"]["median"]
     if kind == "smooth":
         bench.images["cycles_matched"] = used
+    return _sweep_result(m, info, ours_psnr, ours_ssim, rows, needed, used, hd_seconds, update_ms or 0.0, draws)
+
+
+def _sweep_result(m, info, ours_psnr, ours_ssim, rows, needed, used, hd_seconds, update_ms, draws, **extra):
+    """One sweep's entry: Cycles' rows, the count that matched ours and both resolutions' times and speedups."""
+    bench_seconds = next(r["seconds"] for r in rows if r["samples"] == used)
+    ours_ms = update_ms + draws["render_px"]["median"]
+    ours_hd_ms = update_ms + draws["hd_px"]["median"]
     return {
-        "reference": info,
+        "reference": info, **extra,
         "ours_psnr_db": ours_psnr, "ours_ssim": ours_ssim,
         "rows": rows,
         "samples_to_match_ours": needed,
@@ -212,27 +217,11 @@ def _exact_sweep(bench, radius, facets, smooth, draws):
                                                  lambda: imaging.render_linear(scene, used, seed=1))
         scene.render.resolution_x, scene.render.resolution_y = m.size
     update_ms = _exact_update_ms(bench, radius, facets)
-    bench_seconds = next(r["seconds"] for r in rows if r["samples"] == used)
-    # The material is the UV lookup: drawing the frame costs what Flat Panes' does.
-    ours_ms = update_ms + draws["render_px"]["median"]
-    ours_hd_ms = update_ms + draws["hd_px"]["median"]
     bench.log(f"  smooth glass with Exact: {acc['psnr_db']:.2f} dB, update {update_ms:.1f} ms, Cycles needs "
               f"{needed} samples")
-    return {
-        "reference": info, "curvature": "PIXEL",
-        "ours_psnr_db": acc["psnr_db"], "ours_ssim": acc["ssim"], "ours_update_ms": round(update_ms, 3),
-        "rows": rows,
-        "samples_to_match_ours": needed,
-        "note": (None if needed is not None else
-                 f"no tested count reached ours; the times are for {used} samples, a lower bound"),
-        "cycles_ms": round(bench_seconds * 1000.0, 3),
-        "cycles_hd_ms": round(hd_seconds * 1000.0, 3),
-        "cycles_hd_samples": used,
-        "ours_ms": round(ours_ms, 3), "ours_hd_ms": round(ours_hd_ms, 3),
-        "speedup": round(bench_seconds * 1000.0 / ours_ms, 3),
-        "speedup_hd": round(hd_seconds * 1000.0 / ours_hd_ms, 3),
-        "px": list(m.size), "hd_px": list(m.hd_size),
-    }
+    # The material is the UV lookup: drawing the frame costs what Flat Panes' does.
+    return _sweep_result(m, info, acc["psnr_db"], acc["ssim"], rows, needed, used, hd_seconds, update_ms, draws,
+                         curvature="PIXEL", ours_update_ms=round(update_ms, 3))
 
 
 def _eevee(bench, radius, ref, mask):

@@ -36,20 +36,24 @@ LIB = f"""
 #define SKY_DEPTH {exact.SKY_DEPTH:.6e}
 """
 
+# The pane's data row (core.exact.ROW_TEXELS texels) reaches each quad corner as vertex
+# attributes: Blender 5.3 bound the wrong texture to a sampler read in the vertex stage once the
+# fragment stage had more than two.
+ROW_ATTRIBUTES = ("row_u", "row_v", "row_w", "row_eye", "row_rect", "row_k", "row_size")
+
 VERTEX = """
 void main()
 {
   world_pos = pos;
   world_nor = nor;
-  /* The pane's data, once per corner rather than once per texel. */
-  int pane = int(group + 0.5);
-  row_u = texelFetch(rows, ivec2(0, pane), 0);
-  row_v = texelFetch(rows, ivec2(1, pane), 0);
-  row_w = texelFetch(rows, ivec2(2, pane), 0);
-  row_eye = texelFetch(rows, ivec2(3, pane), 0);
-  row_rect = texelFetch(rows, ivec2(4, pane), 0);
-  row_k = texelFetch(rows, ivec2(5, pane), 0);
-  row_size = texelFetch(rows, ivec2(6, pane), 0);
+  /* The pane's data, flat across its quad. */
+  pane_u = row_u;
+  pane_v = row_v;
+  pane_w = row_w;
+  pane_eye = row_eye;
+  pane_rect = row_rect;
+  pane_k = row_k;
+  pane_size = row_size;
   gl_Position = vec4(uv * 2.0 - 1.0, 0.0, 1.0);
 }
 """
@@ -83,7 +87,7 @@ vec2 uv_of(vec3 h, vec4 rect)
 float stored_depth(vec2 uv)
 {
   /* uv is clamped into the tile already: its texel lies inside the atlas. */
-  return texelFetch(atlas, ivec2(uv * row_size.xy), 0).a;
+  return texelFetch(atlas, ivec2(uv * pane_size.xy), 0).a;
 }
 
 vec3 colour_at(vec2 uv)
@@ -109,11 +113,11 @@ float next_sample(float lo, float tau)
 
 void main()
 {
-  vec3 cu = row_u.xyz, cv = row_v.xyz, cw = row_w.xyz;
-  float tau = row_eye.w;
-  vec4 rect = row_rect;
-  vec3 k = row_k.xyz;
-  vec4 size = row_size;
+  vec3 cu = pane_u.xyz, cv = pane_v.xyz, cw = pane_w.xyz;
+  float tau = pane_eye.w;
+  vec4 rect = pane_rect;
+  vec3 k = pane_k.xyz;
+  vec4 size = pane_size;
   /* The smooth glass's point and normal at this texel; the pane's plane where no triangle lies. */
   ivec2 texel = ivec2(gl_FragCoord.xy);
   vec4 surface = texelFetch(surface_pos, texel, 0);
@@ -218,18 +222,18 @@ def search_shader():
         info.vertex_in(0, "VEC2", "uv")
         info.vertex_in(1, "VEC3", "pos")
         info.vertex_in(2, "VEC3", "nor")
-        info.vertex_in(3, "FLOAT", "group")
+        for slot, name in enumerate(ROW_ATTRIBUTES, start=3):
+            info.vertex_in(slot, "VEC4", name)
         interface = gpu.types.GPUStageInterfaceInfo("cgr_exact_interface")
         interface.smooth("VEC3", "world_pos")
         interface.smooth("VEC3", "world_nor")
-        for name in ("row_u", "row_v", "row_w", "row_eye", "row_rect", "row_k", "row_size"):
-            interface.flat("VEC4", name)
+        for name in ROW_ATTRIBUTES:
+            interface.flat("VEC4", name.replace("row_", "pane_"))
         info.vertex_out(interface)
         info.push_constant("VEC4", "eye")
         info.sampler(0, "FLOAT_2D", "atlas")
-        info.sampler(1, "FLOAT_2D", "rows")
-        info.sampler(2, "FLOAT_2D", "surface_pos")
-        info.sampler(3, "FLOAT_2D", "surface_nor")
+        info.sampler(1, "FLOAT_2D", "surface_pos")
+        info.sampler(2, "FLOAT_2D", "surface_nor")
         info.fragment_out(0, "VEC4", "frag_color")
         info.typedef_source(LIB)
         info.vertex_source(VERTEX)
@@ -286,7 +290,6 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
     """
     height, width = atlas_pixels.shape[:2]
     atlas = _texture(atlas_pixels)
-    data = _texture(rows)
     shader = search_shader()
     offscreen = pool.acquire(width, height)
     with offscreen.bind():
@@ -300,10 +303,11 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
             shader.bind()
             shader.uniform_float("eye", (*np.asarray(eye_location, dtype=np.float64).tolist(), 1.0))
             shader.uniform_sampler("atlas", atlas)
-            shader.uniform_sampler("rows", data)
             shader.uniform_sampler("surface_pos", surface[0])
             shader.uniform_sampler("surface_nor", surface[1])
-            batch_for_shader(shader, "TRIS", {"uv": uv, "pos": pos, "nor": nor, "group": group},
-                             indices=indices).draw(shader)
+            corner_rows = np.asarray(rows, dtype=np.float32)[np.asarray(group, dtype=np.int64)]
+            attributes = {"uv": uv, "pos": pos, "nor": nor}
+            attributes.update({name: np.ascontiguousarray(corner_rows[:, k]) for k, name in enumerate(ROW_ATTRIBUTES)})
+            batch_for_shader(shader, "TRIS", attributes, indices=indices).draw(shader)
     pixels = compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
     return pixels

@@ -1,10 +1,11 @@
 """The Exact curvature's image: what render/exact_pass.py draws, gathered from a planned set.
 
-The pane images are drawn with their depth; then the glass's own triangles,
-at their texture coordinates, with their world positions and smooth normals
-(the members' corners, as the planning read them), and one flat quad per
-tile, go to the GPU search. Each group's row of pane data (core.exact's
-layout) is the search's per-pane input.
+The pane images are drawn with their depth in alpha. The glass's own
+triangles, at their texture coordinates, with their world positions and
+smooth normals (the members' corners, as the planning read them), make the
+surface image, kept while the glass and its tiles stay as they are; one flat
+quad per tile then runs the search. Each group's row of pane data
+(core.exact's layout) is the search's per-pane input.
 """
 
 import time

@@ -46,25 +46,28 @@ def _output(proc) -> str:
     return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
 
 
-def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
-    session = installed_addon
+def _run_sidebar_script(session, tmp_path, png_name, env):
+    """The paper room sample, then the sidebar script on it under Xvfb; returns (proc, results, png)."""
     assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
-
     blend = tmp_path / "paper_room.blend"
     proc = session.run(["-b", "--command", "curved_glass", "sample", "paper_room", "--out", blend], timeout=120)
     assert proc.returncode == 0 and blend.is_file(), _output(proc)
-
-    png = tmp_path / "ui_sidebar.png"
-    start = time.perf_counter()
+    png = tmp_path / png_name
     # No --factory-startup: the user preferences with the extension enabled
     # load as for a user. --enable-event-simulate lets the script press keys
     # (ESC for a splash, Ctrl+Wheel to switch tabs if it must).
     proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=240,
-                                         extra_args=[blend, "--enable-event-simulate"], env=UI_ENV)
-    elapsed = time.perf_counter() - start
+                                         extra_args=[blend, "--enable-event-simulate"], env=env)
     results_path = png.with_name(png.name + ".json")
     assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
-    results = json.loads(results_path.read_text())
+    return proc, json.loads(results_path.read_text()), png
+
+
+def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
+    session = installed_addon
+    start = time.perf_counter()
+    proc, results, png = _run_sidebar_script(session, tmp_path, "ui_sidebar.png", UI_ENV)
+    elapsed = time.perf_counter() - start
     print(f"\nUI run {elapsed:.1f} s; facetize {results.get('facetize_s', 0):.2f} s, "
           f"update {results.get('update_s', 0):.2f} s, GPU {results.get('gpu_renderer')}")
     assert proc.returncode == 0, _output(proc)
@@ -118,17 +121,8 @@ def test_exact_from_the_sidebar(installed_addon, tmp_path):
     the Exact image as it shows Flat Panes'), 8 panes, so the curve between pane corners is large.
     """
     session = installed_addon
-    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
-    blend = tmp_path / "paper_room.blend"
-    proc = session.run(["-b", "--command", "curved_glass", "sample", "paper_room", "--out", blend], timeout=120)
-    assert proc.returncode == 0 and blend.is_file(), _output(proc)
-    png = tmp_path / "ui_exact.png"
     env = {**UI_ENV, "CGR_UI_FACETS": "8", "CGR_UI_CORRECTION": "PIXEL"}
-    proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=240,
-                                         extra_args=[blend, "--enable-event-simulate"], env=env)
-    results_path = png.with_name(png.name + ".json")
-    assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
-    results = json.loads(results_path.read_text())
+    proc, results, png = _run_sidebar_script(session, tmp_path, "ui_exact.png", env)
     print(f"\nExact from the sidebar: update {results.get('curvature_update_s', 0):.2f} s, the image changed by "
           f"up to {results.get('curvature_changed_max')}, GPU {results.get('gpu_renderer')}")
     assert proc.returncode == 0, _output(proc)
