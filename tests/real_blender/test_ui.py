@@ -134,3 +134,37 @@ def test_exact_from_the_sidebar(installed_addon, tmp_path):
     assert results["atlas_std"] > 0.02, results
     stats = session.png_stats(png)
     assert not stats.blank and stats.distinct_colours >= 256, stats
+
+
+def test_exact_in_material_preview(installed_addon, tmp_path):
+    """EEVEE in the real UI: Material Preview of a small scene, Exact from the sidebar, the shaders compiled.
+
+    The material is Flat Panes' UV lookup for Exact too, so what Material Preview costs is EEVEE's
+    compile of the scene's few materials; the paper room's take minutes on software GL, hence a scene
+    of its own (scripts/small_glass_scene.py).
+    """
+    session = installed_addon
+    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
+    blend = tmp_path / "small_glass.blend"
+    proc = session.run(["-b", "--factory-startup", "--python", SCRIPT.parent / "small_glass_scene.py", "--", blend],
+                       timeout=120)
+    assert proc.returncode == 0 and blend.is_file(), _output(proc)
+    png = tmp_path / "ui_material_preview.png"
+    env = {**UI_ENV, "CGR_UI_FACETS": "6", "CGR_UI_RESOLUTION": "128", "CGR_UI_FRAME": "1",
+           "CGR_UI_SHADING": "MATERIAL", "CGR_UI_CORRECTION": "PIXEL"}
+    proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=300, extra_args=[blend, "--enable-event-simulate"],
+                                         env=env)
+    results_path = png.with_name(png.name + ".json")
+    assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
+    results = json.loads(results_path.read_text())
+    print(f"\nMaterial Preview with Exact: shaders compiled in {results.get('shader_wait_s', 0):.1f} s, Exact "
+          f"update {results.get('curvature_update_s', 0):.2f} s, the image changed by up to "
+          f"{results.get('curvature_changed_max')}")
+    assert proc.returncode == 0, _output(proc)
+    assert not results["errors"], "the UI script failed:\n" + "\n".join(results["errors"])
+    assert results["shading"] == "MATERIAL", results
+    assert results["curvature_update"] == ["FINISHED"] and results["curvature_image_finite"], results
+    assert results["curvature_changed_max"] > 0.05, "Exact's image is Flat Panes' image"
+    assert results["shader_wait_s"] < 120, "EEVEE was still compiling when the wait gave up"
+    stats = session.png_stats(png)
+    assert not stats.blank and stats.distinct_colours >= 64, stats
