@@ -126,9 +126,7 @@ def image_interpolation(facets, tiles, eye):
     placed = [(f, t) for f, t in zip(facets, tiles) if f is not None and t is not None]
     if not placed:
         return "Linear"
-    signs = np.array(((-1, -1), (1, -1), (1, 1), (-1, 1)), dtype=np.float64)
-    corners = np.array([[f.centre + a * f.half_size[0] * f.axis_u + b * f.half_size[1] * f.axis_v for a, b in signs]
-                        for f, _t in placed])
+    corners = np.array([f.corners() for f, _t in placed])
     clip = np.concatenate((corners, np.ones(corners.shape[:2] + (1,))), axis=2) @ np.asarray(eye.view_projection).T
     if (clip[..., 3] <= 1e-9).any():
         return "Linear"

@@ -16,8 +16,8 @@ The curvature correction's coordinates follow the eye and the scene, frame by
 frame, and a UV map cannot be animated: a bake switches it to Flat Panes
 (see corrected_glass), so the baked frames and the UVs agree. Exact glass
 keeps its setting: its image follows the eye and the scene, but its
-coordinates are the flat panes' (scene/exact_image.py), so its frames bake
-as any other set's do.
+coordinates map each pane onto its rectangle, the same every frame
+(core.exact.rectangle_coordinates), so its frames bake as any other set's do.
 """
 
 import os
@@ -139,7 +139,7 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
     extension = ".exr" if file_format == "OPEN_EXR" else ".png"
     original = scene.frame_current
     written = {}
-    # Follow Curve's coordinates are a UV map, which cannot be animated; Exact's are the flat panes', which bake.
+    # Follow Curve's coordinates are a UV map, which cannot be animated; Exact's stay the same every frame.
     corrected = [m for members in sets if read_settings(members, scene).corrected for m in members]
     for member in corrected:
         member.curved_glass.correction = "NONE"

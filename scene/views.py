@@ -243,7 +243,8 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
     fix_stats.extra["ms"] = (time.perf_counter() - start) * 1000.0  # the ray casts: the correction's cost
     any_reflected = any(r is not None for r in reflected)
     # What the frusta widen to hold: the ray hits (Follow Curve), or where each corner's
-    # reflected ray leaves the scene (Exact: no ray casts; its texture coordinates stay flat).
+    # reflected ray leaves the scene (Exact: no ray casts; its texture coordinates map each pane onto its
+    # rectangle, see set_planning.rectangle_loop_coordinates).
     widen_to = reflected
     if settings.exact:
         low, high = exact_image.scene_bounds(depsgraph, {m.name for m in members}) or (None, None)

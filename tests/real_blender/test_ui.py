@@ -46,17 +46,22 @@ def _output(proc) -> str:
     return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
 
 
-def _run_sidebar_script(session, tmp_path, png_name, env):
-    """The paper room sample, then the sidebar script on it under Xvfb; returns (proc, results, png)."""
+PAPER_ROOM = ["--command", "curved_glass", "sample", "paper_room", "--out"]  # the blend's path follows
+SMALL_SCENE = ["--factory-startup", "--python", SCRIPT.parent / "small_glass_scene.py", "--"]
+
+
+def _run_sidebar_script(session, tmp_path, png_name, env, scene=PAPER_ROOM, timeout=240):
+    """A scene written by Blender (`scene`: its arguments, the blend's path after them), then the sidebar script on
+    it under Xvfb; returns (proc, results, png)."""
     assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
-    blend = tmp_path / "paper_room.blend"
-    proc = session.run(["-b", "--command", "curved_glass", "sample", "paper_room", "--out", blend], timeout=120)
+    blend = tmp_path / "scene.blend"
+    proc = session.run(["-b", *scene, blend], timeout=120)
     assert proc.returncode == 0 and blend.is_file(), _output(proc)
     png = tmp_path / png_name
     # No --factory-startup: the user preferences with the extension enabled
     # load as for a user. --enable-event-simulate lets the script press keys
     # (ESC for a splash, Ctrl+Wheel to switch tabs if it must).
-    proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=240,
+    proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=timeout,
                                          extra_args=[blend, "--enable-event-simulate"], env=env)
     results_path = png.with_name(png.name + ".json")
     assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
@@ -144,19 +149,10 @@ def test_exact_in_material_preview(installed_addon, tmp_path):
     of its own (scripts/small_glass_scene.py).
     """
     session = installed_addon
-    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
-    blend = tmp_path / "small_glass.blend"
-    proc = session.run(["-b", "--factory-startup", "--python", SCRIPT.parent / "small_glass_scene.py", "--", blend],
-                       timeout=120)
-    assert proc.returncode == 0 and blend.is_file(), _output(proc)
-    png = tmp_path / "ui_material_preview.png"
     env = {**UI_ENV, "CGR_UI_FACETS": "6", "CGR_UI_RESOLUTION": "128", "CGR_UI_FRAME": "1",
            "CGR_UI_SHADING": "MATERIAL", "CGR_UI_CORRECTION": "PIXEL"}
-    proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=300, extra_args=[blend, "--enable-event-simulate"],
-                                         env=env)
-    results_path = png.with_name(png.name + ".json")
-    assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
-    results = json.loads(results_path.read_text())
+    proc, results, png = _run_sidebar_script(session, tmp_path, "ui_material_preview.png", env,
+                                             scene=SMALL_SCENE, timeout=300)
     print(f"\nMaterial Preview with Exact: shaders compiled in {results.get('shader_wait_s', 0):.1f} s, Exact "
           f"update {results.get('curvature_update_s', 0):.2f} s, the image changed by up to "
           f"{results.get('curvature_changed_max')}")
