@@ -36,6 +36,7 @@ the same arithmetic as the GPU pass's shader, for the tests and the bench.
 
 import numpy as np
 
+from . import projection
 from .correction import reflect_rays, widened_facet
 
 LINEAR_STEPS = 8
@@ -65,30 +66,41 @@ OUTSIDE_TEXELS = 4.0
 FAR_T = 1.0e9
 
 
-def rectangle_coordinates(facet, tile, points, gutter):
-    """Tile coordinates (N, 2) in [0, 1] of points on (or near) a facet: along its rectangle's axes, inside the gutter.
+def pane_window(facet, tile, gutter):
+    """Half extents, along the facet's axes, of the window its unwidened pane camera draws into the tile.
 
-    The glass's own image maps each pane this way: orthographically onto its
-    rectangle, so the coordinates depend on neither the eye nor the frame
-    (a bake's one UV map serves every frame).
+    core.projection.raster_extent's square-pixel fit (the gutter included),
+    in the facet's plane: a window camera's image plane is that plane, so
+    these extents depend on neither the eye nor the frame.
+    """
+    return projection.raster_extent(float(facet.half_size[0]), float(facet.half_size[1]),
+                                    (tile.width, tile.height, gutter))
+
+
+def rectangle_coordinates(facet, tile, points, gutter):
+    """Tile coordinates (N, 2) of points on (or near) a facet: orthographically onto its pane's window.
+
+    The glass's own image maps each pane this way, so the coordinates depend
+    on neither the eye nor the frame (a bake's one UV map serves every
+    frame), and on planar glass each texel of the glass's image is a texel
+    of the pane's image (the window is the pane camera's, mirrored at most):
+    the search's lookups land on texel centres, with nothing resampled.
     """
     local = np.asarray(points, dtype=np.float64) - np.asarray(facet.centre, dtype=np.float64)
+    half = pane_window(facet, tile, gutter)
     out = np.empty((len(local), 2))
-    for axis, (direction, half, size) in enumerate(((facet.axis_u, facet.half_size[0], tile.width),
-                                                    (facet.axis_v, facet.half_size[1], tile.height))):
-        along = 0.5 + (local @ np.asarray(direction, dtype=np.float64)) / (2.0 * max(float(half), 1e-12))
-        out[:, axis] = (gutter + along * max(size - 2 * gutter, 1)) / size
+    for axis, direction in enumerate((facet.axis_u, facet.axis_v)):
+        out[:, axis] = 0.5 + (local @ np.asarray(direction, dtype=np.float64)) / (2.0 * max(half[axis], 1e-12))
     return out
 
 
 def rectangle_points(facet, tile, tile_uv, gutter):
     """The points of a facet's plane at tile coordinates (N, 2): rectangle_coordinates' inverse."""
     uv = np.asarray(tile_uv, dtype=np.float64)
+    half = pane_window(facet, tile, gutter)
     point = np.repeat(np.asarray(facet.centre, dtype=np.float64)[None], len(uv), axis=0)
-    for axis, (direction, half, size) in enumerate(((facet.axis_u, facet.half_size[0], tile.width),
-                                                    (facet.axis_v, facet.half_size[1], tile.height))):
-        along = (uv[:, axis] * size - gutter) / max(size - 2 * gutter, 1)
-        point += ((2.0 * along - 1.0) * float(half))[:, None] * np.asarray(direction, dtype=np.float64)[None]
+    for axis, direction in enumerate((facet.axis_u, facet.axis_v)):
+        point += ((2.0 * uv[:, axis] - 1.0) * half[axis])[:, None] * np.asarray(direction, dtype=np.float64)[None]
     return point
 
 

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from curved_glass_reflections.core import atlas, exact, projection
+from curved_glass_reflections.core import atlas, exact, projection, set_planning
 from curved_glass_reflections.core.facets import Facet
 
 
@@ -57,6 +57,29 @@ def test_pane_projection_is_the_cameras():
     assert np.allclose(h[:, :2] / h[:, 2:], expected, atol=1e-9)
     local = (points - camera.location) @ camera.rotation
     assert np.allclose(h[:, 2], -local[:, 2])
+
+
+@pytest.mark.parametrize("eye_y", [-3.0, 3.0], ids=["in front", "behind"])
+@pytest.mark.parametrize("tile", [atlas.Tile(0, 0, 11, 260), atlas.Tile(0, 0, 260, 11), atlas.Tile(0, 0, 128, 64)],
+                         ids=["tall", "wide", "the pane's shape"])
+def test_the_glass_image_texels_are_the_pane_cameras(tile, eye_y):
+    """Exact's coordinates of a texel's point on the pane are that texel in the pane's camera (mirrored at most).
+
+    The camera keeps square texels, so its window grows past the pane along one axis: the glass's
+    image follows the same window, or every lookup on planar glass would fall between texels.
+    """
+    facet, _eye, _tile, _camera = _pane()
+    eye = np.array([0.2, eye_y, 0.1])
+    camera = projection.window_camera(eye, set_planning.oriented(facet, eye), tile.raster(), 100.0)
+    ys, xs = np.mgrid[0:tile.height, 0:tile.width]
+    centres = np.column_stack(((xs.ravel() + 0.5) / tile.width, (ys.ravel() + 0.5) / tile.height))
+    points = exact.rectangle_points(facet, tile, centres, atlas.GUTTER)
+    assert np.allclose(exact.rectangle_coordinates(facet, tile, points, atlas.GUTTER), centres, atol=1e-12)
+    seen = camera.project(points)
+    mirrored = np.column_stack((1.0 - seen[:, 0], seen[:, 1]))
+    texels = np.array((tile.width, tile.height))
+    apart = min(np.abs(seen - centres).max(), np.abs(mirrored - centres).max()) * texels.max()
+    assert apart < 1e-6
 
 
 def test_search_finds_where_a_curved_reflection_meets_a_wall():
@@ -255,21 +278,30 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon):
     assert (texels < 1.0).mean() >= 0.995
 
 
-def test_planar_glass_renders_as_flat_panes(addon):
+@pytest.mark.parametrize("segments, facets", [(4, 1), (16, 16)], ids=["one pane", "sixteen tall panes"])
+def test_planar_glass_renders_as_flat_panes(addon, segments, facets):
+    """Planar panes: each texel of the glass's image is one of its pane's image, so Exact shows Flat Panes' pixels.
+
+    Sixteen tall panes of the faceted R = 200 cm room, seen from inside: their
+    tiles are narrow, where the square texels of a pane's camera cover more than its rectangle.
+    """
     _blender()
     from curved_glass_reflections.benchmark import cases, imaging
 
-    scene, built = cases.build_room(float("inf"), emission_only=True, segments=4, size=(96, 72), rows=4)
+    radius = float("inf") if facets == 1 else 200.0
+    scene, built = cases.build_room(radius, emission_only=True, segments=segments, size=(96, 72), rows=4,
+                                    smooth=False)
     glass = built["glass"]
     mask = imaging.glass_mask(scene, glass)
-    cases.facetize(glass, 1, 64)
+    assert cases.facetize(glass, facets, 64) == facets
     renders = {}
     for correction in ("NONE", "PIXEL"):
         _update(glass, correction)
         renders[correction], _ = imaging.render_linear(scene, 4, seed=3)
     score = imaging.psnr(renders["PIXEL"], renders["NONE"], mask)
     print(f"\nplanar glass: Exact against Flat Panes {score:.1f} dB")
-    assert score >= 50.0
+    # The same pixels up to float rounding: the search lands on texel centres, so nothing is resampled.
+    assert score >= 80.0
 
 
 def _marker_scene(columns=96, rows=16):
