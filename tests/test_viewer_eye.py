@@ -100,6 +100,37 @@ def test_the_viewports_eye_draws_what_the_camera_would_from_there(addon):
     assert np.abs(from_viewport - camera_atlas).max() > 0.05, "orbiting must change the reflection"
 
 
+@pytest.mark.parametrize("perspective", [True, False], ids=["perspective", "orthographic"])
+def test_exact_follows_the_viewports_eye_as_a_camera_there_would(addon, perspective):
+    """Exact's search from an orbited viewport (perspective, or an orthographic view's distant eye)
+    gives the glass's image a scene camera at that place gives it."""
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, built = apple_room()
+    glass = built["glass"]
+    glass.curved_glass.correction = "PIXEL"
+    if not perspective:
+        scene.camera.data.type = "ORTHO"
+        scene.camera.data.ortho_scale = 3.0
+    update(scene)
+    camera_image = atlas(glass)
+    view = orbited(scene)
+    RUNTIME.viewer = view_state_of(view, scene, perspective=perspective)
+    try:
+        update(scene)
+        from_viewport = atlas(glass)
+        stats = RUNTIME.stats_for(glass.name)
+        assert "3D Viewport 1" in stats.eye and ("orthographic" in stats.eye) != perspective
+        RUNTIME.viewer = None
+        scene.camera.matrix_world = view
+        update(scene)
+        at_eye = atlas(glass)
+    finally:
+        RUNTIME.viewer = None
+    assert np.abs(from_viewport - at_eye).max() <= 1e-4, "the viewport's eye is not the camera's at that place"
+    assert np.abs(from_viewport - camera_image).max() > 0.05, "orbiting must change the reflection"
+
+
 def test_auto_uses_the_camera_in_camera_view_and_every_render_uses_the_camera(addon):
     from curved_glass_reflections.scene.runtime import RUNTIME
 
