@@ -6,6 +6,8 @@ room with Live on, then checks: the settled atlas equals the one the scene
 camera draws from the viewport's eye; Render Image with Reflections renders
 the camera's reflection; an orthographic view and a quad view pane are
 followed; Live switched Solid shading to Texture colour and Clear gave it back.
+It runs with Flat Panes and again with Exact, whose search then runs for the
+viewport's eye.
 """
 
 import json
@@ -13,23 +15,28 @@ import os
 import shutil
 from pathlib import Path
 
+import pytest
+
 from test_ui import _output
 
 
-def test_the_glass_follows_the_viewport_and_renders_use_the_camera(installed_addon, tmp_path):
+@pytest.mark.parametrize("correction", ["NONE", "PIXEL"], ids=["flat panes", "exact"])
+def test_the_glass_follows_the_viewport_and_renders_use_the_camera(installed_addon, tmp_path, correction):
     session = installed_addon
     blend = tmp_path / "paper_room.blend"
     proc = session.run(["-b", "--command", "curved_glass", "sample", "paper_room", "--out", blend], timeout=120)
     assert proc.returncode == 0, _output(proc)
     png = tmp_path / "ui_viewer.png"
     script = Path(__file__).parent / "scripts" / "ui_viewer.py"
-    proc = session.screenshot_under_xvfb(script, png, timeout=300, extra_args=[blend])
+    proc = session.screenshot_under_xvfb(script, png, timeout=300, extra_args=[blend],
+                                         env={"CGR_UI_CORRECTION": correction})
     results_path = png.with_name(png.name + ".json")
     assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
     results = json.loads(results_path.read_text())
     print("\n" + json.dumps({k: v for k, v in results.items() if k not in ("steps",)}, indent=1))
     assert not results["errors"], "\n".join(results["errors"])
     assert results["facetize"] == ["FINISHED"]
+    assert results["correction"] == correction
     assert "Scene camera" in results["eye_in_camera_view"], results
     assert "3D Viewport" in results["eye_after_orbit"], results
     assert results["orbit_changed_atlas_max"] > 0.05, "orbiting must change the reflection"
@@ -43,6 +50,6 @@ def test_the_glass_follows_the_viewport_and_renders_use_the_camera(installed_add
     assert results["solid_color_after_live"] == "TEXTURE"
     assert results["solid_color_after_clear"] != "TEXTURE", "Clear gives Solid shading its colour back"
     assert results["import_rc"] == 0 and png.is_file()
-    if os.environ.get("CGR_UPDATE_DOCS_SCREENSHOT") == "1":
+    if os.environ.get("CGR_UPDATE_DOCS_SCREENSHOT") == "1" and correction == "NONE":
         shutil.copyfile(png, Path(__file__).resolve().parents[2] / "docs" / "images" / "ui_viewer.png")
 

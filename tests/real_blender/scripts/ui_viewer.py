@@ -4,8 +4,10 @@
 Run by tests/real_blender/test_ui_viewer.py with the paper room. One step per
 timer tick, so the window manager draws (and the add-on's draw handler
 watches the view) in between. Culling and level of detail are off, so the
-atlas depends on the eye's position alone. Results go to $CGR_SCREENSHOT_PNG
-+ ".json"; pixels are compared here and only the figures are written.
+atlas depends on the eye's position alone. CGR_UI_CORRECTION picks the
+Curvature (default NONE: Flat Panes), set once the glass is facetized, as
+its dropdown would. Results go to $CGR_SCREENSHOT_PNG + ".json"; pixels are
+compared here and only the figures are written.
 """
 
 import json
@@ -24,6 +26,7 @@ PNG = os.environ["CGR_SCREENSHOT_PNG"]
 RESULTS = PNG + ".json"
 OUT = os.path.dirname(PNG)
 TICK = 0.4
+CORRECTION = os.environ.get("CGR_UI_CORRECTION", "NONE")
 results = {"errors": [], "steps": []}
 state = {}
 
@@ -81,6 +84,8 @@ def step_setup():
     with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
         result = bpy.ops.curved_glass.facetize(facets=16, resolution=128)
     results["facetize"] = sorted(result)
+    _glass().curved_glass.correction = CORRECTION
+    results["correction"] = _glass().curved_glass.correction
     shared.live = True
     results["solid_color_after_live"] = space.shading.color_type
 
