@@ -149,10 +149,13 @@ def plane_coordinates(virtual_eye, facet, points):
     return np.stack((offset @ facet.axis_u, offset @ facet.axis_v), axis=1), ok
 
 
-def widened_facet(facet, virtual_eye, points, margin):
+def widened_facet(facet, virtual_eye, points, margin, shown=None):
     """The facet's rectangle grown, about its centre, to show the points (at most by margin).
 
-    margin is a fraction of the half size on each axis. Returns (facet, grew).
+    margin is a fraction of the half size on each axis. shown: the half
+    extents the pane's own camera already shows (its square texels can reach
+    past the facet along one axis); points inside them need no growth.
+    Returns (facet, grew).
     """
     if margin <= 0.0 or not len(points):
         return facet, False
@@ -160,10 +163,11 @@ def widened_facet(facet, virtual_eye, points, margin):
     if not ok.any():
         return facet, False
     reach = np.abs(uv[ok]).max(axis=0)
+    held = facet.half_size if shown is None else np.maximum(facet.half_size, np.asarray(shown, dtype=np.float64))
     limit = facet.half_size * (1.0 + margin)
     half = np.maximum(facet.half_size, np.minimum(reach, limit))
     # Growth below 1e-5 is the noise of float32 mesh coordinates: keep the facet.
-    if np.all(half <= facet.half_size * (1.0 + 1e-5)):
+    if np.all(half <= held * (1.0 + 1e-5)):
         return facet, False
     return replace(facet, half_size=half), True
 

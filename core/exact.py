@@ -217,8 +217,8 @@ def _facet_key(facet):
                     for v in (facet.centre, facet.normal, facet.axis_u, facet.axis_v, facet.half_size, facet.faces))
 
 
-def _widened(facet, virtual_eye, points, margin):
-    return widened_facet(facet, virtual_eye, points, margin)
+def _widened(facet, virtual_eye, points, margin, shown=None):
+    return widened_facet(facet, virtual_eye, points, margin, shown)
 
 
 # What the pipeline calls: far_points and correction.widened_facet, remembered.

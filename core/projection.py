@@ -108,18 +108,22 @@ def _clip_plane_towards(eye_side_normal, centre):
     return np.append(eye_side_normal, -float(eye_side_normal @ centre))
 
 
-def raster_extent(half_x, half_y, raster):
+def raster_extent(half_x, half_y, raster, inner=False):
     """Half extents of a frustum that holds (half_x, half_y) in a pixel raster.
 
     raster is (width, height, gutter) in pixels. Pixels stay square: the
     rectangle fills the inner raster (without the gutter) along its tighter
     axis, and the frustum grows to the raster's full size, so the gutter holds
-    real content around the rectangle.
+    real content around the rectangle. inner: the extents of the inner raster
+    alone (what the frustum shows beside its gutter).
     """
     if raster is None:
         return half_x, half_y
     width, height, gutter = raster
-    texel = max(2.0 * half_x / max(width - 2 * gutter, 1), 2.0 * half_y / max(height - 2 * gutter, 1))
+    inner_width, inner_height = max(width - 2 * gutter, 1), max(height - 2 * gutter, 1)
+    texel = max(2.0 * half_x / inner_width, 2.0 * half_y / inner_height)
+    if inner:
+        return 0.5 * inner_width * texel, 0.5 * inner_height * texel
     return 0.5 * width * texel, 0.5 * height * texel
 
 

@@ -93,7 +93,10 @@ def plan_group_view(facet, members, tile, eye, settings, points=None):
         # (Exact: remembered while the eye and the glass stand still).
         virtual_eye = mirror_point(eye.location, facet.centre, facet.normal)
         widen = exact.cached_widened_facet if settings.exact else correction.widened_facet
-        facet, widened = widen(facet, virtual_eye, points, settings.frustum_margin(eye.parallel))
+        # What the square-texel camera shows anyway needs no widening: kept square, its texels are
+        # those of the glass's image under Exact (core.exact.pane_window).
+        shown = np.array(projection.raster_extent(*facet.half_size, drawn.raster(), inner=True))
+        facet, widened = widen(facet, virtual_eye, points, settings.frustum_margin(eye.parallel), shown)
     try:
         if widened:
             # A widened pane keeps every texel of its tile along both axes (pixels not square): square

@@ -82,6 +82,29 @@ def test_the_glass_image_texels_are_the_pane_cameras(tile, eye_y):
     assert apart < 1e-6
 
 
+def test_a_pane_widens_only_past_what_its_square_texels_show():
+    """A tall tile's camera shows more than its pane along the pane's width; points there need no widening."""
+    from curved_glass_reflections.core import correction
+    from curved_glass_reflections.core.mirror import mirror_point
+
+    facet, eye, _tile, _camera = _pane()
+    tile = atlas.Tile(0, 0, 128, 128)  # square tile, 1 x 0.5 m pane: the window reaches 0.5 m up and down
+    shown = np.array(projection.raster_extent(*facet.half_size, tile.raster(), inner=True))
+    assert np.allclose(shown, (0.5, 0.5))
+    virtual_eye = mirror_point(eye, facet.centre, facet.normal)
+
+    def on_plane(x, z):  # a point the virtual eye sees through (x, 0, z) of the pane's plane, far behind it
+        return virtual_eye + 3.0 * (np.array((x, 0.0, z)) - virtual_eye)
+
+    inside_window = np.array([on_plane(0.0, 0.45)])
+    past_window = np.array([on_plane(0.0, 0.6)])
+    assert correction.widened_facet(facet, virtual_eye, inside_window, 2.0)[1], "past the pane: widened"
+    assert not correction.widened_facet(facet, virtual_eye, inside_window, 2.0, shown)[1]
+    assert not correction.widened_facet(facet, virtual_eye, past_window, 0.5, shown)[1], "no further than shown"
+    grown, widened = correction.widened_facet(facet, virtual_eye, past_window, 2.0, shown)
+    assert widened and np.isclose(grown.half_size[1], 0.6) and np.isclose(grown.half_size[0], 0.5)
+
+
 def test_search_finds_where_a_curved_reflection_meets_a_wall():
     """Rays reflected about normals bent away from the pane's meet a wall; the search lands on the wall point."""
     facet, eye, tile, camera = _pane()

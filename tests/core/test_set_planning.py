@@ -147,7 +147,9 @@ def test_an_orthographic_views_panes_may_widen_further():
     virtual_eye = perspective.location - 2 * ((perspective.location - pane.centre) @ pane.normal) * pane.normal
     wide = pane.centre + pane.axis_u * 6.0 * pane.half_size[0]
     points = np.array([virtual_eye + (wide - virtual_eye) * 1.5])
-    tile = atlas.Tile(0, 0, 64, 64)
+    # The tile has the pane's shape, so its square texels show the pane and no more.
+    tile = atlas.Tile(0, 0, 2 * atlas.GUTTER + int(round(60 * pane.half_size[0] / pane.half_size[1])),
+                      2 * atlas.GUTTER + 60)
 
     def width(eye):
         view = set_planning.plan_group_view(pane, [pane], tile, eye, settings, points).view
