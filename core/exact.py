@@ -13,7 +13,10 @@ glass's own image, a point S of the smooth glass with smooth normal N:
    falsi inside the first bracket where g changes sign with the stored
    depth continuous (else the first sign change: see DEPTH_JUMP);
 3. reads the pane image's colour where the hit projects; where that lies
-   beyond the pane's image (OUTSIDE_TEXELS), the flat mapping's.
+   beyond the pane's image (OUTSIDE_TEXELS), the flat mapping's; where the
+   ray met nothing but its vanishing point shows a surface, the ray is taken
+   to that surface's depth: it meets it there, or passes beside it and sees
+   the world (a street's sky beside a tree).
 
 The linear samples lie at t_k = tau s_k / (1 - s_k), s_k = k / (LINEAR_STEPS
 + 1), tau the pane's mean distance from its glass to what it shows: dense
@@ -21,7 +24,8 @@ near the glass, the last at LINEAR_STEPS tau. The linear steps keep only
 where each bracket starts; its far end is the next sample (next_sample).
 The secant steps work in t. A ray that meets nothing (the sky, or further
 than the last linear sample) reads the image at its vanishing point, the
-direction seen from the camera: the right answer for anything far. Every
+direction seen from the camera: the right answer for anything far (step 3
+checks what the image shows there). Every
 lookup is clamped into the pane's own tile, so a ray that leaves the tile
 reads its border, never another pane's texels.
 
@@ -250,9 +254,13 @@ def search(row, sample_depth, points, directions):
 
     row: one pane's (ROW_TEXELS, 4); sample_depth(uv (N, 2)) -> stored view
     depth (N,), as the shader's lookup (the nearest texel). Returns (uv (N, 2),
-    hit (N,), outside (N,)): outside where the lookup lies beyond the pane's
-    image, where the flat mapping is shown instead. In float32, as the GPU
-    computes.
+    hit (N,), outside (N,), world (N,)): outside where the lookup lies beyond
+    the pane's image, where the flat mapping is shown instead; world where the
+    ray met nothing and its vanishing point shows a surface the ray, taken to
+    that surface's depth, lies beside (the pane's camera, standing elsewhere,
+    sees it across the ray's direction): the world's colour is shown there.
+    Where the ray meets it at that depth, uv is that meeting's. In float32,
+    as the GPU computes.
     """
     f32 = np.float32
     m = np.column_stack((row[0:3, :3], row[5, :3])).astype(f32)
@@ -313,11 +321,24 @@ def search(row, sample_depth, points, directions):
     # A final bracket whose near side saw the world: the ray passed behind a silhouette into the sky.
     hit = (found > 0.5) & (d_lo < f32(SKY_DEPTH * 0.5))
     uv = np.where(hit[:, None], uv_hit, uv_far)
+    h_end = np.where(hit[:, None], h_start + t_hit[:, None] * h_dir, h_dir)
+    # A ray that met nothing, whose vanishing point shows a surface, taken to that surface's depth:
+    # it meets the surface there (shown there) or lies beside it (the world's colour).
+    d_far = np.asarray(sample_depth(uv), dtype=f32)
     with np.errstate(divide="ignore", invalid="ignore"):
-        h_end = np.where(hit[:, None], h_start + t_hit[:, None] * h_dir, h_dir)
+        t_far = np.where(h_dir[:, 2] > 1e-12, (d_far - h_start[:, 2]) / h_dir[:, 2], f32(-1.0)).astype(f32)
+    looked = ~hit & (d_far < f32(SKY_DEPTH * 0.5)) & (t_far > 0.0)
+    h_meet = h_start + np.where(looked, t_far, f32(0.0))[:, None] * h_dir
+    uv_meet = uv_of(h_meet)
+    d_meet = np.asarray(sample_depth(uv_meet), dtype=f32)
+    meets = looked & (d_meet < d_far * f32(DEPTH_JUMP)) & (d_far < d_meet * f32(DEPTH_JUMP))
+    world = looked & ~meets
+    uv = np.where(meets[:, None], uv_meet, uv)
+    h_end = np.where(meets[:, None], h_meet, h_end)
+    with np.errstate(divide="ignore", invalid="ignore"):
         unclamped = np.nan_to_num(h_end[:, :2] / h_end[:, 2:3], nan=0.0, posinf=0.0, neginf=0.0)
     outside = np.linalg.norm(unclamped - uv, axis=1) > OUTSIDE_TEXELS * row[6, 2]
-    return uv, hit, outside
+    return uv, hit, outside, world & ~outside
 
 
 def nearest(image, uv):

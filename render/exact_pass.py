@@ -179,6 +179,22 @@ void main()
   bool hit = found && d_lo < SKY_DEPTH * 0.5;
   vec3 h_end = hit ? h_start + t_hit * h_dir : h_dir;
   vec2 uv = hit ? uv_hit : uv_of(h_dir, rect);
+  /* A ray that met nothing, whose vanishing point shows a surface: seen from the pane's camera,
+     which stands elsewhere, that surface covers the ray's direction. Taken to that surface's
+     depth, the ray meets it there (a solid thing: shown where the ray meets it) or lies beside
+     it (a tree's trunk before the sky: the ray sees the world beyond). */
+  bool sees_world = false;
+  float d_far = stored_depth(uv);
+  float t_far = h_dir.z > 1e-12 ? (d_far - h_start.z) / h_dir.z : -1.0;
+  if (!hit && d_far < SKY_DEPTH * 0.5 && t_far > 0.0) {
+    vec3 h_meet = h_start + t_far * h_dir;
+    vec2 uv_meet = uv_of(h_meet, rect);
+    float d_meet = stored_depth(uv_meet);
+    bool meets = d_meet < d_far * DEPTH_JUMP && d_far < d_meet * DEPTH_JUMP;
+    sees_world = !meets;
+    h_end = meets ? h_meet : h_end;
+    uv = meets ? uv_meet : uv;
+  }
   vec2 unclamped = abs(h_end.z) > 1e-30 ? h_end.xy / h_end.z : vec2(0.0);
   if (any(isnan(unclamped)) || any(isinf(unclamped))) {
     unclamped = vec2(0.0);
@@ -186,8 +202,9 @@ void main()
   if (length(unclamped - uv) > OUTSIDE_TEXELS * size.z) {
     /* Beyond the pane's image: the flat mapping. */
     uv = uv_of(h_start, rect);
+    sees_world = false;
   }
-  frag_color = vec4(colour_at(uv), 1.0);
+  frag_color = vec4(sees_world ? world_colour.rgb : colour_at(uv), 1.0);
 }
 """
 
@@ -231,6 +248,7 @@ def search_shader():
             interface.flat("VEC4", name.replace("row_", "pane_"))
         info.vertex_out(interface)
         info.push_constant("VEC4", "eye")
+        info.push_constant("VEC4", "world_colour")
         info.sampler(0, "FLOAT_2D", "atlas")
         info.sampler(1, "FLOAT_2D", "surface_pos")
         info.sampler(2, "FLOAT_2D", "surface_nor")
@@ -302,6 +320,7 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
         if len(indices):
             shader.bind()
             shader.uniform_float("eye", (*np.asarray(eye_location, dtype=np.float64).tolist(), 1.0))
+            shader.uniform_float("world_colour", (*[float(c) for c in background[:3]], 1.0))
             shader.uniform_sampler("atlas", atlas)
             shader.uniform_sampler("surface_pos", surface[0])
             shader.uniform_sampler("surface_nor", surface[1])

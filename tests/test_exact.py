@@ -126,7 +126,7 @@ def test_search_finds_where_a_curved_reflection_meets_a_wall():
     m = exact.pane_projection(camera, tile, width, height)
     h = hits @ m[:, :3].T + m[:, 3]
     truth = h[:, :2] / h[:, 2:]
-    uv, hit, outside = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, hit, outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     assert not outside.any()
     texels = np.abs(uv - truth) * (width, height)
     flat = points @ m[:, :3].T + m[:, 3]
@@ -145,7 +145,7 @@ def test_planar_glass_reads_its_flat_coordinate():
     points = np.array([[0.3, 0.0, 0.1], [-0.45, 0.0, -0.2], [0.0, 0.0, 0.0]])
     to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
     directions = exact.reflect(to_eye, np.tile(facet.normal, (3, 1)))
-    uv, _hit, _outside = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, _hit, _outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     layout = atlas.AtlasLayout(width, height, [tile])
     assert np.allclose(uv, layout.to_atlas_uv(0, camera.project(points)), atol=1e-9)
 
@@ -158,7 +158,7 @@ def test_rays_to_the_sky_stay_inside_their_tile():
     points = np.array([[0.45, 0.0, 0.2], [-0.45, 0.0, -0.2]])
     directions = np.array([[0.9, -0.3, 0.3], [-0.2, -0.9, 0.1]])
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    uv, hit, _outside = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, hit, _outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     rect = exact.clamp_rect(tile, width, height)
     assert not hit.any() and np.isfinite(uv).all()
     assert (uv >= rect[:2] - 1e-12).all() and (uv <= rect[2:] + 1e-12).all()
@@ -192,18 +192,58 @@ def _ray_through_an_occluder(sky):
 
 def test_search_goes_on_past_a_silhouette_the_ray_passes_behind():
     row, depth, point, direction, wall_uv, size = _ray_through_an_occluder(sky=False)
-    uv, hit, outside = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    uv, hit, outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
     assert hit.all() and not outside.any()
     assert np.abs((uv[0] - wall_uv) * size).max() < 1.0, "the wall behind the occluder, not the occluder's edge"
 
 
 def test_a_ray_into_the_sky_behind_a_silhouette_reads_its_vanishing_point():
     row, depth, point, direction, _wall_uv, size = _ray_through_an_occluder(sky=True)
-    uv, hit, _outside = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    uv, hit, _outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
     m = np.column_stack((row[0:3, :3], row[5, :3]))
     h = m[:, :3] @ direction[0]
     assert not hit.any()
     assert np.allclose(uv[0], np.clip(h[:2] / h[2], row[4, :2], row[4, 2:]), atol=1e-6)
+
+
+def _gentle_ray(sky):
+    """A reflected ray whose vanishing point lies well inside its pane's image, the wall it meets (or the sky)."""
+    facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    wall_y = -1.5
+    depth = np.full((height, width), exact.SKY_DEPTH) if sky else _wall_depth(camera, tile, width, height, wall_y)
+    point = np.array([[0.1, 0.0, 0.05]])
+    normal = np.array([[0.02, -1.0, 0.01]]) / np.linalg.norm([0.02, -1.0, 0.01])
+    direction = exact.reflect((eye - point) / np.linalg.norm(eye - point), normal)
+    t_wall = float(((np.array((0.0, wall_y, 0.0)) - point[0]) @ WALL_NORMAL) / (direction[0] @ WALL_NORMAL))
+    m = exact.pane_projection(camera, tile, width, height)
+    h = (point[0] + t_wall * direction[0]) @ m[:, :3].T + m[:, 3]
+    row = exact.pane_row(camera, tile, width, height, t_wall / 2.5)
+    far = m[:, :3] @ direction[0]
+    assert (far[:2] / far[2] > row[4, :2] + 0.05).all() and (far[:2] / far[2] < row[4, 2:] - 0.05).all()
+    return row, depth, point, direction, h[:2] / h[2], far[:2] / far[2], (width, height)
+
+
+def test_a_ray_beside_a_post_before_the_sky_sees_the_world():
+    """The pane's camera sees a post where the ray heads, but the ray, taken to the post's depth, lies beside it."""
+    row, depth, point, direction, _wall_uv, far, (width, height) = _gentle_ray(sky=True)
+    x, y = int(far[0] * width), int(far[1] * height)
+    depth[y - 2:y + 3, x - 2:x + 3] = 4.0  # a post 1 m before the glass (the mirrored eye is 3 m behind it)
+    uv, hit, outside, world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    assert not hit.any() and not outside.any()
+    assert world.all(), "the ray passes beside the post"
+    depth[y - 2:y + 3, x - 2:x + 3] = exact.SKY_DEPTH
+    assert not exact.search(row, lambda q: exact.nearest(depth, q), point, direction)[3].any(), "the sky alone"
+
+
+def test_a_ray_past_the_search_meets_what_its_vanishing_point_shows():
+    """A wall further than the linear samples reach: taken to the wall's depth, the ray meets it near its true hit."""
+    row, depth, point, direction, wall_uv, far, size = _gentle_ray(sky=False)
+    row[3, 3] /= 40.0  # tau: the last linear sample falls far short of the wall
+    uv, hit, outside, world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    assert not hit.any() and not world.any() and not outside.any()
+    texels = np.array(size)
+    assert np.abs((uv[0] - wall_uv) * texels).max() < 0.5 * np.abs((far - wall_uv) * texels).max()
 
 
 def test_a_lookup_beyond_the_panes_image_is_told_apart():
@@ -216,7 +256,7 @@ def test_a_lookup_beyond_the_panes_image_is_told_apart():
     normals = np.array([[0.6, -1.0, 0.0], [0.0, -1.0, 0.0]])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
-    _uv, _hit, outside = exact.search(row, lambda q: exact.nearest(depth, q), points, exact.reflect(to_eye, normals))
+    _uv, _hit, outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), points, exact.reflect(to_eye, normals))
     assert outside.tolist() == [True, False]
 
 
@@ -236,7 +276,8 @@ def _update(glass, correction):
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
 
 
-def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon):
+@pytest.mark.parametrize("scene", ["wall", "posts before the sky"])
+def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     """The shader of render/exact_pass.py against core.exact.search, texel by texel, on a bent glass before a wall.
 
     The glass is one quad whose position and normal are affine in its texture coordinates, so the
@@ -251,10 +292,13 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon):
     facet, eye, tile, camera = _pane()
     width, height = 256, 128
     depth = _wall_depth(camera, tile, width, height, -1.5)
+    ys, xs = np.mgrid[0:height, 0:width]
+    if scene != "wall":
+        # Posts 6 texels wide every 12 before the sky: rays that meet a post, pass beside one, or see the sky.
+        depth = np.where((xs // 6) % 2 == 0, 4.0, exact.SKY_DEPTH)
     row = exact.pane_row(camera, tile, width, height,
                          exact.mean_distance(depth[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width],
                                              camera.near))
-    ys, xs = np.mgrid[0:height, 0:width]
     atlas_pixels = np.stack(((xs + 0.5) / width, (ys + 0.5) / height, np.full(xs.shape, 0.5), depth),
                             axis=2).astype(np.float32)
     # The glass: x in [-0.4, 0.4], z in [-0.2, 0.2] on the pane's plane, drawn over the tile's inner texels;
@@ -285,12 +329,16 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon):
     points, normals = surface(st[inside])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     directions = exact.reflect((eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True), normals)
-    uv, _hit, outside = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, hit, outside, world = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     m = exact.pane_projection(camera, tile, width, height)
     flat = points @ m[:, :3].T + m[:, 3]
     flat_uv = np.clip(flat[:, :2] / flat[:, 2:], row[4, :2], row[4, 2:])
     uv = np.where(outside[:, None], flat_uv, uv)
     expected = np.column_stack([exact.bilinear(atlas_pixels[..., c], uv) for c in range(2)])
+    expected[world] = 0.0  # the world's colour, black here
+    if scene != "wall":
+        print(f"\n{hit.sum()} rays meet a post, {world.sum()} pass beside one, {(~hit & ~world).sum()} read the far image")
+        assert world.sum() > 100 and hit.sum() > 100
     found = gpu_pixels.reshape(-1, 4)[inside][:, :2]
     texels = np.abs(found - expected).max(axis=1) * width
     moved = np.abs(expected - flat_uv).max(axis=1) * width
