@@ -349,6 +349,29 @@ def nearest(image, uv):
     return image[y, x]
 
 
+def catmull_rom(image, uv, rect):
+    """The GPU pass's colour lookup: Catmull-Rom over 4 x 4 texels of a (H, W) image at atlas coordinates (N, 2).
+
+    rect: the pane's clamp rectangle (clamp_rect); the taps stay inside its texels. Negative results
+    (the filter's ringing) are clamped to 0.
+    """
+    height, width = image.shape
+    first = np.floor(np.asarray(rect[:2]) * (width, height)).astype(int)
+    last = np.floor(np.asarray(rect[2:]) * (width, height)).astype(int)
+    x = np.asarray(uv, dtype=np.float64) * (width, height) - 0.5
+    a = np.floor(x).astype(int)
+    f = x - a
+    weights = (f * (-0.5 + f * (1.0 - 0.5 * f)), 1.0 + f * f * (-2.5 + 1.5 * f),
+               f * (0.5 + f * (2.0 - 1.5 * f)), f * f * (-0.5 + 0.5 * f))
+    total = np.zeros(len(x))
+    for j in range(4):
+        for i in range(4):
+            px = np.clip(a[:, 0] + i - 1, first[0], last[0])
+            py = np.clip(a[:, 1] + j - 1, first[1], last[1])
+            total += image[py, px] * weights[i][:, 0] * weights[j][:, 1]
+    return np.maximum(total, 0.0)
+
+
 def bilinear(image, uv):
     """Bilinear lookup of a (H, W) image at atlas coordinates (N, 2), texel centres at (i + 0.5) / size, edges extended."""
     height, width = image.shape

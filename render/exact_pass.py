@@ -92,16 +92,24 @@ float stored_depth(vec2 uv)
 
 vec3 colour_at(vec2 uv)
 {
+  /* Catmull-Rom over 4 x 4 texels: the lookup falls anywhere between texels, and a bilinear one
+     would blur the pane image once more before the renderer filters the glass's image. The taps
+     stay inside the pane's tile. */
   ivec2 size = textureSize(atlas, 0);
-  vec2 x = clamp(uv * vec2(size) - 0.5, vec2(0.0), vec2(size - 1));
+  ivec2 first = ivec2(pane_rect.xy * pane_size.xy), last = ivec2(pane_rect.zw * pane_size.xy);
+  vec2 x = uv * vec2(size) - 0.5;
   ivec2 a = ivec2(floor(x));
-  ivec2 b = min(a + 1, size - 1);
   vec2 f = x - vec2(a);
-  vec3 c00 = texelFetch(atlas, a, 0).rgb;
-  vec3 c10 = texelFetch(atlas, ivec2(b.x, a.y), 0).rgb;
-  vec3 c01 = texelFetch(atlas, ivec2(a.x, b.y), 0).rgb;
-  vec3 c11 = texelFetch(atlas, b, 0).rgb;
-  return mix(mix(c00, c10, f.x), mix(c01, c11, f.x), f.y);
+  vec2 w[4] = vec2[4](f * (-0.5 + f * (1.0 - 0.5 * f)), 1.0 + f * f * (-2.5 + 1.5 * f),
+                      f * (0.5 + f * (2.0 - 1.5 * f)), f * f * (-0.5 + 0.5 * f));
+  vec3 sum = vec3(0.0);
+  for (int j = 0; j < 4; j++) {
+    for (int i = 0; i < 4; i++) {
+      ivec2 p = clamp(a + ivec2(i - 1, j - 1), first, last);
+      sum += texelFetch(atlas, p, 0).rgb * (w[i].x * w[j].y);
+    }
+  }
+  return max(sum, vec3(0.0));
 }
 
 float next_sample(float lo, float tau)

@@ -299,8 +299,9 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     row = exact.pane_row(camera, tile, width, height,
                          exact.mean_distance(depth[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width],
                                              camera.near))
-    atlas_pixels = np.stack(((xs + 0.5) / width, (ys + 0.5) / height, np.full(xs.shape, 0.5), depth),
-                            axis=2).astype(np.float32)
+    # Each texel's colour is its own coordinates, and noise: the lookup's filter shows in the noise.
+    noise = np.random.default_rng(5).random(xs.shape)
+    atlas_pixels = np.stack(((xs + 0.5) / width, (ys + 0.5) / height, noise, depth), axis=2).astype(np.float32)
     # The glass: x in [-0.4, 0.4], z in [-0.2, 0.2] on the pane's plane, drawn over the tile's inner texels;
     # its normals bend outwards (a convex bulge), affine in (s, t).
     corners_st = np.array(((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)))
@@ -334,19 +335,25 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     flat = points @ m[:, :3].T + m[:, 3]
     flat_uv = np.clip(flat[:, :2] / flat[:, 2:], row[4, :2], row[4, 2:])
     uv = np.where(outside[:, None], flat_uv, uv)
-    expected = np.column_stack([exact.bilinear(atlas_pixels[..., c], uv) for c in range(2)])
+    expected = np.column_stack([exact.catmull_rom(atlas_pixels[..., c], uv, row[4]) for c in range(3)])
     expected[world] = 0.0  # the world's colour, black here
     if scene != "wall":
         print(f"\n{hit.sum()} rays meet a post, {world.sum()} pass beside one, {(~hit & ~world).sum()} read the far image")
         assert world.sum() > 100 and hit.sum() > 100
-    found = gpu_pixels.reshape(-1, 4)[inside][:, :2]
-    texels = np.abs(found - expected).max(axis=1) * width
-    moved = np.abs(expected - flat_uv).max(axis=1) * width
+    found = gpu_pixels.reshape(-1, 4)[inside][:, :3]
+    texels = np.abs(found[:, :2] - expected[:, :2]).max(axis=1) * width
+    moved = np.abs(expected[:, :2] - flat_uv).max(axis=1) * width
+    noise_apart = np.abs(found[:, 2] - expected[:, 2])
     print(f"\nGPU pass against numpy: {inside.sum()} texels, median {np.median(texels):.4f}, 99th percentile "
-          f"{np.percentile(texels, 99):.3f} texels apart (the curve moves them a median {np.median(moved):.1f})")
+          f"{np.percentile(texels, 99):.3f} texels apart (the curve moves them a median {np.median(moved):.1f}); "
+          f"the noise's filtered colour {np.percentile(noise_apart, 99):.4f} apart (99th percentile)")
     assert np.median(moved) > 3.0
     assert np.percentile(texels, 99) < 0.05
     assert (texels < 1.0).mean() >= 0.995
+    assert np.percentile(noise_apart, 99) < 0.01
+    bilinear = exact.bilinear(atlas_pixels[..., 2], uv)
+    bilinear[world] = 0.0
+    assert np.percentile(np.abs(found[:, 2] - bilinear), 90) > 0.02, "the filter is told from a bilinear one"
 
 
 @pytest.mark.parametrize("segments, facets", [(4, 1), (16, 16)], ids=["one pane", "sixteen tall panes"])
