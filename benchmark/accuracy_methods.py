@@ -94,6 +94,7 @@ def run_section(bench):
     for kind in ("smooth", "faceted"):
         sweeps[kind] = _cycles_sweep(bench, kind, radius, facets, count, update_ms, draws, methods)
     sweeps["smooth_exact"] = _exact_sweep(bench, radius, facets, sweeps["smooth"], draws)
+    methods += _exact_points(bench, radius, draws)
     eevee = _eevee(bench, radius, ref, mask) if m.eevee else {
         "skipped": True, "reason": f"left out of the {m.name} mode: its first frame compiles EEVEE's shaders, "
                                    "about 45 s with llvmpipe and a cold shader cache; CGR_BENCH_EEVEE=1 "
@@ -222,6 +223,32 @@ def _exact_sweep(bench, radius, facets, smooth, draws):
     # The material is the UV lookup: drawing the frame costs what Flat Panes' does.
     return _sweep_result(m, info, acc["psnr_db"], acc["ssim"], rows, needed, used, hd_seconds, update_ms, draws,
                          curvature="PIXEL", ours_update_ms=round(update_ms, 3))
+
+
+def _exact_points(bench, radius, draws):
+    """Exact at a few facet counts on the smooth glass: time (its lit-room update + the frame's drawing) and PSNR.
+
+    The cube-map comparison asks for the add-on's best at each time budget, Exact included.
+    """
+    m = bench.mode
+    ref, mask, _info = bench.smooth_reference(radius)
+    points = []
+    for facets in m.exact_pareto_facets:
+        scene, built = cases.build_room(radius, emission_only=True, segments=m.smooth_segments, size=m.size,
+                                        smooth=True)
+        glass = built["glass"]
+        count = cases.facetize(glass, facets, m.texture)
+        glass.curved_glass.correction = "PIXEL"
+        update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
+        ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
+        acc = imaging.compare(ours, ref, mask)
+        update_ms = _exact_update_ms(bench, radius, facets)
+        points.append({"method": "ours_exact", "facets": count, "radius_cm": radius_json(radius),
+                       "time_ms": round(update_ms + draws["render_px"]["median"], 3), "update_ms": round(update_ms, 3),
+                       "time_note": "median Exact update (lit room) + GPU drawing of the frame",
+                       "psnr_db": acc["psnr_db"], "ssim": acc["ssim"]})
+        bench.log(f"  Exact, {count} facets: {points[-1]['time_ms']:.1f} ms, {acc['psnr_db']:.2f} dB")
+    return points
 
 
 def _eevee(bench, radius, ref, mask):

@@ -7,6 +7,10 @@ import numpy as np
 
 from . import config, curvature, features_report, imaging, orbit, plots
 
+# The accuracy section's points of the add-on itself: Flat Panes at the paper's case and the scaling's
+# facet counts, and Exact at a few.
+OURS_METHODS = ("ours", "ours_scaling", "ours_exact")
+
 
 def _entry(results, radius, facets):
     for e in results.get("table2", []):
@@ -57,7 +61,7 @@ def targets(results):
                     f"({s['cycles_ms']:.0f} vs {s['ours_ms']:.0f} ms)",
         })
     methods = (results.get("accuracy") or {}).get("methods") or []
-    ours = [m for m in methods if m["method"] in ("ours", "ours_scaling")]
+    ours = [m for m in methods if m["method"] in OURS_METHODS]
     cubes = [m for m in methods if m["method"] == "cubemap"]
     if cubes and ours:
         details, verdicts = [], []
@@ -72,7 +76,8 @@ def targets(results):
             best = max(within, key=lambda o: o["psnr_db"])
             verdicts.append(best["psnr_db"] > c["psnr_db"])
             details.append(f"cube {c['face_px']} px {c['time_ms']:.1f} ms {c['psnr_db']:.2f} dB vs ours "
-                           f"{best['facets']} facets {best['time_ms']:.1f} ms {best['psnr_db']:.2f} dB")
+                           f"{best['facets']} facets{', Exact' if best['method'] == 'ours_exact' else ''} "
+                           f"{best['time_ms']:.1f} ms {best['psnr_db']:.2f} dB")
         out.append({"name": "a per-frame cube map beaten on accuracy at equal time (near-field room)",
                     "target": "ours PSNR > cube map PSNR at <= its time",
                     "value": sum(verdicts),
@@ -143,8 +148,8 @@ def write_plots(results, out):
         cv = plots.Canvas(x_log=True)
         cv.set_ranges([m["time_ms"] for m in methods], [m["psnr_db"] for m in methods])
         cv.axes("MS PER FRAME", "PSNR DB")
-        style = {"ours": ("ours", "square"), "cubemap": ("cubemap", "ring"), "cycles": ("cycles", "cross"),
-                 "eevee": ("eevee", "diamond")}
+        style = {"ours": ("ours", "square"), "ours_exact": ("ours_smooth", "square"), "cubemap": ("cubemap", "ring"),
+                 "cycles": ("cycles", "cross"), "eevee": ("eevee", "diamond")}
         for kind, members in groups.items():
             color, shape = style.get(kind, ("target", "square"))
             members = sorted(members, key=lambda m: m["time_ms"])

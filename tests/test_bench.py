@@ -76,6 +76,11 @@ def test_smoke_results_are_sane(smoke):
     exact = results["accuracy"]["cycles_sweep"]["smooth_exact"]
     assert exact["rows"] == sweep["rows"] and exact["ours_update_ms"] > 0
     assert exact["ours_psnr_db"] > sweep["ours_psnr_db"]
+    # Exact's own points join the Pareto front, and the cube-map comparison weighs them.
+    points = [m for m in results["accuracy"]["methods"] if m["method"] == "ours_exact"]
+    assert [p["facets"] for p in points] == [2] and all(p["time_ms"] > p["update_ms"] > 0 for p in points)
+    flat_one = next(m for m in results["accuracy"]["methods"] if m["method"] == "ours_scaling" and m["facets"] == 1)
+    assert points[0]["psnr_db"] > flat_one["psnr_db"]
     assert results["targets"] and all(t["met"] in (True, False, None) for t in results["targets"])
 
 
