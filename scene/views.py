@@ -157,7 +157,7 @@ def set_geometry(members, depsgraph, corrected, caches):
     (Follow Curve, Exact). caches: the session's (scene.runtime.RUNTIME):
     its fits and set_geometry hold what earlier updates planned.
     """
-    trust = changes.trusted(depsgraph) if not corrected else None
+    trust = changes.trusted(depsgraph)
     reads = _read_members(members, depsgraph, corrected, trust)
     signature = tuple(read[2] for read in reads)
     cache_key = members[0].name

@@ -16,7 +16,7 @@ bmesh = pytest.importorskip("bmesh")
 from blender_support import fresh_file, mesh_object, select_only  # noqa: E402
 
 
-def _wall(count=6):
+def _wall(count=6, correction="NONE"):
     fresh_file()
     scene = bpy.context.scene
     cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
@@ -32,6 +32,8 @@ def _wall(count=6):
                                                  (x - h, 0, 1.5 + h)], [(0, 1, 2, 3)]))
     select_only(*wall)
     assert bpy.ops.curved_glass.facetize(facets=1, resolution=32) == {"FINISHED"}
+    for pane in wall:
+        pane.curved_glass.correction = correction
     return scene, wall
 
 
@@ -43,7 +45,9 @@ def _plan(obj):
 
 def _state(planned):
     cameras = [None if v is None else (v.tile, v.camera.matrix_world.tobytes()) for v in planned.views]
-    return {name: uv.tobytes() for name, uv in planned.loop_uv.items()}, cameras
+    # Follow Curve and Exact read the corners' normals as well.
+    normals = [None if mv.glass.loop_normals is None else mv.glass.loop_normals.tobytes() for mv in planned.members]
+    return {name: uv.tobytes() for name, uv in planned.loop_uv.items()}, cameras, normals
 
 
 def _from_scratch(obj):
@@ -70,8 +74,9 @@ def counted_reads(monkeypatch):
     return calls
 
 
-def test_unchanged_glass_is_not_read_again(addon, counted_reads):
-    scene, wall = _wall()
+@pytest.mark.parametrize("correction", ["NONE", "PIXEL"], ids=["flat panes", "exact"])
+def test_unchanged_glass_is_not_read_again(addon, counted_reads, correction):
+    scene, wall = _wall(correction=correction)
     _plan(wall[0])
     counted_reads.clear()
     scene.camera.location.x += 0.3  # the eye moved: no glass changed
@@ -166,8 +171,9 @@ def _legacy_retile(wall):
     wall[0].curved_glass.facet_data[0].tile = (0, 0, 8, 8)
 
 
-def test_every_edit_is_seen(addon):
-    scene, wall = _wall()
+@pytest.mark.parametrize("correction", ["NONE", "PIXEL"], ids=["flat panes", "exact"])
+def test_every_edit_is_seen(addon, correction):
+    scene, wall = _wall(correction=correction)
     edits = {
         "moved": lambda: setattr(wall[1], "location", (0.1, -0.2, 0.0)),
         "rotated": lambda: setattr(wall[2], "rotation_euler", (0.0, 0.0, 0.3)),
