@@ -41,15 +41,25 @@ def points_per_group(loop_groups, reflected, group_count):
     loop_groups: the group of each member's corners, member by member;
     reflected: (points, valid) per member, or None for members not corrected.
     """
-    collected = [[] for _ in range(group_count)]
+    kept_groups, kept_points = [], []
     for loop_group, found in zip(loop_groups, reflected):
         if found is None:
             continue
         points, valid = found
         valid = valid & (loop_group >= 0)
-        for group in np.unique(loop_group[valid]):
-            collected[group].append(points[valid & (loop_group == group)])
-    return [np.concatenate(p) if p else None for p in collected]
+        kept_groups.append(loop_group[valid])
+        kept_points.append(points[valid])
+    out = [None] * group_count
+    if not kept_groups:
+        return out
+    groups, points = np.concatenate(kept_groups), np.concatenate(kept_points)
+    # One sort, not a pass over every corner per group: a set of many panes plans this every update.
+    order = np.argsort(groups, kind="stable")
+    groups, points = groups[order], points[order]
+    starts = np.flatnonzero(np.r_[True, groups[1:] != groups[:-1]]) if len(groups) else np.zeros(0, dtype=int)
+    for start, end in zip(starts, np.r_[starts[1:], len(groups)].astype(int)):
+        out[int(groups[start])] = points[start:end]
+    return out
 
 
 @dataclass

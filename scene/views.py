@@ -49,6 +49,9 @@ class SetGeometry:
     group_spans: list  # (group, start, end) into loop_order, for groups >= 0
     loop_counts: list  # corners per member
     member_loop_groups: list  # loop_groups split member by member
+    # Exact's corner coordinates depend on the glass and the tiles drawn alone, not the eye: the last
+    # ones, with the tiles they were made for.
+    rectangle_uv: tuple = None
 
 
 @dataclass
@@ -268,8 +271,14 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
     if geometry.loop_counts:
         all_reflected = _all_corners(reflected, geometry.loop_counts) if any_reflected else None
         if settings.exact:
-            uv = set_planning.rectangle_loop_coordinates(geometry.loop_positions, geometry.loop_order,
-                                                         geometry.group_spans, geometry.group_facets, views, layout)
+            drawn = tuple(None if v is None else (v.tile.x, v.tile.y, v.tile.width, v.tile.height) for v in views)
+            if geometry.rectangle_uv is None or geometry.rectangle_uv[0] != (drawn, width, height):
+                uv = set_planning.rectangle_loop_coordinates(geometry.loop_positions, geometry.loop_order,
+                                                             geometry.group_spans, geometry.group_facets, views,
+                                                             layout)
+                uv.setflags(write=False)  # shared by every update that reuses it
+                geometry.rectangle_uv = ((drawn, width, height), uv)
+            uv = geometry.rectangle_uv[1]
         else:
             uv, kept_flat = set_planning.loop_coordinates(geometry.loop_positions, geometry.loop_order,
                                                           geometry.group_spans, views, layout, all_reflected)

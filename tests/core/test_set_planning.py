@@ -53,6 +53,19 @@ def test_corners_of_faces_in_no_pane_belong_to_no_group():
     assert set_planning.points_per_group([groups], [None], 2) == [None, None]
 
 
+def test_points_per_group_gathers_each_groups_valid_points_member_by_member():
+    rng = np.random.default_rng(3)
+    members = [(rng.integers(-1, 4, size=n), rng.random((n, 3)), rng.random(n) > 0.3) for n in (40, 0, 25)]
+    per_group = set_planning.points_per_group([m[0] for m in members], [(m[1], m[2]) for m in members], 5)
+    for group in range(5):
+        expected = [points[valid & (groups == group)] for groups, points, valid in members]
+        expected = np.concatenate(expected)
+        if len(expected):
+            assert per_group[group].tolist() == expected.tolist(), f"group {group}"
+        else:
+            assert per_group[group] is None, "a group no valid point falls in has none"
+
+
 def test_group_spans_cover_every_grouped_corner_once():
     groups = np.array([2, 0, -1, 2, 1, 0, -1, 2])
     order, spans = set_planning.group_spans(groups)
