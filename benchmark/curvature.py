@@ -168,6 +168,11 @@ def _measure(bench, build, facets, reference, mask):
         key = keys[correction]
         entry[key] = {"accuracy": accuracy, "first_update_ms": round(first_ms, 3),
                       "update_ms_median": round(update_ms, 3), "render_seconds": round(render_seconds, 3)}
+        if correction != "VERTEX":
+            # The same frames with the add-on's defaults (only what changed is redrawn and searched again).
+            cases.set_update_options(scene, False)
+            entry[key]["update_ms_defaults"] = round(_timed_frames(scene, glass, m.feature_frames)[0], 3)
+            cases.set_update_options(scene, True)
         if numbers:
             entry[key].update(correction=numbers, correction_first_ms=numbers.get("correction_ms"),
                               correction_frame_ms_median=round(fix_ms, 3))
@@ -176,6 +181,8 @@ def _measure(bench, build, facets, reference, mask):
     exact, flat = entry["exact"], entry["flat"]
     entry["exact_over_follow_db"] = round(exact["accuracy"]["psnr_db"] - entry["corrected"]["accuracy"]["psnr_db"], 3)
     entry["exact_update_ratio"] = round(exact["update_ms_median"] / max(flat["update_ms_median"], 1e-9), 3)
+    entry["exact_update_ratio_defaults"] = round(exact["update_ms_defaults"] / max(flat["update_ms_defaults"], 1e-9),
+                                                 3)
     entry["exact_render_ratio"] = round(exact["render_seconds"] / max(flat["render_seconds"], 1e-9), 3)
     return entry
 
@@ -259,8 +266,17 @@ def targets(results):
                     "note": "; ".join(f"{e['facets']} facets: {e['exact_over_follow_db']:+.2f} dB" for e in below)
                     or "none below"})
         update = max(e["exact_update_ratio"] for e in exact_entries)
+        ratios = sorted(e["exact_update_ratio"] for e in exact_entries)
         out.append({"name": "Exact update <= 1.3x Flat Panes (worst case)", "target": "<= 1.3x", "value": update,
-                    "unit": "x", "met": update <= 1.3, "note": "median update while the apple falls"})
+                    "unit": "x", "met": update <= 1.3,
+                    "note": f"median update while the apple falls, every pane redrawn; median case "
+                            f"{ratios[len(ratios) // 2]:.2f}x"})
+        defaults = sorted(e["exact_update_ratio_defaults"] for e in exact_entries if "exact_update_ratio_defaults" in e)
+        if defaults:
+            out.append({"name": "Exact update <= 1.3x Flat Panes with the add-on's defaults (worst case)",
+                        "target": "<= 1.3x", "value": defaults[-1], "unit": "x", "met": defaults[-1] <= 1.3,
+                        "note": f"the same frames, only what changed redrawn (and searched again); median case "
+                                f"{defaults[len(defaults) // 2]:.2f}x"})
         render = max(e["exact_render_ratio"] for e in exact_entries)
         out.append({"name": "Cycles render with Exact <= 1.25x the UV material (worst case)", "target": "<= 1.25x",
                     "value": render, "unit": "x", "met": render <= 1.25,
@@ -280,12 +296,13 @@ def markdown(results):
     lines = ["## Curvature correction: smooth glass against Cycles' mirror on it", "",
              f"Glass of {section['columns']} smooth columns x {section['rows']} rows; reference Cycles "
              f"{section['reference']['samples']} samples at {'x'.join(map(str, section['reference']['px']))}. "
-             "Update times are medians over the falling apple, with every facet redrawn; the correction's own "
+             "Update times are medians over the falling apple, with every facet redrawn (defaults: the same "
+             "frames with the add-on's defaults, only what changed redrawn); the correction's own "
              "time is all rays on the first update, and only rays the apple crossed after.", "",
              "| scene | facets | flat PSNR / SSIM | corrected PSNR / SSIM | exact PSNR / SSIM | gain dB "
-             "| update ms flat / corrected / exact | render s flat / exact "
+             "| update ms flat / corrected / exact | defaults ms flat / exact | render s flat / exact "
              "| correction ms first / per frame | rays (kept flat of corners) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for case in section["cases"]:
         for e in case["facets"]:
             f, c = e["flat"], e["corrected"]
@@ -294,10 +311,12 @@ def markdown(results):
             exact_text = (f"{x['accuracy']['psnr_db']:.2f} / {x['accuracy']['ssim']:.3f}" if x else "–")
             exact_ms = f" / {x['update_ms_median']:.1f}" if x else ""
             render_text = (f"{f.get('render_seconds', 0):.2f} / {x.get('render_seconds', 0):.2f}" if x else "–")
+            defaults_text = (f"{f['update_ms_defaults']:.1f} / {x['update_ms_defaults']:.1f}"
+                             if x and "update_ms_defaults" in x else "–")
             lines.append(f"| {case['scene']} | {e['facets']} | {f['accuracy']['psnr_db']:.2f} / "
                          f"{f['accuracy']['ssim']:.3f} | {c['accuracy']['psnr_db']:.2f} / {c['accuracy']['ssim']:.3f} "
                          f"| {exact_text} | {e['gain_db']:+.2f} | {f['update_ms_median']:.1f} / "
-                         f"{c['update_ms_median']:.1f}{exact_ms} | {render_text} | "
+                         f"{c['update_ms_median']:.1f}{exact_ms} | {defaults_text} | {render_text} | "
                          f"{c.get('correction_first_ms', 0):.1f} / {c.get('correction_frame_ms_median', 0):.1f} | "
                          f"{n.get('rays', '–')} ({n.get('kept_flat', '–')} of {n.get('corners', '–')}) |")
     lines.append("")
