@@ -49,17 +49,19 @@ def depth_into_alpha(pixels, timings, views):
     return pixels
 
 
-def pane_taus(pixels, planned):
-    """tau per group: the mean distance from the pane to what its tile shows."""
-    return {group: exact.mean_distance(pixels[v.tile.y:v.tile.y + v.tile.height, v.tile.x:v.tile.x + v.tile.width, 3],
-                                       v.camera.near)
-            for group, v in enumerate(planned.views) if v is not None}
+def pane_taus(pixels, planned, groups):
+    """tau of each of the groups: the mean distance from its pane to what its tile shows."""
+    views = planned.views
+    return {g: exact.mean_distance(pixels[views[g].tile.y:views[g].tile.y + views[g].tile.height,
+                                          views[g].tile.x:views[g].tile.x + views[g].tile.width, 3],
+                                   views[g].camera.near)
+            for g in groups}
 
 
 def pane_rows(planned, taus):
-    """(groups, DATA_WIDTH, 4) float32: each group's camera, tile and mean depth, zeros where it has no view."""
-    rows = [None if view is None else exact.pane_row(view.camera, view.tile, planned.width, planned.height,
-                                                   taus.get(group, view.camera.near))
+    """(groups, DATA_WIDTH, 4) float32: the camera, tile and mean depth of each group in taus, zeros elsewhere."""
+    rows = [None if group not in taus else exact.pane_row(view.camera, view.tile, planned.width, planned.height,
+                                                        taus[group])
             for group, view in enumerate(planned.views)]
     return exact.data_pixels(rows)
 
@@ -135,7 +137,7 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     if same_glass and not groups:
         pixels = earlier[0]
     else:
-        rows = pane_rows(planned, pane_taus(atlas_pixels, planned))
+        rows = pane_rows(planned, pane_taus(atlas_pixels, planned, groups))  # only the groups searched
         searched = exact_pass.search_image(atlas_pixels, rows, tile_quads(planned, groups), surface, eye.location,
                                            background, pool)
         if same_glass:
