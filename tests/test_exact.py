@@ -164,6 +164,23 @@ def test_rays_to_the_sky_stay_inside_their_tile():
     assert (uv >= rect[:2] - 1e-12).all() and (uv <= rect[2:] + 1e-12).all()
 
 
+def _ray_before_a_wall(normal, sky):
+    """One reflected ray of the pane about normal, and the atlas depth of the wall 1.5 m before it (or the sky).
+
+    Returns (camera, tile, (width, height), depth, point (1, 3), direction (1, 3), t_wall, pane projection).
+    """
+    _facet, eye, tile, camera = _pane()
+    width, height = 256, 128
+    wall_y = -1.5
+    depth = np.full((height, width), exact.SKY_DEPTH) if sky else _wall_depth(camera, tile, width, height, wall_y)
+    point = np.array([[0.1, 0.0, 0.05]])
+    normal = np.array([normal]) / np.linalg.norm(normal)
+    direction = exact.reflect((eye - point) / np.linalg.norm(eye - point), normal)
+    t_wall = float(((np.array((0.0, wall_y, 0.0)) - point[0]) @ WALL_NORMAL) / (direction[0] @ WALL_NORMAL))
+    return camera, tile, (width, height), depth, point, direction, t_wall, exact.pane_projection(camera, tile, width,
+                                                                                                 height)
+
+
 def _ray_through_an_occluder(sky):
     """One reflected ray of the pane, the wall it meets (or the sky), and an occluder it passes behind.
 
@@ -171,15 +188,7 @@ def _ray_through_an_occluder(sky):
     t in [0.15, 0.35] of the way to the wall, stored 0.6 times as deep as the
     ray there: the pane's camera sees it in front of where the ray runs.
     """
-    facet, eye, tile, camera = _pane()
-    width, height = 256, 128
-    wall_y = -1.5
-    depth = np.full((height, width), exact.SKY_DEPTH) if sky else _wall_depth(camera, tile, width, height, wall_y)
-    point = np.array([[0.1, 0.0, 0.05]])
-    normal = np.array([[0.08, -1.0, 0.05]]) / np.linalg.norm([0.08, -1.0, 0.05])
-    direction = exact.reflect((eye - point) / np.linalg.norm(eye - point), normal)
-    t_wall = float(((np.array((0.0, wall_y, 0.0)) - point[0]) @ WALL_NORMAL) / (direction[0] @ WALL_NORMAL))
-    m = exact.pane_projection(camera, tile, width, height)
+    camera, tile, (width, height), depth, point, direction, t_wall, m = _ray_before_a_wall((0.08, -1.0, 0.05), sky)
     for t in np.linspace(0.15, 0.35, 60) * t_wall:
         h = (point[0] + t * direction[0]) @ m[:, :3].T + m[:, 3]
         x, y = int(h[0] / h[2] * width), int(h[1] / h[2] * height)
@@ -208,15 +217,7 @@ def test_a_ray_into_the_sky_behind_a_silhouette_reads_its_vanishing_point():
 
 def _gentle_ray(sky):
     """A reflected ray whose vanishing point lies well inside its pane's image, the wall it meets (or the sky)."""
-    facet, eye, tile, camera = _pane()
-    width, height = 256, 128
-    wall_y = -1.5
-    depth = np.full((height, width), exact.SKY_DEPTH) if sky else _wall_depth(camera, tile, width, height, wall_y)
-    point = np.array([[0.1, 0.0, 0.05]])
-    normal = np.array([[0.02, -1.0, 0.01]]) / np.linalg.norm([0.02, -1.0, 0.01])
-    direction = exact.reflect((eye - point) / np.linalg.norm(eye - point), normal)
-    t_wall = float(((np.array((0.0, wall_y, 0.0)) - point[0]) @ WALL_NORMAL) / (direction[0] @ WALL_NORMAL))
-    m = exact.pane_projection(camera, tile, width, height)
+    camera, tile, (width, height), depth, point, direction, t_wall, m = _ray_before_a_wall((0.02, -1.0, 0.01), sky)
     h = (point[0] + t_wall * direction[0]) @ m[:, :3].T + m[:, 3]
     row = exact.pane_row(camera, tile, width, height, t_wall / 2.5)
     far = m[:, :3] @ direction[0]

@@ -76,39 +76,16 @@ def update(scene, **options):
     assert not any(results.values()), results
 
 
-def test_the_viewports_eye_draws_what_the_camera_would_from_there(addon):
-    from curved_glass_reflections.scene.runtime import RUNTIME
-
-    scene, built = apple_room()
-    glass = built["glass"]
-    camera_atlas = atlas(glass)
-    view = orbited(scene)
-    RUNTIME.viewer = view_state_of(view, scene)
-    try:
-        update(scene)
-        from_viewport = atlas(glass)
-        assert "3D Viewport 1" in RUNTIME.stats_for(glass.name).eye
-        # The scene camera moved to the viewport's eye draws the same atlas.
-        RUNTIME.viewer = None
-        scene.camera.matrix_world = view
-        update(scene)
-        at_eye = atlas(glass)
-    finally:
-        RUNTIME.viewer = None
-    # Equal but for float32 rounding of the camera's stored matrix (2e-5 in bpy 5.3; an 8-bit step is 4e-3).
-    assert np.abs(from_viewport - at_eye).max() <= 1e-4, "the viewport's eye is not the camera's at that place"
-    assert np.abs(from_viewport - camera_atlas).max() > 0.05, "orbiting must change the reflection"
-
-
+@pytest.mark.parametrize("correction", ["NONE", "PIXEL"], ids=["flat panes", "exact"])
 @pytest.mark.parametrize("perspective", [True, False], ids=["perspective", "orthographic"])
-def test_exact_follows_the_viewports_eye_as_a_camera_there_would(addon, perspective):
-    """Exact's search from an orbited viewport (perspective, or an orthographic view's distant eye)
-    gives the glass's image a scene camera at that place gives it."""
+def test_the_viewports_eye_draws_what_the_camera_would_from_there(addon, correction, perspective):
+    """An orbited viewport (perspective, or an orthographic view's distant eye) gives the glass's image
+    a scene camera at that place gives it: Flat Panes' atlas, or Exact's search."""
     from curved_glass_reflections.scene.runtime import RUNTIME
 
     scene, built = apple_room()
     glass = built["glass"]
-    glass.curved_glass.correction = "PIXEL"
+    glass.curved_glass.correction = correction
     if not perspective:
         scene.camera.data.type = "ORTHO"
         scene.camera.data.ortho_scale = 3.0
@@ -121,13 +98,17 @@ def test_exact_follows_the_viewports_eye_as_a_camera_there_would(addon, perspect
         from_viewport = atlas(glass)
         stats = RUNTIME.stats_for(glass.name)
         assert "3D Viewport 1" in stats.eye and ("orthographic" in stats.eye) != perspective
+        # The scene camera moved to the viewport's eye draws the same image.
         RUNTIME.viewer = None
         scene.camera.matrix_world = view
         update(scene)
         at_eye = atlas(glass)
     finally:
         RUNTIME.viewer = None
-    assert np.abs(from_viewport - at_eye).max() <= 1e-4, "the viewport's eye is not the camera's at that place"
+    # Equal but for float32 rounding of the camera's stored matrix (2e-5 in bpy 5.3; an 8-bit step is 4e-3),
+    # which an orthographic view's distant eye magnifies (1.7e-4 measured).
+    tolerance = 1e-4 if perspective else 1e-3
+    assert np.abs(from_viewport - at_eye).max() <= tolerance, "the viewport's eye is not the camera's at that place"
     assert np.abs(from_viewport - camera_image).max() > 0.05, "orbiting must change the reflection"
 
 
