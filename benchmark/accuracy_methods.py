@@ -173,6 +173,7 @@ def _sweep_result(m, info, ours_psnr, ours_ssim, rows, needed, used, hd_seconds,
         "px": list(m.size), "hd_px": list(m.hd_size),
     }
 
+
 def _exact_update_ms(bench, radius, facets):
     """Exact's median update in the lit room (as Table 2 times Flat Panes), the apple falling."""
     m = bench.mode
@@ -191,21 +192,31 @@ def _exact_update_ms(bench, radius, facets):
     return float(np.median(times))
 
 
+def _exact_render(bench, radius, facets):
+    """The smooth glass facetized into `facets` with Exact curvature, rendered and scored against the mirror.
+
+    Returns (scene, glass, facet count, linear pixels, accuracy).
+    """
+    m = bench.mode
+    ref, mask, _info = bench.smooth_reference(radius)
+    scene, built = cases.build_room(radius, emission_only=True, segments=m.smooth_segments, size=m.size,
+                                    smooth=True)
+    glass = built["glass"]
+    count = cases.facetize(glass, facets, m.texture)
+    glass.curved_glass.correction = "PIXEL"
+    update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
+    ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
+    return scene, glass, count, ours, imaging.compare(ours, ref, mask)
+
+
 def _exact_sweep(bench, radius, facets, smooth, draws):
     """The smooth glass with Exact curvature against the smooth sweep's Cycles renders (the same rows).
 
     Only the 1920 x 1080 Cycles render at the sample count that matches Exact is new.
     """
     m = bench.mode
-    ref, mask, info = bench.smooth_reference(radius)
-    scene, built = cases.build_room(radius, emission_only=True, segments=m.smooth_segments, size=m.size,
-                                    smooth=True)
-    glass = built["glass"]
-    cases.facetize(glass, facets, m.texture)
-    glass.curved_glass.correction = "PIXEL"
-    update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
-    ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
-    acc = imaging.compare(ours, ref, mask)
+    _ref, _mask, info = bench.smooth_reference(radius)
+    scene, glass, _count, ours, acc = _exact_render(bench, radius, facets)
     bench.images["smooth_exact"] = ours
     rows = smooth["rows"]
     needed = next((r["samples"] for r in rows if r["psnr_db"] >= acc["psnr_db"]), None)
@@ -230,18 +241,9 @@ def _exact_points(bench, radius, draws):
 
     The cube-map comparison asks for the add-on's best at each time budget, Exact included.
     """
-    m = bench.mode
-    ref, mask, _info = bench.smooth_reference(radius)
     points = []
-    for facets in m.exact_pareto_facets:
-        scene, built = cases.build_room(radius, emission_only=True, segments=m.smooth_segments, size=m.size,
-                                        smooth=True)
-        glass = built["glass"]
-        count = cases.facetize(glass, facets, m.texture)
-        glass.curved_glass.correction = "PIXEL"
-        update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
-        ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
-        acc = imaging.compare(ours, ref, mask)
+    for facets in bench.mode.exact_pareto_facets:
+        _scene, _glass, count, _ours, acc = _exact_render(bench, radius, facets)
         update_ms = _exact_update_ms(bench, radius, facets)
         points.append({"method": "ours_exact", "facets": count, "radius_cm": radius_json(radius),
                        "time_ms": round(update_ms + draws["render_px"]["median"], 3), "update_ms": round(update_ms, 3),

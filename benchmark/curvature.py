@@ -265,10 +265,9 @@ def targets(results):
                     "unit": f"of {len(exact_entries)} cases", "met": not below,
                     "note": "; ".join(f"{e['facets']} facets: {e['exact_over_follow_db']:+.2f} dB" for e in below)
                     or "none below"})
-        update = max(e["exact_update_ratio"] for e in exact_entries)
         ratios = sorted(e["exact_update_ratio"] for e in exact_entries)
-        out.append({"name": "Exact update <= 1.3x Flat Panes (worst case)", "target": "<= 1.3x", "value": update,
-                    "unit": "x", "met": update <= 1.3,
+        out.append({"name": "Exact update <= 1.3x Flat Panes (worst case)", "target": "<= 1.3x", "value": ratios[-1],
+                    "unit": "x", "met": ratios[-1] <= 1.3,
                     "note": f"median update while the apple falls, every pane redrawn; median case "
                             f"{ratios[len(ratios) // 2]:.2f}x"})
         defaults = sorted(e["exact_update_ratio_defaults"] for e in exact_entries if "exact_update_ratio_defaults" in e)
