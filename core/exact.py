@@ -221,14 +221,10 @@ def _facet_key(facet):
                     for v in (facet.centre, facet.normal, facet.axis_u, facet.axis_v, facet.half_size, facet.faces))
 
 
-def _widened(facet, virtual_eye, points, margin, shown=None):
-    return widened_facet(facet, virtual_eye, points, margin, shown)
-
-
 # What the pipeline calls: far_points and correction.widened_facet, remembered.
 cached_far_points = Memo(lambda eye, positions, normals, far, low, high: far_points(
     eye, positions, normals, far, None if low is None else (low, high)), size=64)
-cached_widened_facet = Memo(_widened, size=4096)
+cached_widened_facet = Memo(widened_facet, size=4096)
 
 
 def reflect(incoming_to_eye, normal):

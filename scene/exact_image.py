@@ -128,8 +128,7 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     """
     start = time.perf_counter()
     glass_key = tuple(mv.glass.key for mv in planned.members)
-    layout = (atlas_pixels.shape, tuple((v.tile.x, v.tile.y, v.tile.width, v.tile.height) if v is not None else None
-                                        for v in planned.views))
+    layout = (atlas_pixels.shape, planned.drawn_tiles)
     same_glass = earlier is not None and None not in glass_key and earlier[1] == (glass_key, layout)
     surface = earlier[2] if same_glass else exact_pass.surface_image(planned.width, planned.height,
                                                                      glass_triangles(planned), pool)

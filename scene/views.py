@@ -75,6 +75,16 @@ class SetViews:
     def facet_count(self):
         return sum(len(m.facets) for m in self.members)
 
+    @property
+    def drawn_tiles(self):
+        return drawn_tiles(self.views)
+
+
+def drawn_tiles(views):
+    """(x, y, width, height) of the raster each TileView draws (None where a group has none): what Exact's
+    coordinates and surface image are kept for."""
+    return tuple(None if v is None else (v.tile.x, v.tile.y, v.tile.width, v.tile.height) for v in views)
+
 
 def facet_data(items):
     """(group per facet, tile per facet (x, y, w, h), their bytes) of a member's facet data."""
@@ -271,7 +281,7 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
     if geometry.loop_counts:
         all_reflected = _all_corners(reflected, geometry.loop_counts) if any_reflected else None
         if settings.exact:
-            drawn = tuple(None if v is None else (v.tile.x, v.tile.y, v.tile.width, v.tile.height) for v in views)
+            drawn = drawn_tiles(views)
             if geometry.rectangle_uv is None or geometry.rectangle_uv[0] != (drawn, width, height):
                 uv = set_planning.rectangle_loop_coordinates(geometry.loop_positions, geometry.loop_order,
                                                              geometry.group_spans, geometry.group_facets, views,
