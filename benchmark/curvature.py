@@ -16,6 +16,12 @@ apple falls (median over feature_frames), each Cycles render's time,
 the correction's own time on the first update (every ray cast) and per frame
 (only rays something moved across), and what the correction reported. A
 sweep over glass rows (vertices per column) gives the density trade-off.
+Every scene is also meshed as a single row of quads, as many curtain-wall
+models are, and scored at 16 facets under Follow Curve and Exact against
+the same reference: each cylinder is straight along its height, so one row
+of quads is the same surface, with the same smooth normals, as many rows.
+Where EEVEE is run (full mode), one case renders with EEVEE under Flat
+Panes and Exact: what EEVEE costs the Exact glass.
 """
 
 import math
@@ -25,7 +31,7 @@ import time
 import bpy
 import numpy as np
 
-from .. import sample_scenes
+from .. import compat, sample_scenes
 from ..sample_scenes import facade
 from ..scene.update import update_glass
 from ..scene.runtime import RUNTIME
@@ -187,6 +193,43 @@ def _measure(bench, build, facets, reference, mask):
     return entry
 
 
+def _one_row(bench, build, facets, reference, mask):
+    """Follow Curve and Exact on the glass meshed as one row of quads: PSNR / SSIM against the scene's reference."""
+    m = bench.mode
+    scene, glass = build()
+    count = cases.facetize(glass, facets, m.texture)
+    entry = {"facets": count, "rows": 1}
+    for correction, key in (("VERTEX", "corrected"), ("PIXEL", "exact")):
+        glass.curved_glass.correction = correction
+        RUNTIME.rays.clear()
+        RUNTIME.bvh.clear()
+        scene.frame_set(1)
+        update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
+        ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
+        entry[key] = {"accuracy": imaging.compare(ours, reference, mask)}
+    return entry
+
+
+def _eevee_cost(bench, build, facets):
+    """EEVEE final renders of the glass under Flat Panes and Exact: seconds of the second render of each.
+
+    The first render of each compiles EEVEE's shaders; the second is timed.
+    """
+    m = bench.mode
+    scene, glass = build()
+    count = cases.facetize(glass, facets, m.texture)
+    engine = compat.eevee_engine_id()
+    out = {"facets": count, "samples": m.eevee_samples, "engine": engine}
+    for correction, key in (("NONE", "flat_seconds"), ("PIXEL", "exact_seconds")):
+        glass.curved_glass.correction = correction
+        scene.frame_set(1)
+        update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
+        imaging.render_linear(scene, m.eevee_samples, engine=engine)
+        out[key] = round(imaging.render_linear(scene, m.eevee_samples, engine=engine)[1], 3)
+    out["ratio"] = round(out["exact_seconds"] / max(out["flat_seconds"], 1e-9), 3)
+    return out
+
+
 def _reference(build, samples):
     scene, glass = build()
     reference, seconds = cases.with_material(glass, imaging.mirror_material(),
@@ -199,17 +242,20 @@ def run_section(bench):
     columns, rows = m.curvature_columns, m.curvature_rows
     out = {"columns": columns, "rows": rows, "cases": [], "density": [],
            "reference": {"engine": "CYCLES", "samples": m.reference_samples, "px": list(m.size)}}
+    # Each scene's builder takes the glass's rows: the bench's, or one row of quads.
     scenes = [(f"paper room R = {r:g} cm (concave, seen from inside)", r,
-               (lambda r=r, rows=rows: _room_case(r, columns, rows, m.size))) for r in m.curvature_radii]
+               (lambda rows, r=r: _room_case(r, columns, rows, m.size))) for r in m.curvature_radii]
     scenes.append(("convex panel: 90 degrees of R = 1.2 m seen from 3 m", None,
-                   lambda: build_convex_panel(columns, rows, m.size)))
+                   lambda rows: build_convex_panel(columns, rows, m.size)))
     if m.curvature_orthographic:
         scenes.append((f"convex panel seen by an orthographic camera ({ORTHOGRAPHIC_WIDTH:g} m wide)", None,
-                       lambda: build_orthographic_panel(columns, rows, m.size)))
+                       lambda rows: build_orthographic_panel(columns, rows, m.size)))
     if m.curvature_facade:
         scenes.append(("convex façade from the street: 60 degrees of R = 12 m, 2 floors", None,
-                       lambda: build_street_facade(columns, rows, m.size)))
-    for label, radius, build in scenes:
+                       lambda rows: build_street_facade(columns, rows, m.size)))
+    one_row_facets = max(m.curvature_facets) if 16 not in m.curvature_facets else 16
+    for label, radius, build_rows in scenes:
+        build = (lambda build_rows=build_rows: build_rows(rows))
         reference, mask, seconds = _reference(build, m.reference_samples)
         case = {"scene": label, "radius_cm": radius, "reference_seconds": seconds, "mask_pixels": int(mask.sum()),
                 "facets": []}
@@ -220,7 +266,18 @@ def run_section(bench):
                       f"corrected {entry['corrected']['accuracy']['psnr_db']:.2f} dB, "
                       f"exact {entry['exact']['accuracy']['psnr_db']:.2f} dB, "
                       f"+{entry['added_ms_per_update']:.1f} ms per update")
+        # The same surface as one row of quads: the same reference.
+        case["one_row"] = _one_row(bench, lambda build_rows=build_rows: build_rows(1), one_row_facets, reference,
+                                   mask)
+        bench.log(f"  {label}, one row of quads, {case['one_row']['facets']} facets: corrected "
+                  f"{case['one_row']['corrected']['accuracy']['psnr_db']:.2f} dB, exact "
+                  f"{case['one_row']['exact']['accuracy']['psnr_db']:.2f} dB")
         out["cases"].append(case)
+    if m.eevee:
+        first = scenes[0][2]
+        out["eevee"] = _eevee_cost(bench, lambda: first(rows), one_row_facets)
+        bench.log(f"  EEVEE render, {out['eevee']['facets']} facets: flat {out['eevee']['flat_seconds']:.2f} s, "
+                  f"exact {out['eevee']['exact_seconds']:.2f} s ({out['eevee']['ratio']:.2f}x)")
     # Density: the same glass with more rows costs more rays and gains accuracy.
     radius = m.curvature_radii[-1]
     reference, mask, _seconds = _reference(lambda: _room_case(radius, columns, 1, m.size), m.reference_samples)
@@ -253,9 +310,18 @@ def targets(results):
             entry = next((e for e in case["facets"] if e["facets"] == facets and "exact" in e), None)
             if entry is not None:
                 value = entry["exact"]["accuracy"]["psnr_db"]
+                note = f"Follow Curve: {entry['corrected']['accuracy']['psnr_db']:.2f} dB"
+                one_row = case.get("one_row")
+                if facets == 16 and one_row is not None and one_row["facets"] == 16:
+                    # The issue asks the same of the glass meshed as one row of quads: the lower counts.
+                    row_value = one_row["exact"]["accuracy"]["psnr_db"]
+                    note = (f"{section['rows']} rows {value:.2f} dB, one row {row_value:.2f} dB; Follow Curve "
+                            f"{entry['corrected']['accuracy']['psnr_db']:.2f} / "
+                            f"{one_row['corrected']['accuracy']['psnr_db']:.2f} dB")
+                    value = min(value, row_value)
                 out.append({"name": f"{facets} facets with Exact curvature >= {goal:g} dB ({case['scene']})",
                             "target": f">= {goal:g} dB", "value": value, "unit": "dB", "met": value >= goal,
-                            "note": f"Follow Curve: {entry['corrected']['accuracy']['psnr_db']:.2f} dB"})
+                            "note": note})
     entries = [e for case in section["cases"] for e in case["facets"]] + list(section["density"])
     exact_entries = [e for e in entries if "exact" in e]
     if exact_entries:
@@ -331,6 +397,21 @@ def markdown(results):
                          f"{c['accuracy']['psnr_db']:.2f} | {x['accuracy']['psnr_db'] if x else float('nan'):.2f} | "
                          f"{c.get('correction_first_ms', 0):.1f} | {c['update_ms_median']:.1f} |")
         lines.append("")
+    one_rows = [(case["scene"], case["one_row"]) for case in section["cases"] if case.get("one_row")]
+    if one_rows:
+        lines += ["### One row of quads: each scene's glass meshed as a single row (the same surface and reference)",
+                  "", "| scene | facets | corrected PSNR / SSIM | exact PSNR / SSIM |", "|---|---|---|---|"]
+        for scene, e in one_rows:
+            c, x = e["corrected"]["accuracy"], e["exact"]["accuracy"]
+            lines.append(f"| {scene} | {e['facets']} | {c['psnr_db']:.2f} / {c['ssim']:.3f} | "
+                         f"{x['psnr_db']:.2f} / {x['ssim']:.3f} |")
+        lines.append("")
+    eevee = section.get("eevee")
+    if eevee:
+        lines += [f"EEVEE ({eevee['engine']}, {eevee['samples']} samples) renders the first scene at "
+                  f"{eevee['facets']} facets in {eevee['flat_seconds']:.2f} s with Flat Panes and "
+                  f"{eevee['exact_seconds']:.2f} s with Exact ({eevee['ratio']:.2f}x): the same material, the "
+                  "second render of each (the first compiles shaders).", ""]
     lines += [plot_legend(results), ""]
     return lines
 

@@ -82,6 +82,12 @@ def test_smoke_results_are_sane(smoke):
     flat_one = next(m for m in results["accuracy"]["methods"] if m["method"] == "ours_scaling" and m["facets"] == 1)
     assert points[0]["psnr_db"] > flat_one["psnr_db"]
     assert results["targets"] and all(t["met"] in (True, False, None) for t in results["targets"])
+    # Every curvature scene also as one row of quads: the same surface, so Exact scores as it does with many rows.
+    for case in results["curvature"]["cases"]:
+        one_row, rows_entry = case["one_row"], case["facets"][0]
+        assert one_row["rows"] == 1 and one_row["facets"] == rows_entry["facets"]
+        assert 10.0 < one_row["corrected"]["accuracy"]["psnr_db"] < 80.0
+        assert abs(one_row["exact"]["accuracy"]["psnr_db"] - rows_entry["exact"]["accuracy"]["psnr_db"]) < 1.5
 
 
 def test_smoke_writes_its_files(smoke):
@@ -96,6 +102,7 @@ def test_smoke_writes_its_files(smoke):
     text = (out / "results.md").read_text(encoding="utf-8")
     assert "## Table 2" in text and "## Table 3" in text and "## Targets" in text
     assert "2,287" not in text  # the smoke cases are not the paper's 20-facet one
+    assert "### One row of quads" in text
 
 
 def test_smoke_measures_the_scaling_features(smoke):
