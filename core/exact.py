@@ -63,6 +63,11 @@ SKY_DEPTH = 1.0e6
 # With no continuous one, the first sign change is refined (the occluder's edge is the best
 # guess there); one that came out of the sky reads the ray's vanishing point instead.
 DEPTH_JUMP = 1.5
+# A search that found only such a sign change takes the ray to the occluder's depth: it meets the
+# occluder where the depth stored there is within this factor of the occluder's; otherwise it
+# passed in front of the occluder, where the pane's camera saw only the occluder, and the
+# background beside the silhouette is shown (the window's sill at R = 80 cm: 32.1 -> 33.0 dB).
+MEETS_DEPTH = 1.1
 # A lookup the tile clamp moved further than this many texels lies outside the pane's image:
 # the flat mapping is shown there.
 OUTSIDE_TEXELS = 4.0
@@ -318,6 +323,18 @@ def search(row, sample_depth, points, directions):
     hit = (found > 0.5) & (d_lo < f32(SKY_DEPTH * 0.5))
     uv = np.where(hit[:, None], uv_hit, uv_far)
     h_end = np.where(hit[:, None], h_start + t_hit[:, None] * h_dir, h_dir)
+    # Only a sign change behind a silhouette: the ray taken to the occluder's depth meets it there,
+    # or passes in front of it and shows the background beside the silhouette (the bracket's near end).
+    silhouette = hit & (use_smooth < f32(0.5))
+    d_occ = (h_start[:, 2] + hi * h_dir[:, 2] - g_hi).astype(f32)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_occ = np.where(h_dir[:, 2] > 1e-12, (d_occ - h_start[:, 2]) / h_dir[:, 2], f32(-1.0)).astype(f32)
+    h_occ = h_start + np.maximum(t_occ, f32(0.0))[:, None] * h_dir
+    d_at = np.asarray(sample_depth(uv_of(h_occ)), dtype=f32)
+    meets_occluder = (t_occ > 0.0) & (d_at < d_occ * f32(MEETS_DEPTH)) & (d_occ < d_at * f32(MEETS_DEPTH))
+    h_shown = np.where(meets_occluder[:, None], h_occ, h_start + lo[:, None] * h_dir)
+    h_end = np.where(silhouette[:, None], h_shown, h_end)
+    uv = np.where(silhouette[:, None], uv_of(h_shown), uv)
     # A ray that met nothing, whose vanishing point shows a surface, taken to that surface's depth:
     # it meets the surface there (shown there) or lies beside it (the world's colour).
     d_far = np.asarray(sample_depth(uv), dtype=f32)

@@ -31,6 +31,7 @@ LIB = f"""
 #define LINEAR_STEPS {exact.LINEAR_STEPS}
 #define SECANT_STEPS {exact.SECANT_STEPS}
 #define DEPTH_JUMP {exact.DEPTH_JUMP:.6f}
+#define MEETS_DEPTH {exact.MEETS_DEPTH:.6f}
 #define OUTSIDE_TEXELS {exact.OUTSIDE_TEXELS:.6f}
 #define FAR_T {exact.FAR_T:.6e}
 #define SKY_DEPTH {exact.SKY_DEPTH:.6e}
@@ -187,6 +188,19 @@ void main()
   bool hit = found && d_lo < SKY_DEPTH * 0.5;
   vec3 h_end = hit ? h_start + t_hit * h_dir : h_dir;
   vec2 uv = hit ? uv_hit : uv_of(h_dir, rect);
+  if (hit && smooth_lo >= FAR_T * 0.5) {
+    /* Only a crossing behind a silhouette: the ray taken to the occluder's depth meets it there
+       (shown there) or passes in front of it, unseen by the pane's camera, and the background
+       beside the silhouette is shown. */
+    float d_occ = h_start.z + hi * h_dir.z - g_hi;
+    float t_occ = h_dir.z > 1e-12 ? (d_occ - h_start.z) / h_dir.z : -1.0;
+    vec3 h_occ = h_start + max(t_occ, 0.0) * h_dir;
+    vec2 uv_occ = uv_of(h_occ, rect);
+    float d_at = stored_depth(uv_occ);
+    bool meets_occluder = t_occ > 0.0 && d_at < d_occ * MEETS_DEPTH && d_occ < d_at * MEETS_DEPTH;
+    h_end = meets_occluder ? h_occ : h_start + lo * h_dir;
+    uv = uv_of(h_end, rect);
+  }
   /* A ray that met nothing, whose vanishing point shows a surface: seen from the pane's camera,
      which stands elsewhere, that surface covers the ray's direction. Taken to that surface's
      depth, the ray meets it there (a solid thing: shown where the ray meets it) or lies beside

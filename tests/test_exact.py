@@ -215,6 +215,43 @@ def test_a_ray_into_the_sky_behind_a_silhouette_reads_its_vanishing_point():
     assert np.allclose(uv[0], np.clip(h[:2] / h[2], row[4, :2], row[4, 2:]), atol=1e-6)
 
 
+def test_a_ray_in_front_of_an_occluder_that_hides_its_wall_shows_the_background_beside_it():
+    """The wall the ray meets is hidden from the pane's camera by a near occluder the ray passes in front of.
+
+    A window's sill at R = 80 cm: the pane's camera sees the sill where the reflected ray, passing just
+    above it, meets the room. Taken to the occluder's depth the ray lies beside it, so the search shows
+    the background beside the silhouette, not the occluder.
+    """
+    _facet, eye, tile, camera = _pane()
+    width, height, wall_y = 256, 128, -4.0
+    depth = _wall_depth(camera, tile, width, height, wall_y)
+    wall = depth.copy()
+    point = np.array([[0.1, 0.0, 0.05]])
+    normal = np.array([[0.08, -1.0, 0.05]]) / np.linalg.norm([0.08, -1.0, 0.05])
+    direction = exact.reflect((eye - point) / np.linalg.norm(eye - point), normal)
+    t_wall = float(((np.array((0.0, wall_y, 0.0)) - point[0]) @ WALL_NORMAL) / (direction[0] @ WALL_NORMAL))
+    m = exact.pane_projection(camera, tile, width, height)
+    ray_depth = lambda t: float(((point[0] + t * direction[0]) @ m[:, :3].T + m[:, 3])[2])  # noqa: E731
+    occluder_depth = 0.5 * ray_depth(t_wall)
+    assert ray_depth(0.0) < occluder_depth < ray_depth(0.5 * t_wall), "the ray passes the occluder's depth early"
+    # The occluder covers the ray's image from half the way to the wall to past the wall.
+    for t in np.linspace(0.5, 1.3, 120) * t_wall:
+        h = (point[0] + t * direction[0]) @ m[:, :3].T + m[:, 3]
+        x, y = int(h[0] / h[2] * width), int(h[1] / h[2] * height)
+        depth[y - 3:y + 4, x - 3:x + 4] = occluder_depth
+    row = exact.pane_row(camera, tile, width, height, t_wall / 2.5)
+    uv, hit, outside, world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    assert hit.all() and not outside.any() and not world.any()
+    shown = exact.nearest(depth, uv)[0]
+    assert shown == pytest.approx(exact.nearest(wall, uv)[0]), "the background beside the silhouette"
+    h = (point[0] + 0.5 * t_wall * direction[0]) @ m[:, :3].T + m[:, 3]
+    assert np.abs((uv[0] - h[:2] / h[2]) * (width, height)).max() < 6.0, "next to where the occluder starts"
+    # The same occluder at the ray's own depth where it covers the ray: the ray meets it, and it is shown.
+    depth[depth == occluder_depth] = ray_depth(0.5 * t_wall)
+    uv, hit, _outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    assert hit.all() and exact.nearest(depth, uv)[0] == pytest.approx(ray_depth(0.5 * t_wall))
+
+
 def _gentle_ray(sky):
     """A reflected ray whose vanishing point lies well inside its pane's image, the wall it meets (or the sky)."""
     camera, tile, (width, height), depth, point, direction, t_wall, m = _ray_before_a_wall((0.02, -1.0, 0.01), sky)
@@ -277,7 +314,7 @@ def _update(glass, correction):
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
 
 
-@pytest.mark.parametrize("scene", ["wall", "posts before the sky"])
+@pytest.mark.parametrize("scene", ["wall", "posts before the sky", "posts before a far wall"])
 def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     """The shader of render/exact_pass.py against core.exact.search, texel by texel, on a bent glass before a wall.
 
@@ -292,11 +329,16 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     ensure_gpu()
     facet, eye, tile, camera = _pane()
     width, height = 256, 128
-    depth = _wall_depth(camera, tile, width, height, -1.5)
+    wall_y = -4.0 if scene == "posts before a far wall" else -1.5
+    depth = _wall_depth(camera, tile, width, height, wall_y)
     ys, xs = np.mgrid[0:height, 0:width]
-    if scene != "wall":
+    posts = (xs // 6) % 2 == 0
+    if scene == "posts before the sky":
         # Posts 6 texels wide every 12 before the sky: rays that meet a post, pass beside one, or see the sky.
-        depth = np.where((xs // 6) % 2 == 0, 4.0, exact.SKY_DEPTH)
+        depth = np.where(posts, 4.0, exact.SKY_DEPTH)
+    elif scene == "posts before a far wall":
+        # Posts in front of the wall hide where some rays meet it: those rays meet a post or pass in front of one.
+        depth = np.where(posts, 0.6 * depth, depth)
     row = exact.pane_row(camera, tile, width, height,
                          exact.mean_distance(depth[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width],
                                              camera.near))
@@ -338,9 +380,15 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     uv = np.where(outside[:, None], flat_uv, uv)
     expected = np.column_stack([exact.catmull_rom(atlas_pixels[..., c], uv, row[4]) for c in range(3)])
     expected[world] = 0.0  # the world's colour, black here
-    if scene != "wall":
+    if scene == "posts before the sky":
         print(f"\n{hit.sum()} rays meet a post, {world.sum()} pass beside one, {(~hit & ~world).sum()} read the far image")
         assert world.sum() > 100 and hit.sum() > 100
+    elif scene == "posts before a far wall":
+        along = ((np.array((0.0, wall_y, 0.0)) - points) @ WALL_NORMAL) / (directions @ WALL_NORMAL)
+        wall_hit = (points + directions * along[:, None]) @ m[:, :3].T + m[:, 3]
+        hidden = exact.nearest(posts.astype(np.float64), wall_hit[:, :2] / wall_hit[:, 2:]) > 0.5
+        print(f"\n{hidden.sum()} of {len(hidden)} rays meet the wall where a post hides it")
+        assert hidden.sum() > 100 and hit.all()
     found = gpu_pixels.reshape(-1, 4)[inside][:, :3]
     texels = np.abs(found[:, :2] - expected[:, :2]).max(axis=1) * width
     moved = np.abs(expected[:, :2] - flat_uv).max(axis=1) * width
@@ -476,9 +524,9 @@ def _scores_against_mirror(scene, glass, corrections, samples, engine="CYCLES"):
 def test_exact_reaches_35_db_at_16_facets(addon, rows):
     """The bench's convex panel (90 degrees of R = 1.2 m from 3 m), 64 smooth columns, against Cycles' mirror."""
     _blender()
-    from curved_glass_reflections.benchmark import curvature
+    from curved_glass_reflections.benchmark import curvature_scenes
 
-    scene, glass = curvature.build_convex_panel(64, rows, (320, 240))
+    scene, glass = curvature_scenes.build_convex_panel(64, rows, (320, 240))
     scores = _scores_against_mirror(scene, glass, ("NONE", "VERTEX", "PIXEL"), 32)
     print(f"\nconvex panel, {rows} row(s), 16 facets: flat {scores['NONE']:.2f} dB, Follow Curve "
           f"{scores['VERTEX']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
@@ -489,10 +537,10 @@ def test_exact_reaches_35_db_at_16_facets(addon, rows):
 def test_exact_in_an_orthographic_camera(addon):
     """An elevation: the convex panel seen by an orthographic camera (parallel rays), against Cycles' mirror."""
     _blender()
-    from curved_glass_reflections.benchmark import curvature
+    from curved_glass_reflections.benchmark import curvature_scenes
     from curved_glass_reflections.scene.runtime import RUNTIME
 
-    scene, glass = curvature.build_orthographic_panel(64, 16, (320, 240))
+    scene, glass = curvature_scenes.build_orthographic_panel(64, 16, (320, 240))
     assert scene.camera.data.type == "ORTHO"
     scores = _scores_against_mirror(scene, glass, ("VERTEX", "PIXEL"), 32)
     assert "orthographic" in RUNTIME.stats_for(glass.name).eye
@@ -531,9 +579,9 @@ def test_saved_exact_file_renders_the_same_without_the_addon(addon, tmp_path):
     """The Exact material needs only its images, which saving packs: another process renders the file unchanged."""
     bpy = _blender()
 
-    from curved_glass_reflections.benchmark import cases, curvature, imaging
+    from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
 
-    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    scene, glass = curvature_scenes.build_convex_panel(64, 1, (160, 120))
     mask = imaging.glass_mask(scene, glass)
     cases.facetize(glass, 16, 256)
     _update(glass, "PIXEL")
@@ -572,9 +620,9 @@ def test_a_set_of_two_objects_reads_each_ones_panes(addon):
     bpy = _blender()
     from blender_support import select_only
 
-    from curved_glass_reflections.benchmark import cases, curvature, imaging
+    from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
 
-    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    scene, glass = curvature_scenes.build_convex_panel(64, 1, (160, 120))
     reference, _ = cases.with_material(glass, imaging.mirror_material(),
                                        lambda: imaging.render_linear(scene, 16, seed=7))
     mask = imaging.glass_mask(scene, glass)
@@ -601,10 +649,10 @@ def test_baked_exact_sequence_renders_the_same_without_the_addon(addon, tmp_path
     """Bake two frames of a moving camera; a process without the add-on renders each as the live update did."""
     bpy = _blender()
 
-    from curved_glass_reflections.benchmark import cases, curvature, imaging
+    from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
     from curved_glass_reflections.scene import bake
 
-    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    scene, glass = curvature_scenes.build_convex_panel(64, 1, (160, 120))
     cam = scene.camera
     cam.keyframe_insert("location", frame=1)
     cam.location.x += 0.3
@@ -640,9 +688,9 @@ def test_solid_texture_shading_shows_the_exact_reflection(addon):
     compared by their change: Exact minus Flat Panes, pixel by pixel, must agree in both engines.
     """
     _blender()
-    from curved_glass_reflections.benchmark import cases, curvature, imaging
+    from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
 
-    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    scene, glass = curvature_scenes.build_convex_panel(64, 1, (160, 120))
     mask = imaging.glass_mask(scene, glass)
     cases.facetize(glass, 16, 128)
     scene.display.shading.light = "FLAT"
@@ -664,9 +712,9 @@ def test_eevee_renders_the_exact_search(addon):
     """The same node tree in EEVEE: close to Cycles' mirror, far above Flat Panes (llvmpipe: the compile is slow)."""
     _blender()
     from curved_glass_reflections import compat
-    from curved_glass_reflections.benchmark import curvature
+    from curved_glass_reflections.benchmark import curvature_scenes
 
-    scene, glass = curvature.build_convex_panel(64, 1, (160, 120))
+    scene, glass = curvature_scenes.build_convex_panel(64, 1, (160, 120))
     scores = _scores_against_mirror(scene, glass, ("NONE", "PIXEL"), 16, engine=compat.eevee_engine_id())
     print(f"\nEEVEE, 16 facets: Flat Panes {scores['NONE']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
     assert scores["PIXEL"] >= 30.0 and scores["PIXEL"] >= scores["NONE"] + 8.0
@@ -677,9 +725,9 @@ def test_clearing_exact_glass_leaves_nothing_behind(addon):
     bpy = _blender()
     from blender_support import select_only
 
-    from curved_glass_reflections.benchmark import curvature
+    from curved_glass_reflections.benchmark import curvature_scenes
 
-    scene, glass = curvature.build_convex_panel(32, 1, (96, 72))
+    scene, glass = curvature_scenes.build_convex_panel(32, 1, (96, 72))
     left, right = _split_in_two(glass)
 
     def data():

@@ -14,19 +14,19 @@ import numpy as np  # noqa: E402
 import curved_glass_reflections as cgr  # noqa: E402
 
 cgr.register()
-from curved_glass_reflections.benchmark import cases, curvature, imaging  # noqa: E402
+from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging  # noqa: E402
 from curved_glass_reflections.scene import update as scene_update  # noqa: E402
 from curved_glass_reflections.scene.runtime import RUNTIME  # noqa: E402
 
 SAMPLES = int(sys.argv[1]) if len(sys.argv) > 1 else 32
 SIZE = (320, 240)
 TEXTURE = 256
-SCENES = [("room R=200", lambda: curvature._room_case(200.0, 128, 16, SIZE)),
-          ("room R=100", lambda: curvature._room_case(100.0, 128, 16, SIZE)),
-          ("room R=80", lambda: curvature._room_case(80.0, 128, 16, SIZE)),
-          ("room R=80, 1 row", lambda: curvature._room_case(80.0, 128, 1, SIZE)),
-          ("convex, 16 rows", lambda: curvature.build_convex_panel(128, 16, SIZE)),
-          ("convex, 1 row", lambda: curvature.build_convex_panel(128, 1, SIZE))]
+SCENES = [("room R=200", lambda: curvature_scenes.room_case(200.0, 128, 16, SIZE)),
+          ("room R=100", lambda: curvature_scenes.room_case(100.0, 128, 16, SIZE)),
+          ("room R=80", lambda: curvature_scenes.room_case(80.0, 128, 16, SIZE)),
+          ("room R=80, 1 row", lambda: curvature_scenes.room_case(80.0, 128, 1, SIZE)),
+          ("convex, 16 rows", lambda: curvature_scenes.build_convex_panel(128, 16, SIZE)),
+          ("convex, 1 row", lambda: curvature_scenes.build_convex_panel(128, 1, SIZE))]
 try:
     for label, build in SCENES:
         scene, glass = build()

@@ -15,14 +15,14 @@ import numpy as np  # noqa: E402
 import curved_glass_reflections as cgr  # noqa: E402
 
 cgr.register()
-from curved_glass_reflections.benchmark import cases, curvature  # noqa: E402
+from curved_glass_reflections.benchmark import cases, curvature_scenes  # noqa: E402
 from curved_glass_reflections.scene import update as scene_update  # noqa: E402
 
 try:
     size = (320, 240)
     case = os.environ.get("CASE", "convex")
-    scene, glass = (curvature.build_convex_panel(128, 16, size) if case == "convex"
-                    else curvature._room_case(float(case), 128, 16, size))
+    scene, glass = (curvature_scenes.build_convex_panel(128, 16, size) if case == "convex"
+                    else curvature_scenes.room_case(float(case), 128, 16, size))
     cases.facetize(glass, 16, 256)
     best = {}
     for _round in range(3):
