@@ -11,7 +11,8 @@ glass's own image, a point S of the smooth glass with smooth normal N:
    impostor, Szirmay-Kalos et al. 2005; Umenhoffer et al., GPU Gems 3
    ch. 17): LINEAR_STEPS samples first, then SECANT_STEPS steps of regula
    falsi inside the first bracket where g changes sign with the stored
-   depth continuous (else the first sign change: see DEPTH_JUMP);
+   depth continuous (else the first sign change, and the ray taken to the
+   occluder's depth: see DEPTH_JUMP and MEETS_DEPTH);
 3. reads the pane image's colour where the hit projects; where that lies
    beyond the pane's image (OUTSIDE_TEXELS), the flat mapping's; where the
    ray met nothing but its vanishing point shows a surface, the ray is taken
@@ -60,13 +61,12 @@ SKY_DEPTH = 1.0e6
 # A sign change of g between two samples is taken first where the stored depth is continuous
 # there: where it falls by more than this factor towards the camera, the ray may have passed
 # behind a silhouette (what lies there the pane's camera never saw), so the search goes on.
-# With no continuous one, the first sign change is refined (the occluder's edge is the best
-# guess there); one that came out of the sky reads the ray's vanishing point instead.
+# With no continuous one, the first sign change is refined; one that came out of the sky reads
+# the ray's vanishing point instead.
 DEPTH_JUMP = 1.5
-# A search that found only such a sign change takes the ray to the occluder's depth: it meets the
-# occluder where the depth stored there is within this factor of the occluder's; otherwise it
-# passed in front of the occluder, where the pane's camera saw only the occluder, and the
-# background beside the silhouette is shown (the window's sill at R = 80 cm: 32.1 -> 33.0 dB).
+# Refined, such a sign change takes the ray to the occluder's depth: it meets the occluder where
+# the depth stored there is within this factor of it; else it passed in front of the occluder
+# (seen only by the pane's camera) and the background beside the silhouette is shown.
 MEETS_DEPTH = 1.1
 # A lookup the tile clamp moved further than this many texels lies outside the pane's image:
 # the flat mapping is shown there.
