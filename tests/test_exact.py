@@ -520,15 +520,23 @@ def _scores_against_mirror(scene, glass, corrections, samples, engine="CYCLES"):
     return scores
 
 
-@pytest.mark.parametrize("rows", [1, 16])
-def test_exact_reaches_35_db_at_16_facets(addon, rows):
-    """The bench's convex panel (90 degrees of R = 1.2 m from 3 m), 64 smooth columns, against Cycles' mirror."""
+@pytest.mark.parametrize("rows, wound_back", [(1, False), (16, False), (16, True)],
+                         ids=["one row", "16 rows", "16 rows wound back"])
+def test_exact_reaches_35_db_at_16_facets(addon, rows, wound_back):
+    """The bench's convex panel (90 degrees of R = 1.2 m from 3 m), 64 smooth columns, against Cycles' mirror.
+
+    Wound back: its faces (and smooth normals) turned away from the eye, as glass modelled the other way is.
+    """
     _blender()
     from curved_glass_reflections.benchmark import curvature_scenes
 
     scene, glass = curvature_scenes.build_convex_panel(64, rows, (320, 240))
+    if wound_back:
+        glass.data.flip_normals()
+        glass.data.update()
     scores = _scores_against_mirror(scene, glass, ("NONE", "VERTEX", "PIXEL"), 32)
-    print(f"\nconvex panel, {rows} row(s), 16 facets: flat {scores['NONE']:.2f} dB, Follow Curve "
+    print(f"\nconvex panel, {rows} row(s){', wound back' if wound_back else ''}, 16 facets: "
+          f"flat {scores['NONE']:.2f} dB, Follow Curve "
           f"{scores['VERTEX']:.2f} dB, Exact {scores['PIXEL']:.2f} dB")
     assert scores["PIXEL"] >= 35.0
     assert scores["PIXEL"] >= scores["VERTEX"]
