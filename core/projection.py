@@ -64,7 +64,13 @@ class VirtualCamera:
         return self.matrix_world[:3, :3]
 
     def view_matrix(self):
-        return np.linalg.inv(self.matrix_world)
+        """World to camera: matrix_world is a rotation (orthonormal axes) and a translation, so its inverse is
+        the transposed rotation (LAPACK's general inverse cost 70 us to 2.5 ms a call here, several per pane)."""
+        rotation = self.matrix_world[:3, :3]
+        view = np.eye(4)
+        view[:3, :3] = rotation.T
+        view[:3, 3] = -(rotation.T @ self.matrix_world[:3, 3])
+        return view
 
     def projection_matrix(self):
         """OpenGL clip-space projection, as Blender's camera matrices use."""

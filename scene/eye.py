@@ -51,7 +51,9 @@ def camera_eye(scene, depsgraph):
         location, distance = core_eye.distant_eye(to_world, cam.data.ortho_scale)
         far, parallel = max(far, distance * 2.0), True
         label += ", orthographic (drawn for a distant eye)"
-    return core_eye.Eye(location=np.array(location), view_projection=projection @ np.linalg.inv(to_world),
+    # mathutils' inverse: LAPACK's costs up to milliseconds for one 4x4 matrix on a busy machine.
+    view = np.array(evaluated.matrix_world.inverted_safe(), dtype=np.float64)
+    return core_eye.Eye(location=np.array(location), view_projection=projection @ view,
                         screen=(width, height), far=far, source=CAMERA, label=label, parallel=parallel)
 
 
