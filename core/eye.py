@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .projection import rigid_inverse
+
 CAMERA = "CAMERA"
 VIEWPORT = "VIEWPORT"
 PARALLEL_TOLERANCE_DEG = 0.05
@@ -90,7 +92,7 @@ def view_eye(state, far_minimum=100.0):
     """The Eye of a viewport's ViewState."""
     view = np.array(state.view_matrix, dtype=np.float64)
     window = np.array(state.window_matrix, dtype=np.float64)
-    to_world = np.linalg.inv(view)
+    to_world = rigid_inverse(view)  # a viewport's view matrix is a rotation and a translation
     far = max(float(state.clip_end) * 2.0, far_minimum)
     if state.perspective:
         location, parallel, label = to_world[:3, 3], False, state.label

@@ -40,6 +40,18 @@ class DegenerateView(ValueError):
     """The facet shows no reflection: the eye lies in its plane, or the facet or the eye is not finite."""
 
 
+def rigid_inverse(matrix):
+    """The inverse of a 4x4 rotation (orthonormal axes) and translation: the transposed rotation.
+
+    numpy's general inverse (LAPACK) took 70 us to 2.5 ms for one 4x4 matrix here, several times a pane.
+    """
+    rotation = np.asarray(matrix, dtype=np.float64)[:3, :3]
+    inverse = np.eye(4)
+    inverse[:3, :3] = rotation.T
+    inverse[:3, 3] = -(rotation.T @ np.asarray(matrix, dtype=np.float64)[:3, 3])
+    return inverse
+
+
 @dataclass
 class VirtualCamera:
     """A perspective camera; the frustum is given as tangents at unit depth."""
@@ -64,13 +76,7 @@ class VirtualCamera:
         return self.matrix_world[:3, :3]
 
     def view_matrix(self):
-        """World to camera: matrix_world is a rotation (orthonormal axes) and a translation, so its inverse is
-        the transposed rotation (LAPACK's general inverse cost 70 us to 2.5 ms a call here, several per pane)."""
-        rotation = self.matrix_world[:3, :3]
-        view = np.eye(4)
-        view[:3, :3] = rotation.T
-        view[:3, 3] = -(rotation.T @ self.matrix_world[:3, 3])
-        return view
+        return rigid_inverse(self.matrix_world)
 
     def projection_matrix(self):
         """OpenGL clip-space projection, as Blender's camera matrices use."""

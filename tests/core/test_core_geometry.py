@@ -347,3 +347,20 @@ def test_projection_behind_or_at_the_eye_is_not_finite_and_quiet():
     with np.errstate(all="raise"):
         uv = cam.project(np.array((cam.location, cam.location + (1.0, 0.0, 0.0), cam.location + (0.0, -1.0, 0.0))))
     assert uv.shape == (3, 2) and not np.isfinite(uv[:2]).all()
+
+
+@pytest.mark.parametrize("kind", ["WINDOW", "PAPER"])
+def test_camera_view_matrix_is_the_inverse_of_its_placement(kind):
+    """The rigid inverse (transposed rotation) every reflection camera uses equals the general inverse."""
+    facet = facets.Facet(np.array([0.3, 2.0, 1.1]), np.array([0.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0]),
+                         np.array([0.0, 0.0, 1.0]), np.array([0.2, 0.5]), np.arange(1))
+    rotation = rotation_to(np.array([0.3, -0.2, 0.9]))
+    moved = facets.Facet(rotation @ facet.centre, rotation @ facet.normal, rotation @ facet.axis_u,
+                         rotation @ facet.axis_v, facet.half_size, facet.faces)
+    camera = projection.facet_camera(kind, np.array([-0.4, -1.5, 1.4]), moved)
+    view = camera.view_matrix()
+    assert np.allclose(view, np.linalg.inv(camera.matrix_world), atol=1e-12)
+    assert np.allclose(view @ camera.matrix_world, np.eye(4), atol=1e-12)
+    skewed = camera.matrix_world.copy()
+    skewed[:3, 0] *= 2.0  # not a rotation: the rigid inverse is not its inverse
+    assert not np.allclose(projection.rigid_inverse(skewed) @ skewed, np.eye(4), atol=1e-6)
