@@ -40,6 +40,11 @@ class DegenerateView(ValueError):
     """The facet shows no reflection: the eye lies in its plane, or the facet or the eye is not finite."""
 
 
+def cross(a, b):
+    """The cross product of two 3-vectors (numpy.cross costs 40 us a call, once per pane and update)."""
+    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
+
+
 def rigid_inverse(matrix):
     """The inverse of a 4x4 rotation (orthonormal axes) and translation: the transposed rotation.
 
@@ -151,7 +156,7 @@ def window_camera(eye, facet, raster=None, far=1000.0):
     virtual_eye = mirror_point(eye, c, n)
     z_axis = -side * n  # the camera looks along -Z, i.e. from E' through the facet
     y_axis = facet.axis_v
-    x_axis = np.cross(y_axis, z_axis)
+    x_axis = cross(y_axis, z_axis)
     matrix = np.eye(4)
     matrix[:3, 0], matrix[:3, 1], matrix[:3, 2], matrix[:3, 3] = x_axis, y_axis, z_axis, virtual_eye
     depth = abs(distance)
@@ -181,11 +186,11 @@ def paper_rotation(k, up=WORLD_UP):
     k = np.asarray(k, dtype=np.float64)
     k = k / np.linalg.norm(k)
     up = np.asarray(up, dtype=np.float64)
-    i = np.cross(up, k)
+    i = cross(up, k)
     if np.linalg.norm(i) < SINGULAR_SINE:
-        i = np.cross(FALLBACK_UP, k)
+        i = cross(FALLBACK_UP, k)
     i /= np.linalg.norm(i)
-    j = np.cross(k, i)
+    j = cross(k, i)
     return np.column_stack((i, j, k))
 
 

@@ -5,6 +5,7 @@ values, and calls these; nothing here touches Blender.
 
 - corner_groups / group_spans: which group's camera each face corner looks through.
 - points_per_group: the reflected points each group's camera should hold (Follow Curve).
+- group_sights: how each group's members are seen (culling, level of detail), all groups at once.
 - plan_group_view: one group's camera for the eye, after culling, level of detail and widening.
 - loop_coordinates: every corner's texture coordinate in the atlas.
 """
@@ -72,13 +73,45 @@ class GroupView:
     widened: bool = False
 
 
-def plan_group_view(facet, members, tile, eye, settings, points=None):
+@dataclass
+class GroupSight:
+    """How a group's members are seen: any of them on screen, the largest one's extent, why none is."""
+
+    seen: bool
+    extent: float  # pixels along the largest member's longest side on screen
+    reason: str = ""  # the first member's reason when none is seen
+
+
+def group_sights(grouped, eye):
+    """The GroupSight of every group (None for groups without members), from one test of all their members.
+
+    grouped: the member facets of each group. One call over every member of
+    the set: a call per group cost 0.14 ms, 9 ms an update at 64 facets.
+    """
+    members = [f for group in grouped for f in group]
+    shown, reasons, pixels = planning.visible_on_screen_many(members, eye.location, eye.view_projection,
+                                                             *eye.screen, two_sided=True)
+    sights, start = [], 0
+    for group in grouped:
+        end = start + len(group)
+        if end == start:
+            sights.append(None)
+            continue
+        seen = bool(shown[start:end].any())
+        sights.append(GroupSight(seen, float(pixels[start:end].max()), "" if seen else reasons[start]))
+        start = end
+    return sights
+
+
+def plan_group_view(facet, members, tile, eye, settings, points=None, sight=None):
     """The camera of one group of coplanar facets for the eye.
 
     facet: the group's core Facet (None: the group has no glass now);
     members: the facets in the group, for culling; tile: its full atlas Tile;
     eye: core.eye.Eye; settings: core.set_settings.SetSettings; points: the
-    reflected points it should hold (Follow Curve), or None.
+    reflected points it should hold (Follow Curve), or None; sight: the
+    group's GroupSight where the caller has it (group_sights), else it is
+    worked out from members.
     Glass is two-sided: the pane is turned to face the eye first, so a pane
     wound either way, seen from either side, gets the same camera.
     """
@@ -87,12 +120,8 @@ def plan_group_view(facet, members, tile, eye, settings, points=None):
     facet = oriented(facet, eye.location)
     seen, extent, reason = True, float(max(tile.width, tile.height)), ""
     if settings.culling or settings.lod:
-        shown, reasons, pixels = planning.visible_on_screen_many(members, eye.location, eye.view_projection,
-                                                                 *eye.screen, two_sided=True)
-        seen = bool(shown.any())
-        extent = float(pixels.max())
-        if not seen:
-            reason = reasons[0]
+        sight = group_sights([members], eye)[0] if sight is None else sight
+        seen, extent, reason = sight.seen, sight.extent, sight.reason
     raster_w, raster_h = tile.width, tile.height
     if settings.lod and seen:
         raster_w, raster_h = planning.lod_raster(tile.width, tile.height, extent, atlas.GUTTER)

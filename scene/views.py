@@ -268,9 +268,11 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
                     if any(w is not None for w in widen_to) else [None] * group_count)
     tile_list = [geometry.tiles.get(g, atlas.Tile(0, 0, 1, 1)) for g in range(group_count)]
     views, visible, culled = [], [], {}
+    sights = (set_planning.group_sights(geometry.grouped, eye) if settings.culling or settings.lod
+              else [None] * group_count)
     for group, facet in enumerate(geometry.group_facets):
         planned = set_planning.plan_group_view(facet, geometry.grouped[group], tile_list[group], eye, settings,
-                                               group_points[group])
+                                               group_points[group], sights[group])
         if planned.culled_reason and planned.view is not None:
             culled[planned.culled_reason] = culled.get(planned.culled_reason, 0) + 1
         fix_stats.widened += int(planned.widened)

@@ -183,3 +183,28 @@ def test_an_orthographic_views_panes_may_widen_further():
                                                               exact_view.camera.bottom, exact_view.camera.top])
         height = exact_view.camera.top - exact_view.camera.bottom
         assert height < 1.1 * 2.0 * pane.half_size[1] / 3.0
+
+
+def test_group_sights_of_a_whole_set_are_each_groups_own():
+    """One visibility test over every member of the set gives each group what testing its members alone gives."""
+    panes = _panel_facets(12)
+    eye = _eye((0.3, -0.5, 1.1), target=(1.5, 2.0, 1.0))  # panes 0-4 lie off-screen, 5-11 on it
+    tiny = replace(panes[6], half_size=panes[6].half_size * 1e-4)
+    groups = [panes[0:3], [tiny], panes[4:6], [], panes[7:12]]  # unseen, sub-pixel, half seen, empty, seen
+    sights = set_planning.group_sights(groups, eye)
+    assert sights[3] is None
+    for group, sight in zip(groups, sights):
+        if not group:
+            continue
+        shown, reasons, pixels = planning.visible_on_screen_many(group, eye.location, eye.view_projection,
+                                                                 *eye.screen, two_sided=True)
+        assert sight.seen == bool(shown.any()) and sight.extent == pytest.approx(float(pixels.max()))
+        assert sight.reason == ("" if shown.any() else reasons[0])
+    assert {s.seen for s in sights if s is not None} == {True, False}, "the set mixes seen and unseen groups"
+    assert sights[1].reason == "sub-pixel"
+
+
+def test_cross_is_numpys():
+    rng = np.random.default_rng(3)
+    for a, b in rng.normal(size=(20, 2, 3)):
+        np.testing.assert_allclose(projection.cross(a, b), np.cross(a, b), atol=1e-12)
