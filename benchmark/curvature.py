@@ -62,6 +62,23 @@ def _timed_frames(scene, glass, frames):
     return float(np.median(totals)), float(np.median(fixes))
 
 
+def _first_update_scored(bench, scene, glass, correction, reference, mask):
+    """The glass's first update under correction (ray caches emptied), rendered and scored against the reference.
+
+    Returns (accuracy, first update ms, render seconds).
+    """
+    glass.curved_glass.correction = correction
+    RUNTIME.rays.clear()
+    RUNTIME.bvh.clear()
+    scene.frame_set(1)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    start = time.perf_counter()
+    update_glass(glass, scene, depsgraph)
+    first_ms = (time.perf_counter() - start) * 1000.0
+    ours, render_seconds = imaging.render_linear(scene, bench.mode.aa_samples, seed=1)
+    return imaging.compare(ours, reference, mask), first_ms, render_seconds
+
+
 def _measure(bench, build, facets, reference, mask):
     """Flat and corrected accuracy and cost of one glass at one facet count."""
     m = bench.mode
@@ -70,17 +87,8 @@ def _measure(bench, build, facets, reference, mask):
     entry = {"facets": count}
     keys = {"NONE": "flat", "VERTEX": "corrected", "PIXEL": "exact"}
     for correction in ("NONE", "VERTEX", "PIXEL"):
-        glass.curved_glass.correction = correction
-        RUNTIME.rays.clear()
-        RUNTIME.bvh.clear()
-        scene.frame_set(1)
-        depsgraph = bpy.context.evaluated_depsgraph_get()
-        start = time.perf_counter()
-        update_glass(glass, scene, depsgraph)
-        first_ms = (time.perf_counter() - start) * 1000.0
+        accuracy, first_ms, render_seconds = _first_update_scored(bench, scene, glass, correction, reference, mask)
         numbers = _correction_numbers(glass) if correction == "VERTEX" else {}
-        ours, render_seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
-        accuracy = imaging.compare(ours, reference, mask)
         update_ms, fix_ms = _timed_frames(scene, glass, m.feature_frames)
         key = keys[correction]
         entry[key] = {"accuracy": accuracy, "first_update_ms": round(first_ms, 3),
@@ -106,18 +114,11 @@ def _measure(bench, build, facets, reference, mask):
 
 def _one_row(bench, build, facets, reference, mask):
     """Follow Curve and Exact on the glass meshed as one row of quads: PSNR / SSIM against the scene's reference."""
-    m = bench.mode
     scene, glass = build()
-    count = cases.facetize(glass, facets, m.texture)
+    count = cases.facetize(glass, facets, bench.mode.texture)
     entry = {"facets": count, "rows": 1}
     for correction, key in (("VERTEX", "corrected"), ("PIXEL", "exact")):
-        glass.curved_glass.correction = correction
-        RUNTIME.rays.clear()
-        RUNTIME.bvh.clear()
-        scene.frame_set(1)
-        update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
-        ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
-        entry[key] = {"accuracy": imaging.compare(ours, reference, mask)}
+        entry[key] = {"accuracy": _first_update_scored(bench, scene, glass, correction, reference, mask)[0]}
     return entry
 
 
@@ -164,7 +165,7 @@ def run_section(bench):
     if m.curvature_facade:
         scenes.append(("convex façade from the street: 60 degrees of R = 12 m, 2 floors", None,
                        lambda rows: build_street_facade(columns, rows, m.size)))
-    one_row_facets = max(m.curvature_facets) if 16 not in m.curvature_facets else 16
+    one_row_facets = 16 if 16 in m.curvature_facets else max(m.curvature_facets)
     for label, radius, build_rows in scenes:
         build = (lambda build_rows=build_rows: build_rows(rows))
         reference, mask, seconds = _reference(build, m.reference_samples)

@@ -50,10 +50,10 @@ def rigid_inverse(matrix):
 
     numpy's general inverse (LAPACK) took 70 us to 2.5 ms for one 4x4 matrix here, several times a pane.
     """
-    rotation = np.asarray(matrix, dtype=np.float64)[:3, :3]
+    matrix = np.asarray(matrix, dtype=np.float64)
     inverse = np.eye(4)
-    inverse[:3, :3] = rotation.T
-    inverse[:3, 3] = -(rotation.T @ np.asarray(matrix, dtype=np.float64)[:3, 3])
+    inverse[:3, :3] = matrix[:3, :3].T
+    inverse[:3, 3] = -(matrix[:3, :3].T @ matrix[:3, 3])
     return inverse
 
 
