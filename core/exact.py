@@ -255,13 +255,15 @@ def search(row, sample_depth, points, directions):
 
     row: one pane's (ROW_TEXELS, 4); sample_depth(uv (N, 2)) -> stored view
     depth (N,), as the shader's lookup (the nearest texel). Returns (uv (N, 2),
-    hit (N,), outside (N,), world (N,)): outside where the lookup lies beyond
+    hit, outside, world, unseen (N,)): outside where the lookup lies beyond
     the pane's image, where the flat mapping is shown instead; world where the
     ray met nothing and its vanishing point shows a surface the ray, taken to
     that surface's depth, lies beside (the pane's camera, standing elsewhere,
     sees it across the ray's direction): the world's colour is shown there.
-    Where the ray meets it at that depth, uv is that meeting's. In float32,
-    as the GPU computes.
+    Where the ray meets it at that depth, uv is that meeting's. unseen: what
+    the ray meets is in no texel of this pane's image (it passed in front of
+    an occluder, or left the image); scene/exact_image.py casts those rays.
+    In float32, as the GPU computes.
     """
     f32 = np.float32
     m = np.column_stack((row[0:3, :3], row[5, :3])).astype(f32)
@@ -351,7 +353,7 @@ def search(row, sample_depth, points, directions):
     with np.errstate(divide="ignore", invalid="ignore"):
         unclamped = np.nan_to_num(h_end[:, :2] / h_end[:, 2:3], nan=0.0, posinf=0.0, neginf=0.0)
     outside = np.linalg.norm(unclamped - uv, axis=1) > OUTSIDE_TEXELS * row[6, 2]
-    return uv, hit, outside, world & ~outside
+    return uv, hit, outside, world & ~outside, (silhouette & ~meets_occluder) | outside
 
 
 def nearest(image, uv):

@@ -57,6 +57,23 @@ def rigid_inverse(matrix):
     return inverse
 
 
+def affine_inverse(matrix):
+    """The inverse of a 4x4 affine matrix (rotation, scale, shear and translation), by the 3x3 part's adjugate.
+
+    None where that part is singular (a zero scale).
+    """
+    matrix = np.asarray(matrix, dtype=np.float64)
+    c0, c1, c2 = matrix[:3, 0], matrix[:3, 1], matrix[:3, 2]
+    rows = np.array((cross(c1, c2), cross(c2, c0), cross(c0, c1)))
+    determinant = float(rows[0] @ c0)
+    if not abs(determinant) > 1e-300:
+        return None
+    inverse = np.eye(4)
+    inverse[:3, :3] = rows / determinant
+    inverse[:3, 3] = -(inverse[:3, :3] @ matrix[:3, 3])
+    return inverse
+
+
 @dataclass
 class VirtualCamera:
     """A perspective camera; the frustum is given as tangents at unit depth."""

@@ -24,6 +24,7 @@ class RayTarget:
     state: bytes  # changes when the instance moves, deforms or changes look
     box_min: np.ndarray = None  # world-space bounds
     box_max: np.ndarray = None
+    surface: object = None  # core.cast_rays.TriangleSurface of the triangles, for shading hits
 
     def __post_init__(self):
         if self.box_min is None:
@@ -40,6 +41,7 @@ class RayHits:
     distance: np.ndarray  # (R,): along the ray, far for misses
     hit: np.ndarray  # (R,) bool
     target: np.ndarray  # (R,) index into the targets, -1 for misses
+    triangle: np.ndarray = None  # (R,) index into the target's triangles, -1 for misses
 
 
 def build_bvh(triangles):
@@ -76,15 +78,17 @@ class RayScene:
         if entry is None or entry[0] != signature:
             if still:
                 triangles = np.concatenate([world_triangles(self.targets[i]).reshape(-1, 3, 3) for i in still])
-                owner = np.repeat(np.array(still), [len(self.targets[i].triangles) for i in still])
-                entry = (signature, build_bvh(triangles), owner)
+                sizes = [len(self.targets[i].triangles) for i in still]
+                owner = np.repeat(np.array(still), sizes)
+                local = np.arange(len(owner)) - np.repeat(np.cumsum([0] + sizes[:-1]), sizes)
+                entry = (signature, build_bvh(triangles), owner, local)
             else:
-                entry = (signature, None, None)
+                entry = (signature, None, None, None)
             self.cache["still"] = entry
             self.rebuilt = True
         else:
             self.rebuilt = False
-        self.still_tree, self.still_owner = entry[1], entry[2]
+        self.still_tree, self.still_owner, self.still_local = entry[1], entry[2], entry[3]
         self.cache["states"] = now
         # Object-space trees of meshes that went or deformed are stale.
         used = {self.targets[i].mesh_key for i in self.moving}
@@ -105,18 +109,24 @@ class RayScene:
         count = len(origins)
         best = np.full(count, float(far))
         which = np.full(count, -1, dtype=np.int64)
+        triangle = np.full(count, -1, dtype=np.int64)
         scale = max(float(np.abs(origins).max()) if count else 1.0, 1.0)
         start = origins + directions * (START_OFFSET * scale)
         if self.still_tree is not None:
-            tree = self.still_tree
+            # Plain floats in the loop: a numpy scalar or array per ray costs more than the cast.
+            ray_cast, owner, local = self.still_tree.ray_cast, self.still_owner, self.still_local
+            starts, heading, from_ = start.tolist(), directions.tolist(), origins.tolist()
+            limit = best.tolist()
             for ray in range(count):
-                location, _normal, index, _distance = tree.ray_cast(Vector(start[ray]), Vector(directions[ray]),
-                                                                    best[ray])
+                location, _normal, index, _distance = ray_cast(starts[ray], heading[ray], limit[ray])
                 if location is not None:
-                    distance = float((np.array(location) - origins[ray]) @ directions[ray])
-                    if 0.0 < distance < best[ray]:
-                        best[ray] = distance
-                        which[ray] = self.still_owner[index]
+                    o, d = from_[ray], heading[ray]
+                    distance = (location[0] - o[0]) * d[0] + (location[1] - o[1]) * d[1] + (location[2] - o[2]) * d[2]
+                    if 0.0 < distance < limit[ray]:
+                        limit[ray] = distance
+                        which[ray] = owner[index]
+                        triangle[ray] = local[index]
+            best = np.array(limit)
         for target_index in self.moving:
             target = self.targets[target_index]
             if not len(target.triangles):
@@ -130,7 +140,7 @@ class RayScene:
             local_origin = start[candidates] @ inverse[:3, :3].T + inverse[:3, 3]
             local_direction = directions[candidates] @ inverse[:3, :3].T
             for ray, o, d in zip(candidates, local_origin, local_direction):
-                location = tree.ray_cast(Vector(o), Vector(d))[0]
+                location, _normal, index, _distance = tree.ray_cast(Vector(o), Vector(d))
                 if location is None:
                     continue
                 world = matrix[:3, :3] @ np.array(location) + matrix[:3, 3]
@@ -138,5 +148,6 @@ class RayScene:
                 if 0.0 < distance < best[ray]:
                     best[ray] = distance
                     which[ray] = target_index
+                    triangle[ray] = index
         points = origins + directions * best[:, None]
-        return RayHits(points, best, which >= 0, which)
+        return RayHits(points, best, which >= 0, which, triangle)

@@ -77,7 +77,7 @@ def _white_texture():
     return _white
 
 
-def _scene_block(view_projection, clip_plane, lighting):
+def scene_block(view_projection, clip_plane, lighting):
     data = np.zeros(shaders.SCENE_FLOATS, dtype=np.float32)
     # std140 mat4 is column-major.
     data[0:16] = np.asarray(view_projection, dtype=np.float32).T.ravel()
@@ -111,6 +111,17 @@ class ImageTextures:
         return texture
 
 
+def look_uniforms(shader, look, textures, alpha=1.0, depth_alpha=False):
+    """Set the surface shader's uniforms for one render.scene_batches.SurfaceLook (alpha: the item's opacity)."""
+    rgba = list(look.base_color)
+    rgba[3] *= alpha
+    shader.uniform_float("base_color", rgba)
+    shader.uniform_float("emission", look.emission)
+    shader.uniform_float("flags", (1.0 if look.image is not None else 0.0, 1.0 if look.unlit else 0.0,
+                                   1.0 if depth_alpha else 0.0, 0))
+    shader.uniform_sampler("image", textures.get(look.image))
+
+
 def draw_items(shader, items, textures, depth_alpha=False):
     """Draw the items, opaque ones first; depth_alpha: opaque ones write their view depth into alpha.
 
@@ -127,14 +138,8 @@ def draw_items(shader, items, textures, depth_alpha=False):
         for item in group:
             shader.uniform_float("model", item.matrix)
             for slot, batch in item.batches:
-                look = item.looks[min(slot, len(item.looks) - 1)]
-                rgba = list(look.base_color)
-                rgba[3] *= item.alpha
-                shader.uniform_float("base_color", rgba)
-                shader.uniform_float("emission", look.emission)
-                shader.uniform_float("flags", (1.0 if look.image is not None else 0.0, 1.0 if look.unlit else 0.0,
-                                               1.0 if depth_alpha and not blended else 0.0, 0))
-                shader.uniform_sampler("image", textures.get(look.image))
+                look_uniforms(shader, item.looks[min(slot, len(item.looks) - 1)], textures, item.alpha,
+                              depth_alpha and not blended)
                 batch.draw(shader)
         if blended:
             gpu.state.blend_set("NONE")
@@ -177,7 +182,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             gpu.state.scissor_set(t.x, t.y, t.width, t.height)
             cam = view.camera
             view_projection = cam.projection_matrix() @ cam.view_matrix()
-            block = _scene_block(view_projection, cam.clip_plane, lighting)
+            block = scene_block(view_projection, cam.clip_plane, lighting)
             shader.uniform_block("scene", block)
             # Only what the view can see: each draw call costs, even when nothing of it lands.
             seen = (planning.boxes_in_frustum(planning.frustum_planes(cam), boxes) if cull_objects

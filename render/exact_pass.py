@@ -20,6 +20,8 @@ pane's plane: the flat reflection, so the texture filter at a pane's edge
 never reads the background.
 """
 
+from typing import NamedTuple
+
 import gpu
 import numpy as np
 from gpu_extras.batch import batch_for_shader
@@ -186,6 +188,7 @@ void main()
     }
   }
   bool hit = found && d_lo < SKY_DEPTH * 0.5;
+  bool unseen = false;
   vec3 h_end = hit ? h_start + t_hit * h_dir : h_dir;
   vec2 uv = hit ? uv_hit : uv_of(h_dir, rect);
   if (hit && smooth_lo >= FAR_T * 0.5) {
@@ -200,6 +203,7 @@ void main()
     bool meets_occluder = t_occ > 0.0 && d_at < d_occ * MEETS_DEPTH && d_occ < d_at * MEETS_DEPTH;
     h_end = meets_occluder ? h_occ : h_start + lo * h_dir;
     uv = uv_of(h_end, rect);
+    unseen = !meets_occluder;
   }
   /* A ray that met nothing, whose vanishing point shows a surface: seen from the pane's camera,
      which stands elsewhere, that surface covers the ray's direction. Taken to that surface's
@@ -225,8 +229,10 @@ void main()
     /* Beyond the pane's image: the flat mapping. */
     uv = uv_of(h_start, rect);
     sees_world = false;
+    unseen = true;
   }
-  frag_color = vec4(sees_world ? world_colour.rgb : colour_at(uv), 1.0);
+  /* Alpha 0: what the ray meets is in no texel of this pane's image (cast on the CPU). */
+  frag_color = vec4(sees_world ? world_colour.rgb : colour_at(uv), unseen && surface.a > 0.5 ? 0.0 : 1.0);
 }
 """
 
@@ -293,8 +299,17 @@ def _texture(pixels):
     return gpu.types.GPUTexture((width, height), format="RGBA32F", data=data)
 
 
+class Surface(NamedTuple):
+    """The glass at every texel its triangles cover (alpha 1 there, else 0), as textures and as (H, W, 4) arrays."""
+
+    position: object  # GPUTexture
+    normal: object
+    points: np.ndarray
+    normals: np.ndarray
+
+
 def surface_image(width, height, triangles, pool):
-    """(position, normal) textures of the glass at every texel its triangles cover (alpha 1 there, else 0).
+    """The glass's Surface: position and normal at every texel.
 
     triangles: (uv, pos, nor, indices) of the glass, uv its texture coordinates.
     """
@@ -316,17 +331,21 @@ def surface_image(width, height, triangles, pool):
                 shader.uniform_float("which", which)
                 batch.draw(shader)
         # Read back and kept as a texture of its own: the pooled offscreen is drawn into next.
-        out.append(gpu.types.GPUTexture((width, height), format="RGBA32F", data=offscreen.texture_color.read()))
-    return tuple(out)
+        out.append(offscreen.texture_color.read())
+    textures = [gpu.types.GPUTexture((width, height), format="RGBA32F", data=data) for data in out]
+    arrays = [compat.buffer_to_array(data, width * height * 4).reshape(height, width, 4) for data in out]
+    return Surface(*textures, *arrays)
 
 
 def search_image(atlas_pixels, rows, quads, surface, eye_location, background, pool):
     """The glass's image: per texel, the colour its smooth reflection meets (H, W, 4) float32.
 
+    Alpha is 0 where core.exact.search's unseen holds (on the glass only), 1 elsewhere.
+
     atlas_pixels: the pane images, view depth in alpha (H, W, 4); rows: the
     (groups, DATA_WIDTH, 4) pane data, one row per group; quads: (uv, pos,
     nor, group, indices) of the tiles to search, their points on their
-    panes' planes; surface: surface_image's textures, of the same size.
+    panes' planes; surface: surface_image's Surface, of the same size.
     """
     height, width = atlas_pixels.shape[:2]
     atlas = _texture(atlas_pixels)

@@ -104,7 +104,7 @@ def vertex_fingerprint(mesh):
     return (count, len(mesh.polygons), len(mesh.loops), float(co.astype(np.float64) @ weights))
 
 
-def _mesh_arrays(mesh):
+def mesh_arrays(mesh):
     mesh.calc_loop_triangles()
     tri_count = len(mesh.loop_triangles)
     loops = np.empty(tri_count * 3, dtype=np.int32)
@@ -177,7 +177,7 @@ class BatchCache(MeshCache):
 
 
 def _mesh_batches(mesh, shader):
-    co, verts, loops, mat, normals, uv = _mesh_arrays(mesh)
+    co, verts, loops, mat, normals, uv = mesh_arrays(mesh)
     result = []
     for slot in np.unique(mat):
         pick = np.repeat(mat == slot, 3)

@@ -36,7 +36,19 @@ void main()
   }
   vec4 base = base_color;
   if (flags.x > 0.5) {
+#ifdef FULL_RESOLUTION
+    /* A hit has no footprint: bilinear at full resolution, repeating, by hand (llvmpipe's sampler
+       blurred lookups near texel centres even with textureLod). */
+    ivec2 size = textureSize(image, 0);
+    vec2 x = tex_uv * vec2(size) - 0.5;
+    ivec2 a = ivec2(floor(x));
+    vec2 f = x - vec2(a);
+    ivec2 a0 = ((a % size) + size) % size, a1 = ((a + 1) % size + size) % size;
+    base *= mix(mix(texelFetch(image, a0, 0), texelFetch(image, ivec2(a1.x, a0.y), 0), f.x),
+                mix(texelFetch(image, ivec2(a0.x, a1.y), 0), texelFetch(image, a1, 0), f.x), f.y);
+#else
     base *= texture(image, tex_uv);
+#endif
   }
   vec3 color = emission.rgb;
   if (flags.y > 0.5) {
@@ -71,15 +83,18 @@ void main()
 _shader = None
 
 
-def mesh_shader_info(interface_name, vertex_source, fragment_source):
+def mesh_shader_info(interface_name, vertex_source, fragment_source, extra_inputs=()):
     """Create-info of a shader over (pos, nor, uv) batches passing world_pos, world_nor and tex_uv on.
 
-    The caller adds its uniforms, then compiles it with gpu.shader.create_from_info.
+    extra_inputs: more (type, name) vertex inputs. The caller adds its
+    uniforms, then compiles it with gpu.shader.create_from_info.
     """
     info = gpu.types.GPUShaderCreateInfo()
     info.vertex_in(0, "VEC3", "pos")
     info.vertex_in(1, "VEC3", "nor")
     info.vertex_in(2, "VEC2", "uv")
+    for slot, (kind, name) in enumerate(extra_inputs, start=3):
+        info.vertex_in(slot, kind, name)
     interface = gpu.types.GPUStageInterfaceInfo(interface_name)
     interface.smooth("VEC3", "world_pos")
     interface.smooth("VEC3", "world_nor")
@@ -91,22 +106,51 @@ def mesh_shader_info(interface_name, vertex_source, fragment_source):
     return info
 
 
+# Each hit drawn at its own pixel (pixel: clip-space corners about it), shaded as the surface at
+# its world position, normal and texture coordinate: the colour a camera would draw there.
+POINT_VERTEX = """
+void main()
+{
+  world_pos = pos;
+  world_nor = nor;
+  tex_uv = uv;
+  gl_Position = vec4(pixel, 0.0, 1.0);
+}
+"""
+
+_point_shader = None
+
+
+def _surface_info(name, vertex_source, extra_inputs=()):
+    info = mesh_shader_info(name, vertex_source, FRAGMENT, extra_inputs)
+    info.typedef_source(SCENE_STRUCT)
+    info.uniform_buf(0, "SceneParams", "scene")
+    info.push_constant("MAT4", "model")
+    info.push_constant("VEC4", "base_color")
+    info.push_constant("VEC4", "emission")
+    info.push_constant("VEC4", "flags")
+    info.sampler(0, "FLOAT_2D", "image")
+    return info
+
+
 def surface_shader():
     """The lit/unlit, textured/plain surface shader, built once per session."""
     global _shader
     if _shader is None:
-        info = mesh_shader_info("cgr_surface_interface", VERTEX, FRAGMENT)
-        info.typedef_source(SCENE_STRUCT)
-        info.uniform_buf(0, "SceneParams", "scene")
-        info.push_constant("MAT4", "model")
-        info.push_constant("VEC4", "base_color")
-        info.push_constant("VEC4", "emission")
-        info.push_constant("VEC4", "flags")
-        info.sampler(0, "FLOAT_2D", "image")
-        _shader = gpu.shader.create_from_info(info)
+        _shader = gpu.shader.create_from_info(_surface_info("cgr_surface_interface", VERTEX))
     return _shader
 
 
+def point_shader():
+    """The surface shader's fragment over hits placed at given pixels (render/hit_colours.py), built once."""
+    global _point_shader
+    if _point_shader is None:
+        info = _surface_info("cgr_point_interface", POINT_VERTEX, (("VEC2", "pixel"),))
+        info.define("FULL_RESOLUTION")
+        _point_shader = gpu.shader.create_from_info(info)
+    return _point_shader
+
+
 def release():
-    global _shader
-    _shader = None
+    global _shader, _point_shader
+    _shader = _point_shader = None

@@ -34,21 +34,29 @@ def _item_state(item):
 
 def correction_scene(settings, depsgraph, skip, see_through, cache_name):
     """The RayScene for the curvature correction, or None when the set does not follow the curve."""
-    if not settings.corrected:
-        return None
-    if RUNTIME.triangles is None:
+    return ray_scene(depsgraph, skip, see_through, cache_name) if settings.corrected else None
+
+
+def ray_scene(depsgraph, skip, see_through, cache_name, shaded=False):
+    """The RayScene of what the glass set reflects (skip, see_through: names left out).
+
+    shaded: its targets keep their TriangleSurfaces, for shading hits (Exact's cast rays).
+    """
+    if shaded and RUNTIME.shaded_triangles is None:
+        RUNTIME.shaded_triangles = ray_targets.TriangleCache(with_surface=True)
+    if not shaded and RUNTIME.triangles is None:
         RUNTIME.triangles = ray_targets.TriangleCache()
-    targets = ray_targets.collect_ray_targets(depsgraph, RUNTIME.triangles, skip, see_through)
+    cache = RUNTIME.shaded_triangles if shaded else RUNTIME.triangles
+    targets = ray_targets.collect_ray_targets(depsgraph, cache, skip, see_through)
     # One cache per glass set: it remembers what moved since that set's last update.
     return RayScene(targets, RUNTIME.bvh.setdefault(cache_name, {}))
 
 
-def _view_keys(planned, items, global_key, tracking):
-    """The change key of every drawable group's view (only with change tracking)."""
+def _view_keys(planned, items, states, global_key, tracking):
+    """The change key of every drawable group's view (only with change tracking); states: each item's _item_state."""
     if not tracking:
         return {}
     boxes = np.array([item.bounds for item in items]) if items else np.zeros((0, 8, 3))
-    states = [_item_state(item) for item in items]
     keys = {}
     for group, view in enumerate(planned.views):
         if view is None or not planned.visible[group]:
@@ -102,14 +110,19 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     if previous is not None and previous[0].shape[:2] != (planned.height, planned.width):
         previous = None
     tracking = settings.tracks_changes
-    keys = _view_keys(planned, items, global_key, tracking)
+    states = [_item_state(item) for item in items] if tracking or settings.exact else None
+    keys = _view_keys(planned, items, states, global_key, tracking)
     draw = [group for group, view in enumerate(planned.views)
             if view is not None and planned.visible[group]
             and (not tracking or previous is None or previous[1].get(group) != keys[group])]
     drawn = [planned.views[g] for g in draw]
     pixels, timings = renderers.draw_atlas(members, settings, scene, planned.width, planned.height, drawn, items,
                                            lighting, background, pool, with_depth=settings.exact)
-    if settings.exact:  # the Exact search reads each texel's depth from the atlas alpha
+    # The Exact search reads each texel's depth from the atlas alpha; with none kept, nothing is cast.
+    cast = (exact_image.CastScene(lambda: ray_scene(depsgraph, skip, others, image_name, shaded=True), items, lighting,
+                                  (global_key, tuple(states)))
+            if settings.exact and timings.extra.get("depth_in_alpha") else None)
+    if settings.exact:
         exact_image.depth_into_alpha(pixels, timings, drawn)
     known = {}
     if previous is not None:
@@ -132,7 +145,8 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     kept = (pixels.copy(), known)
     if settings.exact:  # the glass's own image: the search's colour at every texel
         earlier = previous[2] if previous is not None and len(previous) > 2 else None
-        pixels, state = exact_image.exact_pixels(planned, pixels, eye, background, pool, timings, draw, earlier)
+        pixels, state = exact_image.exact_pixels(planned, pixels, eye, background, pool, timings, draw, earlier,
+                                                 cast)
         kept += (state,)
     RUNTIME.previous[image_name] = kept
     return frame_of(planned, members, image_name, pixels, timings, eye)

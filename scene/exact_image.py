@@ -9,11 +9,13 @@ quad per tile then runs the search. Each group's row of pane data
 """
 
 import time
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from ..core import atlas, exact
-from ..render import exact_pass
+from ..core import atlas, cast_rays, exact
+from ..render import exact_pass, hit_colours
 
 
 def scene_bounds(depsgraph, skip):
@@ -114,39 +116,130 @@ def _empty():
             np.zeros(0, np.float32), np.zeros((0, 3), np.int32))
 
 
-def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None):
-    """The set's image under Exact: the search's colour at every texel of the glass; returns (pixels, state).
+@dataclass
+class CastScene:
+    """What Exact's cast rays read: the scene's triangles (built on first use) and how the panes draw it."""
+
+    ray_scene_of: Callable  # () -> core.ray_scene.RayScene whose targets keep their surfaces
+    items: list  # render.scene_batches.DrawItem of everything drawn
+    lighting: object  # render.scene_batches.Lighting
+    scene_key: object  # differs whenever anything drawn, or its lighting, changed
+
+
+def _items_by_target(items):
+    """{(object name, occurrence): DrawItem}, as core.ray_scene.RayTarget keys name the instances."""
+    out, counts = {}, {}
+    for item in items:
+        occurrence = counts.get(item.owner, 0)
+        counts[item.owner] = occurrence + 1
+        out[(item.owner, occurrence)] = item
+    return out
+
+
+def _hit_looks(scene, hits, items):
+    """(world normals, texture coordinates, look index (-1: none), looks) of the hits, from their triangles.
+
+    looks: the render.scene_batches.SurfaceLooks the indices name.
+    """
+    count = len(hits.points)
+    normals, uv, which, looks = np.zeros((count, 3)), np.zeros((count, 2)), np.full(count, -1), []
+    by_key = _items_by_target(items)
+    for t in np.unique(hits.target[hits.hit]):
+        target, mine = scene.targets[t], hits.target == t
+        item = by_key.get(target.key)
+        attributes = (cast_rays.hit_attributes(target.surface, target.triangles, target.matrix, hits.triangle[mine],
+                                               hits.points[mine]) if target.surface is not None else None)
+        if attributes is None or item is None:
+            continue
+        normals[mine], uv[mine], slots = attributes
+        which[mine] = len(looks) + np.minimum(slots, len(item.looks) - 1)
+        looks.extend(item.looks)
+    return normals, uv, which, looks
+
+
+def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings):
+    """Write, at the texels (H, W) bool, the colour their reflected rays really meet: cast, shaded as the panes are.
+
+    A ray that meets nothing shows the world's colour; one whose hit cannot be
+    shaded (no surface kept for it) keeps what the pixels hold. timings.extra
+    gets "cast" (rays cast) and "cast_ms".
+    """
+    start = time.perf_counter()
+    ys, xs = np.nonzero(texels)
+    origins, directions = cast_rays.reflected_rays(surface.points[ys, xs, :3], surface.normals[ys, xs, :3],
+                                                   eye.location)
+    ray_scene = cast.ray_scene_of()
+    hits = ray_scene.cast(origins, directions, eye.far)
+    normals, uv, which, looks = _hit_looks(ray_scene, hits, cast.items)
+    colours = np.tile(np.asarray(background[:3], dtype=np.float32), (len(ys), 1))
+    shaded = which >= 0
+    colours[shaded] = hit_colours.hit_colours(hits.points[shaded], normals[shaded], uv[shaded], which[shaded], looks,
+                                              cast.lighting, pool)
+    shown = shaded | ~hits.hit
+    pixels[ys[shown], xs[shown], :3] = colours[shown]
+    timings.extra["cast"] = len(ys)
+    timings.extra["cast_ms"] = (time.perf_counter() - start) * 1000.0
+
+
+@dataclass
+class ExactState:
+    """What an Exact update keeps for the next: its image, what it was drawn for, and its unseen texels."""
+
+    pixels: np.ndarray  # the glass's image
+    key: tuple  # (glass, layout): the surface image is kept while it holds
+    surface: object  # render.exact_pass.Surface
+    unseen: np.ndarray  # (H, W) bool: the texels whose rays were cast
+    cast_key: object  # CastScene.scene_key the casts saw
+
+
+def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None, cast=None):
+    """The set's image under Exact: the search's colour at every texel of the glass; returns (pixels, ExactState).
 
     redrawn: the groups whose pane images were drawn this update. earlier:
-    the state the last update returned (None: none). The surface image
+    the ExactState the last update returned (None: none). The surface image
     (position and normal per texel) is drawn again only when the glass or
-    its tiles changed. A group's texels depend only on its pane image, the
-    eye (which moves every camera, so every group is redrawn) and the
-    glass; while the glass is unchanged only the redrawn groups are searched
-    again and the rest keep their texels. timings.extra["search_ms"] holds
-    the pass's time, which counts as drawing.
+    its tiles changed. A group's searched texels depend only on its pane
+    image, the eye (which moves every camera, so every group is redrawn) and
+    the glass; while the glass is unchanged only the redrawn groups are
+    searched again and the rest keep their texels. cast: the CastScene the
+    rays the search flags unseen are cast into (None: nothing is cast); a
+    cast ray may meet what no pane's frustum holds, so every unseen texel is
+    cast again when the scene changed. timings.extra["search_ms"] holds the
+    pass's time, with the casts, which counts as drawing.
     """
     start = time.perf_counter()
     glass_key = tuple(mv.glass.key for mv in planned.members)
-    layout = (atlas_pixels.shape, planned.drawn_tiles)
-    same_glass = earlier is not None and None not in glass_key and earlier[1] == (glass_key, layout)
-    surface = earlier[2] if same_glass else exact_pass.surface_image(planned.width, planned.height,
-                                                                     glass_triangles(planned), pool)
+    key = (glass_key, (atlas_pixels.shape, planned.drawn_tiles))
+    same_glass = earlier is not None and None not in glass_key and earlier.key == key
+    surface = earlier.surface if same_glass else exact_pass.surface_image(planned.width, planned.height,
+                                                                          glass_triangles(planned), pool)
     groups = set(redrawn) if same_glass else {g for g, v in enumerate(planned.views) if v is not None}
+    searched_texels = np.zeros(atlas_pixels.shape[:2], dtype=bool)
     if same_glass and not groups:
-        pixels = earlier[0]
+        pixels, unseen = earlier.pixels, earlier.unseen
     else:
         rows = pane_rows(planned, pane_taus(atlas_pixels, planned, groups))  # only the groups searched
         searched = exact_pass.search_image(atlas_pixels, rows, tile_quads(planned, groups), surface, eye.location,
                                            background, pool)
-        if same_glass:
-            pixels = earlier[0].copy()
-            for g in groups:
-                t = planned.views[g].tile
-                pixels[t.y:t.y + t.height, t.x:t.x + t.width] = searched[t.y:t.y + t.height, t.x:t.x + t.width]
-        else:
-            pixels = searched
+        pixels, unseen = (earlier.pixels.copy(), earlier.unseen.copy()) if same_glass else (searched, None)
+        if unseen is None:
+            unseen = np.zeros(atlas_pixels.shape[:2], dtype=bool)
+        for g in groups:
+            t = planned.views[g].tile
+            window = (slice(t.y, t.y + t.height), slice(t.x, t.x + t.width))
+            pixels[window] = searched[window]
+            unseen[window] = searched[window][..., 3] < 0.5
+            searched_texels[window] = True
+        pixels[..., 3] = 1.0
+    cast_key = earlier.cast_key if earlier is not None else None
+    if cast is not None:
+        # Every unseen texel when the scene changed since the last casts, else the searched ones.
+        texels = unseen if cast_key != cast.scene_key else unseen & searched_texels
+        if texels.any():
+            pixels = pixels.copy() if earlier is not None and pixels is earlier.pixels else pixels
+            cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings)
+        cast_key = cast.scene_key
     elapsed = (time.perf_counter() - start) * 1000.0
     timings.extra["search_ms"] = elapsed
     timings.draw_ms += elapsed
-    return pixels, (pixels, (glass_key, layout), surface)
+    return pixels, ExactState(pixels, key, surface, unseen, cast_key)

@@ -126,7 +126,7 @@ def test_search_finds_where_a_curved_reflection_meets_a_wall():
     m = exact.pane_projection(camera, tile, width, height)
     h = hits @ m[:, :3].T + m[:, 3]
     truth = h[:, :2] / h[:, 2:]
-    uv, hit, outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, hit, outside, _world, _unseen = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     assert not outside.any()
     texels = np.abs(uv - truth) * (width, height)
     flat = points @ m[:, :3].T + m[:, 3]
@@ -145,7 +145,7 @@ def test_planar_glass_reads_its_flat_coordinate():
     points = np.array([[0.3, 0.0, 0.1], [-0.45, 0.0, -0.2], [0.0, 0.0, 0.0]])
     to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
     directions = exact.reflect(to_eye, np.tile(facet.normal, (3, 1)))
-    uv, _hit, _outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, _hit, _outside, _world, _unseen = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     layout = atlas.AtlasLayout(width, height, [tile])
     assert np.allclose(uv, layout.to_atlas_uv(0, camera.project(points)), atol=1e-9)
 
@@ -158,7 +158,7 @@ def test_rays_to_the_sky_stay_inside_their_tile():
     points = np.array([[0.45, 0.0, 0.2], [-0.45, 0.0, -0.2]])
     directions = np.array([[0.9, -0.3, 0.3], [-0.2, -0.9, 0.1]])
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    uv, hit, _outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, hit, _outside, _world, _unseen = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     rect = exact.clamp_rect(tile, width, height)
     assert not hit.any() and np.isfinite(uv).all()
     assert (uv >= rect[:2] - 1e-12).all() and (uv <= rect[2:] + 1e-12).all()
@@ -201,14 +201,14 @@ def _ray_through_an_occluder(sky):
 
 def test_search_goes_on_past_a_silhouette_the_ray_passes_behind():
     row, depth, point, direction, wall_uv, size = _ray_through_an_occluder(sky=False)
-    uv, hit, outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    uv, hit, outside, _world, _unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
     assert hit.all() and not outside.any()
     assert np.abs((uv[0] - wall_uv) * size).max() < 1.0, "the wall behind the occluder, not the occluder's edge"
 
 
 def test_a_ray_into_the_sky_behind_a_silhouette_reads_its_vanishing_point():
     row, depth, point, direction, _wall_uv, size = _ray_through_an_occluder(sky=True)
-    uv, hit, _outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    uv, hit, _outside, _world, _unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
     m = np.column_stack((row[0:3, :3], row[5, :3]))
     h = m[:, :3] @ direction[0]
     assert not hit.any()
@@ -240,16 +240,18 @@ def test_a_ray_in_front_of_an_occluder_that_hides_its_wall_shows_the_background_
         x, y = int(h[0] / h[2] * width), int(h[1] / h[2] * height)
         depth[y - 3:y + 4, x - 3:x + 4] = occluder_depth
     row = exact.pane_row(camera, tile, width, height, t_wall / 2.5)
-    uv, hit, outside, world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    uv, hit, outside, world, unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
     assert hit.all() and not outside.any() and not world.any()
+    assert unseen.all(), "what the ray meets is in no texel of the pane's image: it is cast"
     shown = exact.nearest(depth, uv)[0]
     assert shown == pytest.approx(exact.nearest(wall, uv)[0]), "the background beside the silhouette"
     h = (point[0] + 0.5 * t_wall * direction[0]) @ m[:, :3].T + m[:, 3]
     assert np.abs((uv[0] - h[:2] / h[2]) * (width, height)).max() < 6.0, "next to where the occluder starts"
     # The same occluder at the ray's own depth where it covers the ray: the ray meets it, and it is shown.
     depth[depth == occluder_depth] = ray_depth(0.5 * t_wall)
-    uv, hit, _outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    uv, hit, _outside, _world, unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
     assert hit.all() and exact.nearest(depth, uv)[0] == pytest.approx(ray_depth(0.5 * t_wall))
+    assert not unseen.any()
 
 
 def _gentle_ray(sky):
@@ -267,7 +269,7 @@ def test_a_ray_beside_a_post_before_the_sky_sees_the_world():
     row, depth, point, direction, _wall_uv, far, (width, height) = _gentle_ray(sky=True)
     x, y = int(far[0] * width), int(far[1] * height)
     depth[y - 2:y + 3, x - 2:x + 3] = 4.0  # a post 1 m before the glass (the mirrored eye is 3 m behind it)
-    uv, hit, outside, world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    uv, hit, outside, world, _unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
     assert not hit.any() and not outside.any()
     assert world.all(), "the ray passes beside the post"
     depth[y - 2:y + 3, x - 2:x + 3] = exact.SKY_DEPTH
@@ -278,7 +280,7 @@ def test_a_ray_past_the_search_meets_what_its_vanishing_point_shows():
     """A wall further than the linear samples reach: taken to the wall's depth, the ray meets it near its true hit."""
     row, depth, point, direction, wall_uv, far, size = _gentle_ray(sky=False)
     row[3, 3] /= 40.0  # tau: the last linear sample falls far short of the wall
-    uv, hit, outside, world = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    uv, hit, outside, world, _unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
     assert not hit.any() and not world.any() and not outside.any()
     texels = np.array(size)
     assert np.abs((uv[0] - wall_uv) * texels).max() < 0.5 * np.abs((far - wall_uv) * texels).max()
@@ -294,8 +296,10 @@ def test_a_lookup_beyond_the_panes_image_is_told_apart():
     normals = np.array([[0.6, -1.0, 0.0], [0.0, -1.0, 0.0]])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     to_eye = (eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True)
-    _uv, _hit, outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), points, exact.reflect(to_eye, normals))
+    _uv, _hit, outside, _world, unseen = exact.search(row, lambda q: exact.nearest(depth, q), points,
+                                                      exact.reflect(to_eye, normals))
     assert outside.tolist() == [True, False]
+    assert unseen.tolist() == [True, False], "a ray beyond the pane's image is cast"
 
 
 # --- in Blender ----------------------------------------------------------------
@@ -373,7 +377,7 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     points, normals = surface(st[inside])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     directions = exact.reflect((eye - points) / np.linalg.norm(eye - points, axis=1, keepdims=True), normals)
-    uv, hit, outside, world = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
+    uv, hit, outside, world, unseen = exact.search(row, lambda q: exact.nearest(depth, q), points, directions)
     m = exact.pane_projection(camera, tile, width, height)
     flat = points @ m[:, :3].T + m[:, 3]
     flat_uv = np.clip(flat[:, :2] / flat[:, 2:], row[4, :2], row[4, 2:])
@@ -387,9 +391,12 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
         along = ((np.array((0.0, wall_y, 0.0)) - points) @ WALL_NORMAL) / (directions @ WALL_NORMAL)
         wall_hit = (points + directions * along[:, None]) @ m[:, :3].T + m[:, 3]
         hidden = exact.nearest(posts.astype(np.float64), wall_hit[:, :2] / wall_hit[:, 2:]) > 0.5
-        print(f"\n{hidden.sum()} of {len(hidden)} rays meet the wall where a post hides it")
-        assert hidden.sum() > 100 and hit.all()
+        print(f"\n{hidden.sum()} of {len(hidden)} rays meet the wall where a post hides it, {unseen.sum()} unseen")
+        assert hidden.sum() > 100 and hit.all() and unseen.sum() > 100
     found = gpu_pixels.reshape(-1, 4)[inside][:, :3]
+    # The pass flags the texels the numpy search calls unseen (alpha 0), for the update to cast.
+    flagged = gpu_pixels.reshape(-1, 4)[inside][:, 3] < 0.5
+    assert (flagged != unseen).mean() < 0.005, f"{(flagged != unseen).sum()} texels flagged apart"
     texels = np.abs(found[:, :2] - expected[:, :2]).max(axis=1) * width
     moved = np.abs(expected[:, :2] - flat_uv).max(axis=1) * width
     noise_apart = np.abs(found[:, 2] - expected[:, 2])

@@ -10,7 +10,9 @@ scene.ray_cast, shades the hits as the bench's scenes are (Emission nodes only: 
 texture at its nearest texel), writes them into the glass's image and renders again. Prints both PSNRs.
 It reaches into the update (scene.draw.facet_views, render.exact_pass.search_image) to keep what they
 saw. Measured 2026-12-20: R = 80 cm, 16 facets, 1,465 of 90,112 texels: 32.97 -> 36.08 dB; R = 100 cm
-31.89 -> 33.29; R = 200 cm unchanged (texel-limited). Ends with os._exit (bpy 4.2/4.5 hang at exit).
+31.89 -> 33.29; R = 200 cm unchanged (texel-limited). Exact now casts such rays itself (core.exact.search's
+unseen, scene/exact_image.cast_unseen), so its own score is close to this bound; the tool stays as a check
+of the casts' shading against the scenes' emission. Ends with os._exit (bpy 4.2/4.5 hang at exit).
 """
 import os
 import sys
@@ -80,7 +82,7 @@ def unseen_texels(seen):
         n /= np.linalg.norm(n, axis=1, keepdims=True)
         d = exact.reflect((eye - p) / np.linalg.norm(eye - p, axis=1, keepdims=True), n)
         row = seen["rows"][group]
-        uv, hit, outside, _world = exact.search(row, lambda q: exact.nearest(depth, q), p, d)
+        uv, hit, outside, _world, _unseen = exact.search(row, lambda q: exact.nearest(depth, q), p, d)
         # The ray's own depth where its image passes closest to the shown point, against the depth shown there.
         m = np.column_stack((row[0:3, :3], row[5, :3]))
         h = (p @ m[:, :3].T + m[:, 3])[:, None, :] + steps[None, :, None] * (d @ m[:, :3].T)[:, None, :]

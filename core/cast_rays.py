@@ -1,0 +1,63 @@
+"""Exact's cast rays: the reflected rays of the glass's texels, and what their hits' shading needs.
+
+Exact casts the rays whose hits no pane's image shows (core.exact.search's
+unseen). Their hits are then drawn by render/hit_colours.py with the pane
+images' own fragment shader, so they take the colour the panes would have
+shown there; what that shader needs per hit (the world normal, the texture
+coordinate and the material slot, interpolated across the hit triangle) is
+worked out here.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import exact, projection
+
+
+@dataclass
+class TriangleSurface:
+    """What shading needs of a mesh's triangles, in the order of its ray targets' triangles."""
+
+    material: np.ndarray  # (T,) material slot
+    normals: np.ndarray  # (T, 3, 3) corner normals, object space
+    uv: np.ndarray  # (T, 3, 2) corner texture coordinates
+
+
+def reflected_rays(points, normals, eye_location):
+    """(origins, unit directions) of the eye's rays reflected at glass points about their smooth normals."""
+    points = np.asarray(points, dtype=np.float64)
+    normals = np.asarray(normals, dtype=np.float64)
+    normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
+    to_eye = np.asarray(eye_location, dtype=np.float64) - points
+    to_eye /= np.maximum(np.linalg.norm(to_eye, axis=1, keepdims=True), 1e-30)
+    return points, exact.reflect(to_eye, normals)
+
+
+def barycentric(triangles, points):
+    """(N, 3) weights of points in their triangles (N, 3, 3), for points on (or near) each triangle's plane."""
+    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    e0, e1, ep = b - a, c - a, points - a
+    d00, d01, d11 = (np.einsum("ij,ij->i", x, y) for x, y in ((e0, e0), (e0, e1), (e1, e1)))
+    d20, d21 = np.einsum("ij,ij->i", ep, e0), np.einsum("ij,ij->i", ep, e1)
+    denominator = d00 * d11 - d01 * d01
+    safe = np.where(np.abs(denominator) > 1e-30, denominator, 1.0)
+    v = np.where(np.abs(denominator) > 1e-30, (d11 * d20 - d01 * d21) / safe, 0.0)
+    w = np.where(np.abs(denominator) > 1e-30, (d00 * d21 - d01 * d20) / safe, 0.0)
+    return np.column_stack((1.0 - v - w, v, w))
+
+
+def hit_attributes(surface, triangles, matrix, triangle, points):
+    """(world normals (N, 3), texture coordinates (N, 2), material slots (N,)) of hits on one target, or None.
+
+    triangle: (N,) indices into its triangles; points: (N, 3) world hits; matrix: its 4x4 object to world
+    (None when it has no inverse: a flattened object has no surface to shade).
+    """
+    inverse = projection.affine_inverse(matrix)
+    if inverse is None:
+        return None
+    local = points @ inverse[:3, :3].T + inverse[:3, 3]
+    weights = barycentric(triangles[triangle], local)
+    normals = np.einsum("ij,ijk->ik", weights, surface.normals[triangle]) @ inverse[:3, :3]  # inverse transpose
+    uv = np.einsum("ij,ijk->ik", weights, surface.uv[triangle])
+    return normals, uv, surface.material[triangle]

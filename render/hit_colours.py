@@ -1,0 +1,62 @@
+"""The colours at ray hits, drawn by the pane images' own fragment shader (render/shaders.py).
+
+Each hit is drawn at its own pixel of a small offscreen image, with its
+world position, normal and texture coordinate as the fragment's inputs: the
+fragment shades it as a pane's camera would have drawn that surface there,
+with the same lights, textures and colour management. Exact uses it for the
+rays it casts (scene/exact_image.py).
+"""
+
+import math
+
+import gpu
+import numpy as np
+from gpu_extras.batch import batch_for_shader
+
+from .. import compat
+from . import shaders
+from .atlas_renderer import ImageTextures, look_uniforms, scene_block
+
+# A clip plane no point lies behind: a hit is shaded wherever it lies.
+NO_CLIP = (0.0, 0.0, 0.0, 1.0)
+# A hit's triangle about its pixel's centre, in pixels: it covers that centre and no other.
+CORNERS = np.array(((-0.4, -0.4), (0.8, -0.4), (-0.4, 0.8)))
+
+
+def hit_colours(points, normals, uv, which, looks, lighting, pool):
+    """(N, 3) colours of the surfaces at world points (N, 3) with normals and texture coordinates.
+
+    which: (N,) index of each point's look in looks (render.scene_batches.SurfaceLook);
+    lighting: the scene's render.scene_batches.Lighting.
+    """
+    count = len(points)
+    if not count:
+        return np.zeros((0, 3), dtype=np.float32)
+    side = max(int(math.ceil(math.sqrt(count))), 1)
+    index = np.arange(count)
+    centre = np.column_stack(((index % side + 0.5) / side * 2.0 - 1.0, (index // side + 0.5) / side * 2.0 - 1.0))
+    # One small triangle over each pixel's centre, its corners alike: the texture's derivatives are 0, so it is
+    # read at its full resolution (a point's derivatives are the driver's guess: llvmpipe reads a coarser level).
+    pixel = (centre[:, None, :] + CORNERS[None] * (2.0 / side)).reshape(-1, 2)
+    attributes = {"pos": np.repeat(points, 3, axis=0), "nor": np.repeat(normals, 3, axis=0),
+                  "uv": np.repeat(uv, 3, axis=0), "pixel": pixel}
+    which = np.repeat(which, 3)
+    shader = shaders.point_shader()
+    textures = ImageTextures()
+    offscreen = pool.acquire(side, side)
+    with offscreen.bind():
+        framebuffer = gpu.state.active_framebuffer_get()
+        framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0))
+        gpu.state.depth_test_set("NONE")
+        gpu.state.blend_set("NONE")
+        gpu.state.face_culling_set("NONE")
+        shader.bind()
+        block = scene_block(np.identity(4), NO_CLIP, lighting)  # kept alive until drawn: the shader reads it then
+        shader.uniform_block("scene", block)
+        for look in np.unique(which):
+            mine = which == look
+            look_uniforms(shader, looks[look], textures)
+            batch_for_shader(shader, "TRIS", {name: np.ascontiguousarray(values[mine], dtype=np.float32)
+                                                for name, values in attributes.items()}).draw(shader)
+    pixels = compat.buffer_to_array(offscreen.texture_color.read(), side * side * 4).reshape(side * side, 4)
+    return pixels[:count, :3].copy()

@@ -1,0 +1,172 @@
+"""Exact's cast rays: the texels whose ray meets what no texel of their pane's image shows.
+
+Checked here: the ray scene names the triangle each ray hits (still and
+moving objects); render/hit_colours.py shades points as the pane shader
+does; in the paper's R = 80 cm room the casts beat the search alone against
+Cycles' mirror; and the casts are redone for every unseen texel when the
+scene changed, and for none when nothing did.
+"""
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from curved_glass_reflections.core.ray_scene import RayScene, RayTarget  # noqa: E402
+
+
+def _wall(at, count):
+    """count unit squares side by side from x = 0, in the plane y = at: (2 count, 3, 3) triangles."""
+    out = []
+    for k in range(count):
+        a, b, c, d = ((k, 0.0, 0.0), (k + 1, 0.0, 0.0), (k + 1, 0.0, 1.0), (k, 0.0, 1.0))
+        out += [(a, b, c), (a, c, d)]
+    triangles = np.array(out, dtype=np.float64)
+    triangles[..., 1] = at
+    return triangles
+
+
+def _target(name, triangles, matrix):
+    return RayTarget((name, 0), (name, 1), triangles, matrix, matrix.tobytes())
+
+
+def test_the_ray_scene_names_the_triangle_each_ray_hits():
+    """Still targets (one shared tree) and moving ones (their own trees) both report the target's own triangle."""
+    near, far = _wall(2.0, 3), _wall(5.0, 6)
+    still_far = _target("far", far, np.identity(4))
+    cache = {}
+    RayScene([still_far, _target("near", near, np.identity(4))], cache)
+    moved = np.identity(4)
+    moved[:3, 3] = (1.0, 0.0, 0.0)  # the near wall moves one square along x: it is cast as a moving target
+    scene = RayScene([still_far, _target("near", near, moved)], cache)
+    assert scene.moving == [1]
+    origins = np.array([[0.5, 0.0, 0.25], [2.5, 0.0, 0.75], [4.5, 0.0, 0.2], [1.8, 0.0, 0.9], [-3.0, 0.0, 0.5]])
+    directions = np.tile((0.0, 1.0, 0.0), (len(origins), 1))
+    hits = scene.cast(origins, directions, 100.0)
+    # x = 0.5: the far wall's first square (the near wall moved off it); 2.5 and 1.8: the moved near wall's
+    # squares 1 and 0; 4.5: the far wall's fifth square, lower triangle; -3: nothing.
+    assert hits.hit.tolist() == [True, True, True, True, False]
+    assert hits.target.tolist() == [0, 1, 0, 1, -1]
+    square = lambda x, z: 2 * int(x) + (1 if z > x - int(x) else 0)  # noqa: E731 (a, c, d) above the diagonal
+    assert hits.triangle.tolist() == [square(0.5, 0.25), square(1.5, 0.75), square(4.5, 0.2), square(0.8, 0.9), -1]
+    assert np.allclose(hits.distance[:4], [5.0, 2.0, 5.0, 2.0])
+
+
+def test_hit_colours_shade_as_the_pane_shader(addon):
+    """Lit, textured, emissive and unlit looks, a point light and a sun: the colours the fragment's formula gives."""
+    from curved_glass_reflections.render import hit_colours
+    from curved_glass_reflections.render.atlas_renderer import OffscreenPool
+    from curved_glass_reflections.render.gpu_context import ensure_gpu
+    from curved_glass_reflections.render.scene_batches import Lighting, SurfaceLook
+
+    ensure_gpu()
+    width, height = 8, 4
+    texels = np.random.default_rng(3).random((height, width, 4)).astype(np.float32)
+    texels[..., 3] = 1.0
+    image = bpy.data.images.new("cgr cast test", width, height, float_buffer=True)
+    image.pixels.foreach_set(texels.ravel())
+    image.update()
+    looks = [SurfaceLook(base_color=(0.8, 0.5, 0.2, 1.0), emission=(0.05, 0.0, 0.1, 1.0)),
+             SurfaceLook(base_color=(1.0, 1.0, 1.0, 1.0), image=image),
+             SurfaceLook(base_color=(0.3, 0.6, 0.9, 1.0), unlit=True)]
+    count = 60
+    rng = np.random.default_rng(4)
+    points = rng.normal(size=(count, 3))
+    normals = rng.normal(size=(count, 3))
+    which = np.arange(count) % 3
+    # Texel centres: the bilinear lookup reads exactly one texel there.
+    x, y = rng.integers(0, width, count), rng.integers(0, height, count)
+    uv = np.column_stack(((x + 0.5) / width, (y + 0.5) / height))
+    light_at, light_colour = np.array((0.5, 1.0, 2.0)), np.array((2.0, 1.5, 1.0))
+    sun, sun_colour = np.array((0.0, 0.6, 0.8)), np.array((0.3, 0.3, 0.4))
+    lighting = Lighting((0.1, 0.12, 0.15), [(*light_at, 1.0), (*sun, 0.0)], [(*light_colour, 0.0), (*sun_colour, 0.0)])
+    pool = OffscreenPool()
+    try:
+        got = hit_colours.hit_colours(points, normals, uv, which, looks, lighting, pool)
+    finally:
+        pool.release()
+        bpy.data.images.remove(image)
+    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    towards = light_at - points
+    r2 = np.einsum("ij,ij->i", towards, towards)
+    irradiance = (np.array((0.1, 0.12, 0.15)) + light_colour * (np.abs(np.einsum("ij,ij->i", n, towards))
+                                                                / np.sqrt(r2) / r2)[:, None]
+                  + sun_colour * np.abs(n @ sun)[:, None])
+    base = np.array([looks[k].base_color[:3] for k in which])
+    base[which == 1] *= texels[y[which == 1], x[which == 1], :3]
+    expected = np.where((which == 2)[:, None], base, base * irradiance)
+    expected[which == 0] += (0.05, 0.0, 0.1)
+    assert np.abs(got - expected).max() < 2e-3 * max(1.0, float(expected.max()))
+
+
+def _room(size):
+    from curved_glass_reflections.benchmark import cases, curvature_scenes
+
+    scene, glass = curvature_scenes.room_case(80.0, 128, 16, size)
+    cases.facetize(glass, 16, 256)
+    glass.curved_glass.correction = "PIXEL"
+    return scene, glass
+
+
+def _recording_casts(monkeypatch, cast=True):
+    """Each update's cast texel count, in a list; cast False: the search's colours are kept (nothing is cast)."""
+    from curved_glass_reflections.scene import exact_image
+
+    counts, real = [], exact_image.cast_unseen
+
+    def recorded(pixels, texels, *args):
+        counts.append(int(texels.sum()))
+        if cast:
+            real(pixels, texels, *args)
+
+    monkeypatch.setattr(exact_image, "cast_unseen", recorded)
+    return counts
+
+
+def test_casts_show_what_the_sill_hides_from_the_panes(addon, monkeypatch):
+    """The R = 80 cm room at 16 facets: rays passing just over the sill meet the wall 3 m away, which the panes'
+    cameras see hidden by the sill. Cast, they score clearly better against Cycles' mirror than the search alone."""
+    from curved_glass_reflections.benchmark import cases, imaging
+    from curved_glass_reflections.scene import update as scene_update
+
+    scores, counts = {}, {}
+    for cast in (False, True):
+        scene, glass = _room((200, 150))
+        if not scores:
+            reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                               lambda: imaging.render_linear(scene, 24, seed=7))
+            mask = imaging.glass_mask(scene, glass)
+        counts[cast] = _recording_casts(monkeypatch, cast)
+        scene_update.update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
+        ours, _ = imaging.render_linear(scene, 24, seed=7)
+        scores[cast] = imaging.psnr(ours, reference, mask)
+        monkeypatch.undo()
+    print(f"\nR = 80 cm, 16 facets: {counts[True][0]} texels cast; search alone {scores[False]:.2f} dB, "
+          f"with the casts {scores[True]:.2f} dB")
+    assert counts[True][0] > 500
+    assert scores[True] >= scores[False] + 1.5
+
+
+def test_unseen_texels_are_cast_again_when_the_scene_changes_and_only_then(addon, monkeypatch):
+    """With the add-on's defaults (only what changed is redrawn): nothing changed, nothing is cast; an object
+    moved where no pane's frustum reaches redraws no pane, but every unseen texel is cast again (a cast ray may
+    meet it)."""
+    from curved_glass_reflections.benchmark import cases
+    from curved_glass_reflections.scene import update as scene_update
+
+    scene, glass = _room((160, 120))
+    cases.set_update_options(scene, False)
+    far_away = bpy.data.objects.new("cgr far cube", bpy.data.meshes.new("cgr far cube"))
+    far_away.data.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
+    far_away.location = (0.0, 0.0, -80.0)
+    scene.collection.objects.link(far_away)
+    counts = _recording_casts(monkeypatch)
+    update = lambda: scene_update.update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())  # noqa: E731
+    update()
+    assert counts[-1] > 500, "the first update casts every unseen texel"
+    stats = update()
+    assert stats.rendered == 0 and len(counts) == 1, "nothing changed: nothing drawn, searched or cast"
+    far_away.location.x += 1.0
+    stats = update()
+    assert stats.rendered == 0, "no pane's frustum reaches the moved object"
+    assert counts[-1] == counts[0], "every unseen texel is cast again"
