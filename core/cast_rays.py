@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import exact, projection
+from .correction import segments_meet_box
 
 
 @dataclass
@@ -61,3 +62,46 @@ def hit_attributes(surface, triangles, matrix, triangle, points):
     normals = np.einsum("ij,ijk->ik", weights, surface.normals[triangle]) @ inverse[:3, :3]  # inverse transpose
     uv = np.einsum("ij,ijk->ik", weights, surface.uv[triangle])
     return normals, uv, surface.material[triangle]
+
+
+@dataclass
+class TexelCasts:
+    """The cast rays of a glass image's unseen texels and what they showed, kept for the next update."""
+
+    texels: np.ndarray  # (M,) flat texel indices (row * width + column), ascending
+    origins: np.ndarray  # (M, 3)
+    directions: np.ndarray  # (M, 3)
+    hits: object  # core.ray_scene.RayHits
+    colours: np.ndarray  # (M, 3)
+    ray_key: object  # the rays are the same while it holds (the eye, the glass)
+    shade_key: object  # the colours are the same at the same hits while it holds (looks, lights)
+    states: dict  # ray target key -> (state, box_min, box_max) when cast
+
+
+def target_states(targets):
+    """{key: (state, box_min, box_max)} of core.ray_scene.RayTargets, as TexelCasts keeps them."""
+    return {t.key: (t.state, t.box_min, t.box_max) for t in targets}
+
+
+def kept_casts(before, texels, ray_key, states):
+    """For each texel (ascending flat indices), the index of its cast in before that still holds, or -1.
+
+    A cast holds while the rays are the same (ray_key) and no ray target
+    that changed since (moved, deformed, came or went) has bounds, before
+    or now, across the ray's segment up to its hit: the rule of
+    core.correction.ReflectionRays.
+    """
+    texels = np.asarray(texels, dtype=np.int64)
+    if before is None or before.ray_key != ray_key or not len(before.texels):
+        return np.full(len(texels), -1, dtype=np.int64)
+    at = np.minimum(np.searchsorted(before.texels, texels), len(before.texels) - 1)
+    found = before.texels[at] == texels
+    stale = np.zeros(len(before.texels), dtype=bool)
+    for key in set(states) | set(before.states):
+        now, then = states.get(key), before.states.get(key)
+        if now is not None and then is not None and now[0] == then[0]:
+            continue
+        for entry in (now, then):
+            if entry is not None:
+                stale |= segments_meet_box(before.origins, before.directions, before.hits.distance, entry[1], entry[2])
+    return np.where(found & ~stale[at], at, -1)

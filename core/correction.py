@@ -72,11 +72,13 @@ def segments_meet_box(origins, directions, lengths, box_min, box_max):
         inverse = 1.0 / directions
         t1 = (box_min - origins) * inverse
         t2 = (box_max - origins) * inverse
-    # fmin/fmax skip the NaN of a ray lying in a slab's boundary plane.
-    near = np.fmax.reduce(np.fmin(t1, t2), axis=1)
-    far = np.fmin.reduce(np.fmax(t1, t2), axis=1)
-    near = np.nan_to_num(near, nan=-np.inf)
-    far = np.nan_to_num(far, nan=np.inf)
+    # fmin/fmax skip the NaN of a ray lying in a slab's boundary plane; column by column, as a
+    # reduce over an axis of 3 costs several times more.
+    low, high = np.fmin(t1, t2), np.fmax(t1, t2)
+    near = np.fmax(np.fmax(low[:, 0], low[:, 1]), low[:, 2])
+    far = np.fmin(np.fmin(high[:, 0], high[:, 1]), high[:, 2])
+    near[np.isnan(near)] = -np.inf
+    far[np.isnan(far)] = np.inf
     return (far >= np.maximum(near, 0.0)) & (near <= lengths)
 
 

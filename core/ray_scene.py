@@ -113,20 +113,18 @@ class RayScene:
         scale = max(float(np.abs(origins).max()) if count else 1.0, 1.0)
         start = origins + directions * (START_OFFSET * scale)
         if self.still_tree is not None:
-            # Plain floats in the loop: a numpy scalar or array per ray costs more than the cast.
-            ray_cast, owner, local = self.still_tree.ray_cast, self.still_owner, self.still_local
-            starts, heading, from_ = start.tolist(), directions.tolist(), origins.tolist()
-            limit = best.tolist()
-            for ray in range(count):
-                location, _normal, index, _distance = ray_cast(starts[ray], heading[ray], limit[ray])
-                if location is not None:
-                    o, d = from_[ray], heading[ray]
-                    distance = (location[0] - o[0]) * d[0] + (location[1] - o[1]) * d[1] + (location[2] - o[2]) * d[2]
-                    if 0.0 < distance < limit[ray]:
-                        limit[ray] = distance
-                        which[ray] = owner[index]
-                        triangle[ray] = local[index]
-            best = np.array(limit)
+            # One call per ray through map, plain lists in and out: a Python loop body (or a numpy
+            # value) per ray costs more than the cast itself.
+            found = list(map(self.still_tree.ray_cast, start.tolist(), directions.tolist(), best.tolist()))
+            index = np.fromiter((-1 if f[0] is None else f[2] for f in found), dtype=np.int64, count=count)
+            along = np.fromiter((0.0 if f[0] is None else f[3] for f in found), dtype=np.float64, count=count)
+            # The cast ran from start, offset along the ray; (hit - origin) . direction, as below.
+            length = np.linalg.norm(directions, axis=1)
+            distance = along * length + START_OFFSET * scale * length * length
+            met = (index >= 0) & (distance > 0.0) & (distance < best)
+            best[met] = distance[met]
+            which[met] = self.still_owner[index[met]]
+            triangle[met] = self.still_local[index[met]]
         for target_index in self.moving:
             target = self.targets[target_index]
             if not len(target.triangles):

@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from ..core import atlas, cast_rays, exact
+from ..core.ray_scene import RayHits
 from ..render import exact_pass, hit_colours
 
 
@@ -124,6 +125,7 @@ class CastScene:
     items: list  # render.scene_batches.DrawItem of everything drawn
     lighting: object  # render.scene_batches.Lighting
     scene_key: object  # differs whenever anything drawn, or its lighting, changed
+    shade_key: object  # differs whenever a look or the lighting changed
 
 
 def _items_by_target(items):
@@ -136,16 +138,16 @@ def _items_by_target(items):
     return out
 
 
-def _hit_looks(scene, hits, items):
-    """(world normals, texture coordinates, look index (-1: none), looks) of the hits, from their triangles.
+def _hit_looks(scene, hits, items, wanted):
+    """(world normals, texture coordinates, look index (-1: none), looks) of the wanted hits, from their triangles.
 
     looks: the render.scene_batches.SurfaceLooks the indices name.
     """
     count = len(hits.points)
     normals, uv, which, looks = np.zeros((count, 3)), np.zeros((count, 2)), np.full(count, -1), []
     by_key = _items_by_target(items)
-    for t in np.unique(hits.target[hits.hit]):
-        target, mine = scene.targets[t], hits.target == t
+    for t in np.unique(hits.target[wanted]):
+        target, mine = scene.targets[t], wanted & (hits.target == t)
         item = by_key.get(target.key)
         attributes = (cast_rays.hit_attributes(target.surface, target.triangles, target.matrix, hits.triangle[mine],
                                                hits.points[mine]) if target.surface is not None else None)
@@ -157,28 +159,52 @@ def _hit_looks(scene, hits, items):
     return normals, uv, which, looks
 
 
-def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings):
-    """Write, at the texels (H, W) bool, the colour their reflected rays really meet: cast, shaded as the panes are.
+def _merged_hits(before, kept, fresh_hits, fresh):
+    """RayHits of every texel: before's where kept (index >= 0), fresh_hits' in order where fresh."""
+    fields = ("points", "distance", "hit", "target", "triangle")
+    merged = {}
+    for name in fields:
+        part = getattr(fresh_hits, name)
+        out = np.empty((len(kept),) + part.shape[1:], dtype=part.dtype)
+        out[fresh] = part
+        if before is not None and (~fresh).any():
+            out[~fresh] = getattr(before.hits, name)[kept[~fresh]]
+        merged[name] = out
+    return RayHits(**merged)
 
-    A ray that meets nothing shows the world's colour; one whose hit cannot be
-    shaded (no surface kept for it) keeps what the pixels hold. timings.extra
-    gets "cast" (rays cast) and "cast_ms".
+
+def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, before, ray_key):
+    """Write, at the texels (H, W) bool, the colour their reflected rays really meet; returns the TexelCasts.
+
+    The rays are cast into the scene, their hits drawn as the panes draw
+    surfaces. before: the TexelCasts of the last update (None: none); a
+    texel's earlier cast and colour are kept while they hold (kept_casts,
+    the shade key). A ray that meets nothing shows the world's colour; one
+    whose hit cannot be shaded (no surface kept for it) keeps what the pixels
+    hold. timings.extra gets "cast" (texels), "recast" (rays cast) and "cast_ms".
     """
     start = time.perf_counter()
     ys, xs = np.nonzero(texels)
+    flat = ys * texels.shape[1] + xs
     origins, directions = cast_rays.reflected_rays(surface.points[ys, xs, :3], surface.normals[ys, xs, :3],
                                                    eye.location)
     ray_scene = cast.ray_scene_of()
-    hits = ray_scene.cast(origins, directions, eye.far)
-    normals, uv, which, looks = _hit_looks(ray_scene, hits, cast.items)
+    states = cast_rays.target_states(ray_scene.targets)
+    kept = cast_rays.kept_casts(before, flat, ray_key, states)
+    fresh = kept < 0
+    hits = _merged_hits(before, kept, ray_scene.cast(origins[fresh], directions[fresh], eye.far), fresh)
     colours = np.tile(np.asarray(background[:3], dtype=np.float32), (len(ys), 1))
-    shaded = which >= 0
-    colours[shaded] = hit_colours.hit_colours(hits.points[shaded], normals[shaded], uv[shaded], which[shaded], looks,
-                                              cast.lighting, pool)
-    shown = shaded | ~hits.hit
+    shade = fresh.copy() if before is not None and before.shade_key == cast.shade_key else np.ones(len(ys), bool)
+    if (~shade).any():
+        colours[~shade] = before.colours[kept[~shade]]
+    normals, uv, which, looks = _hit_looks(ray_scene, hits, cast.items, shade & hits.hit)
+    drawn = which >= 0
+    colours[drawn] = hit_colours.hit_colours(hits.points[drawn], normals[drawn], uv[drawn], which[drawn], looks,
+                                             cast.lighting, pool)
+    shown = ~shade | drawn | ~hits.hit
     pixels[ys[shown], xs[shown], :3] = colours[shown]
-    timings.extra["cast"] = len(ys)
-    timings.extra["cast_ms"] = (time.perf_counter() - start) * 1000.0
+    timings.extra.update(cast=len(ys), recast=int(fresh.sum()), cast_ms=(time.perf_counter() - start) * 1000.0)
+    return cast_rays.TexelCasts(flat, origins, directions, hits, colours, ray_key, cast.shade_key, states)
 
 
 @dataclass
@@ -190,6 +216,7 @@ class ExactState:
     surface: object  # render.exact_pass.Surface
     unseen: np.ndarray  # (H, W) bool: the texels whose rays were cast
     cast_key: object  # CastScene.scene_key the casts saw
+    casts: object = None  # core.cast_rays.TexelCasts of the unseen texels
 
 
 def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None, cast=None):
@@ -202,9 +229,7 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     image, the eye (which moves every camera, so every group is redrawn) and
     the glass; while the glass is unchanged only the redrawn groups are
     searched again and the rest keep their texels. cast: the CastScene the
-    rays the search flags unseen are cast into (None: nothing is cast); a
-    cast ray may meet what no pane's frustum holds, so every unseen texel is
-    cast again when the scene changed. timings.extra["search_ms"] holds the
+    rays the search flags unseen are cast into (None: nothing is cast). timings.extra["search_ms"] holds the
     pass's time, with the casts, which counts as drawing.
     """
     start = time.perf_counter()
@@ -231,15 +256,16 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
             unseen[window] = searched[window][..., 3] < 0.5
             searched_texels[window] = True
         pixels[..., 3] = 1.0
-    cast_key = earlier.cast_key if earlier is not None else None
+    cast_key, casts = (earlier.cast_key, earlier.casts) if earlier is not None else (None, None)
+    if cast is not None and unseen.any() and (cast_key != cast.scene_key or searched_texels.any()):
+        # A cast ray may meet what no pane's frustum holds: with anything changed, every unseen texel
+        # is looked at again (its cast kept where nothing it could meet changed).
+        pixels = pixels.copy() if earlier is not None and pixels is earlier.pixels else pixels
+        casts = cast_unseen(pixels, unseen, surface, eye, background, cast, pool, timings, casts,
+                            (np.asarray(eye.location, dtype=np.float64).tobytes(), float(eye.far), key))
     if cast is not None:
-        # Every unseen texel when the scene changed since the last casts, else the searched ones.
-        texels = unseen if cast_key != cast.scene_key else unseen & searched_texels
-        if texels.any():
-            pixels = pixels.copy() if earlier is not None and pixels is earlier.pixels else pixels
-            cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings)
         cast_key = cast.scene_key
     elapsed = (time.perf_counter() - start) * 1000.0
     timings.extra["search_ms"] = elapsed
     timings.draw_ms += elapsed
-    return pixels, ExactState(pixels, key, surface, unseen, cast_key)
+    return pixels, ExactState(pixels, key, surface, unseen, cast_key, casts)

@@ -3,8 +3,8 @@
 Checked here: the ray scene names the triangle each ray hits (still and
 moving objects); render/hit_colours.py shades points as the pane shader
 does; in the paper's R = 80 cm room the casts beat the search alone against
-Cycles' mirror; and the casts are redone for every unseen texel when the
-scene changed, and for none when nothing did.
+Cycles' mirror; and a texel's cast is kept until something that could meet
+its ray changed, giving the image a fresh update gives.
 """
 
 import numpy as np
@@ -109,15 +109,18 @@ def _room(size):
 
 
 def _recording_casts(monkeypatch, cast=True):
-    """Each update's cast texel count, in a list; cast False: the search's colours are kept (nothing is cast)."""
+    """Each update's (texels looked at, rays cast), in a list; cast False: the search's colours are kept."""
     from curved_glass_reflections.scene import exact_image
 
     counts, real = [], exact_image.cast_unseen
 
-    def recorded(pixels, texels, *args):
-        counts.append(int(texels.sum()))
-        if cast:
-            real(pixels, texels, *args)
+    def recorded(pixels, texels, surface, eye, background, scene_cast, pool, timings, *rest):
+        if not cast:
+            counts.append((int(texels.sum()), 0))
+            return None
+        out = real(pixels, texels, surface, eye, background, scene_cast, pool, timings, *rest)
+        counts.append((timings.extra["cast"], timings.extra["recast"]))
+        return out
 
     monkeypatch.setattr(exact_image, "cast_unseen", recorded)
     return counts
@@ -141,32 +144,60 @@ def test_casts_show_what_the_sill_hides_from_the_panes(addon, monkeypatch):
         ours, _ = imaging.render_linear(scene, 24, seed=7)
         scores[cast] = imaging.psnr(ours, reference, mask)
         monkeypatch.undo()
-    print(f"\nR = 80 cm, 16 facets: {counts[True][0]} texels cast; search alone {scores[False]:.2f} dB, "
+    print(f"\nR = 80 cm, 16 facets: {counts[True][0][1]} texels cast; search alone {scores[False]:.2f} dB, "
           f"with the casts {scores[True]:.2f} dB")
-    assert counts[True][0] > 500
+    assert counts[True][0][1] > 500
     assert scores[True] >= scores[False] + 1.5
 
 
-def test_unseen_texels_are_cast_again_when_the_scene_changes_and_only_then(addon, monkeypatch):
-    """With the add-on's defaults (only what changed is redrawn): nothing changed, nothing is cast; an object
-    moved where no pane's frustum reaches redraws no pane, but every unseen texel is cast again (a cast ray may
-    meet it)."""
+def _glass_pixels(glass):
+    image = glass.curved_glass.image
+    pixels = np.empty(len(image.pixels), dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    return pixels
+
+
+def test_casts_are_kept_until_something_they_could_meet_changes(addon, monkeypatch):
+    """With the add-on's defaults (only what changed is redrawn): nothing changed, nothing is looked at; an object
+    moved across no cast ray recasts none; one put across some cast rays recasts those, and the image is the one
+    a fresh update (nothing kept) draws."""
     from curved_glass_reflections.benchmark import cases
     from curved_glass_reflections.scene import update as scene_update
+    from curved_glass_reflections.scene.runtime import RUNTIME
 
     scene, glass = _room((160, 120))
     cases.set_update_options(scene, False)
-    far_away = bpy.data.objects.new("cgr far cube", bpy.data.meshes.new("cgr far cube"))
-    far_away.data.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
-    far_away.location = (0.0, 0.0, -80.0)
-    scene.collection.objects.link(far_away)
+
+    def new_object(name, location, size):
+        mesh = bpy.data.meshes.new(name)
+        mesh.from_pydata([(x, y, z) for x in (0, size) for y in (0, size) for z in (0, size)], [],
+                         [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)])
+        obj = bpy.data.objects.new(name, mesh)
+        obj.location = location
+        scene.collection.objects.link(obj)
+        return obj
+
+    far_away = new_object("cgr far cube", (0.0, 0.0, -80.0), 0.5)
     counts = _recording_casts(monkeypatch)
     update = lambda: scene_update.update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())  # noqa: E731
     update()
-    assert counts[-1] > 500, "the first update casts every unseen texel"
-    stats = update()
-    assert stats.rendered == 0 and len(counts) == 1, "nothing changed: nothing drawn, searched or cast"
+    unseen, cast = counts[-1]
+    assert unseen > 500 and cast == unseen, "the first update casts every unseen texel"
+    assert update().rendered == 0 and len(counts) == 1, "nothing changed: nothing drawn, searched or cast"
     far_away.location.x += 1.0
-    stats = update()
-    assert stats.rendered == 0, "no pane's frustum reaches the moved object"
-    assert counts[-1] == counts[0], "every unseen texel is cast again"
+    update()
+    assert counts[-1] == (unseen, 0), "every unseen texel is looked at again; no ray crosses the moved cube"
+    # A small block halfway along one cast ray that met the room.
+    casts = RUNTIME.previous[glass.curved_glass.image.name][2].casts
+    ray = int(np.nonzero(casts.hits.hit)[0][len(casts.texels) // 2])
+    centre = casts.origins[ray] + 0.5 * casts.hits.distance[ray] * casts.directions[ray]
+    new_object("cgr block", tuple(centre - 0.05), 0.1)
+    update()
+    looked, recast = counts[-1]
+    print(f"\n{unseen} unseen texels; the block recast {recast} of the {looked} looked at")
+    assert 0 < recast < looked
+    incremental = _glass_pixels(glass)
+    RUNTIME.previous.clear()
+    update()
+    assert counts[-1][1] == counts[-1][0], "nothing kept: every unseen texel cast"
+    assert np.abs(_glass_pixels(glass) - incremental).max() < 1e-5

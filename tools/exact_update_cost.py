@@ -1,6 +1,6 @@
 """Exact's update cost against Flat Panes while the apple falls: rounds alternate the modes, best median kept.
 
-Usage: [CASE=convex|80] python tools/exact_update_cost.py (CGR_LINK: a folder with a link named
+Usage: [CASE=convex|facade|80] python tools/exact_update_cost.py (CGR_LINK: a folder with a link named
 curved_glass_reflections to this checkout). The machine is shared: alternating rounds and keeping each
 mode's best median takes the other loads out as far as that goes. Ends with os._exit.
 """
@@ -22,6 +22,7 @@ try:
     size = (320, 240)
     case = os.environ.get("CASE", "convex")
     scene, glass = (curvature_scenes.build_convex_panel(128, 16, size) if case == "convex"
+                    else curvature_scenes.build_street_facade(128, 16, size) if case == "facade"
                     else curvature_scenes.room_case(float(case), 128, 16, size))
     cases.facetize(glass, 16, 256)
     best = {}
