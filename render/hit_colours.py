@@ -32,7 +32,8 @@ def hit_colours(points, normals, uv, which, looks, lighting, pool):
     count = len(points)
     if not count:
         return np.zeros((0, 3), dtype=np.float32)
-    side = max(int(math.ceil(math.sqrt(count))), 1)
+    # A power of two: the pool keeps one offscreen per size, and the count changes every update.
+    side = 1 << max(int(math.ceil(math.log2(math.sqrt(count)))), 0)
     index = np.arange(count)
     centre = np.column_stack(((index % side + 0.5) / side * 2.0 - 1.0, (index // side + 0.5) / side * 2.0 - 1.0))
     # One small triangle over each pixel's centre, its corners alike: the texture's derivatives are 0, so it is
