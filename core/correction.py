@@ -43,6 +43,8 @@ class CorrectionStats:
     extra: dict = field(default_factory=dict)
 
     def summary(self):
+        if not self.corners and self.rays:  # Exact's casts: texels, not corners
+            return f"{self.rays} texels ray cast ({self.recast} cast this update), {self.missed} to the sky"
         text = (f"{self.rays} rays ({self.recast} re-cast), {self.missed} to the sky, "
                 f"{self.outside} of {self.corners} corners kept flat, {self.widened} frusta widened")
         if self.skipped:

@@ -181,7 +181,8 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
     texel's earlier cast and colour are kept while they hold (kept_casts,
     the shade key). A ray that meets nothing shows the world's colour; one
     whose hit cannot be shaded (no surface kept for it) keeps what the pixels
-    hold. timings.extra gets "cast" (texels), "recast" (rays cast) and "cast_ms".
+    hold. timings.extra gets "cast" (texels), "recast" (rays cast), "cast_missed" (rays that met nothing)
+    and "cast_ms".
     """
     start = time.perf_counter()
     ys, xs = np.nonzero(texels)
@@ -203,7 +204,8 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
                                              cast.lighting, pool)
     shown = ~shade | drawn | ~hits.hit
     pixels[ys[shown], xs[shown], :3] = colours[shown]
-    timings.extra.update(cast=len(ys), recast=int(fresh.sum()), cast_ms=(time.perf_counter() - start) * 1000.0)
+    timings.extra.update(cast=len(ys), recast=int(fresh.sum()), cast_missed=int((~hits.hit).sum()),
+                         cast_ms=(time.perf_counter() - start) * 1000.0)
     return cast_rays.TexelCasts(flat, origins, directions, hits, colours, ray_key, cast.shade_key, states)
 
 
@@ -265,6 +267,9 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
                             (np.asarray(eye.location, dtype=np.float64).tobytes(), float(eye.far), key))
     if cast is not None:
         cast_key = cast.scene_key
+        kept = int((~casts.hits.hit).sum()) if casts is not None else 0
+        for name, value in (("cast", int(unseen.sum())), ("recast", 0), ("cast_missed", kept), ("cast_ms", 0.0)):
+            timings.extra.setdefault(name, value)
     elapsed = (time.perf_counter() - start) * 1000.0
     timings.extra["search_ms"] = elapsed
     timings.draw_ms += elapsed

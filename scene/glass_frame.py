@@ -4,6 +4,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.correction import CorrectionStats
+
 
 @dataclass
 class GlassFrame:
@@ -25,8 +27,14 @@ class GlassFrame:
 
 
 def frame_of(planned, members, image_name, pixels, timings, eye):
-    """The GlassFrame of a planned set (scene.views.SetViews) and its drawn atlas."""
+    """The GlassFrame of a planned set (scene.views.SetViews) and its drawn atlas.
+
+    Its correction is the planning's (Follow Curve's rays), or Exact's casts where timings.extra holds them.
+    """
     placed = [(g, v.camera, v.tile) for g, v in enumerate(planned.views) if v is not None]
+    extra = timings.extra
+    correction = (CorrectionStats(rays=extra["cast"], recast=extra["recast"], missed=extra["cast_missed"],
+                                  extra={"ms": extra["cast_ms"]}) if "cast" in extra else planned.correction)
     return GlassFrame(image_name, [m.name for m in members], np.ascontiguousarray(pixels), planned.loop_uv, placed,
-                      timings, planned.facet_count, len(planned.views), planned.culled, planned.correction,
+                      timings, planned.facet_count, len(planned.views), planned.culled, correction,
                       [len(mv.facets) for mv in planned.members], eye, planned.interpolation)

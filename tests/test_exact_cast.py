@@ -183,7 +183,10 @@ def test_casts_are_kept_until_something_they_could_meet_changes(addon, monkeypat
     update()
     unseen, cast = counts[-1]
     assert unseen > 500 and cast == unseen, "the first update casts every unseen texel"
+    stats = RUNTIME.stats_for(glass.name)
+    assert stats.correction.startswith(f"{unseen} texels ray cast ({unseen} cast this update)"), stats.correction
     assert update().rendered == 0 and len(counts) == 1, "nothing changed: nothing drawn, searched or cast"
+    assert f"{unseen} texels ray cast (0 cast this update)" in RUNTIME.stats_for(glass.name).correction
     far_away.location.x += 1.0
     update()
     assert counts[-1] == (unseen, 0), "every unseen texel is looked at again; no ray crosses the moved cube"
