@@ -181,8 +181,8 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
     texel's earlier cast and colour are kept while they hold (kept_casts,
     the shade key). A ray that meets nothing shows the world's colour; one
     whose hit cannot be shaded (no surface kept for it) keeps what the pixels
-    hold. timings.extra gets "cast" (texels), "recast" (rays cast), "cast_missed" (rays that met nothing)
-    and "cast_ms".
+    hold. timings.extra gets "cast" (texels), "recast" (rays cast this
+    update), "cast_missed" (rays that met nothing) and "cast_ms".
     """
     start = time.perf_counter()
     ys, xs = np.nonzero(texels)
@@ -231,8 +231,9 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     image, the eye (which moves every camera, so every group is redrawn) and
     the glass; while the glass is unchanged only the redrawn groups are
     searched again and the rest keep their texels. cast: the CastScene the
-    rays the search flags unseen are cast into (None: nothing is cast). timings.extra["search_ms"] holds the
-    pass's time, with the casts, which counts as drawing.
+    rays the search flags unseen are cast into (None: nothing is cast).
+    timings.extra["search_ms"] holds the pass's time, with the casts, which
+    counts as drawing.
     """
     start = time.perf_counter()
     glass_key = tuple(mv.glass.key for mv in planned.members)
@@ -267,8 +268,9 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
                             (np.asarray(eye.location, dtype=np.float64).tobytes(), float(eye.far), key))
     if cast is not None:
         cast_key = cast.scene_key
-        kept = int((~casts.hits.hit).sum()) if casts is not None else 0
-        for name, value in (("cast", int(unseen.sum())), ("recast", 0), ("cast_missed", kept), ("cast_ms", 0.0)):
+        # Nothing looked at this update: the counts of the casts kept.
+        missed = int((~casts.hits.hit).sum()) if casts is not None else 0
+        for name, value in (("cast", int(unseen.sum())), ("recast", 0), ("cast_missed", missed), ("cast_ms", 0.0)):
             timings.extra.setdefault(name, value)
     elapsed = (time.perf_counter() - start) * 1000.0
     timings.extra["search_ms"] = elapsed
