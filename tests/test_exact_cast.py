@@ -204,3 +204,55 @@ def test_casts_are_kept_until_something_they_could_meet_changes(addon, monkeypat
     update()
     assert counts[-1][1] == counts[-1][0], "nothing kept: every unseen texel cast"
     assert np.abs(_glass_pixels(glass) - incremental).max() < 1e-5
+
+
+def test_hits_on_instances_take_their_own_instances_look_and_placement(addon):
+    """Two instances of a collection (a two-material square) and the square itself: the ray targets and the drawn
+    items name the same instances, and each cast hit is shaded with the material of the slot it hit."""
+    from blender_support import emission_material, fresh_file, mesh_object
+
+    from curved_glass_reflections.core.ray_scene import RayScene
+    from curved_glass_reflections.render import hit_colours, shaders
+    from curved_glass_reflections.render.atlas_renderer import OffscreenPool
+    from curved_glass_reflections.render.gpu_context import ensure_gpu
+    from curved_glass_reflections.render.scene_batches import BatchCache, Lighting, collect_draw_items
+    from curved_glass_reflections.scene import exact_image, ray_targets
+
+    fresh_file()
+    ensure_gpu()
+    red, blue = emission_material("cgr red", (1.0, 0.0, 0.0)), emission_material("cgr blue", (0.0, 0.0, 1.0))
+    kit = bpy.data.collections.new("cgr kit")
+    # Two triangles in the plane y = 0 (x in [0, 2], z in [0, 1]): the left one red, the right one blue.
+    square = mesh_object("cgr square", [(0, 0, 0), (1, 0, 0), (1, 0, 1), (0, 0, 1), (2, 0, 0), (2, 0, 1)],
+                         [(0, 1, 2, 3), (1, 4, 5, 2)], collection=kit)
+    square.data.materials.append(red)
+    square.data.materials.append(blue)
+    square.data.polygons[1].material_index = 1
+    bpy.context.scene.collection.children.link(kit)
+    placements = [(0.0, 5.0, 0.0), (10.0, 8.0, 0.0)]
+    for k, at in enumerate(placements):
+        holder = bpy.data.objects.new(f"cgr instance {k}", None)
+        holder.instance_type, holder.instance_collection = "COLLECTION", kit
+        holder.location = at
+        bpy.context.scene.collection.objects.link(holder)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    items = collect_draw_items(depsgraph, BatchCache(), shaders.surface_shader(), set(), {})
+    targets = ray_targets.collect_ray_targets(depsgraph, ray_targets.TriangleCache(with_surface=True), set(), set())
+    assert [t.key for t in targets] == [(i.owner, k) for k, i in enumerate(items)] == [
+        ("cgr square", 0), ("cgr square", 1), ("cgr square", 2)]
+    scene = RayScene(targets)
+    # Rays along +y from x = 0.5 (red) and 1.5 (blue) of the square itself, then of the first instance.
+    origins = np.array([[0.5, -1.0, 0.6], [1.5, -1.0, 0.6], [10.5, 1.0, 0.6], [11.5, 1.0, 0.6]])
+    directions = np.tile((0.0, 1.0, 0.0), (4, 1))
+    hits = scene.cast(origins, directions, 100.0)
+    assert hits.hit.all()
+    assert np.allclose(hits.distance, [1.0, 1.0, 7.0, 7.0])
+    normals, uv, which, looks = exact_image._hit_looks(scene, hits, items, hits.hit)
+    pool = OffscreenPool()
+    try:
+        colours = hit_colours.hit_colours(hits.points, normals, uv, which, looks, Lighting((0, 0, 0), [], []), pool)
+    finally:
+        pool.release()
+    assert np.allclose(colours, [(1, 0, 0), (0, 0, 1), (1, 0, 0), (0, 0, 1)], atol=1e-4)
+    unit = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    assert np.allclose(np.abs(unit[:, 1]), 1.0)
