@@ -75,7 +75,7 @@ class TexelCasts:
     colours: np.ndarray  # (M, 3)
     ray_key: object  # the rays are the same while it holds (the eye, the glass)
     shade_key: object  # the colours are the same at the same hits while it holds (looks, lights)
-    states: dict  # ray target key -> (state, box_min, box_max) when cast
+    states: dict  # ray target key -> (state, box_min, box_max) when cast, in the targets' order
 
 
 def target_states(targets):
@@ -86,10 +86,11 @@ def target_states(targets):
 def kept_casts(before, texels, ray_key, states):
     """For each texel (ascending flat indices), the index of its cast in before that still holds, or -1.
 
-    A cast holds while the rays are the same (ray_key) and no ray target
-    that changed since (moved, deformed, came or went) has bounds, before
-    or now, across the ray's segment up to its hit: the rule of
-    core.correction.ReflectionRays.
+    A cast holds while the rays are the same (ray_key), its hit's target did
+    not change, and no ray target that changed since (moved, deformed, came
+    or went) has bounds, before or now, across the ray's segment up to its
+    hit: the rule of core.correction.ReflectionRays. states: target_states
+    of the targets now.
     """
     texels = np.asarray(texels, dtype=np.int64)
     if before is None or before.ray_key != ray_key or not len(before.texels):
@@ -97,11 +98,26 @@ def kept_casts(before, texels, ray_key, states):
     at = np.minimum(np.searchsorted(before.texels, texels), len(before.texels) - 1)
     found = before.texels[at] == texels
     stale = np.zeros(len(before.texels), dtype=bool)
+    changed = set()
     for key in set(states) | set(before.states):
         now, then = states.get(key), before.states.get(key)
         if now is not None and then is not None and now[0] == then[0]:
             continue
+        changed.add(key)
         for entry in (now, then):
             if entry is not None:
                 stale |= segments_meet_box(before.origins, before.directions, before.hits.distance, entry[1], entry[2])
+    # A hit on a changed target is stale whatever the bounds test says: the hit lies on its box's boundary
+    # when the target is flat. The last entry stands for the misses (target -1).
+    hit_changed = np.array([key in changed for key in before.states] + [False])
+    stale |= hit_changed[before.hits.target]
     return np.where(found & ~stale[at], at, -1)
+
+
+def targets_now(before, states):
+    """(targets before + 1,) index, among the targets now, of each target before's hits name; the last is -1.
+
+    Indexed by a hit's target (-1, a miss, reads the last): targets come and go, so indices move.
+    """
+    now = {key: index for index, key in enumerate(states)}
+    return np.array([now.get(key, -1) for key in before.states] + [-1], dtype=np.int64)

@@ -81,7 +81,8 @@ def segments_meet_box(origins, directions, lengths, box_min, box_max):
     far = np.fmin(np.fmin(high[:, 0], high[:, 1]), high[:, 2])
     near[np.isnan(near)] = -np.inf
     far[np.isnan(far)] = np.inf
-    return (far >= np.maximum(near, 0.0)) & (near <= lengths)
+    # A little slack: a hit on the box's face (a flat object's) lies at the segment's very end.
+    return (far >= np.maximum(near, 0.0)) & (near <= lengths + 1e-9 * (1.0 + np.abs(lengths)))
 
 
 class ReflectionRays:

@@ -159,8 +159,11 @@ def _hit_looks(scene, hits, items, wanted):
     return normals, uv, which, looks
 
 
-def _merged_hits(before, kept, fresh_hits, fresh):
-    """RayHits of every texel: before's where kept (index >= 0), fresh_hits' in order where fresh."""
+def _merged_hits(before, kept, fresh_hits, fresh, states):
+    """RayHits of every texel: before's where kept (index >= 0), fresh_hits' in order where fresh.
+
+    Kept hits' targets are renumbered as the targets are now (states: their target_states).
+    """
     fields = ("points", "distance", "hit", "target", "triangle")
     merged = {}
     for name in fields:
@@ -168,7 +171,8 @@ def _merged_hits(before, kept, fresh_hits, fresh):
         out = np.empty((len(kept),) + part.shape[1:], dtype=part.dtype)
         out[fresh] = part
         if before is not None and (~fresh).any():
-            out[~fresh] = getattr(before.hits, name)[kept[~fresh]]
+            old = getattr(before.hits, name)[kept[~fresh]]
+            out[~fresh] = cast_rays.targets_now(before, states)[old] if name == "target" else old
         merged[name] = out
     return RayHits(**merged)
 
@@ -193,7 +197,7 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
     states = cast_rays.target_states(ray_scene.targets)
     kept = cast_rays.kept_casts(before, flat, ray_key, states)
     fresh = kept < 0
-    hits = _merged_hits(before, kept, ray_scene.cast(origins[fresh], directions[fresh], eye.far), fresh)
+    hits = _merged_hits(before, kept, ray_scene.cast(origins[fresh], directions[fresh], eye.far), fresh, states)
     colours = np.tile(np.asarray(background[:3], dtype=np.float32), (len(ys), 1))
     shade = fresh.copy() if before is not None and before.shade_key == cast.shade_key else np.ones(len(ys), bool)
     if (~shade).any():

@@ -256,3 +256,25 @@ def test_hits_on_instances_take_their_own_instances_look_and_placement(addon):
     assert np.allclose(colours, [(1, 0, 0), (0, 0, 1), (1, 0, 0), (0, 0, 1)], atol=1e-4)
     unit = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     assert np.allclose(np.abs(unit[:, 1]), 1.0)
+
+
+def test_kept_casts_drop_hits_on_changed_targets_and_renumber_the_rest():
+    """A hit on a target that changed is cast again even where its bounds miss the ray (a flat target's box
+    holds its hits on its boundary); kept hits name their targets as the targets are numbered now."""
+    from curved_glass_reflections.core import cast_rays
+    from curved_glass_reflections.core.ray_scene import RayHits
+
+    box = lambda low, high: (np.array(low, float), np.array(high, float))  # noqa: E731
+    far_box = box((50, 50, 50), (51, 51, 51))  # on no ray
+    before = cast_rays.TexelCasts(
+        texels=np.array([3, 7, 9]), origins=np.zeros((3, 3)), directions=np.tile((0.0, 1.0, 0.0), (3, 1)),
+        hits=RayHits(np.array([[0, 2, 0], [0, 4, 0], [0, 100, 0]], float), np.array([2.0, 4.0, 100.0]),
+                     np.array([True, True, False]), np.array([0, 1, -1]), np.array([5, 0, -1])),
+        colours=np.zeros((3, 3)), ray_key="eye", shade_key="looks",
+        states={("wall", 0): ("still", *far_box), ("sign", 0): ("before", *far_box)})
+    states = {("new", 0): ("came", *far_box), ("wall", 0): ("still", *far_box), ("sign", 0): ("after", *far_box)}
+    kept = cast_rays.kept_casts(before, np.array([3, 7, 8, 9]), "eye", states)
+    assert kept.tolist() == [0, -1, -1, 2], "the wall's hit and the miss kept; the sign's hit and a new texel cast"
+    assert cast_rays.kept_casts(before, np.array([3]), "moved eye", states).tolist() == [-1]
+    now = cast_rays.targets_now(before, states)
+    assert now[before.hits.target].tolist() == [1, 2, -1], "the wall is target 1 now, behind the new one"
