@@ -11,6 +11,7 @@ from mathutils import Vector
 from mathutils.bvhtree import BVHTree
 
 from .correction import START_OFFSET, segments_meet_box
+from .projection import affine_inverse
 
 
 @dataclass
@@ -62,11 +63,15 @@ class RayScene:
     BVH, rebuilt only when that set changes; what moved (the falling apple)
     is cast against its own object-space BVH, cached per mesh, with the rays
     moved into object space. So an animation rebuilds nothing per frame.
-    cache persists between updates (a plain dict).
+    cache persists between updates (a plain dict). world_space: what moved
+    is cast in world space too (its tree built for each cast), so a ray
+    meets what it would meet were nothing moving, to the last bit: Exact's
+    kept casts must match fresh ones.
     """
 
-    def __init__(self, targets, cache=None):
+    def __init__(self, targets, cache=None, world_space=False):
         self.targets = list(targets)
+        self.world_space = world_space
         self.cache = {} if cache is None else cache
         before = self.cache.get("states", {})
         now = {t.key: t.state for t in self.targets}
@@ -110,19 +115,13 @@ class RayScene:
         best = np.full(count, float(far))
         which = np.full(count, -1, dtype=np.int64)
         triangle = np.full(count, -1, dtype=np.int64)
-        scale = max(float(np.abs(origins).max()) if count else 1.0, 1.0)
-        start = origins + directions * (START_OFFSET * scale)
+        # Each ray's own offset (not the batch's): a ray cast again alone must meet what it met among others.
+        scale = np.maximum(np.abs(origins).max(axis=1), 1.0) if count else np.ones(0)
+        start = origins + directions * (START_OFFSET * scale)[:, None]
+        length = np.linalg.norm(directions, axis=1)
         if self.still_tree is not None:
-            # One call per ray through map, plain lists in and out: a Python loop body (or a numpy
-            # value) per ray costs more than the cast itself.
-            found = list(map(self.still_tree.ray_cast, start.tolist(), directions.tolist(), best.tolist()))
-            index = np.fromiter((-1 if f[0] is None else f[2] for f in found), dtype=np.int64, count=count)
-            along = np.fromiter((0.0 if f[0] is None else f[3] for f in found), dtype=np.float64, count=count)
-            # The cast ran from start, offset along the ray; (hit - origin) . direction, as below.
-            length = np.linalg.norm(directions, axis=1)
-            distance = along * length + START_OFFSET * scale * length * length
-            met = (index >= 0) & (distance > 0.0) & (distance < best)
-            best[met] = distance[met]
+            index, distance = _cast_world(self.still_tree, start, directions, best, length, scale)
+            met = index >= 0
             which[met] = self.still_owner[index[met]]
             triangle[met] = self.still_local[index[met]]
         for target_index in self.moving:
@@ -132,9 +131,20 @@ class RayScene:
             candidates = np.nonzero(segments_meet_box(start, directions, best, target.box_min, target.box_max))[0]
             if not len(candidates):
                 continue
-            tree = self._object_tree(target)
-            matrix = target.matrix
-            inverse = np.linalg.inv(matrix)
+            inverse = None if self.world_space else affine_inverse(target.matrix)
+            if inverse is None:
+                # In world space (asked for, or a flattened object with no object space): its world triangles,
+                # cast as the still ones are, so a ray meets it exactly where it would among them.
+                tree = build_bvh(world_triangles(target).reshape(-1, 3, 3))
+                picked = best[candidates]
+                index, _distance = _cast_world(tree, start[candidates], directions[candidates], picked,
+                                               length[candidates], scale[candidates])
+                met = index >= 0
+                best[candidates] = picked
+                which[candidates[met]] = target_index
+                triangle[candidates[met]] = index[met]
+                continue
+            tree, matrix = self._object_tree(target), target.matrix
             local_origin = start[candidates] @ inverse[:3, :3].T + inverse[:3, 3]
             local_direction = directions[candidates] @ inverse[:3, :3].T
             for ray, o, d in zip(candidates, local_origin, local_direction):
@@ -149,3 +159,21 @@ class RayScene:
                     triangle[ray] = index
         points = origins + directions * best[:, None]
         return RayHits(points, best, which >= 0, which, triangle)
+
+
+def _cast_world(tree, start, directions, best, length, scale):
+    """Cast rays (from start, offset along them) against a world-space tree, nearer than best (updated in place).
+
+    Returns (triangle index in the tree or -1, distance) per ray, -1 where nothing nearer was met.
+    One call per ray through map, plain lists in and out: a Python loop body (or a numpy value) per ray
+    costs more than the cast itself.
+    """
+    count = len(start)
+    found = list(map(tree.ray_cast, start.tolist(), directions.tolist(), best.tolist()))
+    index = np.fromiter((-1 if f[0] is None else f[2] for f in found), dtype=np.int64, count=count)
+    along = np.fromiter((0.0 if f[0] is None else f[3] for f in found), dtype=np.float64, count=count)
+    # (hit - origin) . direction: the cast ran from start, offset along the ray.
+    distance = along * length + START_OFFSET * scale * length * length
+    met = (index >= 0) & (distance > 0.0) & (distance < best)
+    best[met] = distance[met]
+    return np.where(met, index, -1), distance

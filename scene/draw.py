@@ -40,7 +40,8 @@ def correction_scene(settings, depsgraph, skip, see_through, cache_name):
 def ray_scene(depsgraph, skip, see_through, cache_name, shaded=False):
     """The RayScene of what the glass set reflects (skip, see_through: names left out).
 
-    shaded: its targets keep their TriangleSurfaces, for shading hits (Exact's cast rays).
+    shaded: its targets keep their TriangleSurfaces, for shading hits (Exact's cast rays), and what moved
+    is cast in world space (Exact keeps casts, which must match fresh ones).
     """
     if shaded and RUNTIME.shaded_triangles is None:
         RUNTIME.shaded_triangles = ray_targets.TriangleCache(with_surface=True)
@@ -49,7 +50,7 @@ def ray_scene(depsgraph, skip, see_through, cache_name, shaded=False):
     cache = RUNTIME.shaded_triangles if shaded else RUNTIME.triangles
     targets = ray_targets.collect_ray_targets(depsgraph, cache, skip, see_through)
     # One cache per glass set: it remembers what moved since that set's last update.
-    return RayScene(targets, RUNTIME.bvh.setdefault(cache_name, {}))
+    return RayScene(targets, RUNTIME.bvh.setdefault(cache_name, {}), world_space=shaded)
 
 
 def _view_keys(planned, items, states, global_key, tracking):
