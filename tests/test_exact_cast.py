@@ -278,3 +278,28 @@ def test_kept_casts_drop_hits_on_changed_targets_and_renumber_the_rest():
     assert cast_rays.kept_casts(before, np.array([3]), "moved eye", states).tolist() == [-1]
     now = cast_rays.targets_now(before, states)
     assert now[before.hits.target].tolist() == [1, 2, -1], "the wall is target 1 now, behind the new one"
+
+
+def test_a_ray_meets_the_same_point_alone_or_among_others_moving_or_still():
+    """What Exact keeps must match a fresh cast to the bit: a ray's start offset is its own, and in world space
+    a moved target is met exactly where it is met among the still ones."""
+    near = _wall(2.0, 3)
+    far_away = _target("far", _wall(5.0, 6), np.identity(4))
+    moved = np.identity(4)
+    moved[:3, 3] = (0.3, 0.0, 0.0)
+    rng = np.random.default_rng(8)
+    origins = np.column_stack((rng.uniform(0.5, 2.5, 40), np.full(40, -1.0), rng.uniform(0.1, 0.9, 40)))
+    origins[0] = (1234.5, -1.0, 0.5)  # one origin far off: the batch's largest coordinate
+    directions = rng.normal((0.0, 1.0, 0.0), 0.02, (40, 3))
+    cache = {}
+    RayScene([far_away, _target("near", near, np.identity(4))], cache)
+    moving = RayScene([far_away, _target("near", near, moved)], cache, world_space=True)
+    assert moving.moving == [1]
+    together = moving.cast(origins, directions, 100.0)
+    alone = [moving.cast(origins[k:k + 1], directions[k:k + 1], 100.0) for k in (1, 7, 20)]
+    still = RayScene([far_away, _target("near", near, moved)], {}).cast(origins, directions, 100.0)
+    assert together.hit.sum() > 30 and (together.target == 1).sum() > 10, "most meet a wall, many the moved one"
+    for k, single in zip((1, 7, 20), alone):
+        assert single.distance[0] == together.distance[k] and single.triangle[0] == together.triangle[k]
+    assert np.array_equal(together.distance, still.distance), "moved, cast in world space, as if standing still"
+    assert np.array_equal(together.triangle, still.triangle)
