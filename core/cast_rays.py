@@ -1,7 +1,7 @@
 """Exact's cast rays: the reflected rays of the glass's texels, and what their hits' shading needs.
 
 Exact casts the rays whose hits no pane's image shows (core.exact.search's
-unseen). Their hits are then drawn by render/hit_colours.py with the pane
+unseen), in the directions core.correction.reflect_rays gives. Their hits are then drawn by render/hit_colours.py with the pane
 images' own fragment shader, so they take the colour the panes would have
 shown there; what that shader needs per hit (the world normal, the texture
 coordinate and the material slot, interpolated across the hit triangle) is
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import exact, projection
+from . import projection
 from .correction import segments_meet_box
 
 
@@ -23,16 +23,6 @@ class TriangleSurface:
     material: np.ndarray  # (T,) material slot
     normals: np.ndarray  # (T, 3, 3) corner normals, object space
     uv: np.ndarray  # (T, 3, 2) corner texture coordinates
-
-
-def reflected_rays(points, normals, eye_location):
-    """(origins, unit directions) of the eye's rays reflected at glass points about their smooth normals."""
-    points = np.asarray(points, dtype=np.float64)
-    normals = np.asarray(normals, dtype=np.float64)
-    normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
-    to_eye = np.asarray(eye_location, dtype=np.float64) - points
-    to_eye /= np.maximum(np.linalg.norm(to_eye, axis=1, keepdims=True), 1e-30)
-    return points, exact.reflect(to_eye, normals)
 
 
 def barycentric(triangles, points):

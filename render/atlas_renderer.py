@@ -8,6 +8,7 @@ other texture in the scene.
 """
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import gpu
@@ -65,6 +66,17 @@ class OffscreenPool:
         for buffer in self._buffers.values():
             buffer.free()
         self._buffers.clear()
+
+
+@contextmanager
+def flat_pass(offscreen, colour):
+    """Bind offscreen cleared to colour, with no depth test, culling or blending: a pass that writes what it covers."""
+    with offscreen.bind():
+        gpu.state.active_framebuffer_get().clear(color=colour)
+        gpu.state.depth_test_set("NONE")
+        gpu.state.face_culling_set("NONE")
+        gpu.state.blend_set("NONE")
+        yield
 
 
 _white = None

@@ -28,6 +28,7 @@ from gpu_extras.batch import batch_for_shader
 
 from .. import compat
 from ..core import exact
+from .atlas_renderer import flat_pass
 
 LIB = f"""
 #define LINEAR_STEPS {exact.LINEAR_STEPS}
@@ -320,12 +321,7 @@ def surface_image(width, height, triangles, pool):
     offscreen = pool.acquire(width, height)
     out = []
     for which in (0.0, 1.0):
-        with offscreen.bind():
-            framebuffer = gpu.state.active_framebuffer_get()
-            framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0))
-            gpu.state.depth_test_set("NONE")
-            gpu.state.face_culling_set("NONE")
-            gpu.state.blend_set("NONE")
+        with flat_pass(offscreen, (0.0, 0.0, 0.0, 0.0)):
             if batch is not None:
                 shader.bind()
                 shader.uniform_float("which", which)
@@ -351,12 +347,7 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
     atlas = _texture(atlas_pixels)
     shader = search_shader()
     offscreen = pool.acquire(width, height)
-    with offscreen.bind():
-        framebuffer = gpu.state.active_framebuffer_get()
-        framebuffer.clear(color=(*background[:3], 1.0))
-        gpu.state.depth_test_set("NONE")
-        gpu.state.face_culling_set("NONE")
-        gpu.state.blend_set("NONE")
+    with flat_pass(offscreen, (*background[:3], 1.0)):
         uv, pos, nor, group, indices = quads
         if len(indices):
             shader.bind()

@@ -9,13 +9,12 @@ rays it casts (scene/exact_image.py).
 
 import math
 
-import gpu
 import numpy as np
 from gpu_extras.batch import batch_for_shader
 
 from .. import compat
 from . import shaders
-from .atlas_renderer import ImageTextures, look_uniforms, scene_block
+from .atlas_renderer import ImageTextures, flat_pass, look_uniforms, scene_block
 
 # A clip plane no point lies behind: a hit is shaded wherever it lies.
 NO_CLIP = (0.0, 0.0, 0.0, 1.0)
@@ -36,8 +35,8 @@ def hit_colours(points, normals, uv, which, looks, lighting, pool):
     side = 1 << max(int(math.ceil(math.log2(math.sqrt(count)))), 0)
     index = np.arange(count)
     centre = np.column_stack(((index % side + 0.5) / side * 2.0 - 1.0, (index // side + 0.5) / side * 2.0 - 1.0))
-    # One small triangle over each pixel's centre, its corners alike: the texture's derivatives are 0, so it is
-    # read at its full resolution (a point's derivatives are the driver's guess: llvmpipe reads a coarser level).
+    # One small triangle over each pixel's centre, its corners' attributes alike: it covers that pixel and no
+    # other whatever the point-size state (the fragment reads textures by hand, FULL_RESOLUTION).
     pixel = (centre[:, None, :] + CORNERS[None] * (2.0 / side)).reshape(-1, 2)
     attributes = {"pos": np.repeat(points, 3, axis=0), "nor": np.repeat(normals, 3, axis=0),
                   "uv": np.repeat(uv, 3, axis=0), "pixel": pixel}
@@ -45,12 +44,7 @@ def hit_colours(points, normals, uv, which, looks, lighting, pool):
     shader = shaders.point_shader()
     textures = ImageTextures()
     offscreen = pool.acquire(side, side)
-    with offscreen.bind():
-        framebuffer = gpu.state.active_framebuffer_get()
-        framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0))
-        gpu.state.depth_test_set("NONE")
-        gpu.state.blend_set("NONE")
-        gpu.state.face_culling_set("NONE")
+    with flat_pass(offscreen, (0.0, 0.0, 0.0, 0.0)):
         shader.bind()
         block = scene_block(np.identity(4), NO_CLIP, lighting)  # kept alive until drawn: the shader reads it then
         shader.uniform_block("scene", block)

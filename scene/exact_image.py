@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from ..core import atlas, cast_rays, exact
+from ..core.correction import reflect_rays
 from ..core.ray_scene import RayHits
 from ..render import exact_pass, hit_colours
 
@@ -191,8 +192,8 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
     start = time.perf_counter()
     ys, xs = np.nonzero(texels)
     flat = ys * texels.shape[1] + xs
-    origins, directions = cast_rays.reflected_rays(surface.points[ys, xs, :3], surface.normals[ys, xs, :3],
-                                                   eye.location)
+    origins = surface.points[ys, xs, :3].astype(np.float64)
+    directions, _valid = reflect_rays(eye.location, origins, surface.normals[ys, xs, :3])
     ray_scene = cast.ray_scene_of()
     states = cast_rays.target_states(ray_scene.targets)
     kept = cast_rays.kept_casts(before, flat, ray_key, states)

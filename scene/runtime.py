@@ -55,7 +55,6 @@ class Runtime:
     bvh: dict = field(default_factory=dict)  # atlas image name -> core.ray_scene.RayScene cache
     triangles: object = None  # ray_targets.TriangleCache
     shaded_triangles: object = None  # ray_targets.TriangleCache with surfaces, for Exact's cast rays
-    images: dict = field(default_factory=dict)  # image name -> (its change key, linear pixels) for shading hits
     viewer: object = None  # core.eye.ViewState of the 3D Viewport navigated last (scene/viewer.py)
     render_progress: tuple = None  # (frames done, frames) while rendering with reflections
     drawn_eye: dict = field(default_factory=dict)  # atlas image name -> core.eye.Eye.key it shows
@@ -94,7 +93,6 @@ class Runtime:
         self.bvh.clear()
         self.drawn_eye.clear()
         self.viewer = None
-        self.images.clear()
         for triangles in (self.triangles, self.shaded_triangles):
             if triangles is not None:
                 triangles.clear()

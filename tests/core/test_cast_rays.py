@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from curved_glass_reflections.core import cast_rays, exact, projection
+from curved_glass_reflections.core import cast_rays, correction, exact, projection
 from curved_glass_reflections.core.cast_rays import TriangleSurface
 
 RNG = np.random.default_rng(17)
@@ -44,14 +44,15 @@ def test_hit_attributes_interpolate_the_hit_triangles_corners():
     assert np.abs(np.einsum("ij,ij->i", naive, edges)).max() > 1e-3
 
 
-def test_reflected_rays_are_the_eyes_rays_mirrored():
+def test_cast_rays_are_the_eyes_rays_mirrored_about_normals_of_any_length():
+    """Exact casts along correction.reflect_rays, fed the surface image's normals, which need not be unit."""
     points = RNG.normal(size=(6, 3))
     normals = RNG.normal(size=(6, 3)) * 3.0  # not unit: the rays must not care
     eye = np.array([0.5, -4.0, 1.0])
-    origins, directions = cast_rays.reflected_rays(points, normals, eye)
+    directions, valid = correction.reflect_rays(eye, points, normals)
     unit = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     incoming = (points - eye) / np.linalg.norm(points - eye, axis=1, keepdims=True)
-    assert np.allclose(origins, points)
+    assert valid.all()
     assert np.allclose(np.linalg.norm(directions, axis=1), 1.0)
     assert np.allclose(directions, incoming - 2.0 * np.einsum("ij,ij->i", incoming, unit)[:, None] * unit)
     assert np.allclose(directions, exact.reflect(-incoming, unit))
