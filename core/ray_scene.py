@@ -29,11 +29,13 @@ class RayTarget:
 
     def __post_init__(self):
         if self.box_min is None:
-            world = self.triangles.reshape(-1, 3) @ self.matrix[:3, :3].T + self.matrix[:3, 3]
-            if len(world):
-                self.box_min, self.box_max = world.min(axis=0), world.max(axis=0)
-            else:
-                self.box_min = self.box_max = np.zeros(3)
+            self.box_min, self.box_max = world_bounds(self.triangles, self.matrix)
+
+
+def world_bounds(triangles, matrix):
+    """World (min, max) of (T, 3, 3) object-space triangles placed by a 4x4 matrix (zeros without any)."""
+    world = triangles.reshape(-1, 3) @ matrix[:3, :3].T + matrix[:3, 3]
+    return (world.min(axis=0), world.max(axis=0)) if len(world) else (np.zeros(3), np.zeros(3))
 
 
 @dataclass

@@ -145,6 +145,11 @@ class MeshCache:
         for key in [k for k in self._entries if k not in keys]:
             del self._entries[key]
 
+    def cached(self, key, fingerprint):
+        """What was built for the mesh under key, if built from a mesh of that fingerprint; else None."""
+        entry = self._entries.get(key)
+        return entry[1] if entry is not None and entry[0] == fingerprint else None
+
     def get(self, evaluated_object, build):
         """(key, fingerprint, build(mesh)) for the object; fingerprint None when it has no faces."""
         key = evaluated_object.original.name_full if evaluated_object.original else evaluated_object.name_full
@@ -171,9 +176,9 @@ class BatchCache(MeshCache):
     """GPU batches per object, split by material slot."""
 
     def batches(self, evaluated_object, shader):
-        """(batches per material slot, fingerprint of the mesh they came from)."""
-        _key, fingerprint, result = self.get(evaluated_object, lambda mesh: _mesh_batches(mesh, shader))
-        return (result, fingerprint) if fingerprint is not None else ([], None)
+        """(batches per material slot, fingerprint of the mesh they came from, the cache's key of it)."""
+        key, fingerprint, result = self.get(evaluated_object, lambda mesh: _mesh_batches(mesh, shader))
+        return (result, fingerprint, key) if fingerprint is not None else ([], None, key)
 
 
 def _mesh_batches(mesh, shader):
@@ -199,6 +204,7 @@ class DrawItem:
     owner: str  # original object name, for exclusion and dirty tracking
     bounds: np.ndarray  # (8, 3) world-space bounding box corners
     fingerprint: tuple  # of the evaluated mesh, for dirty tracking
+    mesh_name: str = ""  # the MeshCache key of its mesh (the original's full name)
 
 
 @dataclass
@@ -285,11 +291,11 @@ def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha):
         name = obj.name
         if name in skip_names or obj.type not in DRAWABLE_TYPES:
             continue
-        batches, fingerprint = cache.batches(obj, shader)
+        batches, fingerprint, mesh_name = cache.batches(obj, shader)
         if not batches:
             continue
         looks = [surface_look(slot.material) for slot in obj.material_slots] or [SurfaceLook()]
         matrix = inst.matrix_world.copy()
         items.append(DrawItem(batches, matrix, looks, glass_alpha.get(name, 1.0), name,
-                              _world_bounds(obj, matrix), fingerprint))
+                              _world_bounds(obj, matrix), fingerprint, mesh_name))
     return items

@@ -32,23 +32,26 @@ def _item_state(item):
     return (item.owner, np.asarray(item.matrix, dtype=np.float64).tobytes(), item.fingerprint, looks, item.alpha)
 
 
-def correction_scene(settings, depsgraph, skip, see_through, cache_name):
+def correction_scene(settings, depsgraph, skip, see_through, cache_name, items=None):
     """The RayScene for the curvature correction, or None when the set does not follow the curve."""
-    return ray_scene(depsgraph, skip, see_through, cache_name) if settings.corrected else None
+    return ray_scene(depsgraph, skip, see_through, cache_name, items=items) if settings.corrected else None
 
 
-def ray_scene(depsgraph, skip, see_through, cache_name, shaded=False):
+def ray_scene(depsgraph, skip, see_through, cache_name, shaded=False, items=None):
     """The RayScene of what the glass set reflects (skip, see_through: names left out).
 
     shaded: its targets keep their TriangleSurfaces, for shading hits (Exact's cast rays), and what moved
-    is cast in world space (Exact keeps casts, which must match fresh ones).
+    is cast in world space (Exact keeps casts, which must match fresh ones). items: the DrawItems of this
+    update's walk, when drawn with the GPU: the targets come from them while no mesh changed.
     """
     if shaded and RUNTIME.shaded_triangles is None:
         RUNTIME.shaded_triangles = ray_targets.TriangleCache(with_surface=True)
     if not shaded and RUNTIME.triangles is None:
         RUNTIME.triangles = ray_targets.TriangleCache()
     cache = RUNTIME.shaded_triangles if shaded else RUNTIME.triangles
-    targets = ray_targets.collect_ray_targets(depsgraph, cache, skip, see_through)
+    targets = ray_targets.targets_from_items(items, cache, see_through) if items is not None else None
+    if targets is None:
+        targets = ray_targets.collect_ray_targets(depsgraph, cache, skip, see_through)
     # One cache per glass set: it remembers what moved since that set's last update.
     return RayScene(targets, RUNTIME.bvh.setdefault(cache_name, {}), world_space=shaded)
 
@@ -93,15 +96,19 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     member_names = {m.name for m in members}
     skip = member_names | facet_camera_names(scene)
     others = {g.name: OTHER_GLASS_OPACITY for g in glass if g.name not in member_names}
+    items = None
+    if not engine:
+        # One walk of the depsgraph: what is drawn is also what the rays meet and what bounds the scene.
+        cache, pool = RUNTIME.caches()
+        shader = shaders.surface_shader()
+        items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
     planned = facet_views(members, eye, settings, depsgraph, RUNTIME,
-                          correction_scene(settings, depsgraph, skip, others, image_name))
+                          correction_scene(settings, depsgraph, skip, others, image_name, items),
+                          exact_image.drawn_bounds(items) if items is not None and settings.exact else None)
     if engine:  # no GPU: the slow path, each camera rendered with the render engine
         pixels, timings = renderers.render_without_gpu(planned, members, image_name, scene, depsgraph,
                                                        exact_shown_flat)
         return frame_of(planned, members, image_name, pixels, timings, eye)
-    cache, pool = RUNTIME.caches()
-    shader = shaders.surface_shader()
-    items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
     # Exact in the key: a tile kept from before Exact has no depth in its alpha.
@@ -120,7 +127,8 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     pixels, timings = renderers.draw_atlas(members, settings, scene, planned.width, planned.height, drawn, items,
                                            lighting, background, pool, with_depth=settings.exact)
     # The Exact search reads each texel's depth from the atlas alpha; with none kept, nothing is cast.
-    cast = (exact_image.CastScene(lambda: ray_scene(depsgraph, skip, others, image_name, shaded=True), items, lighting,
+    cast = (exact_image.CastScene(lambda: ray_scene(depsgraph, skip, others, image_name, shaded=True, items=items),
+                                  items, lighting,
                                   (global_key, tuple(states)), (global_key, tuple((s[0], s[3], s[4]) for s in states)))
             if settings.exact and timings.extra.get("depth_in_alpha") else None)
     if settings.exact:

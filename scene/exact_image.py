@@ -10,7 +10,7 @@ quad per tile then runs the search. Each group's row of pane data
 
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -20,8 +20,22 @@ from ..core.ray_scene import RayHits
 from ..render import exact_pass, hit_colours
 
 
+def _bounds(corners):
+    """(min, max) of the finite points among the (N, 3) arrays, or (None, None)."""
+    if not corners:
+        return None, None
+    every = np.concatenate(corners)
+    every = every[np.isfinite(every).all(axis=1)]
+    return (every.min(axis=0), every.max(axis=0)) if len(every) else (None, None)
+
+
+def drawn_bounds(items):
+    """World bounds (min, max) of the drawn items (render.scene_batches.DrawItem), or (None, None)."""
+    return _bounds([item.bounds for item in items])
+
+
 def scene_bounds(depsgraph, skip):
-    """World bounds (min, max) of everything a pane can reflect (skip: names left out), or None."""
+    """World bounds (min, max) of everything a pane can reflect (skip: names left out), or (None, None)."""
     corners = []
     for inst in depsgraph.object_instances:
         obj = inst.object
@@ -33,11 +47,7 @@ def scene_bounds(depsgraph, skip):
         box = np.array([tuple(c) for c in obj.bound_box], dtype=np.float64)
         matrix = np.array(inst.matrix_world, dtype=np.float64)
         corners.append(box @ matrix[:3, :3].T + matrix[:3, 3])
-    if not corners:
-        return None
-    every = np.concatenate(corners)
-    every = every[np.isfinite(every).all(axis=1)]
-    return (every.min(axis=0), every.max(axis=0)) if len(every) else None
+    return _bounds(corners)
 
 
 def depth_into_alpha(pixels, timings, views):
@@ -62,11 +72,26 @@ def pane_taus(pixels, planned, groups):
             for g in groups}
 
 
-def pane_rows(planned, taus):
-    """(groups, DATA_WIDTH, 4) float32: the camera, tile and mean depth of each group in taus, zeros elsewhere."""
-    rows = [None if group not in taus else exact.pane_row(view.camera, view.tile, planned.width, planned.height,
-                                                        taus[group])
-            for group, view in enumerate(planned.views)]
+def pane_rows(planned, taus, known=None):
+    """(groups, DATA_WIDTH, 4) float32: the camera, tile and mean depth of each group in taus, zeros elsewhere.
+
+    known: {group: (camera key, row)} of earlier updates, brought up to date here: a pane whose camera
+    and tile stand still keeps its row, with only its tau new (the falling apple moves no camera).
+    """
+    known = {} if known is None else known
+    rows = [None] * len(planned.views)
+    for group, tau in taus.items():
+        view = planned.views[group]
+        cam = view.camera
+        key = (cam.matrix_world.tobytes(), cam.left, cam.right, cam.bottom, cam.top, cam.near, view.tile,
+               planned.width, planned.height)
+        entry = known.get(group)
+        if entry is None or entry[0] != key:
+            entry = (key, exact.pane_row(cam, view.tile, planned.width, planned.height, tau))
+            known[group] = entry
+        row = entry[1].copy()
+        row[3, 3] = tau
+        rows[group] = row
     return exact.data_pixels(rows)
 
 
@@ -91,31 +116,40 @@ def glass_triangles(planned):
     return tuple(np.concatenate([p[k] for p in parts]).astype(np.float32 if k < 3 else np.int32) for k in range(4))
 
 
-def tile_quads(planned, groups):
-    """(uv, pos, nor, group, indices): the groups' tiles whole, their points on their panes' planes (the flat reflection)."""
+class TileQuads(NamedTuple):
+    """Every drawn group's tile whole, its corners' points on its pane's plane (the flat reflection)."""
+
+    uv: np.ndarray  # (Q, 4, 2) atlas coordinates
+    pos: np.ndarray  # (Q, 4, 3)
+    nor: np.ndarray  # (Q, 3) the pane's normal
+    group: np.ndarray  # (Q,)
+
+    def of(self, groups):
+        """(uv, pos, nor, group, indices) of the groups' quads, as render.exact_pass.search_image draws them."""
+        pick = np.isin(self.group, np.fromiter(groups, dtype=np.int64, count=len(groups)))
+        count = int(pick.sum())
+        indices = ((np.arange(count) * 4)[:, None] + np.array((0, 1, 2, 0, 2, 3))).reshape(-1, 3)
+        return (self.uv[pick].reshape(-1, 2), self.pos[pick].reshape(-1, 3),
+                np.repeat(self.nor[pick], 4, axis=0), np.repeat(self.group[pick], 4).astype(np.float32),
+                indices.astype(np.int32))
+
+
+def tile_quads(planned):
+    """The TileQuads of the set's drawn groups: they depend on its glass and tiles only."""
     uv, pos, nor, group = [], [], [], []
     corners = np.array(((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)))
     for g, (view, facet) in enumerate(zip(planned.views, planned.group_facets)):
-        if view is None or facet is None or g not in groups:
+        if view is None or facet is None:
             continue
         t = view.tile
         pos.append(exact.rectangle_points(facet, t, corners, atlas.GUTTER))
         uv.append(np.column_stack(((t.x + corners[:, 0] * t.width) / planned.width,
                                    (t.y + corners[:, 1] * t.height) / planned.height)))
-        nor.append(np.repeat(np.asarray(facet.normal, dtype=np.float64)[None], 4, axis=0))
-        group.append(np.full(4, g))
-    if not uv:
-        return _empty()
-    base = (np.arange(len(uv)) * 4)[:, None]
-    indices = (base + np.array((0, 1, 2, 0, 2, 3))).reshape(-1, 3)
-    return (np.concatenate(uv).astype(np.float32), np.concatenate(pos).astype(np.float32),
-            np.concatenate(nor).astype(np.float32), np.concatenate(group).astype(np.float32),
-            indices.astype(np.int32))
-
-
-def _empty():
-    return (np.zeros((0, 2), np.float32), np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
-            np.zeros(0, np.float32), np.zeros((0, 3), np.int32))
+        nor.append(np.asarray(facet.normal, dtype=np.float64))
+        group.append(g)
+    return TileQuads(np.array(uv, dtype=np.float32).reshape(-1, 4, 2),
+                     np.array(pos, dtype=np.float32).reshape(-1, 4, 3),
+                     np.array(nor, dtype=np.float32).reshape(-1, 3), np.array(group, dtype=np.int64))
 
 
 @dataclass
@@ -224,6 +258,8 @@ class ExactState:
     unseen: np.ndarray  # (H, W) bool: the texels whose rays were cast
     cast_key: object  # CastScene.scene_key the casts saw
     casts: object = None  # core.cast_rays.TexelCasts of the unseen texels
+    quads: TileQuads = None  # of the glass and tiles of key
+    rows: dict = None  # pane_rows' known rows
 
 
 def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None, cast=None):
@@ -246,13 +282,15 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     same_glass = earlier is not None and None not in glass_key and earlier.key == key
     surface = earlier.surface if same_glass else exact_pass.surface_image(planned.width, planned.height,
                                                                           glass_triangles(planned), pool)
+    quads = earlier.quads if same_glass else tile_quads(planned)
+    known_rows = earlier.rows if same_glass else {}
     groups = set(redrawn) if same_glass else {g for g, v in enumerate(planned.views) if v is not None}
     searched_texels = np.zeros(atlas_pixels.shape[:2], dtype=bool)
     if same_glass and not groups:
         pixels, unseen = earlier.pixels, earlier.unseen
     else:
-        rows = pane_rows(planned, pane_taus(atlas_pixels, planned, groups))  # only the groups searched
-        searched = exact_pass.search_image(atlas_pixels, rows, tile_quads(planned, groups), surface, eye.location,
+        rows = pane_rows(planned, pane_taus(atlas_pixels, planned, groups), known_rows)  # only the groups searched
+        searched = exact_pass.search_image(atlas_pixels, rows, quads.of(groups), surface, eye.location,
                                            background, pool)
         pixels, unseen = (earlier.pixels.copy(), earlier.unseen.copy()) if same_glass else (searched, None)
         if unseen is None:
@@ -280,4 +318,4 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     elapsed = (time.perf_counter() - start) * 1000.0
     timings.extra["search_ms"] = elapsed
     timings.draw_ms += elapsed
-    return pixels, ExactState(pixels, key, surface, unseen, cast_key, casts)
+    return pixels, ExactState(pixels, key, surface, unseen, cast_key, casts, quads, known_rows)

@@ -241,10 +241,11 @@ def _all_corners(reflected, counts):
     return np.concatenate(points), np.concatenate(valid)
 
 
-def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
+def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None, bounds=None):
     """Plan the cameras of a glass set for the eye (core.eye.Eye) under its SetSettings.
 
-    ray_scene: the scene the curvature correction casts into, when the set follows the curve.
+    ray_scene: the scene the curvature correction casts into, when the set follows the curve. bounds:
+    Exact's (min, max) of the scene (exact_image.drawn_bounds), where the caller has them; read here if None.
     """
     width, height = members[0].curved_glass.atlas_size
     corrected = settings.corrected and ray_scene is not None
@@ -260,7 +261,7 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None):
     # rectangle, see set_planning.rectangle_loop_coordinates).
     widen_to = reflected
     if settings.exact:
-        low, high = exact_image.scene_bounds(depsgraph, {m.name for m in members}) or (None, None)
+        low, high = bounds if bounds is not None else exact_image.scene_bounds(depsgraph, {m.name for m in members})
         widen_to = [exact.cached_far_points(eye.location, mv.glass.loop_positions, mv.glass.loop_normals, eye.far,
                                             low, high) if mv.glass.loop_normals is not None else None
                     for mv in member_views]

@@ -258,6 +258,68 @@ def test_hits_on_instances_take_their_own_instances_look_and_placement(addon):
     assert np.allclose(np.abs(unit[:, 1]), 1.0)
 
 
+def test_the_draw_walks_ray_targets_are_the_depsgraph_walks(addon):
+    """One walk of the depsgraph serves the draw and the rays: the targets made from the drawn items equal the
+    ones the ray targets' own walk makes (collection instances, other glass left out), until a mesh changes
+    (then the walk builds it); what stands still keeps its bounds, what moved is bounded again."""
+    from blender_support import fresh_file, mesh_object
+
+    from curved_glass_reflections.core.ray_scene import world_bounds
+    from curved_glass_reflections.render import shaders
+    from curved_glass_reflections.render.gpu_context import ensure_gpu
+    from curved_glass_reflections.render.scene_batches import BatchCache, collect_draw_items
+    from curved_glass_reflections.scene import ray_targets
+
+    fresh_file()
+    ensure_gpu()
+    kit = bpy.data.collections.new("cgr kit")
+    mesh_object("cgr square", [(0, 0, 0), (1, 0, 0), (1, 0, 1), (0, 0, 1)], [(0, 1, 2, 3)], collection=kit)
+    bpy.context.scene.collection.children.link(kit)
+    for k, at in enumerate([(0.0, 5.0, 0.0), (10.0, 8.0, 0.0)]):
+        holder = bpy.data.objects.new(f"cgr instance {k}", None)
+        holder.instance_type, holder.instance_collection = "COLLECTION", kit
+        holder.location = at
+        bpy.context.scene.collection.objects.link(holder)
+    block = mesh_object("cgr block", [(0, 0, 0), (2, 0, 0), (2, 1, 0), (0, 1, 3)], [(0, 1, 2), (0, 2, 3)])
+    mesh_object("cgr other glass", [(0, 3, 0), (1, 3, 0), (1, 3, 1)], [(0, 1, 2)])
+    see_through = {"cgr other glass": 0.25}
+    batches, cache = BatchCache(), ray_targets.TriangleCache(with_surface=True)
+
+    def both():
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        items = collect_draw_items(depsgraph, batches, shaders.surface_shader(), set(), see_through)
+        return items, depsgraph
+
+    items, depsgraph = both()
+    assert ray_targets.targets_from_items(items, cache, see_through) is None  # nothing built yet
+    walked = ray_targets.collect_ray_targets(depsgraph, cache, set(), see_through)
+    made = ray_targets.targets_from_items(items, cache, see_through)
+    assert [t.key for t in walked] == [t.key for t in made] == [
+        ("cgr square", 0), ("cgr square", 1), ("cgr square", 2), ("cgr block", 0)]
+    for a, b in zip(walked, made):
+        assert a.mesh_key == b.mesh_key and a.state == b.state and a.triangles is b.triangles
+        assert a.surface is b.surface and np.array_equal(a.matrix, b.matrix)
+        assert np.array_equal(a.box_min, b.box_min) and np.array_equal(a.box_max, b.box_max)
+    before = {t.key: t for t in made}
+
+    block.location.x += 1.0  # moved: bounded again, the others keep their bounds
+    items, depsgraph = both()
+    moved = {t.key: t for t in ray_targets.targets_from_items(items, cache, see_through)}
+    assert moved[("cgr square", 1)].box_min is before[("cgr square", 1)].box_min
+    expected = world_bounds(moved[("cgr block", 0)].triangles, moved[("cgr block", 0)].matrix)
+    assert np.array_equal(moved[("cgr block", 0)].box_min, expected[0])
+    assert moved[("cgr block", 0)].box_min[0] == before[("cgr block", 0)].box_min[0] + 1.0
+
+    block.data.vertices[3].co.z = 5.0  # deformed: its triangles are the walk's to build
+    block.data.update()
+    items, depsgraph = both()
+    assert ray_targets.targets_from_items(items, cache, see_through) is None
+    walked = ray_targets.collect_ray_targets(depsgraph, cache, set(), see_through)
+    made = ray_targets.targets_from_items(items, cache, see_through)
+    assert [t.state for t in walked] == [t.state for t in made]
+    assert made[-1].box_max[2] == 5.0
+
+
 def test_kept_casts_drop_hits_on_changed_targets_and_renumber_the_rest():
     """A hit on a target that changed is cast again even where its bounds miss the ray (a flat target's box
     holds its hits on its boundary); kept hits name their targets as the targets are numbered now."""
