@@ -15,9 +15,11 @@ as Flat Panes' does: a final render, EEVEE or any viewport shading pays one
 texture lookup for the exact reflection.
 
 A tile's texels outside every triangle (its gutter, and the corners of a
-pane that is not a rectangle) take the quad's own point and normal, on the
-pane's plane: the flat reflection, so the texture filter at a pane's edge
-never reads the background.
+pane that is not a rectangle) take the quad's own point, on the pane's
+plane, and the smooth normal of the tile's nearest glass texel (the surface
+image's normals are padded, core.padding): the texture filter at a pane's
+edge reads the curved reflection carried on, not the flat pane's, and
+never the background.
 """
 
 from typing import NamedTuple
@@ -134,7 +136,9 @@ void main()
   ivec2 texel = ivec2(gl_FragCoord.xy);
   vec4 surface = texelFetch(surface_pos, texel, 0);
   vec3 world = surface.a > 0.5 ? surface.xyz : world_pos;
-  vec3 n = normalize(surface.a > 0.5 ? texelFetch(surface_nor, texel, 0).xyz : world_nor);
+  /* Off the glass, the nearest glass texel's normal where the tile has glass (padded, alpha 1). */
+  vec4 normal = texelFetch(surface_nor, texel, 0);
+  vec3 n = normalize(normal.a > 0.5 ? normal.xyz : world_nor);
   vec3 i = world - eye.xyz;
   i = length(i) > 0.0 ? normalize(i) : vec3(0.0, 0.0, -1.0);
   vec3 d = i - 2.0 * dot(i, n) * n;
@@ -331,6 +335,11 @@ def surface_image(width, height, triangles, pool):
     textures = [gpu.types.GPUTexture((width, height), format="RGBA32F", data=data) for data in out]
     arrays = [compat.buffer_to_array(data, width * height * 4).reshape(height, width, 4) for data in out]
     return Surface(*textures, *arrays)
+
+
+def with_normals(surface, normals):
+    """The Surface with other normals (H, W, 4): alpha 1 where the search is to use them."""
+    return surface._replace(normal=_texture(normals), normals=normals)
 
 
 def search_image(atlas_pixels, rows, quads, surface, eye_location, background, pool):

@@ -14,7 +14,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from ..core import atlas, cast_rays, exact
+from ..core import atlas, cast_rays, exact, padding
 from ..core.correction import reflect_rays
 from ..core.ray_scene import RayHits
 from ..render import exact_pass, hit_colours
@@ -132,6 +132,13 @@ class TileQuads(NamedTuple):
         return (self.uv[pick].reshape(-1, 2), self.pos[pick].reshape(-1, 3),
                 np.repeat(self.nor[pick], 4, axis=0), np.repeat(self.group[pick], 4).astype(np.float32),
                 indices.astype(np.int32))
+
+
+def padded_surface(planned, pool):
+    """The glass's Surface, its normals padded into each tile beside the glass (core.padding)."""
+    surface = exact_pass.surface_image(planned.width, planned.height, glass_triangles(planned), pool)
+    pad = padding.padding_map(surface.points[..., 3] > 0.5, [v.tile for v in planned.views if v is not None])
+    return exact_pass.with_normals(surface, padding.padded(surface.normals, pad))
 
 
 def tile_quads(planned):
@@ -280,8 +287,7 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     glass_key = tuple(mv.glass.key for mv in planned.members)
     key = (glass_key, (atlas_pixels.shape, planned.drawn_tiles))
     same_glass = earlier is not None and None not in glass_key and earlier.key == key
-    surface = earlier.surface if same_glass else exact_pass.surface_image(planned.width, planned.height,
-                                                                          glass_triangles(planned), pool)
+    surface = earlier.surface if same_glass else padded_surface(planned, pool)
     quads = earlier.quads if same_glass else tile_quads(planned)
     known_rows = earlier.rows if same_glass else {}
     groups = set(redrawn) if same_glass else {g for g, v in enumerate(planned.views) if v is not None}

@@ -549,6 +549,32 @@ def test_exact_reaches_35_db_at_16_facets(addon, rows, wound_back):
     assert scores["PIXEL"] >= scores["VERTEX"]
 
 
+def test_padded_normals_carry_the_curve_past_a_panes_edge(addon, monkeypatch):
+    """Magnified on screen (the material samples Linear), the filter reads the texels beside each pane's glass:
+    searched with their nearest glass texel's smooth normal (core.padding), they score above the flat pane's
+    reflection there, against Cycles' mirror (the paper room, R = 100 cm, 16 panes of 64 px)."""
+    _blender()
+    from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
+    from curved_glass_reflections.scene import exact_image
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, glass = curvature_scenes.room_case(100.0, 64, 4, (320, 240))
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, 16, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 64)
+    scores = {}
+    for label, pad in (("flat", lambda normals, _map: normals), ("padded", exact_image.padding.padded)):
+        monkeypatch.setattr(exact_image.padding, "padded", pad)
+        RUNTIME.previous.clear()  # the surface image is made again
+        _update(glass, "PIXEL")
+        assert glass.curved_glass.material.node_tree.nodes["CGR Reflection"].interpolation == "Linear"
+        ours, _ = imaging.render_linear(scene, 16, seed=7)
+        scores[label] = imaging.psnr(ours, reference, mask)
+    print(f"\nbeside the panes' glass: flat {scores['flat']:.2f} dB, padded normals {scores['padded']:.2f} dB")
+    assert scores["padded"] >= scores["flat"] + 0.1
+
+
 def test_exact_in_an_orthographic_camera(addon):
     """An elevation: the convex panel seen by an orthographic camera (parallel rays), against Cycles' mirror."""
     _blender()
