@@ -3,9 +3,10 @@
 The pane images are drawn with their depth in alpha. The glass's own
 triangles, at their texture coordinates, with their world positions and
 smooth normals (the members' corners, as the planning read them), make the
-surface image, kept while the glass and its tiles stay as they are; one flat
-quad per tile then runs the search. Each group's row of pane data
-(core.exact's layout) is the search's per-pane input.
+surface image, kept while the glass and its tiles stay as they are (its
+normals padded into the gutters beside the glass); one flat quad per tile
+then runs the search. Each group's row of pane data (core.exact's layout)
+is the search's per-pane input, kept while the pane's camera stands still.
 """
 
 import time
@@ -117,7 +118,7 @@ def glass_triangles(planned):
 
 
 class TileQuads(NamedTuple):
-    """Every drawn group's tile whole, its corners' points on its pane's plane (the flat reflection)."""
+    """Every drawn group's tile whole, its corners' points on its pane's plane (where no glass lies)."""
 
     uv: np.ndarray  # (Q, 4, 2) atlas coordinates
     pos: np.ndarray  # (Q, 4, 3)
