@@ -234,8 +234,11 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
     start = time.perf_counter()
     ys, xs = np.nonzero(texels)
     flat = ys * texels.shape[1] + xs
-    origins = surface.points[ys, xs, :3].astype(np.float64)
-    directions, _valid = reflect_rays(eye.location, origins, surface.normals[ys, xs, :3])
+    if before is not None and before.ray_key == ray_key and np.array_equal(before.texels, flat):
+        origins, directions = before.origins, before.directions  # the same eye, glass and texels
+    else:
+        origins = surface.points[ys, xs, :3].astype(np.float64)
+        directions, _valid = reflect_rays(eye.location, origins, surface.normals[ys, xs, :3])
     ray_scene = cast.ray_scene_of()
     states = cast_rays.target_states(ray_scene.targets)
     kept = cast_rays.kept_casts(before, flat, ray_key, states)
@@ -315,7 +318,8 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
         # is looked at again (its cast kept where nothing it could meet changed).
         pixels = pixels.copy() if earlier is not None and pixels is earlier.pixels else pixels
         casts = cast_unseen(pixels, unseen, surface, eye, background, cast, pool, timings, casts,
-                            (np.asarray(eye.location, dtype=np.float64).tobytes(), float(eye.far), key))
+                            (np.asarray(eye.location, dtype=np.float64).tobytes(), float(eye.far),
+                             key if None not in glass_key else object()))  # glass read afresh: nothing kept
     if cast is not None:
         cast_key = cast.scene_key
         # Nothing looked at this update: the counts of the casts kept.

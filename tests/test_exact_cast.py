@@ -206,6 +206,22 @@ def test_casts_are_kept_until_something_they_could_meet_changes(addon, monkeypat
     assert np.abs(_glass_pixels(glass) - incremental).max() < 1e-5
 
 
+def test_glass_read_afresh_every_update_keeps_no_cast(addon, monkeypatch):
+    """Very large glass has no key to tell it unchanged (scene.mesh_io.CACHED_LOOPS): it may have changed
+    unreported, so no cast ray of its texels is kept, whatever else stood still."""
+    from curved_glass_reflections.scene import mesh_io
+    from curved_glass_reflections.scene import update as scene_update
+
+    monkeypatch.setattr(mesh_io, "CACHED_LOOPS", 0)
+    scene, glass = _room((160, 120))
+    counts = _recording_casts(monkeypatch)
+    for _frame in range(2):
+        scene_update.update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
+    (first_unseen, first_cast), (unseen, cast) = counts[0], counts[-1]
+    assert first_unseen > 500 and first_cast == first_unseen
+    assert cast == unseen == first_unseen, "every unseen texel cast again"
+
+
 def test_hits_on_instances_take_their_own_instances_look_and_placement(addon):
     """Two instances of a collection (a two-material square) and the square itself: the ray targets and the drawn
     items name the same instances, and each cast hit is shaded with the material of the slot it hit."""
