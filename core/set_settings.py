@@ -27,6 +27,7 @@ class SetSettings:
     culling: bool = True  # skip panes not seen
     lod: bool = True  # detail follows size on screen
     dirty: bool = True  # redraw only what changed
+    exact_casts: bool = True  # Exact casts the rays no pane image answers (not while the viewer's view moves)
 
     @property
     def corrected(self):

@@ -130,7 +130,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     cast = (exact_image.CastScene(lambda: ray_scene(depsgraph, skip, others, image_name, shaded=True, items=items),
                                   items, lighting,
                                   (global_key, tuple(states)), (global_key, tuple((s[0], s[3], s[4]) for s in states)))
-            if settings.exact and timings.extra.get("depth_in_alpha") else None)
+            if settings.exact and settings.exact_casts and timings.extra.get("depth_in_alpha") else None)
     if settings.exact:
         exact_image.depth_into_alpha(pixels, timings, drawn)
     known = {}

@@ -313,6 +313,8 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
             searched_texels[window] = True
         pixels[..., 3] = 1.0
     cast_key, casts = (earlier.cast_key, earlier.casts) if earlier is not None else (None, None)
+    if cast is None and searched_texels.any():
+        cast_key, casts = None, None  # searched again and not cast: the next update with casts casts them all
     if cast is not None and unseen.any() and (cast_key != cast.scene_key or searched_texels.any()):
         # A cast ray may meet what no pane's frustum holds: with anything changed, every unseen texel
         # is looked at again (its cast kept where nothing it could meet changed).

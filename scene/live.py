@@ -37,12 +37,13 @@ def skipped_for_edit_mode():
     return _skipped_for_edit_mode
 
 
-def run_live_update(scene, depsgraph, allow_engine=True):
+def run_live_update(scene, depsgraph, allow_engine=True, **overrides):
     """Update all live glass for the current eye; never raises (handlers must not throw).
 
     Without a GPU the reflections are rendered with the render engine, seconds
     per camera: only where allow_engine (frame changes), not on the throttled
-    updates that follow viewport edits. Returns whether it updated.
+    updates that follow viewport edits. overrides: SetSettings fields for
+    this update (the viewer's timer: exact_casts). Returns whether it updated.
     """
     global _skipped_for_edit_mode
     if STATE.updating or STATE.rendering_with_reflections or not on_main_thread() or engine_fallback.in_progress():
@@ -66,7 +67,7 @@ def run_live_update(scene, depsgraph, allow_engine=True):
     STATE.updating = True
     _skipped_for_edit_mode = False
     try:
-        update_all(scene, depsgraph, glass)
+        update_all(scene, depsgraph, glass, **overrides)
     except GPUUnavailable as error:
         RUNTIME.gpu_fallback = True
         for obj in glass_objects(scene):

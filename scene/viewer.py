@@ -6,7 +6,10 @@ work, no update): when a person navigates, that region becomes the viewer
 (RUNTIME.viewer, a core.eye.ViewState of plain values) and a timer is
 started. The timer updates at a steady rate while the view moves, one
 update at a time (timers run on the main thread, one after another), and
-once the view stops it draws the final view and stops.
+once the view stops it draws the final view and stops. While the view
+moves, Exact glass casts none of its rays (they cost about 5 us each, all
+of them again for every new eye); once it stops, one more update casts
+them for the view drawn last.
 
 A region in camera view follows the camera when it moves; that is no
 navigation, but entering or leaving camera view is.
@@ -18,6 +21,7 @@ import bpy
 
 from ..core.eye import ViewState
 from . import live
+from .glass_objects import glass_objects
 from .render_state import STATE, render_running
 from .runtime import RUNTIME
 
@@ -27,6 +31,7 @@ MIN_GAP_SECONDS = 0.01  # the UI gets at least this long between two updates
 _seen = {}  # region pointer -> (view key, in camera view)
 _viewer_region = None
 _drawn_key = None
+_casts_pending = False  # the view drawn last was drawn without Exact's casts
 _draw_handle = None
 _moved_at = 0.0
 _timings = []  # (seconds from the view change to its atlas, for the bench)
@@ -85,22 +90,26 @@ def _draw_callback():
 
 
 def _tick():
-    global _drawn_key
+    global _drawn_key, _casts_pending
     scene = bpy.context.scene
     if scene is None or not scene.curved_glass.live:
         return None
     viewer = RUNTIME.viewer
-    if viewer is None or viewer.key == _drawn_key:
+    settled = viewer is not None and viewer.key == _drawn_key
+    if viewer is None or (settled and not _casts_pending):
         return None  # settled: the next navigation starts the timer again
     if render_running() or STATE.rendering_with_reflections or STATE.updating:
         return PERIOD_SECONDS  # the atlas is the render's now
     start = time.perf_counter()
     moved_at = _moved_at
-    if live.run_live_update(scene, bpy.context.evaluated_depsgraph_get(), allow_engine=False):
-        _drawn_key = viewer.key
-        finished = time.perf_counter()
-        _timings.append((moved_at, start, finished))
-        del _timings[:-512]
+    moving = not settled and _drawn_key is not None  # a view after a view: Exact casts once they stop
+    if live.run_live_update(scene, bpy.context.evaluated_depsgraph_get(), allow_engine=False,
+                            exact_casts=not moving):
+        _casts_pending = moving and any(g.curved_glass.correction == "PIXEL" for g in glass_objects(scene))
+        if not settled:
+            _drawn_key = viewer.key
+            _timings.append((moved_at, start, time.perf_counter()))
+            del _timings[:-512]
     return max(MIN_GAP_SECONDS, PERIOD_SECONDS - (time.perf_counter() - start))
 
 
@@ -111,8 +120,8 @@ def start_watching():
 
 def redraw_for_viewer():
     """Draw the viewer's reflections again (after a render or a save drew the camera's)."""
-    global _drawn_key
-    _drawn_key = None
+    global _drawn_key, _casts_pending
+    _drawn_key, _casts_pending = None, False
     if RUNTIME.viewer is not None:
         start_watching()
 
@@ -140,7 +149,8 @@ def unregister():
 
 def forget():
     """A new file: no viewport has been navigated in it yet."""
-    global _viewer_region, _drawn_key
+    global _viewer_region, _drawn_key, _casts_pending
     _seen.clear()
     _viewer_region = _drawn_key = None
+    _casts_pending = False
     RUNTIME.viewer = None

@@ -112,6 +112,48 @@ def test_the_viewports_eye_draws_what_the_camera_would_from_there(addon, correct
     assert np.abs(from_viewport - camera_image).max() > 0.05, "orbiting must change the reflection"
 
 
+def test_while_the_view_moves_exact_casts_nothing_then_casts_once_it_stops(addon, monkeypatch):
+    """The viewer's timer, tick by tick: the first view is drawn with Exact's casts; a view after it, while the
+    view moves, without them; the next tick, the view unchanged, casts them, and the glass shows what an update
+    for that eye from scratch shows; then the timer stops."""
+    from curved_glass_reflections.scene import exact_image, live, viewer
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, built = apple_room()
+    glass = built["glass"]
+    glass.curved_glass.correction = "PIXEL"
+    casts, real = [], exact_image.cast_unseen
+
+    def counted(*args):
+        casts.append(int(args[1].sum()))
+        return real(*args)
+
+    monkeypatch.setattr(exact_image, "cast_unseen", counted)
+    live.reset()
+    viewer.forget()
+    scene.curved_glass.live = True
+    try:
+        RUNTIME.viewer = view_state_of(orbited(scene, 20.0), scene)
+        assert viewer._tick() is not None and len(casts) == 1 and casts[0] > 0, "the first view casts"
+        RUNTIME.viewer = view_state_of(orbited(scene, 30.0), scene)
+        assert viewer._tick() is not None and len(casts) == 1, "a view after a view: nothing cast"
+        moving = atlas(glass)
+        assert viewer._tick() is not None and len(casts) == 2 and casts[1] > 0, "stopped: the casts come"
+        settled = atlas(glass)
+        assert viewer._tick() is None, "nothing left to draw: the timer stops"
+        RUNTIME.previous.clear()
+        update(scene)
+        assert np.abs(atlas(glass) - settled).max() <= 1e-5, "the settled glass is a fresh update's"
+        assert np.abs(moving - settled).max() > 0.01, "the casts change what the moving view showed"
+    finally:
+        scene.curved_glass.live = False
+        RUNTIME.viewer = None
+        viewer.forget()
+        live.reset()
+        if bpy.app.timers.is_registered(viewer._tick):
+            bpy.app.timers.unregister(viewer._tick)
+
+
 def test_auto_uses_the_camera_in_camera_view_and_every_render_uses_the_camera(addon):
     from curved_glass_reflections.scene.runtime import RUNTIME
 
