@@ -22,6 +22,11 @@ the same reference: each cylinder is straight along its height, so one row
 of quads is the same surface, with the same smooth normals, as many rows.
 Where EEVEE is run (full mode), one case renders with EEVEE under Flat
 Panes and Exact: what EEVEE costs the Exact glass.
+
+Scores are of renders, so each scored update is drawn as a render's is, with
+the set's Render anti-aliasing (4 x 4 samples per pane texel by default);
+Exact is also scored as the viewport draws it (Viewport anti-aliasing, Off),
+and the update times are the viewport's (while the apple falls).
 """
 
 import os
@@ -62,9 +67,10 @@ def _timed_frames(scene, glass, frames):
     return float(np.median(totals)), float(np.median(fixes))
 
 
-def _first_update_scored(bench, scene, glass, correction, reference, mask):
+def _first_update_scored(bench, scene, glass, correction, reference, mask, for_render=True):
     """The glass's first update under correction (ray caches emptied), rendered and scored against the reference.
 
+    for_render: drawn as for a render (the Render anti-aliasing), else as the viewport draws it.
     Returns (accuracy, first update ms, render seconds).
     """
     glass.curved_glass.correction = correction
@@ -73,7 +79,7 @@ def _first_update_scored(bench, scene, glass, correction, reference, mask):
     scene.frame_set(1)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     start = time.perf_counter()
-    update_glass(glass, scene, depsgraph)
+    update_glass(glass, scene, depsgraph, for_render=for_render)
     first_ms = (time.perf_counter() - start) * 1000.0
     ours, render_seconds = imaging.render_linear(scene, bench.mode.aa_samples, seed=1)
     return imaging.compare(ours, reference, mask), first_ms, render_seconds
@@ -101,6 +107,10 @@ def _measure(bench, build, facets, reference, mask):
         if numbers:
             entry[key].update(correction=numbers, correction_first_ms=numbers.get("correction_ms"),
                               correction_frame_ms_median=round(fix_ms, 3))
+        if correction == "PIXEL":
+            viewport, viewport_ms, _s = _first_update_scored(bench, scene, glass, correction, reference, mask,
+                                                             for_render=False)
+            entry[key].update(viewport_accuracy=viewport, viewport_first_update_ms=round(viewport_ms, 3))
     entry["gain_db"] = round(entry["corrected"]["accuracy"]["psnr_db"] - entry["flat"]["accuracy"]["psnr_db"], 3)
     entry["added_ms_per_update"] = round(entry["corrected"]["update_ms_median"] - entry["flat"]["update_ms_median"], 3)
     exact, flat = entry["exact"], entry["flat"]
@@ -119,6 +129,8 @@ def _one_row(bench, build, facets, reference, mask):
     entry = {"facets": count, "rows": 1}
     for correction, key in (("VERTEX", "corrected"), ("PIXEL", "exact")):
         entry[key] = {"accuracy": _first_update_scored(bench, scene, glass, correction, reference, mask)[0]}
+    entry["exact"]["viewport_accuracy"] = _first_update_scored(bench, scene, glass, "PIXEL", reference, mask,
+                                                               for_render=False)[0]
     return entry
 
 
@@ -176,14 +188,16 @@ def run_section(bench):
             case["facets"].append(entry)
             bench.log(f"  {label}, {entry['facets']} facets: flat {entry['flat']['accuracy']['psnr_db']:.2f} dB, "
                       f"corrected {entry['corrected']['accuracy']['psnr_db']:.2f} dB, "
-                      f"exact {entry['exact']['accuracy']['psnr_db']:.2f} dB, "
+                      f"exact {entry['exact']['accuracy']['psnr_db']:.2f} dB "
+                      f"({entry['exact']['viewport_accuracy']['psnr_db']:.2f} as the viewport draws it), "
                       f"+{entry['added_ms_per_update']:.1f} ms per update")
         # The same surface as one row of quads: the same reference.
         case["one_row"] = _one_row(bench, lambda build_rows=build_rows: build_rows(1), one_row_facets, reference,
                                    mask)
         bench.log(f"  {label}, one row of quads, {case['one_row']['facets']} facets: corrected "
                   f"{case['one_row']['corrected']['accuracy']['psnr_db']:.2f} dB, exact "
-                  f"{case['one_row']['exact']['accuracy']['psnr_db']:.2f} dB")
+                  f"{case['one_row']['exact']['accuracy']['psnr_db']:.2f} dB "
+                  f"({case['one_row']['exact']['viewport_accuracy']['psnr_db']:.2f} as the viewport draws it)")
         out["cases"].append(case)
     if m.eevee:
         first = scenes[0][2]
@@ -222,14 +236,16 @@ def targets(results):
             entry = next((e for e in case["facets"] if e["facets"] == facets and "exact" in e), None)
             if entry is not None:
                 value = entry["exact"]["accuracy"]["psnr_db"]
-                note = f"Follow Curve: {entry['corrected']['accuracy']['psnr_db']:.2f} dB"
+                viewport = entry["exact"].get("viewport_accuracy", {}).get("psnr_db")
+                as_viewport = f"; as the viewport draws it (anti-aliasing off) {viewport:.2f} dB" if viewport else ""
+                note = f"Follow Curve: {entry['corrected']['accuracy']['psnr_db']:.2f} dB{as_viewport}"
                 one_row = case.get("one_row")
                 if facets == 16 and one_row is not None and one_row["facets"] == 16:
                     # The issue asks the same of the glass meshed as one row of quads: the lower counts.
                     row_value = one_row["exact"]["accuracy"]["psnr_db"]
                     note = (f"{section['rows']} rows {value:.2f} dB, one row {row_value:.2f} dB; Follow Curve "
                             f"{entry['corrected']['accuracy']['psnr_db']:.2f} / "
-                            f"{one_row['corrected']['accuracy']['psnr_db']:.2f} dB")
+                            f"{one_row['corrected']['accuracy']['psnr_db']:.2f} dB{as_viewport}")
                     value = min(value, row_value)
                 out.append({"name": f"{facets} facets with Exact curvature >= {goal:g} dB ({case['scene']})",
                             "target": f">= {goal:g} dB", "value": value, "unit": "dB", "met": value >= goal,
@@ -275,24 +291,27 @@ def markdown(results):
              f"{section['reference']['samples']} samples at {'x'.join(map(str, section['reference']['px']))}. "
              "Update times are medians over the falling apple, with every facet redrawn (defaults: the same "
              "frames with the add-on's defaults, only what changed redrawn); the correction's own "
-             "time is all rays on the first update, and only rays the apple crossed after.", "",
-             "| scene | facets | flat PSNR / SSIM | corrected PSNR / SSIM | exact PSNR / SSIM | gain dB "
-             "| update ms flat / corrected / exact | defaults ms flat / exact | render s flat / exact "
+             "time is all rays on the first update, and only rays the apple crossed after. Scored images are "
+             "drawn as for a render (Render anti-aliasing); exact viewport: drawn as the viewport draws it "
+             "(Viewport anti-aliasing).", "",
+             "| scene | facets | flat PSNR / SSIM | corrected PSNR / SSIM | exact PSNR / SSIM | exact viewport PSNR "
+             "| gain dB | update ms flat / corrected / exact | defaults ms flat / exact | render s flat / exact "
              "| correction ms first / per frame | rays (kept flat of corners) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for case in section["cases"]:
         for e in case["facets"]:
             f, c = e["flat"], e["corrected"]
             n = c.get("correction", {})
             x = e.get("exact")
             exact_text = (f"{x['accuracy']['psnr_db']:.2f} / {x['accuracy']['ssim']:.3f}" if x else "–")
+            viewport_text = f"{x['viewport_accuracy']['psnr_db']:.2f}" if x and "viewport_accuracy" in x else "–"
             exact_ms = f" / {x['update_ms_median']:.1f}" if x else ""
             render_text = (f"{f.get('render_seconds', 0):.2f} / {x.get('render_seconds', 0):.2f}" if x else "–")
             defaults_text = (f"{f['update_ms_defaults']:.1f} / {x['update_ms_defaults']:.1f}"
                              if x and "update_ms_defaults" in x else "–")
             lines.append(f"| {case['scene']} | {e['facets']} | {f['accuracy']['psnr_db']:.2f} / "
                          f"{f['accuracy']['ssim']:.3f} | {c['accuracy']['psnr_db']:.2f} / {c['accuracy']['ssim']:.3f} "
-                         f"| {exact_text} | {e['gain_db']:+.2f} | {f['update_ms_median']:.1f} / "
+                         f"| {exact_text} | {viewport_text} | {e['gain_db']:+.2f} | {f['update_ms_median']:.1f} / "
                          f"{c['update_ms_median']:.1f}{exact_ms} | {defaults_text} | {render_text} | "
                          f"{c.get('correction_first_ms', 0):.1f} / {c.get('correction_frame_ms_median', 0):.1f} | "
                          f"{n.get('rays', '–')} ({n.get('kept_flat', '–')} of {n.get('corners', '–')}) |")
@@ -312,11 +331,14 @@ def markdown(results):
     one_rows = [(case["scene"], case["one_row"]) for case in section["cases"] if case.get("one_row")]
     if one_rows:
         lines += ["### One row of quads: each scene's glass meshed as a single row (the same surface and reference)",
-                  "", "| scene | facets | corrected PSNR / SSIM | exact PSNR / SSIM |", "|---|---|---|---|"]
+                  "", "| scene | facets | corrected PSNR / SSIM | exact PSNR / SSIM | exact viewport PSNR |",
+                  "|---|---|---|---|---|"]
         for scene, e in one_rows:
             c, x = e["corrected"]["accuracy"], e["exact"]["accuracy"]
+            viewport = e["exact"].get("viewport_accuracy")
+            viewport_text = f"{viewport['psnr_db']:.2f}" if viewport else "–"
             lines.append(f"| {scene} | {e['facets']} | {c['psnr_db']:.2f} / {c['ssim']:.3f} | "
-                         f"{x['psnr_db']:.2f} / {x['ssim']:.3f} |")
+                         f"{x['psnr_db']:.2f} / {x['ssim']:.3f} | {viewport_text} |")
         lines.append("")
     eevee = section.get("eevee")
     if eevee:

@@ -11,6 +11,8 @@ import numpy as np
 GUTTER = 2
 MAX_ATLAS_SIZE = 16384
 MIN_RESOLUTION, MAX_RESOLUTION = 8, 4096  # pixels along a pane's long side: the bounds of every Resolution setting
+# The most texels a supersampled atlas is drawn at (colour RGBA32F and depth: 20 bytes each, 320 MiB).
+MAX_SUPERSAMPLED_TEXELS = 2**24
 
 
 class AtlasError(ValueError):
@@ -65,6 +67,18 @@ def tile_size(half_size, resolution, gutter=GUTTER):
     w = max(1, round(resolution * hu / long_side))
     h = max(1, round(resolution * hv / long_side))
     return w + 2 * gutter, h + 2 * gutter
+
+
+def supersampling_factor(width, height, wanted, max_size=MAX_ATLAS_SIZE, max_texels=MAX_SUPERSAMPLED_TEXELS):
+    """Samples per texel along each axis an atlas of width x height is drawn with: wanted (a power of 2), or less.
+
+    Halved until the drawn atlas (width and height times the factor) fits the
+    GPU's largest texture (max_size) and the texel budget.
+    """
+    factor = max(1, int(wanted))
+    while factor > 1 and (factor * max(width, height) > max_size or factor * factor * width * height > max_texels):
+        factor //= 2
+    return factor
 
 
 def pack(sizes, max_size=MAX_ATLAS_SIZE):

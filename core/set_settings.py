@@ -28,6 +28,7 @@ class SetSettings:
     lod: bool = True  # detail follows size on screen
     dirty: bool = True  # redraw only what changed
     exact_casts: bool = True  # Exact casts the rays no pane image answers (not while the viewer's view moves)
+    supersampling: int = 1  # samples per pane texel along each axis: the set's Render or Viewport anti-aliasing
 
     @property
     def corrected(self):

@@ -147,6 +147,10 @@ class CURVED_GLASS_PT_look(_GlassTab, bpy.types.Panel):
         if settings.correction in {"VERTEX", "PIXEL"}:
             col.prop(settings, "correction_margin")
         col.prop(settings, "draw_mode")
+        if settings.draw_mode == "FAST":
+            sub = col.column(align=True, heading="Anti-Aliasing")
+            sub.prop(settings, "render_anti_aliasing")
+            sub.prop(settings, "viewport_anti_aliasing")
         if settings.draw_mode == "VIEWPORT":
             col.prop(settings, "viewport_shading")
             stats = RUNTIME.stats.get(obj.name)
@@ -179,6 +183,11 @@ class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
         # Cameras belong to the set: a wall of panels in many objects shares one.
         col.label(text=f"Redrawn: {stats.rendered} of {stats.groups} cameras")
         col.label(text=f"Texture: {stats.texture_bytes / 2**20:.1f} MiB")
+        factor, wanted = stats.supersampling, stats.supersampling_wanted
+        if factor > 1 or wanted > 1:
+            limited = f" ({wanted} x {wanted} would pass the GPU's limits)" if wanted > factor else ""
+            drawn = f"{factor} x {factor}" if factor > 1 else "off"
+            _wrapped(col, f"Anti-aliasing: {drawn}{limited}")
         if stats.eye:
             _wrapped(col, f"For: {stats.eye}")
         if stats.correction:

@@ -15,8 +15,8 @@ import gpu
 import numpy as np
 
 from .. import compat
-from ..core import exact, planning
-from . import shaders
+from ..core import atlas, exact, planning
+from . import downsample, shaders
 from .gpu_context import ensure_gpu
 
 
@@ -54,12 +54,15 @@ class OffscreenPool:
 
     def acquire(self, width, height):
         key = (width, height)
-        buffer = self._buffers.get(key)
+        buffer = self._buffers.pop(key, None)
         if buffer is None:
-            if len(self._buffers) > 8:
-                self.release()
+            if len(self._buffers) >= 8:
+                # The least recently used goes: the ones a pass holds now (a supersampled atlas and the
+                # atlas it is averaged into) are the latest.
+                oldest = next(iter(self._buffers))
+                self._buffers.pop(oldest).free()
             buffer = gpu.types.GPUOffScreen(width, height, format="RGBA32F")
-            self._buffers[key] = buffer
+        self._buffers[key] = buffer  # last: the most recently used
         return buffer
 
     def release(self):
@@ -160,12 +163,16 @@ def draw_items(shader, items, textures, depth_alpha=False):
                 gpu.state.color_mask_set(True, True, True, True)
 
 
-def render_atlas(width, height, views, items, lighting, background, pool, cull_objects=True, with_depth=False):
+def render_atlas(width, height, views, items, lighting, background, pool, cull_objects=True, with_depth=False,
+                 supersampling=1):
     """Draw each TileView into its tile; returns (pixels (H, W, 4) float32, timings).
 
     with_depth (the Exact curvature): each texel's alpha holds the view depth
     of what it shows (core.exact.SKY_DEPTH where nothing was drawn), and
-    timings.extra["depth_in_alpha"] says so.
+    timings.extra["depth_in_alpha"] says so. supersampling: samples per
+    texel along each axis (render/downsample.py), fewer where the GPU's
+    largest texture or core.atlas's texel budget says so; the factor used is
+    timings.extra["supersampling"].
 
     Tiles without a view are left at the background colour; the caller keeps
     their previous content where it wants to. cull_objects skips, per view,
@@ -174,7 +181,9 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     ensure_gpu()
     timings = RenderTimings()
     start = time.perf_counter()
-    offscreen = pool.acquire(width, height)
+    factor = atlas.supersampling_factor(width, height, supersampling, gpu.capabilities.max_texture_size_get())
+    timings.extra["supersampling"], timings.extra["supersampling_wanted"] = factor, supersampling
+    offscreen = pool.acquire(width * factor, height * factor)
     shader = shaders.surface_shader()
     textures = ImageTextures()
     with offscreen.bind():
@@ -189,9 +198,9 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
         # Each view draws inside its own tile only, whatever its frustum holds.
         gpu.state.scissor_test_set(True)
         for view in views:
-            t = view.tile
-            gpu.state.viewport_set(t.x, t.y, t.width, t.height)
-            gpu.state.scissor_set(t.x, t.y, t.width, t.height)
+            x, y, w, h = (factor * v for v in (view.tile.x, view.tile.y, view.tile.width, view.tile.height))
+            gpu.state.viewport_set(x, y, w, h)
+            gpu.state.scissor_set(x, y, w, h)
             cam = view.camera
             view_projection = cam.projection_matrix() @ cam.view_matrix()
             block = scene_block(view_projection, cam.clip_plane, lighting)
@@ -202,10 +211,15 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             draw_items(shader, [item for item, inside in zip(items, seen) if inside], textures, with_depth)
             timings.draw_calls += int(seen.sum())
         gpu.state.scissor_test_set(False)
-        gpu.state.viewport_set(0, 0, width, height)
+        gpu.state.viewport_set(0, 0, width * factor, height * factor)
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)
         gpu.state.blend_set("NONE")
+    if factor > 1:
+        # Each tile's samples are whole blocks of its texels: no texel mixes two tiles.
+        drawn = offscreen
+        offscreen = pool.acquire(width, height)
+        downsample.downsample(drawn.texture_color, factor, offscreen)
     # The draw calls are queued; the readback waits for them to finish.
     timings.draw_ms = (time.perf_counter() - start) * 1000.0
     start = time.perf_counter()

@@ -150,7 +150,8 @@ def iter_bake(scene, frames, folder, file_format="OPEN_EXR"):
             depsgraph = bpy.context.evaluated_depsgraph_get()
             eye = current_eye(scene, depsgraph, for_render=True)  # a bake is for renders: the scene camera's
             for members in sets:
-                result = render_glass(members[0], scene, depsgraph, eye, dirty=False, culling=False, lod=False)
+                result = render_glass(members[0], scene, depsgraph, eye, read_settings(members, scene, for_render=True),
+                                      members=members, dirty=False, culling=False, lod=False)
                 apply_frame(members[0], scene, result)
                 base = sanitize(result.image_name)
                 path = os.path.join(folder, f"{base}_{frame:04d}{extension}")

@@ -111,9 +111,10 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         return frame_of(planned, members, image_name, pixels, timings, eye)
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
-    # Exact in the key: a tile kept from before Exact has no depth in its alpha.
+    # Exact in the key: a tile kept from before Exact has no depth in its alpha; and a tile drawn with
+    # other anti-aliasing (a render's, then the viewport's) is drawn again.
     global_key = (tuple(map(tuple, lighting.positions)), tuple(map(tuple, lighting.colors)),
-                  tuple(lighting.ambient), tuple(background), settings.exact)
+                  tuple(lighting.ambient), tuple(background), settings.exact, settings.supersampling)
     previous = RUNTIME.previous.get(image_name)
     if previous is not None and previous[0].shape[:2] != (planned.height, planned.width):
         previous = None

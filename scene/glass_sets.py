@@ -16,7 +16,8 @@ from .glass_objects import ATLAS_KEY, glass_objects
 
 # The settings every member of a set shares: changing one on a member changes it on all.
 SHARED_SETTINGS = ("enabled", "projection", "resolution", "correction", "correction_margin", "draw_mode",
-                   "viewport_shading", "reflectivity", "ior", "tint", "use_fresnel")
+                   "viewport_shading", "render_anti_aliasing", "viewport_anti_aliasing", "reflectivity", "ior",
+                   "tint", "use_fresnel")
 
 
 def set_members(obj, scene, glass=None):
@@ -75,14 +76,18 @@ def drawing_order(sets):
     return sorted(sets, key=lambda members: members[0].curved_glass.draw_mode == "VIEWPORT")
 
 
-def read_settings(members, scene):
-    """The SetSettings of a set for this update: the set's look and the scene's update options."""
+def read_settings(members, scene, for_render=False):
+    """The SetSettings of a set for this update: the set's look and the scene's update options.
+
+    for_render: the update is for a render (the set's Render anti-aliasing, else its Viewport one).
+    """
     first = members[0].curved_glass
     shared = scene.curved_glass
+    anti_aliasing = first.render_anti_aliasing if for_render else first.viewport_anti_aliasing
     return SetSettings(projection=first.projection, correction=first.correction,
                        correction_margin=float(first.correction_margin), draw_mode=first.draw_mode,
                        viewport_shading=first.viewport_shading, culling=bool(shared.use_culling),
-                       lod=bool(shared.use_lod), dirty=bool(shared.use_dirty))
+                       lod=bool(shared.use_lod), dirty=bool(shared.use_dirty), supersampling=int(anti_aliasing))
 
 
 def ensure_set_id(objects, settings=None):

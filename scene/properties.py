@@ -46,6 +46,11 @@ EYE_ITEMS = (
     ("CAMERA", "Camera", "Always the scene camera"),
     ("VIEWPORT", "Viewport", "The 3D Viewport navigated last, also in camera view; renders use the camera"),
 )
+ANTI_ALIASING_ITEMS = (
+    ("1", "Off", "One sample per texel of each pane's reflection image: fastest; edges and fine textures alias"),
+    ("2", "2 x 2", "Four samples per texel, averaged: about twice the drawing time of Off on a software GPU"),
+    ("4", "4 x 4", "Sixteen samples per texel, averaged"),
+)
 SHADING_ITEMS = (
     ("SOLID", "Solid", "Viewport solid shading"),
     ("MATERIAL", "Material", "Viewport material preview"),
@@ -161,6 +166,16 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
         min=MIN_RESOLUTION,
         max=MAX_RESOLUTION,
         update=_share_with_set("resolution"))
+    render_anti_aliasing: EnumProperty(
+        name="Render", items=ANTI_ALIASING_ITEMS, default="4",
+        description="Samples per texel of the reflection images drawn for renders: the add-on's Render "
+        "operators, batch and command-line renders, bakes and saving. The Fast draw mode only",
+        update=_share_with_set("render_anti_aliasing"))
+    viewport_anti_aliasing: EnumProperty(
+        name="Viewport", items=ANTI_ALIASING_ITEMS, default="1",
+        description="Samples per texel of the reflection images drawn while you work: Live, Update and the "
+        "viewport's eye. The Fast draw mode only",
+        update=_share_with_set("viewport_anti_aliasing"))
     draw_mode: EnumProperty(name="Draw", items=DRAW_MODE_ITEMS, default="FAST",
                             description="How the surroundings are drawn into the reflections. Viewport needs "
                             "an open 3D Viewport; without one (background renders) Fast is used",

@@ -24,6 +24,8 @@ class GlassStats:
     error: str = ""
     note: str = ""  # how the last update was drawn, when worth saying (scene/renderers.py)
     eye: str = ""  # whose eye the last update was drawn for, in words
+    supersampling: int = 1  # samples per pane texel along each axis the last update drew with
+    supersampling_wanted: int = 1  # what the set's anti-aliasing asked for (more than the GPU's limits allowed)
     correction_stats: object = None  # core.correction.CorrectionStats of the last update, when it ran
 
     @property

@@ -20,7 +20,7 @@ def update_glass(obj, scene, depsgraph, eye=None, for_render=False, **overrides)
     eye = current_eye(scene, depsgraph, for_render) if eye is None else eye
     glass = glass_objects(scene)  # scanned once: a façade has thousands of objects
     members = set_members(obj, scene, glass)
-    settings = read_settings(members, scene).with_overrides(**overrides)
+    settings = read_settings(members, scene, for_render).with_overrides(**overrides)
     return apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings, glass, members), members)
 
 
@@ -61,7 +61,7 @@ def iter_update_all(scene, depsgraph, scene_glass=None, for_render=False, **over
             if ahead is not None:
                 apply_frame(obj, scene, ahead, members)
             else:
-                settings = read_settings(members, scene).with_overrides(**overrides)
+                settings = read_settings(members, scene, for_render).with_overrides(**overrides)
                 apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings, glass, members), members)
             results = {m.name: None for m in members}
         except GlassError as error:
@@ -94,7 +94,8 @@ def prerender_frames(scene, frames, budget_bytes=2 * 2**30):
             depsgraph = bpy.context.evaluated_depsgraph_get()
             eye = current_eye(scene, depsgraph, for_render=True)
             for members in glass_sets(scene):
-                result = render_glass(members[0], scene, depsgraph, eye)
+                result = render_glass(members[0], scene, depsgraph, eye, read_settings(members, scene, for_render=True),
+                                      members=members)
                 used += result.pixels.nbytes + sum(uv.nbytes for uv in result.loop_uv.values())
                 RUNTIME.prerendered[(result.image_name, frame)] = result
             done += 1

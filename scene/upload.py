@@ -105,7 +105,9 @@ def _write_stats(found, frame, width, height):
     shared = {"groups": frame.group_count, "rendered": timings.rendered, "draw_ms": timings.draw_ms,
               "readback_ms": timings.readback_ms, "upload_ms": timings.upload_ms,
               "texture_bytes": width * height * 16, "status": status, "error": "",
-              "correction_stats": frame.correction, "eye": frame.eye.label if frame.eye is not None else ""}
+              "correction_stats": frame.correction, "eye": frame.eye.label if frame.eye is not None else "",
+              "supersampling": timings.extra.get("supersampling", 1),
+              "supersampling_wanted": timings.extra.get("supersampling_wanted", 1)}
     for name, member in found:
         stats = RUNTIME.stats_for(name)
         facet_count = member_facets.get(name)

@@ -412,15 +412,18 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     assert np.percentile(np.abs(found[:, 2] - bilinear), 90) > 0.02, "the filter is told from a bilinear one"
 
 
-@pytest.mark.parametrize("segments, facets", [(4, 1), (16, 16)], ids=["one pane", "sixteen tall panes"])
-def test_planar_glass_renders_as_flat_panes(addon, segments, facets):
+@pytest.mark.parametrize("segments, facets, anti_aliasing", [(4, 1, "1"), (16, 16, "1"), (16, 16, "4")],
+                         ids=["one pane", "sixteen tall panes", "sixteen tall panes, 4 x 4 samples"])
+def test_planar_glass_renders_as_flat_panes(addon, segments, facets, anti_aliasing):
     """Planar panes: each texel of the glass's image is one of its pane's image, so Exact shows Flat Panes' pixels.
 
     Sixteen tall panes of the faceted R = 200 cm room, seen from inside: their
-    tiles are narrow, where the square texels of a pane's camera cover more than its rectangle.
+    tiles are narrow, where the square texels of a pane's camera cover more than its rectangle. Anti-aliased,
+    each texel's colour is its samples' mean and its depth their nearest: the search still lands on it.
     """
     _blender()
     from curved_glass_reflections.benchmark import cases, imaging
+    from curved_glass_reflections.scene.runtime import RUNTIME
 
     radius = float("inf") if facets == 1 else 200.0
     scene, built = cases.build_room(radius, emission_only=True, segments=segments, size=(96, 72), rows=4,
@@ -428,9 +431,11 @@ def test_planar_glass_renders_as_flat_panes(addon, segments, facets):
     glass = built["glass"]
     mask = imaging.glass_mask(scene, glass)
     assert cases.facetize(glass, facets, 64) == facets
+    glass.curved_glass.viewport_anti_aliasing = anti_aliasing
     renders = {}
     for correction in ("NONE", "PIXEL"):
         _update(glass, correction)
+        assert RUNTIME.stats_for(glass.name).supersampling == int(anti_aliasing)
         renders[correction], _ = imaging.render_linear(scene, 4, seed=3)
     score = imaging.psnr(renders["PIXEL"], renders["NONE"], mask)
     print(f"\nplanar glass: Exact against Flat Panes {score:.1f} dB")
@@ -687,11 +692,16 @@ def test_a_set_of_two_objects_reads_each_ones_panes(addon):
 
 
 def test_baked_exact_sequence_renders_the_same_without_the_addon(addon, tmp_path):
-    """Bake two frames of a moving camera; a process without the add-on renders each as the live update did."""
+    """Bake two frames of a moving camera; a process without the add-on renders each as the live render did.
+
+    The live frames are drawn as for a render (Render Image with Reflections: the Render anti-aliasing), as a
+    bake's are.
+    """
     bpy = _blender()
 
     from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
     from curved_glass_reflections.scene import bake
+    from curved_glass_reflections.scene.update import update_glass
 
     scene, glass = curvature_scenes.build_convex_panel(64, 1, (160, 120))
     cam = scene.camera
@@ -700,10 +710,11 @@ def test_baked_exact_sequence_renders_the_same_without_the_addon(addon, tmp_path
     cam.keyframe_insert("location", frame=2)
     cases.facetize(glass, 16, 128)
     mask = imaging.glass_mask(scene, glass)
+    glass.curved_glass.correction = "PIXEL"
     live = {}
     for frame in (1, 2):
         scene.frame_set(frame)
-        _update(glass, "PIXEL")
+        update_glass(glass, scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
         live[frame], _ = imaging.render_linear(scene, 4, seed=3)
     folder = tmp_path / "baked"
     folder.mkdir()

@@ -159,6 +159,10 @@ def test_auto_uses_the_camera_in_camera_view_and_every_render_uses_the_camera(ad
 
     scene, built = apple_room()
     glass = built["glass"]
+    # A render draws with the Render anti-aliasing: its camera atlas is its own.
+    update(scene, for_render=True)
+    camera_render_atlas = atlas(glass)
+    update(scene)
     camera_atlas = atlas(glass)
     try:
         RUNTIME.viewer = view_state_of(orbited(scene), scene, in_camera_view=True)
@@ -168,7 +172,7 @@ def test_auto_uses_the_camera_in_camera_view_and_every_render_uses_the_camera(ad
         update(scene)
         assert not np.array_equal(atlas(glass), camera_atlas), "VIEWPORT: the viewport's eye, even in camera view"
         update(scene, for_render=True)
-        assert np.array_equal(atlas(glass), camera_atlas), "a render draws for the camera"
+        assert np.array_equal(atlas(glass), camera_render_atlas), "a render draws for the camera"
         assert glass.curved_glass.image.get("curved_glass_eye") == "CAMERA"
         scene.curved_glass.eye = "CAMERA"
         RUNTIME.viewer = view_state_of(orbited(scene), scene)

@@ -126,7 +126,7 @@ def test_exact_from_the_sidebar(installed_addon, tmp_path):
     the Exact image as it shows Flat Panes'), 8 panes, so the curve between pane corners is large.
     """
     session = installed_addon
-    env = {**UI_ENV, "CGR_UI_FACETS": "8", "CGR_UI_CORRECTION": "PIXEL"}
+    env = {**UI_ENV, "CGR_UI_FACETS": "8", "CGR_UI_CORRECTION": "PIXEL", "CGR_UI_ANTI_ALIASING": "2"}
     proc, results, png = _run_sidebar_script(session, tmp_path, "ui_exact.png", env)
     print(f"\nExact from the sidebar: update {results.get('curvature_update_s', 0):.2f} s, the image changed by "
           f"up to {results.get('curvature_changed_max')}, GPU {results.get('gpu_renderer')}")
@@ -137,6 +137,12 @@ def test_exact_from_the_sidebar(installed_addon, tmp_path):
     assert results["curvature_image_finite"], results
     assert results["curvature_changed_max"] > 0.05, "Exact's image is Flat Panes' image"
     assert results["atlas_std"] > 0.02, results
+    # The Look panel draws both anti-aliasing settings; Viewport 2 x 2 from its dropdown redraws every pane.
+    assert {"render_anti_aliasing", "viewport_anti_aliasing"} <= set(results["look_panel_props_before"]), results
+    assert results["anti_aliasing_update"] == ["FINISHED"], results
+    supersampling, rendered, groups = results["anti_aliasing_stats"]
+    assert supersampling == 2 and rendered == groups, results
+    assert results["anti_aliasing_changed_max"] > 0.01, "the anti-aliased image is the image drawn before"
     stats = session.png_stats(png)
     assert not stats.blank and stats.distinct_colours >= 256, stats
 

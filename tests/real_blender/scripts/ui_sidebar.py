@@ -15,7 +15,8 @@ glass's Panes and Resolution before Facetize; 12 and 128), CGR_UI_FRAME (the
 frame to show; 1), CGR_UI_SHADING (SOLID, with texture colour, or MATERIAL;
 SOLID), CGR_UI_ACTIVE_REFLECTION_UV=1 (see step_display_uv), CGR_UI_CORRECTION (a
 Curvature to switch to after the first update, as the panel's dropdown does, then
-updated again; see step_curvature).
+updated again; see step_curvature), CGR_UI_ANTI_ALIASING (a Viewport anti-aliasing
+to switch to after that, then updated again; see step_anti_aliasing).
 """
 
 import json
@@ -37,6 +38,7 @@ REFLECTION_UV = "ReflectionUV"  # scene/mesh_io.py UV_MAP
 FRAME = int(os.environ.get("CGR_UI_FRAME", "1"))
 SHADING = os.environ.get("CGR_UI_SHADING", "SOLID")
 CORRECTION = os.environ.get("CGR_UI_CORRECTION", "")
+ANTI_ALIASING = os.environ.get("CGR_UI_ANTI_ALIASING", "")
 
 results = {"errors": [], "steps": [], "panel_draw_calls": 0, "started": time.time()}
 
@@ -90,6 +92,49 @@ def _count_panel_draws():
     cls.draw = draw
 
 
+class _RecordingLayout:
+    """A UILayout that records the properties drawn into it (and into the layouts made from it)."""
+
+    def __init__(self, layout, drawn):
+        object.__setattr__(self, "_layout", layout)
+        object.__setattr__(self, "_drawn", drawn)
+
+    def __getattr__(self, name):
+        value = getattr(self._layout, name)
+        if name == "prop":
+            def prop(data, prop_name, *args, **kwargs):
+                self._drawn.add(prop_name)
+                return value(data, prop_name, *args, **kwargs)
+            return prop
+        if name in ("row", "column", "box", "split", "column_flow", "grid_flow"):
+            return lambda *args, **kwargs: _RecordingLayout(value(*args, **kwargs), self._drawn)
+        return value
+
+    def __setattr__(self, name, value):
+        setattr(self._layout, name, value)
+
+
+def _record_look_panel():
+    """Wrap the Look sub-panel's draw: the properties Blender really draws in it, the last time it drew."""
+    cls = getattr(bpy.types, "CURVED_GLASS_PT_look", None)
+    if cls is None:
+        return
+    original = cls.draw
+
+    class _Panel:
+        def __init__(self, panel, drawn):
+            self.layout = _RecordingLayout(panel.layout, drawn)
+
+    def draw(self, context):
+        drawn = set()
+        try:
+            return original(_Panel(self, drawn), context)
+        finally:
+            results["look_panel_props"] = sorted(drawn)
+
+    cls.draw = draw
+
+
 def _write_results():
     results["finished"] = time.time()
     with open(RESULTS, "w") as f:
@@ -118,6 +163,7 @@ def step_splash():
         results["panel_space"] = getattr(panel, "bl_space_type", None)
         results["panel_region"] = getattr(panel, "bl_region_type", None)
     _count_panel_draws()
+    _record_look_panel()
 
 
 def step_maximise():
@@ -252,6 +298,31 @@ def step_curvature():
     results["curvature_image_finite"] = bool(np.isfinite(after).all())
 
 
+def _runtime():
+    """The add-on's RUNTIME (its module's name depends on how Blender installed the extension)."""
+    module = next(m for name, m in sys.modules.items() if name.endswith(".scene.runtime") and hasattr(m, "RUNTIME"))
+    return module.RUNTIME
+
+
+def step_anti_aliasing():
+    """With CGR_UI_ANTI_ALIASING: the Viewport anti-aliasing set as the Look panel's dropdown sets it, then Update."""
+    if not ANTI_ALIASING:
+        return
+    import numpy as np
+
+    glass = bpy.data.objects[GLASS]
+    results["look_panel_props_before"] = results.get("look_panel_props", [])
+    before = _image_pixels(glass.curved_glass.image).copy()
+    glass.curved_glass.viewport_anti_aliasing = ANTI_ALIASING
+    with _override():
+        ret = bpy.ops.curved_glass.update()
+    results["anti_aliasing_update"] = sorted(ret)
+    after = _image_pixels(glass.curved_glass.image)
+    results["anti_aliasing_changed_max"] = float(np.abs(after[..., :3] - before[..., :3]).max())
+    stats = _runtime().stats_for(GLASS)
+    results["anti_aliasing_stats"] = [stats.supersampling, stats.rendered, stats.groups]
+
+
 def step_display_uv():
     """Solid/Texture shading (Workbench) maps images with the mesh's *active*
     UV map and ignores the material's UV Map node; the add-on leaves the
@@ -331,6 +402,7 @@ STEPS = [
     (step_facetize, TICK),
     (step_update, TICK),
     (step_curvature, TICK),
+    (step_anti_aliasing, TICK),
     (step_display_uv, TICK),
     (step_wait_shaders, 1.0),
     (None, TICK),  # a few redraws with the reflections on screen
