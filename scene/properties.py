@@ -258,18 +258,19 @@ class CGR_SceneSettings(bpy.types.PropertyGroup):
         name="Coplanar Distance",
         description="Panes whose planes lie closer than this share one reflection camera",
         default=0.005, min=0.0, max=1.0, subtype="DISTANCE")
+    # What an update may skip: Live draws again when it changes (skipped panes are drawn, full detail back).
     use_culling: BoolProperty(
         name="Skip Unseen Panes",
         description="Do not redraw panes that face away, lie off screen or are smaller than a pixel",
-        default=True)
+        default=True, update=_glass_setting_changed)
     use_lod: BoolProperty(
         name="Detail Follows Size",
         description="Draw far and grazing panes with fewer pixels (never more than their Resolution)",
-        default=True)
+        default=True, update=_glass_setting_changed)
     use_dirty: BoolProperty(
         name="Redraw Only Changes",
         description="Redraw a pane only when something it reflects has changed",
-        default=True)
+        default=True, update=_glass_setting_changed)
     fallback_samples: IntProperty(
         name="Engine Samples",
         description="Without a GPU the render engine renders each reflection camera: Cycles samples per camera "

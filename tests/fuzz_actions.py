@@ -1563,6 +1563,13 @@ class Fuzzer:
         # differs by far more.
         images = {o.curved_glass.image.name for o in self.glass()
                   if o.curved_glass.image is not None and o.curved_glass.draw_mode == "VIEWPORT"}
+        # Two sets drawn by Blender's viewport draw show each other with their materials, so each one's
+        # atlas holds the other's as it was when it was drawn: one update after a change differs from the
+        # next wherever the other changed (seed 20240607, step 5742 of the soak: 0.0034). Not compared.
+        mutual = len(images) > 1
+        if mutual:
+            self.note("two Viewport draw mode sets show each other: their atlases are not compared")
+            live = {name: value for name, value in live.items() if value[0] not in images}
 
         def tolerance(name):
             return 2e-3 if live[name][0] in images else 1e-5

@@ -116,3 +116,26 @@ def test_a_live_update_does_not_ask_for_another(addon):
         bpy.app.handlers.depsgraph_update_post.remove(record)
         scene.curved_glass.live = False
         live.reset()
+
+
+def test_changing_what_an_update_may_skip_asks_for_a_live_update(addon):
+    """Skip Unseen Panes, Detail Follows Size and Redraw Only Changes: with Live on, each change is drawn.
+
+    Turned off, culling and detail skip nothing: the next live update draws what they skipped
+    (the soak found Live's atlas stale after Skip Unseen Panes was turned off).
+    """
+    from curved_glass_reflections.scene import live
+
+    scene, _built = apple_room(addon)
+    settings = scene.curved_glass
+    try:
+        settings.live = True
+        for name in ("use_culling", "use_lod", "use_dirty"):
+            live.reset()
+            setattr(settings, name, not getattr(settings, name))
+            assert live._requested, f"{name}: no live update asked for"
+    finally:
+        settings.live = False
+        for name in ("use_culling", "use_lod", "use_dirty"):
+            setattr(settings, name, True)
+        live.reset()

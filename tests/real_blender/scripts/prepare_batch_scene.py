@@ -9,7 +9,8 @@ Writes, in OUT_DIR:
   atlas shows through the glass material's image node; EEVEE's first render
   takes most of a minute on software GL), live updates on, as in the file;
 * static.blend: the same with live updates off, so renders show the atlas
-  saved in the file (frame 1's) whatever the frame;
+  saved in the file (frame 1's, drawn with the Render anti-aliasing) whatever
+  the frame;
 * scene.json: the glass's bounding box on the rendered image, in pixels
   (x0, y0, x1, y1 inclusive, y from the top), the resolution and frame range.
 """
@@ -29,6 +30,10 @@ shading.light = "FLAT"
 shading.color_type = "TEXTURE"
 scene.render.image_settings.file_format = "PNG"
 scene.render.image_settings.color_mode = "RGB"
+# The viewport draws as a render does (the glass's Render anti-aliasing): the live frame change
+# below leaves the atlas a render of frame 1 would draw, which static.blend keeps.
+settings = bpy.data.objects["Glass"].curved_glass
+settings.viewport_anti_aliasing = settings.render_anti_aliasing
 scene.frame_set(1)
 
 r = scene.render
