@@ -24,6 +24,7 @@ void main()
 FRAGMENT = """
 void main()
 {
+  int factor = int(samples + 0.5);
   ivec2 first = ivec2(gl_FragCoord.xy) * factor;
   vec3 sum = vec3(0.0);
   float nearest = 3.4e38;
@@ -47,7 +48,8 @@ def _downsample_shader():
     if _shader is None:
         info = gpu.types.GPUShaderCreateInfo()
         info.vertex_in(0, "VEC2", "pos")
-        info.push_constant("INT", "factor")
+        # A float: bpy 5.3 left an INT push constant at 0 (every texel NaN).
+        info.push_constant("FLOAT", "samples")
         info.sampler(0, "FLOAT_2D", "image")
         info.fragment_out(0, "VEC4", "frag_color")
         info.vertex_source(VERTEX)
@@ -72,6 +74,6 @@ def downsample(texture, factor, offscreen):
         gpu.state.face_culling_set("NONE")
         gpu.state.viewport_set(0, 0, offscreen.width, offscreen.height)
         shader.bind()
-        shader.uniform_int("factor", int(factor))
+        shader.uniform_float("samples", float(factor))
         shader.uniform_sampler("image", texture)
         quad.draw(shader)
