@@ -279,11 +279,13 @@ def _world_bounds(obj, matrix):
     return corners @ m[:3, :3].T + m[:3, 3]
 
 
-def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha):
+def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha, glass_looks=None):
     """Every drawable instance of the evaluated scene, except skipped objects.
 
-    glass_alpha maps other glass objects to the opacity they are drawn with.
+    glass_alpha maps other glass objects to the opacity they are drawn with,
+    glass_looks (when given) to the SurfaceLook they are drawn with instead of their materials'.
     """
+    glass_looks = glass_looks or {}
     items = []
     for inst in depsgraph.object_instances:
         obj = inst.object
@@ -294,7 +296,8 @@ def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha):
         batches, fingerprint, mesh_name = cache.batches(obj, shader)
         if not batches:
             continue
-        looks = [surface_look(slot.material) for slot in obj.material_slots] or [SurfaceLook()]
+        looks = ([glass_looks[name]] if name in glass_looks
+                 else [surface_look(slot.material) for slot in obj.material_slots] or [SurfaceLook()])
         matrix = inst.matrix_world.copy()
         items.append(DrawItem(batches, matrix, looks, glass_alpha.get(name, 1.0), name,
                               _world_bounds(obj, matrix), fingerprint, mesh_name))

@@ -13,7 +13,7 @@ from ..core import planning
 from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
 from ..render import scene_batches, shaders
-from . import exact_image, ray_targets, renderers
+from . import exact_image, material, ray_targets, renderers
 from .eye import current_eye
 from .glass_frame import frame_of
 from .glass_objects import facet_camera_names, glass_objects
@@ -96,12 +96,16 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     member_names = {m.name for m in members}
     skip = member_names | facet_camera_names(scene)
     others = {g.name: OTHER_GLASS_OPACITY for g in glass if g.name not in member_names}
+    # Other glass shows its tint as its settings say now: its material takes them only when its own
+    # set is updated, which may come after this one (a tint changed with Live on showed stale here).
+    other_looks = {g.name: scene_batches.SurfaceLook(base_color=material.display_color(g.curved_glass))
+                   for g in glass if g.name in others}
     items = None
     if not engine:
         # One walk of the depsgraph: what is drawn is also what the rays meet and what bounds the scene.
         cache, pool = RUNTIME.caches()
         shader = shaders.surface_shader()
-        items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others)
+        items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others, other_looks)
     planned = facet_views(members, eye, settings, depsgraph, RUNTIME,
                           correction_scene(settings, depsgraph, skip, others, image_name, items),
                           exact_image.drawn_bounds(items) if items is not None and settings.exact else None)

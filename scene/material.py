@@ -22,6 +22,11 @@ REFLECTIVITY_NODE = "CGR Reflectivity"
 TINT_NODE = "CGR Tint"
 
 
+def display_color(settings):
+    """The colour the glass's material shows where it is drawn plainly (as other glass in a reflection): its tint."""
+    return (*settings.tint, 0.3)
+
+
 def schlick_f0(ior):
     return ((ior - 1.0) / (ior + 1.0)) ** 2
 
@@ -121,7 +126,7 @@ def apply_settings(material, settings):
     if tint is not None and tuple(tint.inputs["Vector"].default_value) != tuple(settings.tint):
         tint.inputs["Vector"].default_value = tuple(settings.tint)
     # Compared within a float32 step: the colour is stored in float32, and 0.3 is not one.
-    wanted_color = (*settings.tint, 0.3)
+    wanted_color = display_color(settings)
     if any(abs(have - want) > 1e-6 for have, want in zip(material.diffuse_color, wanted_color)):
         material.diffuse_color = wanted_color
 

@@ -11,13 +11,19 @@ from blender_support import fresh_file, mesh_object, select_only  # noqa: E402
 from surfaces import flat_panel  # noqa: E402
 
 
-def two_panel_set():
+def scene_with_camera():
+    """A new file whose camera stands 3 m before the plane y = 0, looking at it."""
     fresh_file()
     scene = bpy.context.scene
     cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     scene.collection.objects.link(cam)
     cam.location, cam.rotation_euler = (0.0, -3.0, 1.0), (math.radians(90), 0.0, 0.0)
     scene.camera = cam
+    return scene
+
+
+def two_panel_set():
+    scene = scene_with_camera()
     panes = []
     for index in range(2):
         positions, quads = flat_panel(width=0.5, height=0.5, nx=1, ny=1, centre=(-0.4 + 0.8 * index, 0.0, 1.0))
@@ -93,3 +99,41 @@ def test_cli_errors_name_the_program_once_and_frames_follow_the_scene_step(addon
     assert list(cli_commands.scene_frames(scene)) == [1, 4, 7, 10]
     assert list(cli_commands.parse_frames("2-8", scene)) == [2, 5, 8]
     scene.frame_step = 1
+
+
+def test_a_set_shows_another_sets_tint_as_it_is_now(addon):
+    """Set A reflects set B's glass. B's tint changed: one update draws A with B's new tint, although A is drawn
+    before B's own update gives B's material that tint (the soak found A stale: seed 20240607, step 6596)."""
+    import numpy as np
+
+    from curved_glass_reflections.scene.glass_objects import glass_objects
+    from curved_glass_reflections.scene.glass_sets import drawing_order, glass_sets
+    from curved_glass_reflections.scene.update import update_all
+
+    scene = scene_with_camera()
+    scene.world = bpy.data.worlds.new("World")
+    scene.world.color = (0.8, 0.8, 0.8)  # the ambient light, and the background
+    a = mesh_object("A pane", *flat_panel(width=0.6, height=0.6, nx=1, ny=1, centre=(0.0, 0.0, 1.0)))
+    b = mesh_object("B pane", *flat_panel(width=0.5, height=0.5, nx=1, ny=1, centre=(0.0, -1.5, 1.0), normal=(0, 1, 0)))
+    for pane in (a, b):
+        select_only(pane)
+        assert bpy.ops.curved_glass.facetize(facets=1, resolution=32) == {"FINISHED"}
+    assert a.curved_glass.set_id != b.curved_glass.set_id
+    order = [members[0].name for members in drawing_order(glass_sets(scene, glass_objects(scene)))]
+    assert order == ["A pane", "B pane"], "A is drawn first: B's material is behind when A is drawn"
+
+    def atlas(obj):
+        image = obj.curved_glass.image
+        pixels = np.empty(image.size[0] * image.size[1] * 4, dtype=np.float32)
+        image.pixels.foreach_get(pixels)
+        return pixels
+
+    update_all(scene, bpy.context.evaluated_depsgraph_get())
+    before = atlas(a)
+    b.curved_glass.tint = (0.9, 0.1, 0.1)
+    update_all(scene, bpy.context.evaluated_depsgraph_get())
+    once = atlas(a)
+    update_all(scene, bpy.context.evaluated_depsgraph_get())
+    twice = atlas(a)
+    assert np.abs(twice - before).max() > 0.01, "A does not show B's glass at all"
+    assert np.array_equal(once, twice), "A showed B's old tint after the update that changed it"
