@@ -88,7 +88,12 @@ def render_atlas(width, height, views, scene, target, hide_names, shading_type, 
     try:
         space.overlay.show_overlays = False
         if shading_type and shading != shading_type:
-            space.shading.type = shading_type
+            try:
+                space.shading.type = shading_type
+            except TypeError:
+                # Not offered by this viewport (Material Preview is not, with the Workbench engine): drawn
+                # as the viewport shades, and the note says so.
+                timings.extra["shading_not_offered"] = shading_type
         for obj, was_hidden, _selected in states:
             if not was_hidden:
                 obj.hide_set(True, view_layer=view_layer)

@@ -118,6 +118,9 @@ def draw_atlas(members, settings, scene, width, height, views, items, lighting, 
                                                              settings.viewport_shading, background, pool)
             if settings.projection == "PAPER":
                 note = "Viewport draw mode with the Paper projection: objects behind the glass can show"
+            if timings.extra.get("shading_not_offered"):
+                note = (f"The 3D Viewport offers no {settings.viewport_shading.title()} shading with this render "
+                        f"engine: drawn with its {target.space.shading.type.title()} shading")
             set_note(names, note)
             return pixels, timings
         note = "Viewport draw mode needs an open 3D Viewport (there is none here): drawn with Fast"

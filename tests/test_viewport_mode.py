@@ -218,3 +218,24 @@ def test_viewport_mode_shows_other_glass_as_this_update_drew_it(addon):
         shading.type, shading.light, shading.color_type, shading.background_type = saved
     # Within the viewport draw's own noise (one float16 step, see the README's limitations).
     assert np.abs(first - second).max() <= 5e-4, "the Viewport set showed the other glass's previous reflection"
+
+
+def test_a_shading_the_viewport_does_not_offer_is_drawn_as_it_shades(addon, capfd):
+    """Material shading with the Workbench engine, whose viewport offers no Material Preview: the update
+    finishes, drawn with the viewport's own shading, and the note says so (the soak found a traceback)."""
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, glass = room()
+    scene.render.engine = "BLENDER_WORKBENCH"
+    glass.curved_glass.draw_mode = "VIEWPORT"
+    glass.curved_glass.viewport_shading = "MATERIAL"
+    capfd.readouterr()
+    try:
+        assert bpy.ops.curved_glass.update() == {"FINISHED"}
+        out = "".join(capfd.readouterr())
+        assert "Traceback" not in out, out
+        note = RUNTIME.stats_for(glass.name).note
+        assert "offers no Material shading" in note and "drawn with its" in note, note
+        assert np.isfinite(image_pixels(glass.curved_glass.image)).all()
+    finally:
+        glass.curved_glass.draw_mode = "FAST"
