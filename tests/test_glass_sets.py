@@ -135,5 +135,7 @@ def test_a_set_shows_another_sets_tint_as_it_is_now(addon):
     once = atlas(a)
     update_all(scene, bpy.context.evaluated_depsgraph_get())
     twice = atlas(a)
-    assert np.abs(twice - before).max() > 0.01, "A does not show B's glass at all"
+    # B is faint in A (its tint at 30%, drawn at a quarter, lit by the world: 0.003 where bpy 5.3's world
+    # keeps its default node colour, 0.05, and 0.05 with this world's 0.8); untouched texels differ by 0.
+    assert np.abs(twice - before).max() > 1e-3, "A does not show B's glass at all"
     assert np.array_equal(once, twice), "A showed B's old tint after the update that changed it"
