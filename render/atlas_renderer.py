@@ -219,7 +219,8 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
         # Each tile's samples are whole blocks of its texels: no texel mixes two tiles.
         drawn = offscreen
         offscreen = pool.acquire(width, height)
-        downsample.downsample(drawn.texture_color, factor, offscreen)
+        with flat_pass(offscreen, (0.0, 0.0, 0.0, 0.0)):
+            downsample.draw_averaged(drawn.texture_color, factor)
     # The draw calls are queued; the readback waits for them to finish.
     timings.draw_ms = (time.perf_counter() - start) * 1000.0
     start = time.perf_counter()

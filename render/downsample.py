@@ -64,16 +64,13 @@ def release():
     _shader = _quad = None
 
 
-def downsample(texture, factor, offscreen):
-    """Draw texture (factor times offscreen's size along each axis) into offscreen: rgb the mean, alpha the least."""
+def draw_averaged(texture, factor):
+    """Draw texture (factor times the bound framebuffer's size along each axis) into it: rgb the mean, alpha the least.
+
+    The caller binds the target as a flat pass (render.atlas_renderer.flat_pass).
+    """
     shader, quad = _downsample_shader()
-    with offscreen.bind():
-        gpu.state.depth_test_set("NONE")
-        gpu.state.depth_mask_set(False)
-        gpu.state.blend_set("NONE")
-        gpu.state.face_culling_set("NONE")
-        gpu.state.viewport_set(0, 0, offscreen.width, offscreen.height)
-        shader.bind()
-        shader.uniform_float("samples", float(factor))
-        shader.uniform_sampler("image", texture)
-        quad.draw(shader)
+    shader.bind()
+    shader.uniform_float("samples", float(factor))
+    shader.uniform_sampler("image", texture)
+    quad.draw(shader)

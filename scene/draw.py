@@ -96,12 +96,12 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     member_names = {m.name for m in members}
     skip = member_names | facet_camera_names(scene)
     others = {g.name: OTHER_GLASS_OPACITY for g in glass if g.name not in member_names}
-    # Other glass shows its tint as its settings say now: its material takes them only when its own
-    # set is updated, which may come after this one (a tint changed with Live on showed stale here).
-    other_looks = {g.name: scene_batches.SurfaceLook(base_color=material.display_color(g.curved_glass))
-                   for g in glass if g.name in others}
     items = None
     if not engine:
+        # Other glass shows its tint as its settings say now: its material takes them only when its own
+        # set is updated, which may come after this one (a tint changed with Live on showed stale here).
+        other_looks = {g.name: scene_batches.SurfaceLook(base_color=material.display_color(g.curved_glass))
+                       for g in glass if g.name in others}
         # One walk of the depsgraph: what is drawn is also what the rays meet and what bounds the scene.
         cache, pool = RUNTIME.caches()
         shader = shaders.surface_shader()
