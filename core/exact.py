@@ -42,7 +42,7 @@ the same arithmetic as the GPU pass's shader, for the tests and the bench.
 import numpy as np
 
 from . import projection
-from .correction import reflect_rays, widened_facet
+from .correction import reflect_rays
 
 LINEAR_STEPS = 8
 SECANT_STEPS = 4
@@ -226,10 +226,9 @@ def _facet_key(facet):
                     for v in (facet.centre, facet.normal, facet.axis_u, facet.axis_v, facet.half_size, facet.faces))
 
 
-# What the pipeline calls: far_points and correction.widened_facet, remembered.
+# What the pipeline calls: far_points, remembered.
 cached_far_points = Memo(lambda eye, positions, normals, far, low, high: far_points(
     eye, positions, normals, far, None if low is None else (low, high)), size=64)
-cached_widened_facet = Memo(widened_facet, size=4096)
 
 
 def reflect(incoming_to_eye, normal):

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import atlas, correction, exact, planning, projection
+from . import atlas, correction, exact, pane_fit, planning, projection
 from .eye import orient_towards
 from .mirror import mirror_point
 
@@ -103,15 +103,20 @@ def group_sights(grouped, eye):
     return sights
 
 
-def plan_group_view(facet, members, tile, eye, settings, points=None, sight=None):
+# Exact's fit, remembered while the eye and the glass stand still (most frames of an animation).
+cached_fitted_facet = exact.Memo(pane_fit.fitted_facet, size=4096)
+
+
+def plan_group_view(facet, members, tile, eye, settings, points=None, sight=None, hits=True):
     """The camera of one group of coplanar facets for the eye.
 
     facet: the group's core Facet (None: the group has no glass now);
     members: the facets in the group, for culling; tile: its full atlas Tile;
     eye: core.eye.Eye; settings: core.set_settings.SetSettings; points: the
-    reflected points it should hold (Follow Curve), or None; sight: the
-    group's GroupSight where the caller has it (group_sights), else it is
-    worked out from members.
+    reflected points it should hold, or None; hits: whether those are where
+    the rays meet the scene (else where they leave it: Exact with no rays
+    cast); sight: the group's GroupSight where the caller has it
+    (group_sights), else it is worked out from members.
     Glass is two-sided: the pane is turned to face the eye first, so a pane
     wound either way, seen from either side, gets the same camera.
     """
@@ -131,11 +136,15 @@ def plan_group_view(facet, members, tile, eye, settings, points=None, sight=None
         # The frustum grows to hold what the curve reflects, within the margin
         # (Exact: remembered while the eye and the glass stand still).
         virtual_eye = mirror_point(eye.location, facet.centre, facet.normal)
-        widen = exact.cached_widened_facet if settings.exact else correction.widened_facet
         # What the square-texel camera shows anyway needs no widening: kept square, its texels are
         # those of the glass's image under Exact (core.exact.pane_window).
         shown = np.array(projection.raster_extent(*facet.half_size, drawn.raster(), inner=True))
-        facet, widened = widen(facet, virtual_eye, points, settings.frustum_margin(eye.parallel), shown)
+        margin = settings.frustum_margin(eye.parallel)
+        if settings.exact:
+            full = np.array(projection.raster_extent(*facet.half_size, drawn.raster()))
+            facet, widened = cached_fitted_facet(facet, virtual_eye, points, margin, shown, full, not hits)
+        else:
+            facet, widened = correction.widened_facet(facet, virtual_eye, points, margin, shown)
     try:
         if widened:
             # A widened pane keeps every texel of its tile along both axes (pixels not square): square

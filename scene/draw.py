@@ -106,8 +106,12 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         cache, pool = RUNTIME.caches()
         shader = shaders.surface_shader()
         items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others, other_looks)
+    # Exact casts into the scene its unseen texels' rays are cast into: its frusta are fitted to the hits
+    # (not while the viewer's view moves, when nothing is cast).
+    exact_scene = (ray_scene(depsgraph, skip, others, image_name, shaded=True, items=items)
+                   if settings.exact and settings.exact_casts and items is not None else None)
     planned = facet_views(members, eye, settings, depsgraph, RUNTIME,
-                          correction_scene(settings, depsgraph, skip, others, image_name, items),
+                          exact_scene or correction_scene(settings, depsgraph, skip, others, image_name, items),
                           exact_image.drawn_bounds(items) if items is not None and settings.exact else None)
     if engine:  # no GPU: the slow path, each camera rendered with the render engine
         pixels, timings = renderers.render_without_gpu(planned, members, image_name, scene, depsgraph,
@@ -132,7 +136,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     pixels, timings = renderers.draw_atlas(members, settings, scene, planned.width, planned.height, drawn, items,
                                            lighting, background, pool, with_depth=settings.exact)
     # The Exact search reads each texel's depth from the atlas alpha; with none kept, nothing is cast.
-    cast = (exact_image.CastScene(lambda: ray_scene(depsgraph, skip, others, image_name, shaded=True, items=items),
+    cast = (exact_image.CastScene(lambda: exact_scene,
                                   items, lighting,
                                   (global_key, tuple(states)), (global_key, tuple((s[0], s[3], s[4]) for s in states)))
             if settings.exact and settings.exact_casts and timings.extra.get("depth_in_alpha") else None)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import atlas, correction, exact, facets, planning, set_planning
+from ..core import atlas, correction, exact, facets, pane_fit, planning, set_planning
 from . import changes, exact_image, mesh_io
 from .changes import JOURNAL
 from .errors import GlassError
@@ -52,6 +52,9 @@ class SetGeometry:
     # Exact's corner coordinates depend on the glass and the tiles drawn alone, not the eye: the last
     # ones, with the tiles they were made for.
     rectangle_uv: tuple = None
+    # Exact's ray sample points per member (core.pane_fit.sample_points), made on first use: they depend on
+    # the glass alone.
+    fit_samples: list = None
 
 
 @dataclass
@@ -212,14 +215,24 @@ def set_geometry(members, depsgraph, corrected, caches):
     return geometry
 
 
-def _reflected_points(member_views, eye, ray_scene, caches):
+def _reflected_points(member_views, eye, ray_scene, caches, samples=None):
     """Where each corner's smooth reflection meets the scene (Follow Curve), member by member.
 
-    Returns ([(points (L, 3), valid (L,)) or None per member], CorrectionStats).
+    samples: per member, (points, normals, groups) to cast from instead of the corners (Exact's frusta,
+    kept apart from Follow Curve's rays). Returns ([(points (L, 3), valid (L,)) or None per member],
+    CorrectionStats).
     """
     stats = correction.CorrectionStats()
     out = []
-    for mv in member_views:
+    for index, mv in enumerate(member_views):
+        if samples is not None:
+            points, normals, _groups = samples[index]
+            if not len(points):
+                out.append(None)
+                continue
+            tracker = caches.rays.setdefault(mv.obj_name + EXACT_RAYS, correction.ReflectionRays())
+            out.append(tracker.update(eye.location, points, normals, ray_scene, eye.far, stats))
+            continue
         normals = mv.glass.loop_normals
         if normals is None or not len(normals):
             out.append(None)
@@ -241,10 +254,26 @@ def _all_corners(reflected, counts):
     return np.concatenate(points), np.concatenate(valid)
 
 
+# Exact's frustum rays are kept apart from Follow Curve's corner rays of the same glass.
+EXACT_RAYS = "\x00exact"
+
+
+def _fit_samples(geometry):
+    """Each member's (points, normals, groups) that Exact's frusta are fitted to, kept with the geometry."""
+    if geometry.fit_samples is None:
+        empty = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=np.int64))
+        geometry.fit_samples = [
+            pane_fit.sample_points(mv.glass.loop_positions, mv.glass.loop_normals, mv.glass.loop_tris, groups,
+                                   geometry.group_facets) if mv.glass.loop_normals is not None else empty
+            for mv, groups in zip(geometry.members, geometry.member_loop_groups)]
+    return geometry.fit_samples
+
+
 def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None, bounds=None):
     """Plan the cameras of a glass set for the eye (core.eye.Eye) under its SetSettings.
 
-    ray_scene: the scene the curvature correction casts into, when the set follows the curve. bounds:
+    ray_scene: the scene the curvature correction casts into, when the set follows the curve, and Exact's
+    frusta are fitted in (None: Exact's frusta hold where the rays leave the scene). bounds:
     Exact's (min, max) of the scene (exact_image.drawn_bounds), where the caller has them; read here if None.
     """
     width, height = members[0].curved_glass.atlas_size
@@ -259,13 +288,20 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None, bound
     # What the frusta widen to hold: the ray hits (Follow Curve), or where each corner's
     # reflected ray leaves the scene (Exact: no ray casts; its texture coordinates map each pane onto its
     # rectangle, see set_planning.rectangle_loop_coordinates).
-    widen_to = reflected
-    if settings.exact:
+    widen_to, widen_groups, hits = reflected, geometry.member_loop_groups, True
+    samples = _fit_samples(geometry) if settings.exact and ray_scene is not None else None
+    if samples is not None and sum(len(p) for p, _n, _g in samples) <= correction.MAX_CORNERS:
+        # Exact fits each pane's frustum to where rays from its glass meet the scene (core.pane_fit);
+        # glass too large for a ray per sample each update falls back to where its rays leave the scene.
+        widen_to, _fit_stats = _reflected_points(member_views, eye, ray_scene, caches, samples)
+        widen_groups = [groups for _points, _normals, groups in samples]
+    elif settings.exact:
         low, high = bounds if bounds is not None else exact_image.scene_bounds(depsgraph, {m.name for m in members})
         widen_to = [exact.cached_far_points(eye.location, mv.glass.loop_positions, mv.glass.loop_normals, eye.far,
                                             low, high) if mv.glass.loop_normals is not None else None
                     for mv in member_views]
-    group_points = (set_planning.points_per_group(geometry.member_loop_groups, widen_to, group_count)
+        hits = False
+    group_points = (set_planning.points_per_group(widen_groups, widen_to, group_count)
                     if any(w is not None for w in widen_to) else [None] * group_count)
     tile_list = [geometry.tiles.get(g, atlas.Tile(0, 0, 1, 1)) for g in range(group_count)]
     views, visible, culled = [], [], {}
@@ -273,7 +309,7 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None, bound
               else [None] * group_count)
     for group, facet in enumerate(geometry.group_facets):
         planned = set_planning.plan_group_view(facet, geometry.grouped[group], tile_list[group], eye, settings,
-                                               group_points[group], sights[group])
+                                               group_points[group], sights[group], hits)
         if planned.culled_reason and planned.view is not None:
             culled[planned.culled_reason] = culled.get(planned.culled_reason, 0) + 1
         fix_stats.widened += int(planned.widened)

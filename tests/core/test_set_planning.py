@@ -164,25 +164,28 @@ def test_an_orthographic_views_panes_may_widen_further():
     tile = atlas.Tile(0, 0, 2 * atlas.GUTTER + int(round(60 * pane.half_size[0] / pane.half_size[1])),
                       2 * atlas.GUTTER + 60)
 
-    def width(eye):
-        view = set_planning.plan_group_view(pane, [pane], tile, eye, settings, points).view
-        return view.camera.right - view.camera.left
+    def extent(eye, mode_settings, hits=False):
+        camera = set_planning.plan_group_view(pane, [pane], tile, eye, mode_settings, points, None, hits).view.camera
+        return camera.left, camera.right, camera.top - camera.bottom
 
-    # Both are fitted to the same tile (its gutter grows both alike): the widening is their ratio.
-    pane_width = 2.0 * pane.half_size[0] / 3.0
-    assert width(perspective) > 2.9 * pane_width, "it widened, capped at 1 + 2 half sizes"
-    assert width(parallel) == pytest.approx(2.0 * width(perspective), rel=1e-6), "all six half sizes held"
-    # Follow Curve widens alike, and a pane widened sideways keeps its height: square pixels would
-    # have grown it as much as its width.
+    # Fitted to the same tile (its gutter grows every frustum alike), in half sizes of the pane at depth 3.
+    half = pane.half_size[0] / 3.0
     follow = replace(settings, correction="VERTEX")
-    for eye in (perspective, parallel):
-        exact_view = set_planning.plan_group_view(pane, [pane], tile, eye, settings, points).view
-        follow_view = set_planning.plan_group_view(pane, [pane], tile, eye, follow, points).view
-        np.testing.assert_allclose([follow_view.camera.left, follow_view.camera.right, follow_view.camera.bottom,
-                                    follow_view.camera.top], [exact_view.camera.left, exact_view.camera.right,
-                                                              exact_view.camera.bottom, exact_view.camera.top])
-        height = exact_view.camera.top - exact_view.camera.bottom
-        assert height < 1.1 * 2.0 * pane.half_size[1] / 3.0
+    for eye, reach in ((perspective, 3.0), (parallel, 6.0)):
+        # Follow Curve grows about the pane's centre, to the margin's cap (1 + 2 half sizes, or all six).
+        left, right, height = extent(eye, follow)
+        assert (right - left) == pytest.approx(2.0 * reach * half * _gutter_growth(tile), rel=1e-6)
+        # Exact, from where the rays leave the scene: the pane and the points, on the side they lie.
+        left, right, exact_height = extent(eye, settings)
+        assert (right - left) == pytest.approx((1.0 + reach) * half * _gutter_growth(tile), rel=1e-6)
+        assert abs(left + right) > 0.5 * half, "moved towards the points, not grown about the centre"
+        # A pane widened sideways keeps its height: square pixels would have grown it as much as its width.
+        for h in (height, exact_height):
+            assert h < 1.1 * 2.0 * pane.half_size[1] / 3.0
+
+
+def _gutter_growth(tile):
+    return tile.width / (tile.width - 2 * atlas.GUTTER)
 
 
 def test_group_sights_of_a_whole_set_are_each_groups_own():

@@ -1,0 +1,110 @@
+"""Exact's pane frusta: each pane's camera fitted to where its glass's reflected rays land.
+
+A pane's image serves Exact only through the search: its texels count where
+the smooth glass's reflected rays meet the scene. So the frustum is fitted,
+moved in the pane's plane and grown or shrunk, to the image of the hits of
+rays cast from sample points of the pane's glass (sample_points), not only
+grown about its centre towards where the rays leave the scene's bounds: in
+an open scene (a street) those lie far beyond what the rays meet, and a
+frustum grown to them spreads the tile thin.
+
+Along an axis whose hits lie inside what the pane's own camera shows (its
+tile's gutter included), the frustum keeps that camera's extent exactly:
+then the pane image's texels on that axis are the glass image's (pane_window),
+and the search's lookups are not resampled across them. A cylinder's panes
+need this along their height; a frustum grown there by 1-3 % resampled every
+row (the orthographic panel: 39.5 against 41.3 dB at 16 facets).
+
+Where no hits are cast (no GPU scene walk, or while the viewer's view moves),
+the frustum holds the pane and where the rays leave the scene (include_pane),
+as before.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+
+from .correction import plane_coordinates
+
+# Sample points per pane along each axis: mesh edges longer than a pane's extent over this many are
+# sampled along their length, so glass meshed as one row of quads is sampled inside too.
+SAMPLES_PER_PANE = 8
+# A fitted rectangle spans at least this fraction of its pane along each axis.
+MIN_SPAN = 0.25
+
+
+def fitted_facet(facet, virtual_eye, points, margin, inner, full, include_pane=False):
+    """The facet's rectangle fitted to the points' image from the virtual eye; returns (facet, fitted).
+
+    inner, full: the half extents the pane's own (square-texel) camera shows
+    without and with its gutter; margin: how far past the facet, as a
+    fraction of its half size, the rectangle may reach. include_pane: the
+    rectangle also holds the facet itself (points that bound the rays from
+    beyond, not their hits). fitted False: the pane's own camera serves.
+    """
+    if not len(points):
+        return facet, False
+    uv, ok = plane_coordinates(virtual_eye, facet, points)
+    if not ok.any():
+        return facet, False
+    half = np.asarray(facet.half_size, dtype=np.float64)
+    inner, full = np.asarray(inner, dtype=np.float64), np.asarray(full, dtype=np.float64)
+    low, high = uv[ok].min(axis=0), uv[ok].max(axis=0)
+    if include_pane:
+        low, high = np.minimum(low, -half), np.maximum(high, half)
+    # Inside the pane's own image along an axis: that axis keeps its texels (see above).
+    inside = (low >= -full) & (high <= full)
+    if inside.all():
+        return facet, False
+    limit = half * (1.0 + max(float(margin), 0.0))
+    low, high = np.clip(low, -limit, limit), np.clip(high, -limit, limit)
+    low, high = np.where(inside, -inner, low), np.where(inside, inner, high)
+    # A few samples whose hits bunch up would fit a sliver, with the rays between them outside it.
+    mid = 0.5 * (low + high)
+    span = np.maximum(high - low, MIN_SPAN * 2.0 * half)
+    centre = (np.asarray(facet.centre, dtype=np.float64) + mid[0] * np.asarray(facet.axis_u, dtype=np.float64)
+              + mid[1] * np.asarray(facet.axis_v, dtype=np.float64))
+    return replace(facet, centre=centre, half_size=0.5 * span), True
+
+
+def sample_points(positions, normals, triangles, loop_groups, group_facets, per_pane=None):
+    """Points of the smooth glass, with their smooth normals, whose rays a pane's frustum is fitted to.
+
+    positions, normals: (L, 3) per corner; triangles: (T, 3) corner indices;
+    loop_groups: the group of each corner (-1: none); group_facets: the
+    groups' Facets (None: no glass). Every corner, and along each triangle
+    edge longer than a pane's extent / per_pane, points spaced so (normals
+    interpolated as smooth shading does; per_pane None: SAMPLES_PER_PANE).
+    Returns (points, normals, groups).
+    """
+    per_pane = SAMPLES_PER_PANE if per_pane is None else per_pane
+    positions = np.asarray(positions, dtype=np.float64)
+    normals = np.asarray(normals, dtype=np.float64)
+    loop_groups = np.asarray(loop_groups, dtype=np.int64)
+    out_p, out_n, out_g = [positions], [normals], [loop_groups]
+    tris = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    tris = tris[(loop_groups[tris] >= 0).all(axis=1)] if len(tris) else tris
+    if len(tris):
+        group = loop_groups[tris[:, 0]]
+        axes = np.zeros((len(group_facets), 2, 3))
+        size = np.ones((len(group_facets), 2))
+        for g, facet in enumerate(group_facets):
+            if facet is not None:
+                axes[g] = (facet.axis_u, facet.axis_v)
+                size[g] = np.maximum(2.0 * np.asarray(facet.half_size, dtype=np.float64), 1e-12)
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            start, end = tris[:, a], tris[:, b]
+            delta = positions[end] - positions[start]
+            reach = np.abs(np.einsum("tk,tak->ta", delta, axes[group])) / size[group]
+            steps = np.minimum(np.ceil(reach.max(axis=1) * per_pane - 1e-6), 4 * per_pane).astype(np.int64)
+            long = np.nonzero(steps > 1)[0]
+            if not len(long):
+                continue
+            edge = np.repeat(long, steps[long] - 1)
+            first = np.cumsum(steps[long] - 1) - (steps[long] - 1)
+            k = np.arange(len(edge)) - np.repeat(first, steps[long] - 1) + 1
+            f = (k / steps[edge])[:, None]
+            out_p.append(positions[start[edge]] * (1.0 - f) + positions[end[edge]] * f)
+            out_n.append(normals[start[edge]] * (1.0 - f) + normals[end[edge]] * f)
+            out_g.append(group[edge])
+    return np.concatenate(out_p), np.concatenate(out_n), np.concatenate(out_g)

@@ -1,0 +1,91 @@
+"""Exact's pane frusta fitted to their rays' hits (core.pane_fit), numpy only."""
+
+import numpy as np
+import pytest
+
+from curved_glass_reflections.core import pane_fit
+from curved_glass_reflections.core.facets import Facet
+
+
+def _pane():
+    """A 0.2 x 2 m pane in the plane y = 0 facing -Y; its mirrored eye 3 m behind it."""
+    facet = Facet(np.zeros(3), np.array([0.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]),
+                  np.array([0.1, 1.0]), np.arange(1))
+    return facet, np.array([0.0, 3.0, 0.0])
+
+
+def _seen_at(virtual_eye, uv, depth=2.0):
+    """Points beyond the pane (away from the virtual eye) that it sees at plane coordinates uv."""
+    crossing = np.column_stack((uv[:, 0], np.zeros(len(uv)), uv[:, 1]))
+    return virtual_eye + (crossing - virtual_eye) * (1.0 + depth / 3.0)
+
+
+def test_the_frustum_moves_to_the_hits_and_keeps_an_axis_they_stay_inside():
+    facet, virtual_eye = _pane()
+    inner, full = np.array([0.1, 1.0]), np.array([0.12, 1.05])
+    # Hits from 0.05 to 0.35 across, and inside the pane's height (gutter included).
+    hits = _seen_at(virtual_eye, np.array([[0.05, -1.02], [0.35, 0.9], [0.2, 0.0]]))
+    fitted, grew = pane_fit.fitted_facet(facet, virtual_eye, hits, 4.0, inner, full)
+    assert grew
+    assert fitted.half_size[0] == pytest.approx(0.15) and fitted.centre[0] == pytest.approx(0.2)
+    # The height is exactly the pane camera's: its rows are the glass image's, read without resampling.
+    assert fitted.half_size[1] == inner[1] and fitted.centre[2] == 0.0
+    # Capped by the margin: at most (1 + margin) half sizes from the centre.
+    far = _seen_at(virtual_eye, np.array([[0.05, 0.0], [2.0, 0.0]]))
+    capped, _ = pane_fit.fitted_facet(facet, virtual_eye, far, 1.0, inner, full)
+    assert capped.centre[0] + capped.half_size[0] == pytest.approx(0.2)
+    # Hits inside the pane's own image on both axes: its own camera serves.
+    inside = _seen_at(virtual_eye, np.array([[-0.11, -1.0], [0.11, 1.0]]))
+    assert pane_fit.fitted_facet(facet, virtual_eye, inside, 4.0, inner, full) == (facet, False)
+
+
+def test_points_that_bound_the_rays_from_beyond_keep_the_pane_inside():
+    facet, virtual_eye = _pane()
+    inner, full = np.array([0.1, 1.0]), np.array([0.12, 1.05])
+    beyond = _seen_at(virtual_eye, np.array([[0.3, 0.0], [0.4, 0.5]]), depth=50.0)
+    fitted, grew = pane_fit.fitted_facet(facet, virtual_eye, beyond, 4.0, inner, full, include_pane=True)
+    assert grew
+    assert fitted.centre[0] - fitted.half_size[0] == pytest.approx(-0.1), "the pane's own edge"
+    assert fitted.centre[0] + fitted.half_size[0] == pytest.approx(0.4)
+    hits_only, _ = pane_fit.fitted_facet(facet, virtual_eye, beyond, 4.0, inner, full)
+    assert hits_only.centre[0] - hits_only.half_size[0] == pytest.approx(0.3)
+
+
+def test_a_few_bunched_hits_fit_no_sliver():
+    facet, virtual_eye = _pane()
+    one = _seen_at(virtual_eye, np.array([[0.5, 0.0]]))
+    fitted, _ = pane_fit.fitted_facet(facet, virtual_eye, one, 8.0, np.array([0.1, 1.0]), np.array([0.12, 1.05]))
+    assert fitted.half_size[0] == pytest.approx(pane_fit.MIN_SPAN * 0.1)
+
+
+def _strip(rows, columns=1):
+    """A strip 0.2 m wide and 2 m tall of rows x columns quads (two triangles each), corners per triangle."""
+    z = np.linspace(-1.0, 1.0, rows + 1)
+    x = np.linspace(-0.1, 0.1, columns + 1)
+    positions, normals, triangles = [], [], []
+    for r, c in ((r, c) for r in range(rows) for c in range(columns)):
+        quad = [(x[c], z[r]), (x[c + 1], z[r]), (x[c + 1], z[r + 1]), (x[c], z[r + 1])]
+        for tri in ((0, 1, 2), (0, 2, 3)):
+            triangles.append([len(positions) + k for k in range(3)])
+            for k in tri:
+                px, pz = quad[k]
+                positions.append((px, 0.0, pz))
+                normals.append((px, -1.0, 0.0))  # a curve across: the normal turns with x
+    return np.array(positions), np.array(normals), np.array(triangles)
+
+
+def test_glass_meshed_as_one_row_is_sampled_inside_each_pane():
+    facet, _ = _pane()
+    positions, normals, triangles = _strip(1)
+    groups = np.zeros(len(positions), dtype=np.int64)
+    points, point_normals, point_groups = pane_fit.sample_points(positions, normals, triangles, groups, [facet])
+    heights = np.unique(np.round(points[:, 2], 6))
+    assert len(heights) >= pane_fit.SAMPLES_PER_PANE + 1, "points up the pane's height, not only its ends"
+    assert np.diff(heights).max() <= 2.0 / pane_fit.SAMPLES_PER_PANE + 1e-9
+    # Normals as smooth shading interpolates them along each edge.
+    np.testing.assert_allclose(point_normals[:, 0], points[:, 0])
+    assert (point_groups == 0).all()
+    # Meshed finely already: the corners alone.
+    fine = _strip(8, 8)
+    points, _n, _g = pane_fit.sample_points(*fine, np.zeros(len(fine[0]), dtype=np.int64), [facet])
+    assert len(points) == len(fine[0])
