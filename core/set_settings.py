@@ -31,6 +31,21 @@ class SetSettings:
     supersampling: int = 1  # samples per pane texel along each axis: the set's Render or Viewport anti-aliasing
 
     @property
+    def pane_scale(self):
+        """Texels of Exact's pane images per texel of the glass's image, along each axis.
+
+        Exact spends its anti-aliasing samples on the panes' resolution first (2 x 2 of the samples): its
+        search reads the pane images between their texels, and what it reads is the glass's image, which
+        the renderer's pixels then average. Fast draw mode only, as the anti-aliasing.
+        """
+        return 2 if self.exact and self.draw_mode == "FAST" and self.supersampling >= 2 else 1
+
+    @property
+    def pane_supersampling(self):
+        """Samples per pane texel along each axis: the anti-aliasing left after pane_scale."""
+        return max(1, self.supersampling // self.pane_scale)
+
+    @property
     def corrected(self):
         """Whether corner rays follow the curve (Follow Curve)."""
         return self.correction == VERTEX

@@ -183,11 +183,12 @@ class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
         # Cameras belong to the set: a wall of panels in many objects shares one.
         col.label(text=f"Redrawn: {stats.rendered} of {stats.groups} cameras")
         col.label(text=f"Texture: {stats.texture_bytes / 2**20:.1f} MiB")
-        factor, wanted = stats.supersampling, stats.supersampling_wanted
-        if factor > 1 or wanted > 1:
+        factor, wanted, scale = stats.supersampling, stats.supersampling_wanted, stats.pane_scale
+        if factor > 1 or wanted > 1 or scale > 1:
             limited = f" ({wanted} x {wanted} would pass the GPU's limits)" if wanted > factor else ""
             drawn = f"{factor} x {factor}" if factor > 1 else "off"
-            _wrapped(col, f"Anti-aliasing: {drawn}{limited}")
+            panes = f", panes at {scale} x the glass's texels" if scale > 1 else ""
+            _wrapped(col, f"Anti-aliasing: {drawn}{limited}{panes}")
         if stats.eye:
             _wrapped(col, f"For: {stats.eye}")
         if stats.correction:

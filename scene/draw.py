@@ -7,9 +7,11 @@ renderer draws is scene/renderers.py's choice. Nothing is written to Blender
 data here: the GlassFrame goes to scene/upload.py.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
-from ..core import planning
+from ..core import atlas, planning
 from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
 from ..render import scene_batches, shaders
@@ -30,6 +32,26 @@ def _item_state(item):
     looks = tuple((tuple(look.base_color), tuple(look.emission), look.image.name if look.image else "", look.unlit)
                   for look in item.looks)
     return (item.owner, np.asarray(item.matrix, dtype=np.float64).tobytes(), item.fingerprint, looks, item.alpha)
+
+
+class PaneViews(NamedTuple):
+    """The pane images' atlas: the planned views with their tiles at scale (SetSettings.pane_scale)."""
+
+    views: list  # TileView or None per group
+    width: int
+    height: int
+    scale: int
+
+
+def pane_views(planned, scale):
+    """The PaneViews of planned at scale; the glass's image keeps planned's own size and tiles."""
+    if scale * max(planned.width, planned.height) > atlas.MAX_ATLAS_SIZE:
+        scale = 1  # the GPU's largest texture: the panes keep the glass's texels
+    if scale == 1:
+        return PaneViews(planned.views, planned.width, planned.height, 1)
+    views = [atlas.TileView(atlas.scaled_tile(v.tile, scale), v.camera) if v is not None else None
+             for v in planned.views]
+    return PaneViews(views, planned.width * scale, planned.height * scale, scale)
 
 
 def correction_scene(settings, depsgraph, skip, see_through, cache_name, items=None):
@@ -123,8 +145,9 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     # other anti-aliasing (a render's, then the viewport's) is drawn again.
     global_key = (tuple(map(tuple, lighting.positions)), tuple(map(tuple, lighting.colors)),
                   tuple(lighting.ambient), tuple(background), settings.exact, settings.supersampling)
+    panes = pane_views(planned, settings.pane_scale)
     previous = RUNTIME.previous.get(image_name)
-    if previous is not None and previous[0].shape[:2] != (planned.height, planned.width):
+    if previous is not None and previous[0].shape[:2] != (panes.height, panes.width):
         previous = None
     tracking = settings.tracks_changes
     states = [_item_state(item) for item in items] if tracking or settings.exact else None
@@ -132,9 +155,10 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     draw = [group for group, view in enumerate(planned.views)
             if view is not None and planned.visible[group]
             and (not tracking or previous is None or previous[1].get(group) != keys[group])]
-    drawn = [planned.views[g] for g in draw]
-    pixels, timings = renderers.draw_atlas(members, settings, scene, planned.width, planned.height, drawn, items,
+    drawn = [panes.views[g] for g in draw]
+    pixels, timings = renderers.draw_atlas(members, settings, scene, panes.width, panes.height, drawn, items,
                                            lighting, background, pool, with_depth=settings.exact)
+    timings.extra["pane_scale"] = panes.scale
     # The Exact search reads each texel's depth from the atlas alpha; with none kept, nothing is cast.
     cast = (exact_image.CastScene(lambda: exact_scene,
                                   items, lighting,
@@ -152,7 +176,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         for group in range(len(planned.views)):
             if group in draw or planned.group_facets[group] is None:
                 continue
-            t = planned.tiles[group]
+            t = atlas.scaled_tile(planned.tiles[group], panes.scale)
             pixels[t.y:t.y + t.height, t.x:t.x + t.width] = previous[0][t.y:t.y + t.height, t.x:t.x + t.width]
     for group in draw:
         # Drawn without tracking: forget the key, so tracking redraws it next time.
@@ -163,8 +187,8 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     kept = (pixels.copy(), known)
     if settings.exact:  # the glass's own image: the search's colour at every texel
         earlier = previous[2] if previous is not None and len(previous) > 2 else None
-        pixels, state = exact_image.exact_pixels(planned, pixels, eye, background, pool, timings, draw, earlier,
-                                                 cast)
+        pixels, state = exact_image.exact_pixels(planned, panes, pixels, eye, background, pool, timings, draw,
+                                                 earlier, cast)
         kept += (state,)
     RUNTIME.previous[image_name] = kept
     return frame_of(planned, members, image_name, pixels, timings, eye)

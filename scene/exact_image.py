@@ -64,31 +64,31 @@ def depth_into_alpha(pixels, timings, views):
     return pixels
 
 
-def pane_taus(pixels, planned, groups):
-    """tau of each of the groups: the mean distance from its pane to what its tile shows."""
-    views = planned.views
+def pane_taus(pixels, views, groups):
+    """tau of each of the groups: the mean distance from its pane to what its tile (of views) shows."""
     return {g: exact.mean_distance(pixels[views[g].tile.y:views[g].tile.y + views[g].tile.height,
                                           views[g].tile.x:views[g].tile.x + views[g].tile.width, 3],
                                    views[g].camera.near)
             for g in groups}
 
 
-def pane_rows(planned, taus, known=None):
+def pane_rows(panes, taus, known=None):
     """(groups, DATA_WIDTH, 4) float32: the camera, tile and mean depth of each group in taus, zeros elsewhere.
 
+    panes: the pane images' scene.draw.PaneViews.
     known: {group: (camera key, row)} of earlier updates, brought up to date here: a pane whose camera
     and tile stand still keeps its row, with only its tau new (the falling apple moves no camera).
     """
     known = {} if known is None else known
-    rows = [None] * len(planned.views)
+    rows = [None] * len(panes.views)
     for group, tau in taus.items():
-        view = planned.views[group]
+        view = panes.views[group]
         cam = view.camera
         key = (cam.matrix_world.tobytes(), cam.left, cam.right, cam.bottom, cam.top, cam.near, view.tile,
-               planned.width, planned.height)
+               panes.width, panes.height)
         entry = known.get(group)
         if entry is None or entry[0] != key:
-            entry = (key, exact.pane_row(cam, view.tile, planned.width, planned.height, tau))
+            entry = (key, exact.pane_row(cam, view.tile, panes.width, panes.height, tau))
             known[group] = entry
         row = entry[1].copy()
         row[3, 3] = tau
@@ -135,10 +135,10 @@ class TileQuads(NamedTuple):
                 indices.astype(np.int32))
 
 
-def padded_surface(planned, pool):
-    """The glass's Surface, its normals padded into each tile beside the glass (core.padding)."""
-    surface = exact_pass.surface_image(planned.width, planned.height, glass_triangles(planned), pool)
-    pad = padding.padding_map(surface.points[..., 3] > 0.5, [v.tile for v in planned.views if v is not None])
+def padded_surface(planned, panes, pool):
+    """The glass's Surface at the panes' scale, its normals padded into each tile beside the glass (core.padding)."""
+    surface = exact_pass.surface_image(panes.width, panes.height, glass_triangles(planned), pool)
+    pad = padding.padding_map(surface.points[..., 3] > 0.5, [v.tile for v in panes.views if v is not None])
     return exact_pass.with_normals(surface, padding.padded(surface.normals, pad))
 
 
@@ -263,7 +263,7 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
 class ExactState:
     """What an Exact update keeps for the next: its image, what it was drawn for, and its unseen texels."""
 
-    pixels: np.ndarray  # the glass's image
+    pixels: np.ndarray  # the glass's image at the panes' scale
     key: tuple  # (glass, layout): the surface image is kept while it holds
     surface: object  # render.exact_pass.Surface
     unseen: np.ndarray  # (H, W) bool: the texels whose rays were cast
@@ -273,9 +273,13 @@ class ExactState:
     rows: dict = None  # pane_rows' known rows
 
 
-def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None, cast=None):
+def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None, cast=None):
     """The set's image under Exact: the search's colour at every texel of the glass; returns (pixels, ExactState).
 
+    panes: the scene.draw.PaneViews atlas_pixels holds (the pane images, at their scale). The glass's image
+    is searched at that scale too, texel for pane texel, and then averaged down to planned's size
+    (core.atlas.box_downsampled): a renderer's pixel averages the glass's texels, and each of them is then
+    the mean of the rays over it, where one ray into a finer pane image aliases.
     redrawn: the groups whose pane images were drawn this update. earlier:
     the ExactState the last update returned (None: none). The surface image
     (position and normal per texel) is drawn again only when the glass or
@@ -291,22 +295,22 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     glass_key = tuple(mv.glass.key for mv in planned.members)
     key = (glass_key, (atlas_pixels.shape, planned.drawn_tiles))
     same_glass = earlier is not None and None not in glass_key and earlier.key == key
-    surface = earlier.surface if same_glass else padded_surface(planned, pool)
+    surface = earlier.surface if same_glass else padded_surface(planned, panes, pool)
     quads = earlier.quads if same_glass else tile_quads(planned)
     known_rows = earlier.rows if same_glass else {}
     groups = set(redrawn) if same_glass else {g for g, v in enumerate(planned.views) if v is not None}
-    searched_texels = np.zeros(atlas_pixels.shape[:2], dtype=bool)
+    searched_texels = np.zeros((panes.height, panes.width), dtype=bool)
     if same_glass and not groups:
         pixels, unseen = earlier.pixels, earlier.unseen
     else:
-        rows = pane_rows(planned, pane_taus(atlas_pixels, planned, groups), known_rows)  # only the groups searched
+        rows = pane_rows(panes, pane_taus(atlas_pixels, panes.views, groups), known_rows)  # only the groups searched
         searched = exact_pass.search_image(atlas_pixels, rows, quads.of(groups), surface, eye.location,
                                            background, pool)
         pixels, unseen = (earlier.pixels.copy(), earlier.unseen.copy()) if same_glass else (searched, None)
         if unseen is None:
-            unseen = np.zeros(atlas_pixels.shape[:2], dtype=bool)
+            unseen = np.zeros((panes.height, panes.width), dtype=bool)
         for g in groups:
-            t = planned.views[g].tile
+            t = panes.views[g].tile
             window = (slice(t.y, t.y + t.height), slice(t.x, t.x + t.width))
             pixels[window] = searched[window]
             unseen[window] = searched[window][..., 3] < 0.5
@@ -331,4 +335,5 @@ def exact_pixels(planned, atlas_pixels, eye, background, pool, timings, redrawn,
     elapsed = (time.perf_counter() - start) * 1000.0
     timings.extra["search_ms"] = elapsed
     timings.draw_ms += elapsed
-    return pixels, ExactState(pixels, key, surface, unseen, cast_key, casts, quads, known_rows)
+    state = ExactState(pixels, key, surface, unseen, cast_key, casts, quads, known_rows)
+    return atlas.box_downsampled(pixels, panes.scale), state

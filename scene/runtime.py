@@ -26,6 +26,7 @@ class GlassStats:
     eye: str = ""  # whose eye the last update was drawn for, in words
     supersampling: int = 1  # samples per pane texel along each axis the last update drew with
     supersampling_wanted: int = 1  # what the set's anti-aliasing asked for (more than the GPU's limits allowed)
+    pane_scale: int = 1  # Exact's pane images drawn at this many texels per glass texel along each axis
     correction_stats: object = None  # core.correction.CorrectionStats of the last update, when it ran
 
     @property

@@ -107,7 +107,8 @@ def _write_stats(found, frame, width, height):
               "texture_bytes": width * height * 16, "status": status, "error": "",
               "correction_stats": frame.correction, "eye": frame.eye.label if frame.eye is not None else "",
               "supersampling": timings.extra.get("supersampling", 1),
-              "supersampling_wanted": timings.extra.get("supersampling_wanted", 1)}
+              "supersampling_wanted": timings.extra.get("supersampling_wanted", 1),
+              "pane_scale": timings.extra.get("pane_scale", 1)}
     for name, member in found:
         stats = RUNTIME.stats_for(name)
         facet_count = member_facets.get(name)

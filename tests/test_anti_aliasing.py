@@ -84,10 +84,40 @@ def test_renders_draw_with_the_render_anti_aliasing_and_score_higher(addon):
     scores, factors = {}, []
     for for_render in (False, True, False):
         stats = update_glass(glass, scene, bpy.context.evaluated_depsgraph_get(), for_render=for_render)
-        factors.append(stats.supersampling)
+        factors.append((stats.supersampling, stats.pane_scale))
         assert stats.rendered == stats.groups, "a pane drawn with other anti-aliasing was kept"
         ours, _ = imaging.render_linear(scene, 16, seed=7)
         scores.setdefault(for_render, imaging.psnr(ours, reference, mask))
     print(f"\nExact, R = 100 cm, 16 panes: viewport (Off) {scores[False]:.2f} dB, render (4 x 4) {scores[True]:.2f} dB")
-    assert factors == [1, 4, 1]
+    # Exact spends the render's 4 x 4 on panes of twice the glass's texels, each drawn with 2 x 2 samples.
+    assert factors == [(1, 1), (2, 2), (1, 1)]
     assert scores[True] >= scores[False] + 0.5
+
+
+def test_exact_renders_search_finer_panes_and_score_higher(addon, monkeypatch):
+    """R = 200 cm, where the concave glass spreads each pane's rays over twice its width: Exact's render
+    spends its 4 x 4 samples on panes and a glass image of twice the texels (then averaged down to the
+    glass's image), and scores above the same samples spent on 1x panes."""
+    bpy = _blender()
+    from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
+    from curved_glass_reflections.core.set_settings import SetSettings
+    from curved_glass_reflections.scene.update import update_glass
+
+    scene, glass = curvature_scenes.room_case(200.0, 64, 4, (320, 240))
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, 16, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 256)
+    glass.curved_glass.correction = "PIXEL"
+    scores = {}
+    for scale in (2, 1):
+        if scale == 1:
+            monkeypatch.setattr(SetSettings, "pane_scale", property(lambda self: 1))
+        stats = update_glass(glass, scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
+        assert (stats.pane_scale, stats.supersampling * stats.pane_scale) == (scale, 4)
+        assert stats.rendered == stats.groups
+        assert tuple(glass.curved_glass.image.size) == tuple(glass.curved_glass.atlas_size), "the glass's image keeps its size"
+        ours, _ = imaging.render_linear(scene, 16, seed=7)
+        scores[scale] = imaging.psnr(ours, reference, mask)
+    print(f"\nExact, R = 200 cm, 16 panes, 4 x 4: 1x panes {scores[1]:.2f} dB, 2x panes {scores[2]:.2f} dB")
+    assert scores[2] >= scores[1] + 1.0

@@ -435,7 +435,10 @@ def test_planar_glass_renders_as_flat_panes(addon, segments, facets, anti_aliasi
     renders = {}
     for correction in ("NONE", "PIXEL"):
         _update(glass, correction)
-        assert RUNTIME.stats_for(glass.name).supersampling == int(anti_aliasing)
+        stats = RUNTIME.stats_for(glass.name)
+        # Exact draws its panes at twice the glass's texels with the rest of the samples.
+        assert stats.supersampling * stats.pane_scale == int(anti_aliasing)
+        assert stats.pane_scale == (2 if correction == "PIXEL" and anti_aliasing != "1" else 1)
         renders[correction], _ = imaging.render_linear(scene, 4, seed=3)
     score = imaging.psnr(renders["PIXEL"], renders["NONE"], mask)
     print(f"\nplanar glass: Exact against Flat Panes {score:.1f} dB")

@@ -320,7 +320,7 @@ def step_anti_aliasing():
     after = _image_pixels(glass.curved_glass.image)
     results["anti_aliasing_changed_max"] = float(np.abs(after[..., :3] - before[..., :3]).max())
     stats = _runtime().stats_for(GLASS)
-    results["anti_aliasing_stats"] = [stats.supersampling, stats.rendered, stats.groups]
+    results["anti_aliasing_stats"] = [stats.supersampling * stats.pane_scale, stats.rendered, stats.groups]
 
 
 def step_display_uv():
