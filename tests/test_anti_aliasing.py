@@ -62,6 +62,19 @@ def test_a_supersampled_atlas_is_the_atlas_drawn_k_times_larger_and_box_filtered
     assert point_sampled.mean() > 100 * max(float(apart.mean()), 1e-7)
 
 
+def _smooth_room(radius):
+    """The paper room of smooth glass (64 x 4), its Cycles mirror reference (16 samples) and glass mask, 16 panes of
+    256 px."""
+    from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
+
+    scene, glass = curvature_scenes.room_case(radius, 64, 4, (320, 240))
+    reference, _ = cases.with_material(glass, imaging.mirror_material(),
+                                       lambda: imaging.render_linear(scene, 16, seed=7))
+    mask = imaging.glass_mask(scene, glass)
+    cases.facetize(glass, 16, 256)
+    return scene, glass, reference, mask
+
+
 def test_renders_draw_with_the_render_anti_aliasing_and_score_higher(addon):
     """The paper room, R = 100 cm, smooth glass, 16 panes of 256 px, Exact, against Cycles' mirror.
 
@@ -69,14 +82,10 @@ def test_renders_draw_with_the_render_anti_aliasing_and_score_higher(addon):
     switch redraws every pane although nothing moved (a tile drawn with other anti-aliasing is not kept).
     """
     bpy = _blender()
-    from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
+    from curved_glass_reflections.benchmark import imaging
     from curved_glass_reflections.scene.update import update_glass
 
-    scene, glass = curvature_scenes.room_case(100.0, 64, 4, (320, 240))
-    reference, _ = cases.with_material(glass, imaging.mirror_material(),
-                                       lambda: imaging.render_linear(scene, 16, seed=7))
-    mask = imaging.glass_mask(scene, glass)
-    cases.facetize(glass, 16, 256)
+    scene, glass, reference, mask = _smooth_room(100.0)
     settings = glass.curved_glass
     settings.correction = "PIXEL"
     assert (settings.viewport_anti_aliasing, settings.render_anti_aliasing) == ("1", "4")  # the defaults
@@ -99,15 +108,11 @@ def test_exact_renders_search_finer_panes_and_score_higher(addon, monkeypatch):
     spends its 4 x 4 samples on panes and a glass image of twice the texels (then averaged down to the
     glass's image), and scores above the same samples spent on 1x panes."""
     bpy = _blender()
-    from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
+    from curved_glass_reflections.benchmark import imaging
     from curved_glass_reflections.core.set_settings import SetSettings
     from curved_glass_reflections.scene.update import update_glass
 
-    scene, glass = curvature_scenes.room_case(200.0, 64, 4, (320, 240))
-    reference, _ = cases.with_material(glass, imaging.mirror_material(),
-                                       lambda: imaging.render_linear(scene, 16, seed=7))
-    mask = imaging.glass_mask(scene, glass)
-    cases.facetize(glass, 16, 256)
+    scene, glass, reference, mask = _smooth_room(200.0)
     glass.curved_glass.correction = "PIXEL"
     scores = {}
     for scale in (2, 1):
