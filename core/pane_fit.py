@@ -1,23 +1,22 @@
-"""Exact's pane frusta: each pane's camera fitted to where its glass's reflected rays land.
+"""Exact's pane frusta: each pane's camera grown to where its glass's reflected rays land.
 
 A pane's image serves Exact only through the search: its texels count where
-the smooth glass's reflected rays meet the scene. So the frustum is fitted,
-moved in the pane's plane and grown or shrunk, to the image of the hits of
-rays cast from sample points of the pane's glass (sample_points), not only
-grown about its centre towards where the rays leave the scene's bounds: in
-an open scene (a street) those lie far beyond what the rays meet, and a
-frustum grown to them spreads the tile thin.
+the smooth glass's reflected rays meet the scene. So the frustum grows, about
+the pane's centre, to the image of the hits of rays cast from sample points
+of the pane's glass (sample_points), not towards where the rays leave the
+scene's bounds: in an open scene (a street) those lie far beyond what the
+rays meet, and a frustum grown to them spreads the tile thin.
 
-Along an axis whose hits lie inside what the pane's own camera shows (its
+Along an axis whose hits stay inside what the pane's own camera shows (its
 tile's gutter included), the frustum keeps that camera's extent exactly:
-then the pane image's texels on that axis are the glass image's (pane_window),
-and the search's lookups are not resampled across them. A cylinder's panes
-need this along their height; a frustum grown there by 1-3 % resampled every
-row (the orthographic panel: 39.5 against 41.3 dB at 16 facets).
+the pane image's texels on that axis are then the glass image's
+(core.exact.pane_window). A frustum moved off the pane's centre towards its
+hits scored 2-4 dB higher or lower from case to case (the orthographic
+panel at 8 and 16 facets, the street façade), so it stays centred.
 
 Where no hits are cast (no GPU scene walk, or while the viewer's view moves),
-the frustum holds the pane and where the rays leave the scene (include_pane),
-as before.
+the frustum holds where the corners' rays leave the scene (include_pane), as
+before.
 """
 
 from dataclasses import replace
@@ -29,18 +28,17 @@ from .correction import plane_coordinates
 # Sample points per pane along each axis: mesh edges longer than a pane's extent over this many are
 # sampled along their length, so glass meshed as one row of quads is sampled inside too.
 SAMPLES_PER_PANE = 8
-# A fitted rectangle spans at least this fraction of its pane along each axis.
-MIN_SPAN = 0.25
 
 
 def fitted_facet(facet, virtual_eye, points, margin, inner, full, include_pane=False):
-    """The facet's rectangle fitted to the points' image from the virtual eye; returns (facet, fitted).
+    """The facet's rectangle grown about its centre to the points' image from the virtual eye; returns
+    (facet, grown).
 
     inner, full: the half extents the pane's own (square-texel) camera shows
     without and with its gutter; margin: how far past the facet, as a
     fraction of its half size, the rectangle may reach. include_pane: the
-    rectangle also holds the facet itself (points that bound the rays from
-    beyond, not their hits). fitted False: the pane's own camera serves.
+    points bound the rays from beyond (not their hits). grown False: the
+    pane's own camera serves.
     """
     if not len(points):
         return facet, False
@@ -48,23 +46,16 @@ def fitted_facet(facet, virtual_eye, points, margin, inner, full, include_pane=F
     if not ok.any():
         return facet, False
     half = np.asarray(facet.half_size, dtype=np.float64)
-    inner, full = np.asarray(inner, dtype=np.float64), np.asarray(full, dtype=np.float64)
-    low, high = uv[ok].min(axis=0), uv[ok].max(axis=0)
+    reach = np.abs(uv[ok]).max(axis=0)
     if include_pane:
-        low, high = np.minimum(low, -half), np.maximum(high, half)
+        reach = np.maximum(reach, half)
     # Inside the pane's own image along an axis: that axis keeps its texels (see above).
-    inside = (low >= -full) & (high <= full)
+    inside = reach <= np.asarray(full, dtype=np.float64)
     if inside.all():
         return facet, False
     limit = half * (1.0 + max(float(margin), 0.0))
-    low, high = np.clip(low, -limit, limit), np.clip(high, -limit, limit)
-    low, high = np.where(inside, -inner, low), np.where(inside, inner, high)
-    # A few samples whose hits bunch up would fit a sliver, with the rays between them outside it.
-    mid = 0.5 * (low + high)
-    span = np.maximum(high - low, MIN_SPAN * 2.0 * half)
-    centre = (np.asarray(facet.centre, dtype=np.float64) + mid[0] * np.asarray(facet.axis_u, dtype=np.float64)
-              + mid[1] * np.asarray(facet.axis_v, dtype=np.float64))
-    return replace(facet, centre=centre, half_size=0.5 * span), True
+    grown = np.where(inside, np.asarray(inner, dtype=np.float64), np.maximum(np.minimum(reach, limit), inner))
+    return replace(facet, half_size=grown), True
 
 
 def sample_points(positions, normals, triangles, loop_groups, group_facets, per_pane=None):

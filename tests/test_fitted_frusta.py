@@ -48,6 +48,7 @@ def test_an_open_street_spreads_no_pane_over_what_its_rays_do_not_meet(addon):
     cases.facetize(glass, 16, 64)
     fitted, bounded = _frusta(scene, glass), _frusta(scene, glass, with_rays=False)
     area = lambda f: (f[:, 1] - f[:, 0]) * (f[:, 3] - f[:, 2])  # noqa: E731
-    # Towards where the rays leave the scene's bounds, the panes reach far past what they meet.
-    assert np.median(area(fitted) / area(bounded)) < 0.9
-    assert (area(fitted) <= area(bounded) * (1.0 + 1e-6)).mean() > 0.9
+    # Towards where the rays leave the scene's bounds, the panes reach past what they meet: the middle
+    # panes, whose rays meet the street's buildings, spread over a fifth less.
+    ratio = area(fitted) / area(bounded)
+    assert (ratio <= 1.0 + 1e-6).all() and (ratio <= 0.85).mean() >= 0.25 and ratio.min() < 0.8

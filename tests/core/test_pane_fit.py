@@ -20,42 +20,39 @@ def _seen_at(virtual_eye, uv, depth=2.0):
     return virtual_eye + (crossing - virtual_eye) * (1.0 + depth / 3.0)
 
 
-def test_the_frustum_moves_to_the_hits_and_keeps_an_axis_they_stay_inside():
+def test_the_frustum_grows_to_the_hits_and_keeps_an_axis_they_stay_inside():
     facet, virtual_eye = _pane()
     inner, full = np.array([0.1, 1.0]), np.array([0.12, 1.05])
     # Hits from 0.05 to 0.35 across, and inside the pane's height (gutter included).
     hits = _seen_at(virtual_eye, np.array([[0.05, -1.02], [0.35, 0.9], [0.2, 0.0]]))
     fitted, grew = pane_fit.fitted_facet(facet, virtual_eye, hits, 4.0, inner, full)
     assert grew
-    assert fitted.half_size[0] == pytest.approx(0.15) and fitted.centre[0] == pytest.approx(0.2)
-    # The height is exactly the pane camera's: its rows are the glass image's, read without resampling.
-    assert fitted.half_size[1] == inner[1] and fitted.centre[2] == 0.0
+    # About the pane's centre (moved off it, the frustum scored 2-4 dB higher or lower from case to case).
+    assert fitted.half_size[0] == pytest.approx(0.35) and np.array_equal(fitted.centre, facet.centre)
+    # The height is exactly the pane camera's: its rows are the glass image's.
+    assert fitted.half_size[1] == inner[1]
     # Capped by the margin: at most (1 + margin) half sizes from the centre.
     far = _seen_at(virtual_eye, np.array([[0.05, 0.0], [2.0, 0.0]]))
     capped, _ = pane_fit.fitted_facet(facet, virtual_eye, far, 1.0, inner, full)
-    assert capped.centre[0] + capped.half_size[0] == pytest.approx(0.2)
+    assert capped.half_size[0] == pytest.approx(0.2)
     # Hits inside the pane's own image on both axes: its own camera serves.
     inside = _seen_at(virtual_eye, np.array([[-0.11, -1.0], [0.11, 1.0]]))
     assert pane_fit.fitted_facet(facet, virtual_eye, inside, 4.0, inner, full) == (facet, False)
 
 
-def test_points_that_bound_the_rays_from_beyond_keep_the_pane_inside():
+def test_hits_that_bunch_inside_the_pane_keep_its_own_camera():
+    facet, virtual_eye = _pane()
+    bunched = _seen_at(virtual_eye, np.array([[0.01, 0.0], [0.02, 0.1]]))
+    assert pane_fit.fitted_facet(facet, virtual_eye, bunched, 4.0, np.array([0.1, 1.0]),
+                                 np.array([0.12, 1.05])) == (facet, False)
+
+
+def test_points_that_bound_the_rays_from_beyond_hold_the_pane_too():
     facet, virtual_eye = _pane()
     inner, full = np.array([0.1, 1.0]), np.array([0.12, 1.05])
     beyond = _seen_at(virtual_eye, np.array([[0.3, 0.0], [0.4, 0.5]]), depth=50.0)
     fitted, grew = pane_fit.fitted_facet(facet, virtual_eye, beyond, 4.0, inner, full, include_pane=True)
-    assert grew
-    assert fitted.centre[0] - fitted.half_size[0] == pytest.approx(-0.1), "the pane's own edge"
-    assert fitted.centre[0] + fitted.half_size[0] == pytest.approx(0.4)
-    hits_only, _ = pane_fit.fitted_facet(facet, virtual_eye, beyond, 4.0, inner, full)
-    assert hits_only.centre[0] - hits_only.half_size[0] == pytest.approx(0.3)
-
-
-def test_a_few_bunched_hits_fit_no_sliver():
-    facet, virtual_eye = _pane()
-    one = _seen_at(virtual_eye, np.array([[0.5, 0.0]]))
-    fitted, _ = pane_fit.fitted_facet(facet, virtual_eye, one, 8.0, np.array([0.1, 1.0]), np.array([0.12, 1.05]))
-    assert fitted.half_size[0] == pytest.approx(pane_fit.MIN_SPAN * 0.1)
+    assert grew and fitted.half_size[0] == pytest.approx(0.4) and fitted.half_size[1] == inner[1]
 
 
 def _strip(rows, columns=1):

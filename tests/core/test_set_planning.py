@@ -175,10 +175,10 @@ def test_an_orthographic_views_panes_may_widen_further():
         # Follow Curve grows about the pane's centre, to the margin's cap (1 + 2 half sizes, or all six).
         left, right, height = extent(eye, follow)
         assert (right - left) == pytest.approx(2.0 * reach * half * _gutter_growth(tile), rel=1e-6)
-        # Exact, from where the rays leave the scene: the pane and the points, on the side they lie.
-        left, right, exact_height = extent(eye, settings)
-        assert (right - left) == pytest.approx((1.0 + reach) * half * _gutter_growth(tile), rel=1e-6)
-        assert abs(left + right) > 0.5 * half, "moved towards the points, not grown about the centre"
+        # Exact, from where the rays leave the scene, or from their hits: the same, about the same centre.
+        for hits in (False, True):
+            exact_left, exact_right, exact_height = extent(eye, settings, hits)
+            assert (exact_left, exact_right) == pytest.approx((left, right), rel=1e-6)
         # A pane widened sideways keeps its height: square pixels would have grown it as much as its width.
         for h in (height, exact_height):
             assert h < 1.1 * 2.0 * pane.half_size[1] / 3.0
