@@ -128,12 +128,13 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         cache, pool = RUNTIME.caches()
         shader = shaders.surface_shader()
         items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others, other_looks)
-    # Exact casts into the scene its unseen texels' rays are cast into: its frusta are fitted to the hits
-    # (not while the viewer's view moves, when nothing is cast).
+    # Exact's one ray scene: its frusta grow to the hits of rays from its glass, and its unseen texels are
+    # cast into it (neither while the viewer's view moves).
     exact_scene = (ray_scene(depsgraph, skip, others, image_name, shaded=True, items=items)
                    if settings.exact and settings.exact_casts and items is not None else None)
     planned = facet_views(members, eye, settings, depsgraph, RUNTIME,
-                          exact_scene or correction_scene(settings, depsgraph, skip, others, image_name, items),
+                          exact_scene if exact_scene is not None
+                          else correction_scene(settings, depsgraph, skip, others, image_name, items),
                           exact_image.drawn_bounds(items) if items is not None and settings.exact else None)
     if engine:  # no GPU: the slow path, each camera rendered with the render engine
         pixels, timings = renderers.render_without_gpu(planned, members, image_name, scene, depsgraph,

@@ -22,7 +22,7 @@ from .errors import GlassError
 from .eye import current_eye
 from .glass_objects import FACET_CAMERA_KEY, forget_glass_scan, in_edit_mode, is_glass
 from .glass_sets import ensure_image, same_set, set_members
-from .runtime import RUNTIME
+from .runtime import EXACT_FRUSTA, RUNTIME
 
 
 @dataclass
@@ -269,6 +269,7 @@ def clear_glass(obj, scene=None):
     for cache in (RUNTIME.stats, RUNTIME.last_uv, RUNTIME.rays, RUNTIME.meshes, RUNTIME.fits, RUNTIME.set_geometry,
                   RUNTIME.reads):
         cache.pop(obj.name, None)
+    RUNTIME.rays.pop(obj.name + EXACT_FRUSTA, None)
     obj.property_unset("curved_glass")
     if scene is not None and not others and not any(is_glass(o) for o in scene.objects):
         solid_view.restore_solid(scene)  # the scene's last glass: Solid viewports get their colour back

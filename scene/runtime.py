@@ -39,6 +39,11 @@ class GlassStats:
         return self.correction_stats.extra.get("ms", 0.0) if self.correction_stats is not None else 0.0
 
 
+# Exact's frustum rays of a glass are kept in Runtime.rays beside its Follow Curve corner rays, under its name
+# with this added.
+EXACT_FRUSTA = "\x00exact"
+
+
 @dataclass
 class Runtime:
     batch_cache: object = None
@@ -54,7 +59,7 @@ class Runtime:
     previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key}[, Exact's state])
     prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> glass_frame.GlassFrame
     facet_indices: dict = field(default_factory=dict)  # mesh name -> mesh_io.read_facet_index result
-    rays: dict = field(default_factory=dict)  # glass name -> core.correction.ReflectionRays
+    rays: dict = field(default_factory=dict)  # glass name (+ EXACT_FRUSTA) -> core.correction.ReflectionRays
     bvh: dict = field(default_factory=dict)  # atlas image name -> core.ray_scene.RayScene cache
     triangles: object = None  # ray_targets.TriangleCache
     shaded_triangles: object = None  # ray_targets.TriangleCache with surfaces, for Exact's cast rays

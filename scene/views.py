@@ -17,7 +17,7 @@ from .changes import JOURNAL
 from .errors import GlassError
 from .eye import current_eye
 from .glass_sets import read_settings, set_members
-from .runtime import RUNTIME
+from .runtime import EXACT_FRUSTA, RUNTIME
 
 
 @dataclass
@@ -230,7 +230,7 @@ def _reflected_points(member_views, eye, ray_scene, caches, samples=None):
             if not len(points):
                 out.append(None)
                 continue
-            tracker = caches.rays.setdefault(mv.obj_name + EXACT_RAYS, correction.ReflectionRays())
+            tracker = caches.rays.setdefault(mv.obj_name + EXACT_FRUSTA, correction.ReflectionRays())
             out.append(tracker.update(eye.location, points, normals, ray_scene, eye.far, stats))
             continue
         normals = mv.glass.loop_normals
@@ -252,10 +252,6 @@ def _all_corners(reflected, counts):
     points = [r[0] if r is not None else np.zeros((n, 3)) for r, n in zip(reflected, counts)]
     valid = [r[1] if r is not None else np.zeros(n, dtype=bool) for r, n in zip(reflected, counts)]
     return np.concatenate(points), np.concatenate(valid)
-
-
-# Exact's frustum rays are kept apart from Follow Curve's corner rays of the same glass.
-EXACT_RAYS = "\x00exact"
 
 
 def _fit_samples(geometry):

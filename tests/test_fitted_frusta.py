@@ -52,3 +52,20 @@ def test_an_open_street_spreads_no_pane_over_what_its_rays_do_not_meet(addon):
     # panes, whose rays meet the street's buildings, spread over a fifth less.
     ratio = area(fitted) / area(bounded)
     assert (ratio <= 1.0 + 1e-6).all() and (ratio <= 0.85).mean() >= 0.25 and ratio.min() < 0.8
+
+
+def test_clear_forgets_the_frustum_rays(addon):
+    """Exact's frustum rays are kept between updates; clearing the glass leaves none of them behind."""
+    import bpy
+    from blender_support import select_only
+    from curved_glass_reflections.benchmark import cases, curvature_scenes
+    from curved_glass_reflections.scene.runtime import EXACT_FRUSTA, RUNTIME
+
+    scene, glass = curvature_scenes.build_convex_panel(32, 1, (64, 48))
+    cases.facetize(glass, 8, 32)
+    glass.curved_glass.correction = "PIXEL"
+    select_only(glass)
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    assert glass.name + EXACT_FRUSTA in RUNTIME.rays, "the update cast the frusta's rays"
+    assert bpy.ops.curved_glass.clear() == {"FINISHED"}
+    assert not [key for key in RUNTIME.rays if key.startswith(glass.name)]
