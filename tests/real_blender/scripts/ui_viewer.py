@@ -180,6 +180,10 @@ def step_wait_render():
 def step_camera_render():
     scene = bpy.context.scene
     scene.curved_glass.eye = "CAMERA"
+    # The reference is drawn as Render Image with Reflections draws (its Render anti-aliasing), here by Update.
+    settings = _glass().curved_glass
+    viewport_anti_aliasing = settings.viewport_anti_aliasing
+    settings.viewport_anti_aliasing = settings.render_anti_aliasing
     window, area, region = _view3d()
     with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
         bpy.ops.curved_glass.update()
@@ -187,6 +191,7 @@ def step_camera_render():
     reference = _render_to(os.path.join(OUT, "render_camera.png"))
     results["render_vs_camera_atlas_db"] = _psnr(state["rendered"], reference)
     results["render_vs_camera_atlas_max"] = float(np.abs(state["rendered"] - reference).max())
+    settings.viewport_anti_aliasing = viewport_anti_aliasing
     scene.curved_glass.eye = "AUTO"
 
 
