@@ -161,7 +161,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
                                            lighting, background, pool, with_depth=settings.exact)
     timings.extra["pane_scale"] = panes.scale
     # The Exact search reads each texel's depth from the atlas alpha; with none kept, nothing is cast.
-    cast = (exact_image.CastScene(lambda: exact_scene,
+    cast = (exact_image.CastScene(exact_scene,
                                   items, lighting,
                                   (global_key, tuple(states)), (global_key, tuple((s[0], s[3], s[4]) for s in states)))
             if settings.exact and settings.exact_casts and timings.extra.get("depth_in_alpha") else None)

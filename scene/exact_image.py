@@ -11,7 +11,7 @@ is the search's per-pane input, kept while the pane's camera stands still.
 
 import time
 from dataclasses import dataclass
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -162,9 +162,9 @@ def tile_quads(planned):
 
 @dataclass
 class CastScene:
-    """What Exact's cast rays read: the scene's triangles (built on first use) and how the panes draw it."""
+    """What Exact's cast rays read: the scene's triangles and how the panes draw it."""
 
-    ray_scene_of: Callable  # () -> core.ray_scene.RayScene whose targets keep their surfaces
+    ray_scene: object  # core.ray_scene.RayScene whose targets keep their surfaces (the frusta's rays' too)
     items: list  # render.scene_batches.DrawItem of everything drawn
     lighting: object  # render.scene_batches.Lighting
     scene_key: object  # differs whenever anything drawn, or its lighting, changed
@@ -239,7 +239,7 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
     else:
         origins = surface.points[ys, xs, :3].astype(np.float64)
         directions, _valid = reflect_rays(eye.location, origins, surface.normals[ys, xs, :3])
-    ray_scene = cast.ray_scene_of()
+    ray_scene = cast.ray_scene
     states = cast_rays.target_states(ray_scene.targets)
     kept = cast_rays.kept_casts(before, flat, ray_key, states)
     fresh = kept < 0

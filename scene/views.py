@@ -215,24 +215,30 @@ def set_geometry(members, depsgraph, corrected, caches):
     return geometry
 
 
-def _reflected_points(member_views, eye, ray_scene, caches, samples=None):
+def _frustum_hits(member_views, eye, ray_scene, caches, samples):
+    """Where the rays from Exact's sample points (_fit_samples) meet the scene, member by member.
+
+    Kept per glass apart from Follow Curve's corner rays (runtime.EXACT_FRUSTA). Returns
+    [(points, valid) or None per member].
+    """
+    stats, out = correction.CorrectionStats(), []
+    for mv, (points, normals, _groups) in zip(member_views, samples):
+        if not len(points):
+            out.append(None)
+            continue
+        tracker = caches.rays.setdefault(mv.obj_name + EXACT_FRUSTA, correction.ReflectionRays())
+        out.append(tracker.update(eye.location, points, normals, ray_scene, eye.far, stats))
+    return out
+
+
+def _reflected_points(member_views, eye, ray_scene, caches):
     """Where each corner's smooth reflection meets the scene (Follow Curve), member by member.
 
-    samples: per member, (points, normals, groups) to cast from instead of the corners (Exact's frusta,
-    kept apart from Follow Curve's rays). Returns ([(points (L, 3), valid (L,)) or None per member],
-    CorrectionStats).
+    Returns ([(points (L, 3), valid (L,)) or None per member], CorrectionStats).
     """
     stats = correction.CorrectionStats()
     out = []
-    for index, mv in enumerate(member_views):
-        if samples is not None:
-            points, normals, _groups = samples[index]
-            if not len(points):
-                out.append(None)
-                continue
-            tracker = caches.rays.setdefault(mv.obj_name + EXACT_FRUSTA, correction.ReflectionRays())
-            out.append(tracker.update(eye.location, points, normals, ray_scene, eye.far, stats))
-            continue
+    for mv in member_views:
         normals = mv.glass.loop_normals
         if normals is None or not len(normals):
             out.append(None)
@@ -281,15 +287,14 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None, bound
                             else ([None] * len(member_views), correction.CorrectionStats()))
     fix_stats.extra["ms"] = (time.perf_counter() - start) * 1000.0  # the ray casts: the correction's cost
     any_reflected = any(r is not None for r in reflected)
-    # What the frusta widen to hold: the ray hits (Follow Curve), or where each corner's
-    # reflected ray leaves the scene (Exact: no ray casts; its texture coordinates map each pane onto its
-    # rectangle, see set_planning.rectangle_loop_coordinates).
+    # What the frusta widen to hold: the corners' ray hits (Follow Curve), the hits of rays from Exact's sample
+    # points, or (Exact with no rays cast) where each corner's reflected ray leaves the scene.
     widen_to, widen_groups, hits = reflected, geometry.member_loop_groups, True
     samples = _fit_samples(geometry) if settings.exact and ray_scene is not None else None
     if samples is not None and sum(len(p) for p, _n, _g in samples) <= correction.MAX_CORNERS:
         # Exact fits each pane's frustum to where rays from its glass meet the scene (core.pane_fit);
         # glass too large for a ray per sample each update falls back to where its rays leave the scene.
-        widen_to, _fit_stats = _reflected_points(member_views, eye, ray_scene, caches, samples)
+        widen_to = _frustum_hits(member_views, eye, ray_scene, caches, samples)
         widen_groups = [groups for _points, _normals, groups in samples]
     elif settings.exact:
         low, high = bounds if bounds is not None else exact_image.scene_bounds(depsgraph, {m.name for m in members})
