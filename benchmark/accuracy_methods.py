@@ -94,7 +94,7 @@ def run_section(bench):
     for kind in ("smooth", "faceted"):
         sweeps[kind] = _cycles_sweep(bench, kind, radius, facets, count, update_ms, draws, methods)
     sweeps["smooth_exact"] = _exact_sweep(bench, radius, facets, sweeps["smooth"], draws)
-    methods += _exact_points(bench, radius, draws)
+    methods += _curved_points(bench, radius, draws)
     eevee = _eevee(bench, radius, ref, mask) if m.eevee else {
         "skipped": True, "reason": f"left out of the {m.name} mode: its first frame compiles EEVEE's shaders, "
                                    "about 45 s with llvmpipe and a cold shader cache; CGR_BENCH_EEVEE=1 "
@@ -174,13 +174,13 @@ def _sweep_result(m, info, ours_psnr, ours_ssim, rows, needed, used, hd_seconds,
     }
 
 
-def _exact_update_ms(bench, radius, facets):
-    """Exact's median update in the lit room (as Table 2 times Flat Panes), the apple falling."""
+def _curved_update_ms(bench, radius, facets, correction="PIXEL"):
+    """The median update under correction in the lit room (as Table 2 times Flat Panes), the apple falling."""
     m = bench.mode
     scene, built = cases.build_room(radius, emission_only=False, segments=96, size=m.size, smooth=True)
     glass = built["glass"]
     cases.facetize(glass, facets, m.texture, bare=False)
-    glass.curved_glass.correction = "PIXEL"
+    glass.curved_glass.correction = correction
     times = []
     for frame in range(1, 2 + m.feature_frames):
         scene.frame_set(frame)
@@ -192,10 +192,10 @@ def _exact_update_ms(bench, radius, facets):
     return float(np.median(times))
 
 
-def _exact_render(bench, radius, facets):
-    """The smooth glass facetized into `facets` with Exact curvature, rendered and scored against the mirror.
+def _curved_render(bench, radius, facets, correction="PIXEL"):
+    """The smooth glass facetized into `facets` under correction (Exact by default), rendered and scored.
 
-    Returns (scene, glass, facet count, linear pixels, accuracy).
+    Returns (scene, glass, facet count, linear pixels, accuracy) against the mirror.
     """
     m = bench.mode
     ref, mask, _info = bench.smooth_reference(radius)
@@ -203,7 +203,7 @@ def _exact_render(bench, radius, facets):
                                     smooth=True)
     glass = built["glass"]
     count = cases.facetize(glass, facets, m.texture)
-    glass.curved_glass.correction = "PIXEL"
+    glass.curved_glass.correction = correction
     update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
     ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
     return scene, glass, count, ours, imaging.compare(ours, ref, mask)
@@ -216,7 +216,7 @@ def _exact_sweep(bench, radius, facets, smooth, draws):
     """
     m = bench.mode
     _ref, _mask, info = bench.smooth_reference(radius)
-    scene, glass, _count, ours, acc = _exact_render(bench, radius, facets)
+    scene, glass, _count, ours, acc = _curved_render(bench, radius, facets)
     bench.images["smooth_exact"] = ours
     rows = smooth["rows"]
     needed = next((r["samples"] for r in rows if r["psnr_db"] >= acc["psnr_db"]), None)
@@ -228,7 +228,7 @@ def _exact_sweep(bench, radius, facets, smooth, draws):
         _image, hd_seconds = cases.with_material(glass, imaging.mirror_material(),
                                                  lambda: imaging.render_linear(scene, used, seed=1))
         scene.render.resolution_x, scene.render.resolution_y = m.size
-    update_ms = _exact_update_ms(bench, radius, facets)
+    update_ms = _curved_update_ms(bench, radius, facets)
     bench.log(f"  smooth glass with Exact: {acc['psnr_db']:.2f} dB, update {update_ms:.1f} ms, Cycles needs "
               f"{needed} samples")
     # The material is the UV lookup: drawing the frame costs what Flat Panes' does.
@@ -236,20 +236,27 @@ def _exact_sweep(bench, radius, facets, smooth, draws):
                          curvature="PIXEL", ours_update_ms=round(update_ms, 3))
 
 
-def _exact_points(bench, radius, draws):
-    """Exact at a few facet counts on the smooth glass: time (its lit-room update + the frame's drawing) and PSNR.
+# The Pareto front's points of each curvature setting, by method name.
+CURVED_METHODS = (("VERTEX", "ours_follow"), ("PIXEL", "ours_exact"))
 
-    The cube-map comparison asks for the add-on's best at each time budget, Exact included.
+
+def _curved_points(bench, radius, draws):
+    """Follow Curve and Exact at a few facet counts on the smooth glass: time (the lit room's update + the frame's
+    drawing) and PSNR.
+
+    The cube-map comparison asks for the add-on's best at each time budget, and each curvature setting is one.
     """
     points = []
-    for facets in bench.mode.exact_pareto_facets:
-        _scene, _glass, count, _ours, acc = _exact_render(bench, radius, facets)
-        update_ms = _exact_update_ms(bench, radius, facets)
-        points.append({"method": "ours_exact", "facets": count, "radius_cm": radius_json(radius),
-                       "time_ms": round(update_ms + draws["render_px"]["median"], 3), "update_ms": round(update_ms, 3),
-                       "time_note": "median Exact update (lit room) + GPU drawing of the frame",
-                       "psnr_db": acc["psnr_db"], "ssim": acc["ssim"]})
-        bench.log(f"  Exact, {count} facets: {points[-1]['time_ms']:.1f} ms, {acc['psnr_db']:.2f} dB")
+    for correction, method in CURVED_METHODS:
+        for facets in bench.mode.curved_pareto_facets:
+            _scene, _glass, count, _ours, acc = _curved_render(bench, radius, facets, correction)
+            update_ms = _curved_update_ms(bench, radius, facets, correction)
+            points.append({"method": method, "facets": count, "radius_cm": radius_json(radius),
+                           "time_ms": round(update_ms + draws["render_px"]["median"], 3),
+                           "update_ms": round(update_ms, 3),
+                           "time_note": "median update (lit room) + GPU drawing of the frame",
+                           "psnr_db": acc["psnr_db"], "ssim": acc["ssim"]})
+            bench.log(f"  {method}, {count} facets: {points[-1]['time_ms']:.1f} ms, {acc['psnr_db']:.2f} dB")
     return points
 
 

@@ -62,8 +62,9 @@ class Mode:
     # The scaling features (benchmark/features.py): timed frames of each of their updates,
     # panels of the coplanar wall, facets of the street's curved wall, the bake and dirty tracking.
     feature_frames: int = 5
-    # Exact at these facet counts joins the Pareto front of the accuracy section (its cube-map comparison).
-    exact_pareto_facets: tuple = (2, 4, 8, 16)
+    # Follow Curve and Exact at these facet counts join the Pareto front of the accuracy section (its cube-map
+    # comparison).
+    curved_pareto_facets: tuple = (2, 4, 8, 16)
     wall_panels: tuple = (1, 10, 100, 1000)
     street_facets: int = 200
     bake_frames: int = 5
@@ -113,7 +114,7 @@ SMOKE = Mode(
     feature_frames=2, wall_panels=(1, 10), street_facets=16, bake_frames=2, bake_facets=8, dirty_facets=8,
     curvature_columns=16, curvature_rows=4, curvature_radii=(80.0,), curvature_facets=(4,),
     curvature_density_rows=(1, 4), curvature_density_facets=4, curvature_facade=False,
-    curvature_orthographic=False, exact_pareto_facets=(2,),
+    curvature_orthographic=False, curved_pareto_facets=(2,),
 )
 
 

@@ -147,11 +147,36 @@ def _eevee_cost(bench, build, facets):
     for correction, key in (("NONE", "flat_seconds"), ("PIXEL", "exact_seconds")):
         glass.curved_glass.correction = correction
         scene.frame_set(1)
-        update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
+        update_glass(glass, scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
         imaging.render_linear(scene, m.eevee_samples, engine=engine)
         out[key] = round(imaging.render_linear(scene, m.eevee_samples, engine=engine)[1], 3)
     out["ratio"] = round(out["exact_seconds"] / max(out["flat_seconds"], 1e-9), 3)
     return out
+
+
+# Interleaved pairs of Cycles renders (Flat Panes, Exact) that time what the Exact material costs a render:
+# one render of each swings by a third on these machines.
+RENDER_PAIRS = 3
+
+
+def _render_cost(bench, build, facets):
+    """Cycles renders of the glass under Flat Panes and Exact, each drawn as for a render: the median seconds.
+
+    The pairs alternate which goes first, so a machine that slows or speeds up weighs on both alike.
+    """
+    m = bench.mode
+    scene, glass = build()
+    count = cases.facetize(glass, facets, m.texture)
+    seconds = {"NONE": [], "PIXEL": []}
+    for pair in range(RENDER_PAIRS):
+        for correction in (("NONE", "PIXEL") if pair % 2 == 0 else ("PIXEL", "NONE")):
+            glass.curved_glass.correction = correction
+            scene.frame_set(1)
+            update_glass(glass, scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
+            seconds[correction].append(round(imaging.render_linear(scene, m.aa_samples, seed=1)[1], 3))
+    flat, exact = float(np.median(seconds["NONE"])), float(np.median(seconds["PIXEL"]))
+    return {"facets": count, "flat_seconds": seconds["NONE"], "exact_seconds": seconds["PIXEL"],
+            "image_px": list(glass.curved_glass.image.size), "ratio": round(exact / max(flat, 1e-9), 3)}
 
 
 def _reference(build, samples):
@@ -198,6 +223,9 @@ def run_section(bench):
                   f"{case['one_row']['corrected']['accuracy']['psnr_db']:.2f} dB, exact "
                   f"{case['one_row']['exact']['accuracy']['psnr_db']:.2f} dB "
                   f"({case['one_row']['exact']['viewport_accuracy']['psnr_db']:.2f} as the viewport draws it)")
+        case["render_cost"] = _render_cost(bench, build, one_row_facets)
+        bench.log(f"  {label}, Cycles render, {case['render_cost']['facets']} facets: Exact "
+                  f"{case['render_cost']['ratio']:.2f}x Flat Panes (medians of {RENDER_PAIRS})")
         out["cases"].append(case)
     if m.eevee:
         first = scenes[0][2]
@@ -270,10 +298,19 @@ def targets(results):
                         "target": "<= 1.3x", "value": defaults[-1], "unit": "x", "met": defaults[-1] <= 1.3,
                         "note": f"the same frames, only what changed redrawn (and searched again); median case "
                                 f"{defaults[len(defaults) // 2]:.2f}x"})
-        render = max(e["exact_render_ratio"] for e in exact_entries)
+        costs = [case["render_cost"] for case in section["cases"] if "render_cost" in case]
+        if costs:
+            render = max(c["ratio"] for c in costs)
+            single = max(e["exact_render_ratio"] for e in exact_entries)
+            note = (f"median of {len(costs[0]['flat_seconds'])} interleaved renders of each per scene, at "
+                    f"{costs[0]['facets']} facets (Exact's image {costs[0]['image_px'][0]} x "
+                    f"{costs[0]['image_px'][1]} in the first); one render of each per case: worst {single:.2f}x; "
+                    "emission-only scenes: almost all of a sample's work is shading")
+        else:
+            render = max(e["exact_render_ratio"] for e in exact_entries)
+            note = "one render of each per case; emission-only scenes: almost all of a sample's work is shading"
         out.append({"name": "Cycles render with Exact <= 1.25x the UV material (worst case)", "target": "<= 1.25x",
-                    "value": render, "unit": "x", "met": render <= 1.25,
-                    "note": "emission-only scenes: almost all of a sample's work is shading"})
+                    "value": render, "unit": "x", "met": render <= 1.25, "note": note})
     worse = [e for e in entries if e["gain_db"] < 0]
     out.append({"name": "the correction never makes things worse (every curvature case)",
                 "target": "corrected PSNR >= flat PSNR", "value": len(entries) - len(worse),
@@ -340,12 +377,23 @@ def markdown(results):
             lines.append(f"| {scene} | {e['facets']} | {c['psnr_db']:.2f} / {c['ssim']:.3f} | "
                          f"{x['psnr_db']:.2f} / {x['ssim']:.3f} | {viewport_text} |")
         lines.append("")
+    costs = [(case["scene"], case["render_cost"]) for case in section["cases"] if case.get("render_cost")]
+    if costs:
+        lines += ["### Cycles render cost: Flat Panes and Exact, interleaved renders of each, drawn as for a render",
+                  "", "| scene | facets | Exact's image px | flat s | exact s | ratio of medians |",
+                  "|---|---|---|---|---|---|"]
+        for scene, c in costs:
+            lines.append(f"| {scene} | {c['facets']} | {c['image_px'][0]} x {c['image_px'][1]} | "
+                         f"{', '.join(f'{v:.2f}' for v in c['flat_seconds'])} | "
+                         f"{', '.join(f'{v:.2f}' for v in c['exact_seconds'])} | {c['ratio']:.2f}x |")
+        lines.append("")
     eevee = section.get("eevee")
     if eevee:
         lines += [f"EEVEE ({eevee['engine']}, {eevee['samples']} samples) renders the first scene at "
                   f"{eevee['facets']} facets in {eevee['flat_seconds']:.2f} s with Flat Panes and "
-                  f"{eevee['exact_seconds']:.2f} s with Exact ({eevee['ratio']:.2f}x): the same material, the "
-                  "second render of each (the first compiles shaders).", ""]
+                  f"{eevee['exact_seconds']:.2f} s with Exact ({eevee['ratio']:.2f}x): the same node tree (Exact's "
+                  "image has four times the texels, drawn as for a render), the second render of each (the first "
+                  "compiles shaders).", ""]
     lines += [plot_legend(results), ""]
     return lines
 

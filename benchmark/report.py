@@ -9,7 +9,8 @@ from . import config, curvature, features_report, imaging, orbit, plots
 
 # The accuracy section's points of the add-on itself: Flat Panes at the paper's case and the scaling's
 # facet counts, and Exact at a few.
-OURS_METHODS = ("ours", "ours_scaling", "ours_exact")
+OURS_METHODS = ("ours", "ours_scaling", "ours_follow", "ours_exact")
+CURVATURE_LABELS = {"ours_follow": ", Follow Curve", "ours_exact": ", Exact"}
 
 
 def _entry(results, radius, facets):
@@ -76,7 +77,7 @@ def targets(results):
             best = max(within, key=lambda o: o["psnr_db"])
             verdicts.append(best["psnr_db"] > c["psnr_db"])
             details.append(f"cube {c['face_px']} px {c['time_ms']:.1f} ms {c['psnr_db']:.2f} dB vs ours "
-                           f"{best['facets']} facets{', Exact' if best['method'] == 'ours_exact' else ''} "
+                           f"{best['facets']} facets{CURVATURE_LABELS.get(best['method'], '')} "
                            f"{best['time_ms']:.1f} ms {best['psnr_db']:.2f} dB")
         out.append({"name": "a per-frame cube map beaten on accuracy at equal time (near-field room)",
                     "target": "ours PSNR > cube map PSNR at <= its time",
@@ -148,7 +149,8 @@ def write_plots(results, out):
         cv = plots.Canvas(x_log=True)
         cv.set_ranges([m["time_ms"] for m in methods], [m["psnr_db"] for m in methods])
         cv.axes("MS PER FRAME", "PSNR DB")
-        style = {"ours": ("ours", "square"), "ours_exact": ("ours_smooth", "square"), "cubemap": ("cubemap", "ring"),
+        style = {"ours": ("ours", "square"), "ours_exact": ("ours_smooth", "square"),
+                 "ours_follow": ("ours_follow", "square"), "cubemap": ("cubemap", "ring"),
                  "cycles": ("cycles", "cross"), "eevee": ("eevee", "diamond")}
         for kind, members in groups.items():
             color, shape = style.get(kind, ("target", "square"))

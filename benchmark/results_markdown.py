@@ -133,6 +133,7 @@ def markdown(results):
                   "| method | setting | time per frame ms | PSNR dB | SSIM |", "|---|---|---|---|---|"]
         for m in acc["methods"]:
             setting = {"ours": f"{m.get('facets')} facets", "ours_scaling": f"{m.get('facets')} facets (scaling)",
+                       "ours_follow": f"{m.get('facets')} facets, Follow Curve curvature",
                        "ours_exact": f"{m.get('facets')} facets, Exact curvature",
                        "cubemap": f"{m.get('face_px')} px faces, per frame",
                        "cycles": f"{m.get('samples')} samples", "eevee": f"{m.get('samples')} samples, first frame"}
@@ -217,7 +218,8 @@ def markdown(results):
               "- `psnr_vs_facets.png`: PSNR against facets (log). Blue: against the faceted reference; green: against "
               "the smooth curved glass; grey dashed: 35 dB; orange dashed: the best per-frame cube map.",
               "- `pareto.png`: PSNR against time per frame (log), smooth curved glass. Blue: ours by facet count; "
-              "green: ours with Exact curvature by facet count; orange: cube maps by face size; purple: Cycles by samples; teal diamond: EEVEE (full mode).",
+              "green: ours with Exact curvature by facet count; yellow-green: ours with Follow Curve by facet count; "
+              "orange: cube maps by face size; purple: Cycles by samples; teal diamond: EEVEE (full mode).",
               "- `scaling_polygons.png`, `scaling_resolution.png`: ms per update against scene polygons and texels "
               "per facet side (log axes).",
               "- `strip.png`: the same frame (top) by the reference, ours, the cube map, Cycles at the matching "

@@ -36,15 +36,6 @@ def scaled_tile(tile, scale):
     return Tile(tile.x * scale, tile.y * scale, tile.width * scale, tile.height * scale)
 
 
-def box_downsampled(pixels, factor):
-    """(H / factor, W / factor, C): each texel the mean of the factor x factor texels it covers."""
-    if factor == 1:
-        return pixels
-    height, width = pixels.shape[0] // factor, pixels.shape[1] // factor
-    blocks = pixels[:height * factor, :width * factor].reshape(height, factor, width, factor, -1)
-    return blocks.mean(axis=(1, 3), dtype=np.float64).astype(pixels.dtype)
-
-
 @dataclass
 class TileView:
     """What one reflection camera draws: its camera (core.projection.VirtualCamera) into a raster of its tile."""

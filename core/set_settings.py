@@ -32,11 +32,12 @@ class SetSettings:
 
     @property
     def pane_scale(self):
-        """Texels of Exact's pane images per texel of the glass's image, along each axis.
+        """Texels of Exact's pane images, and of the glass's image it searches, per texel of the planned atlas.
 
-        Exact spends its anti-aliasing samples on the panes' resolution first (2 x 2 of the samples): its
-        search reads the pane images between their texels, and what it reads is the glass's image, which
-        the renderer's pixels then average. Fast draw mode only, as the anti-aliasing.
+        Exact spends its anti-aliasing samples on resolution first (2 x 2 of the samples): its search casts
+        one ray per texel of the glass's image, which the renderer's pixels then filter, so a finer image
+        carries the rays' detail where more samples per pane texel would not. Fast draw mode only, as the
+        anti-aliasing.
         """
         return 2 if self.exact and self.draw_mode == "FAST" and self.supersampling >= 2 else 1
 

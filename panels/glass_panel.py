@@ -187,7 +187,7 @@ class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
         if factor > 1 or wanted > 1 or scale > 1:
             limited = f" ({wanted} x {wanted} would pass the GPU's limits)" if wanted > factor else ""
             drawn = f"{factor} x {factor}" if factor > 1 else "off"
-            panes = f", panes at {scale} x the glass's texels" if scale > 1 else ""
+            panes = f", panes and image at {scale} x the texels" if scale > 1 else ""
             _wrapped(col, f"Anti-aliasing: {drawn}{limited}{panes}")
         if stats.eye:
             _wrapped(col, f"For: {stats.eye}")

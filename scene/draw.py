@@ -44,7 +44,7 @@ class PaneViews(NamedTuple):
 
 
 def pane_views(planned, scale):
-    """The PaneViews of planned at scale; the glass's image keeps planned's own size and tiles."""
+    """The PaneViews of planned at scale: Exact searches the glass's image at that scale too."""
     if scale * max(planned.width, planned.height) > atlas.MAX_ATLAS_SIZE:
         scale = 1  # the GPU's largest texture: the panes keep the glass's texels
     if scale == 1:

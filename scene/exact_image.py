@@ -277,9 +277,9 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
     """The set's image under Exact: the search's colour at every texel of the glass; returns (pixels, ExactState).
 
     panes: the scene.draw.PaneViews atlas_pixels holds (the pane images, at their scale). The glass's image
-    is searched at that scale too, texel for pane texel, and then averaged down to planned's size
-    (core.atlas.box_downsampled): a renderer's pixel averages the glass's texels, and each of them is then
-    the mean of the rays over it, where one ray into a finer pane image aliases.
+    is searched at that scale too, texel for pane texel, and is returned at it: the material reads it through
+    the same texture coordinates, and a renderer's pixel, filtering the finer image, averages the rays over
+    it (averaged down to planned's size first, R = 200 cm and 80 cm lost 2.5 dB at 16 and 64 facets).
     redrawn: the groups whose pane images were drawn this update. earlier:
     the ExactState the last update returned (None: none). The surface image
     (position and normal per texel) is drawn again only when the glass or
@@ -336,4 +336,4 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
     timings.extra["search_ms"] = elapsed
     timings.draw_ms += elapsed
     state = ExactState(pixels, key, surface, unseen, cast_key, casts, quads, known_rows)
-    return atlas.box_downsampled(pixels, panes.scale), state
+    return pixels, state

@@ -105,8 +105,8 @@ def test_renders_draw_with_the_render_anti_aliasing_and_score_higher(addon):
 
 def test_exact_renders_search_finer_panes_and_score_higher(addon, monkeypatch):
     """R = 200 cm, where the concave glass spreads each pane's rays over twice its width: Exact's render
-    spends its 4 x 4 samples on panes and a glass image of twice the texels (then averaged down to the
-    glass's image), and scores above the same samples spent on 1x panes."""
+    spends its 4 x 4 samples on panes and a glass image of twice the texels, and scores above the same samples
+    spent on 1x panes."""
     bpy = _blender()
     from curved_glass_reflections.benchmark import imaging
     from curved_glass_reflections.core.set_settings import SetSettings
@@ -121,7 +121,8 @@ def test_exact_renders_search_finer_panes_and_score_higher(addon, monkeypatch):
         stats = update_glass(glass, scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
         assert (stats.pane_scale, stats.supersampling * stats.pane_scale) == (scale, 4)
         assert stats.rendered == stats.groups
-        assert tuple(glass.curved_glass.image.size) == tuple(glass.curved_glass.atlas_size), "the glass's image keeps its size"
+        # The glass's image is the search's, at the panes' scale: the material reads it through the same coordinates.
+        assert tuple(glass.curved_glass.image.size) == tuple(scale * n for n in glass.curved_glass.atlas_size)
         ours, _ = imaging.render_linear(scene, 16, seed=7)
         scores[scale] = imaging.psnr(ours, reference, mask)
     print(f"\nExact, R = 200 cm, 16 panes, 4 x 4: 1x panes {scores[1]:.2f} dB, 2x panes {scores[2]:.2f} dB")

@@ -81,6 +81,10 @@ def test_smoke_results_are_sane(smoke):
     assert [p["facets"] for p in points] == [2] and all(p["time_ms"] > p["update_ms"] > 0 for p in points)
     flat_one = next(m for m in results["accuracy"]["methods"] if m["method"] == "ours_scaling" and m["facets"] == 1)
     assert points[0]["psnr_db"] > flat_one["psnr_db"]
+    # So do Follow Curve's: a curvature setting the add-on offers at its own cost.
+    follow = [m for m in results["accuracy"]["methods"] if m["method"] == "ours_follow"]
+    assert [p["facets"] for p in follow] == [2] and all(p["time_ms"] > p["update_ms"] > 0 for p in follow)
+    assert points[0]["psnr_db"] > follow[0]["psnr_db"]
     assert results["targets"] and all(t["met"] in (True, False, None) for t in results["targets"])
     # Every curvature scene also as one row of quads: the same surface, so Exact scores as it does with many rows.
     for case in results["curvature"]["cases"]:
@@ -88,6 +92,13 @@ def test_smoke_results_are_sane(smoke):
         assert one_row["rows"] == 1 and one_row["facets"] == rows_entry["facets"]
         assert 10.0 < one_row["corrected"]["accuracy"]["psnr_db"] < 80.0
         assert abs(one_row["exact"]["accuracy"]["psnr_db"] - rows_entry["exact"]["accuracy"]["psnr_db"]) < 1.5
+        # What Exact's material costs a render: interleaved renders of each, timed.
+        cost = case["render_cost"]
+        assert len(cost["flat_seconds"]) == len(cost["exact_seconds"]) >= 3
+        assert cost["ratio"] == pytest.approx(np.median(cost["exact_seconds"]) / np.median(cost["flat_seconds"]),
+                                              rel=0.01)
+    render_target = next(t for t in results["targets"] if t["name"].startswith("Cycles render with Exact"))
+    assert render_target["value"] == max(c["render_cost"]["ratio"] for c in results["curvature"]["cases"])
 
 
 def test_smoke_writes_its_files(smoke):

@@ -415,7 +415,8 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
 @pytest.mark.parametrize("segments, facets, anti_aliasing", [(4, 1, "1"), (16, 16, "1"), (16, 16, "4")],
                          ids=["one pane", "sixteen tall panes", "sixteen tall panes, 4 x 4 samples"])
 def test_planar_glass_renders_as_flat_panes(addon, segments, facets, anti_aliasing):
-    """Planar panes: each texel of the glass's image is one of its pane's image, so Exact shows Flat Panes' pixels.
+    """Planar panes: each texel of the glass's image is one of its pane's image, so Exact shows Flat Panes' pixels
+    (with 4 x 4 samples, Exact's image has twice the texels, each 2 x 2 of them the samples of Flat Panes' one).
 
     Sixteen tall panes of the faceted R = 200 cm room, seen from inside: their
     tiles are narrow, where the square texels of a pane's camera cover more than its rectangle. Anti-aliased,
@@ -436,14 +437,43 @@ def test_planar_glass_renders_as_flat_panes(addon, segments, facets, anti_aliasi
     for correction in ("NONE", "PIXEL"):
         _update(glass, correction)
         stats = RUNTIME.stats_for(glass.name)
-        # Exact draws its panes at twice the glass's texels with the rest of the samples.
+        # Exact draws its panes, and searches the glass's image, at twice the texels with the rest of the samples.
+        scale = 2 if correction == "PIXEL" and anti_aliasing != "1" else 1
         assert stats.supersampling * stats.pane_scale == int(anti_aliasing)
-        assert stats.pane_scale == (2 if correction == "PIXEL" and anti_aliasing != "1" else 1)
+        assert stats.pane_scale == scale
+        image = glass.curved_glass.image
+        assert tuple(image.size) == tuple(scale * n for n in glass.curved_glass.atlas_size)
         renders[correction], _ = imaging.render_linear(scene, 4, seed=3)
-    score = imaging.psnr(renders["PIXEL"], renders["NONE"], mask)
-    print(f"\nplanar glass: Exact against Flat Panes {score:.1f} dB")
-    # The same pixels up to float rounding: the search lands on texel centres, so nothing is resampled.
-    assert score >= 80.0
+        if correction == "NONE":
+            flat = np.empty(len(image.pixels), dtype=np.float32)
+            image.pixels.foreach_get(flat)
+    # Each texel of the glass's image on the glass is its pane image's texel there, seen from the glass's side
+    # (a pane camera looks at the glass from behind it: its image is the glass's tile mirrored left to right).
+    # The search lands on texel centres, so nothing is resampled (up to float rounding).
+    width, height = image.size
+    searched = np.empty(width * height * 4, dtype=np.float32)
+    image.pixels.foreach_get(searched)
+    searched = searched.reshape(height, width, 4)
+    panes, _keys, state = RUNTIME.previous[image.name]
+    apart = []
+    for x, y, w, h in {tuple(item.tile) for item in glass.curved_glass.facet_data}:
+        window = (slice(y * scale, (y + h) * scale), slice(x * scale, (x + w) * scale))
+        on_glass = state.surface.points[window][..., 3] > 0.5
+        apart.append(np.abs(searched[window] - panes[window][:, ::-1])[..., :3][on_glass])
+    texels = np.concatenate(apart)
+    print(f"\nplanar glass: {len(texels)} texels of Exact's image, {texels.max():.2e} from the pane images at most")
+    assert len(texels) > 0.3 * width * height and np.percentile(texels, 99.9) < 1e-4
+    if scale == 1:  # the same image, so the same render
+        score = imaging.psnr(renders["PIXEL"], renders["NONE"], mask)
+        print(f"planar glass: Exact's render against Flat Panes' {score:.1f} dB")
+        assert score >= 80.0
+    else:  # the same samples: each of Flat Panes' 4 x 4 texels is the mean of Exact's 2 x 2 pane texels over it
+        flat = flat.reshape(height // scale, width // scale, 4)[..., :3]
+        means = panes[..., :3].reshape(height // scale, scale, width // scale, scale, 3).mean(axis=(1, 3))
+        on_glass = state.surface.points[::scale, ::scale, 3] > 0.5
+        apart = np.abs(means - flat)[on_glass]
+        print(f"planar glass: Flat Panes' texels {np.percentile(apart, 99):.2e} from the means of Exact's (99%)")
+        assert np.percentile(apart, 99) < 1e-3
 
 
 def _marker_scene(columns=96, rows=16):

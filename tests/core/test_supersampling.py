@@ -1,4 +1,5 @@
-"""How many samples per texel an atlas is drawn with (core.atlas): what the set asks, halved to fit the GPU; Exact's finer panes."""
+"""How many samples per texel an atlas is drawn with (core.atlas): what the set asks, halved to fit the GPU;
+Exact's finer panes and image."""
 
 import numpy as np
 
@@ -18,16 +19,6 @@ def test_the_factor_is_halved_until_the_drawn_atlas_fits_the_gpu_and_the_texel_b
     # 4,096 x 1,024 texels at 4 x 4 are 4 times the budget, at 2 x 2 exactly the budget.
     assert atlas.supersampling_factor(4096, 1024, 4, max_size=16384, max_texels=2**24) == 2
     assert atlas.supersampling_factor(4096, 1025, 2, max_size=16384, max_texels=2**24) == 1
-
-
-def test_a_box_downsample_averages_each_block():
-    from curved_glass_reflections.core.atlas import box_downsampled
-
-    pixels = np.arange(4 * 6 * 2, dtype=np.float32).reshape(4, 6, 2)
-    out = box_downsampled(pixels, 2)
-    assert out.shape == (2, 3, 2) and out.dtype == np.float32
-    np.testing.assert_allclose(out[1, 2], pixels[2:4, 4:6].reshape(-1, 2).mean(axis=0))
-    assert box_downsampled(pixels, 1) is pixels
 
 
 def test_exact_spends_its_anti_aliasing_on_finer_panes_first():
