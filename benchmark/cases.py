@@ -25,7 +25,10 @@ FURNITURE = ("Table", "Chair", "Shelf", "Picture Frame")
 
 
 def fresh_file():
+    """An empty file that renders with Cycles: the bench's scores are Cycles renders, and the add-on draws
+    its reflections for the engine the scene names (Cycles filters 8-bit textures its own way)."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.context.scene.render.engine = "CYCLES"
     RUNTIME.reset()
 
 

@@ -5,7 +5,7 @@ import os
 
 import numpy as np
 
-from . import config, curvature, features_report, imaging, orbit, plots
+from . import config, curvature_report, features_report, imaging, orbit, plots
 
 # The accuracy section's points of the add-on itself: Flat Panes at the paper's case and the scaling's
 # facet counts, and Exact at a few.
@@ -85,7 +85,7 @@ def targets(results):
                     "unit": f"of {len(verdicts)} comparable cube sizes ({len(cubes) - len(verdicts)} faster than "
                             "any ours point)",
                     "met": (all(verdicts) if verdicts else None), "note": "; ".join(details)})
-    out += curvature.targets(results)
+    out += curvature_report.targets(results)
     out += features_report.targets(results, config.TARGETS["coplanar_wall_ratio"])
     out += orbit.targets(results.get("orbit"))
     return out

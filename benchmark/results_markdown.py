@@ -1,6 +1,6 @@
 """results.md: the run's figures as tables, section by section."""
 
-from . import curvature, features_report, orbit
+from . import curvature_report, features_report, orbit
 from .summaries import radius_label
 
 
@@ -202,7 +202,7 @@ def markdown(results):
                          + f" | {_acc((e.get('accuracy') or {}).get('faceted'))} |")
         lines.append("")
 
-    lines += curvature.markdown(results)
+    lines += curvature_report.markdown(results)
     lines += features_report.markdown(results)
     lines += orbit.markdown(results.get("orbit"))
     st = results.get("setup") or {}

@@ -18,8 +18,8 @@ import numpy as np
 
 from ..render import gpu_context, shaders
 from ..scene.runtime import RUNTIME
-from . import (accuracy_methods, cases, config, curvature, features, features_report, imaging, orbit, report,
-               results_markdown, table3, validation, viewdraw)
+from . import (accuracy_methods, cases, config, curvature, curvature_report, features, features_report, imaging, orbit,
+               report, results_markdown, table3, validation, viewdraw)
 from .summaries import radius_json, radius_key
 
 SCHEMA = "cgr-bench/1"
@@ -345,7 +345,7 @@ class Bench:
     def outputs(self):
         files = []
         files += report.write_plots(self.results, self.out)
-        files += curvature.write_plot(self.results, self.out)
+        files += curvature_report.write_plot(self.results, self.out)
         strip = report.write_strip(self, self.out)
         if strip:
             files.append(strip)

@@ -29,6 +29,8 @@ class SetSettings:
     dirty: bool = True  # redraw only what changed
     exact_casts: bool = True  # Exact casts the rays no pane image answers (not while the viewer's view moves)
     supersampling: int = 1  # samples per pane texel along each axis: the set's Render or Viewport anti-aliasing
+    # 8-bit sRGB textures drawn as Cycles filters them (between their encoded values): for a Cycles render.
+    cycles_filtering: bool = False
 
     @property
     def pane_scale(self):

@@ -107,10 +107,21 @@ def scene_block(view_projection, clip_plane, lighting):
 
 
 class ImageTextures:
-    """GPU textures for the images materials use, fetched once per update."""
+    """GPU textures for the images materials use, fetched once per update.
 
-    def __init__(self):
+    cycles_filtering: 8-bit sRGB images are filtered as Cycles filters them (between their encoded values),
+    for reflections a Cycles render shows; else as the GPU does (between their linear values), as EEVEE and
+    the viewport show them.
+    """
+
+    def __init__(self, cycles_filtering=False):
         self._textures = {}
+        self.cycles_filtering = cycles_filtering
+
+    def encoded(self, image):
+        """Whether the image is read between its encoded values (cycles_filtering, an 8-bit sRGB image)."""
+        return (self.cycles_filtering and image is not None and not image.is_float
+                and image.colorspace_settings.name.lower().startswith("srgb"))
 
     def get(self, image):
         if image is None:
@@ -133,7 +144,7 @@ def look_uniforms(shader, look, textures, alpha=1.0, depth_alpha=False):
     shader.uniform_float("base_color", rgba)
     shader.uniform_float("emission", look.emission)
     shader.uniform_float("flags", (1.0 if look.image is not None else 0.0, 1.0 if look.unlit else 0.0,
-                                   1.0 if depth_alpha else 0.0, 0))
+                                   1.0 if depth_alpha else 0.0, 1.0 if textures.encoded(look.image) else 0.0))
     shader.uniform_sampler("image", textures.get(look.image))
 
 
@@ -164,7 +175,7 @@ def draw_items(shader, items, textures, depth_alpha=False):
 
 
 def render_atlas(width, height, views, items, lighting, background, pool, cull_objects=True, with_depth=False,
-                 supersampling=1):
+                 supersampling=1, cycles_filtering=False):
     """Draw each TileView into its tile; returns (pixels (H, W, 4) float32, timings).
 
     with_depth (the Exact curvature): each texel's alpha holds the view depth
@@ -177,6 +188,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     Tiles without a view are left at the background colour; the caller keeps
     their previous content where it wants to. cull_objects skips, per view,
     the objects whose bounds lie outside its frustum (they cannot show).
+    cycles_filtering: textures filtered as a Cycles render filters them (ImageTextures).
     """
     ensure_gpu()
     timings = RenderTimings()
@@ -185,7 +197,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     timings.extra["supersampling"], timings.extra["supersampling_wanted"] = factor, supersampling
     offscreen = pool.acquire(width * factor, height * factor)
     shader = shaders.surface_shader()
-    textures = ImageTextures()
+    textures = ImageTextures(cycles_filtering)
     with offscreen.bind():
         framebuffer = gpu.state.active_framebuffer_get()
         framebuffer.clear(color=(*background[:3], exact.SKY_DEPTH if with_depth else 1.0), depth=1.0)

@@ -22,11 +22,12 @@ NO_CLIP = (0.0, 0.0, 0.0, 1.0)
 CORNERS = np.array(((-0.4, -0.4), (0.8, -0.4), (-0.4, 0.8)))
 
 
-def hit_colours(points, normals, uv, which, looks, lighting, pool):
+def hit_colours(points, normals, uv, which, looks, lighting, pool, cycles_filtering=False):
     """(N, 3) colours of the surfaces at world points (N, 3) with normals and texture coordinates.
 
     which: (N,) index of each point's look in looks (render.scene_batches.SurfaceLook);
-    lighting: the scene's render.scene_batches.Lighting.
+    lighting: the scene's render.scene_batches.Lighting; cycles_filtering: textures filtered as a Cycles
+    render filters them (atlas_renderer.ImageTextures).
     """
     count = len(points)
     if not count:
@@ -42,7 +43,7 @@ def hit_colours(points, normals, uv, which, looks, lighting, pool):
                   "uv": np.repeat(uv, 3, axis=0), "pixel": pixel}
     which = np.repeat(which, 3)
     shader = shaders.point_shader()
-    textures = ImageTextures()
+    textures = ImageTextures(cycles_filtering)
     offscreen = pool.acquire(side, side)
     with flat_pass(offscreen, (0.0, 0.0, 0.0, 0.0)):
         shader.bind()

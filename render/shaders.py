@@ -28,6 +28,38 @@ void main()
 """
 
 FRAGMENT = """
+vec3 srgb_encoded(vec3 c)
+{
+  c = max(c, vec3(0.0));
+  return mix(c * 12.92, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(vec3(0.0031308), c));
+}
+
+vec3 srgb_decoded(vec3 c)
+{
+  return mix(c / 12.92, pow((max(c, vec3(0.0)) + 0.055) / 1.055, vec3(2.4)), step(vec3(0.04045), c));
+}
+
+/* Bilinear at full resolution, repeating, by hand. encoded: between the texels' sRGB-encoded values,
+   decoded after, as Cycles reads 8-bit sRGB images (it keeps them encoded and decodes each lookup). */
+vec4 bilinear_texel(vec2 uv, bool encoded)
+{
+  ivec2 size = textureSize(image, 0);
+  vec2 x = uv * vec2(size) - 0.5;
+  ivec2 a = ivec2(floor(x));
+  vec2 f = x - vec2(a);
+  ivec2 a0 = ((a % size) + size) % size, a1 = ((a + 1) % size + size) % size;
+  vec4 t00 = texelFetch(image, a0, 0), t10 = texelFetch(image, ivec2(a1.x, a0.y), 0);
+  vec4 t01 = texelFetch(image, ivec2(a0.x, a1.y), 0), t11 = texelFetch(image, a1, 0);
+  if (encoded) {
+    t00.rgb = srgb_encoded(t00.rgb);
+    t10.rgb = srgb_encoded(t10.rgb);
+    t01.rgb = srgb_encoded(t01.rgb);
+    t11.rgb = srgb_encoded(t11.rgb);
+  }
+  vec4 t = mix(mix(t00, t10, f.x), mix(t01, t11, f.x), f.y);
+  return encoded ? vec4(srgb_decoded(t.rgb), t.a) : t;
+}
+
 void main()
 {
   /* Everything on the far side of the facet plane is behind the glass. */
@@ -36,18 +68,13 @@ void main()
   }
   vec4 base = base_color;
   if (flags.x > 0.5) {
+    /* flags.w: the image is filtered as Cycles filters it (see bilinear_texel), for a Cycles render. */
 #ifdef FULL_RESOLUTION
-    /* A hit has no footprint: bilinear at full resolution, repeating, by hand (llvmpipe's sampler
-       blurred lookups near texel centres even with textureLod). */
-    ivec2 size = textureSize(image, 0);
-    vec2 x = tex_uv * vec2(size) - 0.5;
-    ivec2 a = ivec2(floor(x));
-    vec2 f = x - vec2(a);
-    ivec2 a0 = ((a % size) + size) % size, a1 = ((a + 1) % size + size) % size;
-    base *= mix(mix(texelFetch(image, a0, 0), texelFetch(image, ivec2(a1.x, a0.y), 0), f.x),
-                mix(texelFetch(image, ivec2(a0.x, a1.y), 0), texelFetch(image, a1, 0), f.x), f.y);
+    /* A hit has no footprint: bilinear at full resolution (llvmpipe's sampler blurred lookups near
+       texel centres even with textureLod). */
+    base *= bilinear_texel(tex_uv, flags.w > 0.5);
 #else
-    base *= texture(image, tex_uv);
+    base *= flags.w > 0.5 ? bilinear_texel(tex_uv, true) : texture(image, tex_uv);
 #endif
   }
   vec3 color = emission.rgb;

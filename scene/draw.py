@@ -143,9 +143,10 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
     # Exact in the key: a tile kept from before Exact has no depth in its alpha; and a tile drawn with
-    # other anti-aliasing (a render's, then the viewport's) is drawn again.
+    # other anti-aliasing or texture filtering (a render's, then the viewport's) is drawn again.
     global_key = (tuple(map(tuple, lighting.positions)), tuple(map(tuple, lighting.colors)),
-                  tuple(lighting.ambient), tuple(background), settings.exact, settings.supersampling)
+                  tuple(lighting.ambient), tuple(background), settings.exact, settings.supersampling,
+                  settings.cycles_filtering)
     panes = pane_views(planned, settings.pane_scale)
     previous = RUNTIME.previous.get(image_name)
     if previous is not None and previous[0].shape[:2] != (panes.height, panes.width):
@@ -163,7 +164,8 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     # The Exact search reads each texel's depth from the atlas alpha; with none kept, nothing is cast.
     cast = (exact_image.CastScene(exact_scene,
                                   items, lighting,
-                                  (global_key, tuple(states)), (global_key, tuple((s[0], s[3], s[4]) for s in states)))
+                                  (global_key, tuple(states)), (global_key, tuple((s[0], s[3], s[4]) for s in states)),
+                                  settings.cycles_filtering)
             if settings.exact and settings.exact_casts and timings.extra.get("depth_in_alpha") else None)
     if settings.exact:
         exact_image.depth_into_alpha(pixels, timings, drawn)

@@ -169,6 +169,7 @@ class CastScene:
     lighting: object  # render.scene_batches.Lighting
     scene_key: object  # differs whenever anything drawn, or its lighting, changed
     shade_key: object  # differs whenever a look or the lighting changed
+    cycles_filtering: bool = False  # textures filtered as a Cycles render filters them (SetSettings)
 
 
 def _items_by_target(items):
@@ -251,7 +252,7 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
     normals, uv, which, looks = _hit_looks(ray_scene, hits, cast.items, shade & hits.hit)
     drawn = which >= 0
     colours[drawn] = hit_colours.hit_colours(hits.points[drawn], normals[drawn], uv[drawn], which[drawn], looks,
-                                             cast.lighting, pool)
+                                             cast.lighting, pool, cast.cycles_filtering)
     shown = ~shade | drawn | ~hits.hit
     pixels[ys[shown], xs[shown], :3] = colours[shown]
     timings.extra.update(cast=len(ys), recast=int(fresh.sum()), cast_missed=int((~hits.hit).sum()),

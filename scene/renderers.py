@@ -125,6 +125,7 @@ def draw_atlas(members, settings, scene, width, height, views, items, lighting, 
             return pixels, timings
         note = "Viewport draw mode needs an open 3D Viewport (there is none here): drawn with Fast"
     pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool,
-                                                  with_depth=with_depth, supersampling=settings.pane_supersampling)
+                                                  with_depth=with_depth, supersampling=settings.pane_supersampling,
+                                                  cycles_filtering=settings.cycles_filtering)
     set_note(names, note)
     return pixels, timings

@@ -98,7 +98,7 @@ def test_renders_draw_with_the_render_anti_aliasing_and_score_higher(addon):
         ours, _ = imaging.render_linear(scene, 16, seed=7)
         scores.setdefault(for_render, imaging.psnr(ours, reference, mask))
     print(f"\nExact, R = 100 cm, 16 panes: viewport (Off) {scores[False]:.2f} dB, render (4 x 4) {scores[True]:.2f} dB")
-    # Exact spends the render's 4 x 4 on panes of twice the glass's texels, each drawn with 2 x 2 samples.
+    # Exact spends the render's 4 x 4 on panes (and its image) of twice the texels, each drawn with 2 x 2 samples.
     assert factors == [(1, 1), (2, 2), (1, 1)]
     assert scores[True] >= scores[False] + 0.5
 

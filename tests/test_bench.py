@@ -92,6 +92,8 @@ def test_smoke_results_are_sane(smoke):
         assert one_row["rows"] == 1 and one_row["facets"] == rows_entry["facets"]
         assert 10.0 < one_row["corrected"]["accuracy"]["psnr_db"] < 80.0
         assert abs(one_row["exact"]["accuracy"]["psnr_db"] - rows_entry["exact"]["accuracy"]["psnr_db"]) < 1.5
+        # The render's own noise: Cycles' mirror at ours' samples against the reference.
+        assert 10.0 < case["noise_floor_db"] < 100.0
         # What Exact's material costs a render: interleaved renders of each, timed.
         cost = case["render_cost"]
         assert len(cost["flat_seconds"]) == len(cost["exact_seconds"]) >= 3

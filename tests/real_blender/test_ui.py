@@ -138,7 +138,7 @@ def test_exact_from_the_sidebar(installed_addon, tmp_path):
     assert results["curvature_changed_max"] > 0.05, "Exact's image is Flat Panes' image"
     assert results["atlas_std"] > 0.02, results
     # The Look panel draws both anti-aliasing settings; Viewport 2 x 2 from its dropdown redraws every pane
-    # (Exact: its samples drawn as panes of twice the glass's texels).
+    # (Exact: its samples drawn as panes, and its image, of twice the texels).
     assert {"render_anti_aliasing", "viewport_anti_aliasing"} <= set(results["look_panel_props_before"]), results
     assert results["anti_aliasing_update"] == ["FINISHED"], results
     supersampling, rendered, groups = results["anti_aliasing_stats"]
