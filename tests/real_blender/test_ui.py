@@ -144,6 +144,8 @@ def test_exact_from_the_sidebar(installed_addon, tmp_path):
     supersampling, rendered, groups = results["anti_aliasing_stats"]
     assert supersampling == 2 and rendered == groups, results
     assert results["anti_aliasing_changed_max"] > 0.01, "the anti-aliased image is the image drawn before"
+    before, after = results["anti_aliasing_image_sizes"]
+    assert after == [2 * n for n in before], "Exact's image is kept at its panes' scale"
     stats = session.png_stats(png)
     assert not stats.blank and stats.distinct_colours >= 256, stats
 

@@ -318,6 +318,11 @@ def step_anti_aliasing():
         ret = bpy.ops.curved_glass.update()
     results["anti_aliasing_update"] = sorted(ret)
     after = _image_pixels(glass.curved_glass.image)
+    results["anti_aliasing_image_sizes"] = [list(before.shape[:2]), list(after.shape[:2])]
+    # Exact keeps its image at the panes' finer scale: compared block for block with the image before.
+    scale = after.shape[0] // before.shape[0]
+    height, width = before.shape[:2]
+    after = after[:height * scale, :width * scale].reshape(height, scale, width, scale, -1).mean(axis=(1, 3))
     results["anti_aliasing_changed_max"] = float(np.abs(after[..., :3] - before[..., :3]).max())
     stats = _runtime().stats_for(GLASS)
     results["anti_aliasing_stats"] = [stats.supersampling * stats.pane_scale, stats.rendered, stats.groups]
