@@ -179,20 +179,20 @@ def _render_cost(bench, build, facets):
             "image_px": list(glass.curved_glass.image.size), "ratio": round(exact / max(flat, 1e-9), 3)}
 
 
-def _reference(build, samples):
+def _reference(build, samples, floor_samples=None):
+    """The mirror's reference of a scene, its glass mask, the reference's seconds and, with floor_samples, its
+    noise floor: Cycles' own mirror at those samples (ours' samples) against the reference, what no reflection
+    rendered at them scores above, for the noise of the render alone (None without)."""
     scene, glass = build()
     reference, seconds = cases.with_material(glass, imaging.mirror_material(),
                                              lambda: imaging.render_linear(scene, samples, seed=7))
-    return reference, imaging.glass_mask(scene, glass), round(seconds, 3)
-
-
-def _noise_floor(bench, build, reference, mask):
-    """PSNR of Cycles' own mirror at the samples ours renders with, against the reference: what no reflection
-    rendered at those samples scores above, for the noise of the render alone."""
-    scene, glass = build()
-    mirror, _seconds = cases.with_material(glass, imaging.mirror_material(),
-                                           lambda: imaging.render_linear(scene, bench.mode.aa_samples, seed=1))
-    return imaging.psnr(mirror, reference, mask)
+    mask = imaging.glass_mask(scene, glass)
+    floor = None
+    if floor_samples is not None:
+        mirror, _seconds = cases.with_material(glass, imaging.mirror_material(),
+                                               lambda: imaging.render_linear(scene, floor_samples, seed=1))
+        floor = imaging.psnr(mirror, reference, mask)
+    return reference, mask, round(seconds, 3), floor
 
 
 def run_section(bench):
@@ -214,9 +214,9 @@ def run_section(bench):
     one_row_facets = 16 if 16 in m.curvature_facets else max(m.curvature_facets)
     for label, radius, build_rows in scenes:
         build = (lambda build_rows=build_rows: build_rows(rows))
-        reference, mask, seconds = _reference(build, m.reference_samples)
+        reference, mask, seconds, floor = _reference(build, m.reference_samples, m.aa_samples)
         case = {"scene": label, "radius_cm": radius, "reference_seconds": seconds, "mask_pixels": int(mask.sum()),
-                "noise_floor_db": round(_noise_floor(bench, build, reference, mask), 3), "facets": []}
+                "noise_floor_db": round(floor, 3), "facets": []}
         for facets in m.curvature_facets:
             entry = _measure(bench, build, facets, reference, mask)
             case["facets"].append(entry)
@@ -243,7 +243,7 @@ def run_section(bench):
                   f"exact {out['eevee']['exact_seconds']:.2f} s ({out['eevee']['ratio']:.2f}x)")
     # Density: the same glass with more rows costs more rays and gains accuracy.
     radius = m.curvature_radii[-1]
-    reference, mask, _seconds = _reference(lambda: room_case(radius, columns, 1, m.size), m.reference_samples)
+    reference, mask, _seconds, _floor = _reference(lambda: room_case(radius, columns, 1, m.size), m.reference_samples)
     for density_rows in m.curvature_density_rows:
         entry = _measure(bench, lambda r=density_rows: room_case(radius, columns, r, m.size),
                          m.curvature_density_facets, reference, mask)

@@ -116,12 +116,21 @@ class ImageTextures:
 
     def __init__(self, cycles_filtering=False):
         self._textures = {}
+        self._encoded = {}
         self.cycles_filtering = cycles_filtering
 
     def encoded(self, image):
-        """Whether the image is read between its encoded values (cycles_filtering, an 8-bit sRGB image)."""
-        return (self.cycles_filtering and image is not None and not image.is_float
-                and image.colorspace_settings.name.lower().startswith("srgb"))
+        """Whether the image is read between its encoded values (cycles_filtering, an 8-bit sRGB image).
+
+        Asked for every item of every view: each image's answer is worked out once per update.
+        """
+        if not self.cycles_filtering or image is None:
+            return False
+        key = image.name_full
+        if key not in self._encoded:
+            self._encoded[key] = (not image.is_float
+                                  and image.colorspace_settings.name.lower().startswith("srgb"))
+        return self._encoded[key]
 
     def get(self, image):
         if image is None:

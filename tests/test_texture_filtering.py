@@ -6,28 +6,12 @@ as EEVEE and the viewport, decodes the texels first. Reflections drawn for a
 Cycles render (SetSettings.cycles_filtering) read such images as Cycles does.
 """
 
-import struct
-import zlib
-
 import numpy as np
 import pytest
 
 
 def _blender():
     return pytest.importorskip("bpy")
-
-
-def _png(path, rgb):
-    """An 8-bit RGB PNG of rgb (H, W, 3) uint8, rows top to bottom."""
-    height, width = rgb.shape[:2]
-    raw = b"".join(b"\x00" + rgb[y].tobytes() for y in range(height))
-
-    def chunk(kind, data):
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
-
-    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
-    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw))
-                     + chunk(b"IEND", b""))
 
 
 def _cycles_row(bpy, path, width):
@@ -72,8 +56,10 @@ def test_a_cycles_render_reads_8_bit_srgb_textures_as_cycles_does(addon, tmp_pat
     from curved_glass_reflections.render.gpu_context import ensure_gpu
     from curved_glass_reflections.scene.runtime import RUNTIME
 
+    from curved_glass_reflections.benchmark import imaging
+
     path = tmp_path / "black_white.png"
-    _png(path, np.array([[[0, 0, 0], [255, 255, 255]]], dtype=np.uint8))
+    imaging.save_png(np.array([[[0.0, 0.0, 0.0, 1.0], [1.0, 1.0, 1.0, 1.0]]]), str(path))  # 8-bit, sRGB
     cycles, u, image = _cycles_row(bpy, path, 64)
     assert not image.is_float and image.colorspace_settings.name.lower().startswith("srgb")
     ensure_gpu()
