@@ -105,3 +105,50 @@ def test_a_cycles_render_of_exact_glass_scores_higher_with_cycles_filtering(addo
     print(f"\nExact, R = 200 cm, 16 panes, Cycles render: drawn for Cycles {scores['CYCLES']:.2f} dB, for the GPU "
           f"{scores['BLENDER_WORKBENCH']:.2f} dB")
     assert scores["CYCLES"] >= scores["BLENDER_WORKBENCH"] + 2.0
+
+
+def test_a_minified_texture_drawn_for_cycles_averages_what_cycles_pixels_do(addon, tmp_path):
+    """Noise of 8-bit sRGB texels, two to a pixel each way, seen square on: a pane drawn for Cycles, texel for
+    pixel, against Cycles' own render with a box pixel filter (64 samples).
+
+    Cycles' samples fall between texels too, where its lookup between encoded values is darker than either
+    texel: the taps are half a texel apart. One lookup at the pixel's centre scored 0.039 here, taps at the
+    texels' centres (a texel apart) 0.058, and the GPU's filtering (mipmaps) 0.073."""
+    bpy = _blender()
+    from curved_glass_reflections.benchmark import cases, imaging
+    from curved_glass_reflections.core import atlas, projection
+    from curved_glass_reflections.render import atlas_renderer, scene_batches, shaders
+    from curved_glass_reflections.render.gpu_context import ensure_gpu
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    size, texels = 32, 64
+    noise = np.random.default_rng(3).random((texels, texels, 1)).repeat(3, axis=2)
+    path = tmp_path / "noise.png"
+    imaging.save_png(np.concatenate([noise, np.ones((texels, texels, 1))], axis=2), str(path))
+    _row, _u, image = _cycles_row(bpy, path, size)
+    scene = bpy.context.scene
+    camera = scene.camera
+    camera.data.type, camera.data.sensor_fit = "PERSP", "HORIZONTAL"
+    camera.data.angle = 2.0 * np.arctan(0.5)  # the plane, 2 m wide at 2 m, fills the frame
+    scene.render.resolution_x = scene.render.resolution_y = size
+    scene.cycles.pixel_filter_type, scene.cycles.filter_width = "BOX", 1.0
+    cycles, _seconds = imaging.render_linear(scene, 64, seed=1)
+    ensure_gpu()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    cache, pool = RUNTIME.caches()
+    items = scene_batches.collect_draw_items(depsgraph, cache, shaders.surface_shader(), set(), {})
+    matrix = np.identity(4)
+    matrix[2, 3] = 2.0  # looking down -Z at the plane
+    view = atlas.TileView(atlas.Tile(0, 0, size, size),
+                          projection.VirtualCamera(matrix, -0.5, 0.5, -0.5, 0.5, 0.1, 10.0,
+                                                   np.array((0.0, 0.0, 1.0, 1.0)), "WINDOW"))
+    lighting, background = scene_batches.scene_lighting(scene, depsgraph), scene_batches.world_color(scene)
+    errors = {}
+    for flag in (True, False):
+        pane, _timings = atlas_renderer.render_atlas(size, size, [view], items, lighting, background, pool,
+                                                     cycles_filtering=flag)
+        errors[flag] = np.abs(pane[..., :3] - cycles[..., :3]).mean()
+    print(f"\nnoise, 2 x 2 texels a pixel: mean |pane - Cycles| drawn for Cycles {errors[True]:.4f}, for the GPU "
+          f"{errors[False]:.4f} (the texels' spread {noise.std():.3f})")
+    assert errors[True] < 0.012
+    assert errors[False] > 2.0 * errors[True]
