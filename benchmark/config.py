@@ -81,6 +81,15 @@ class Mode:
     curvature_density_facets: int = 16
     curvature_facade: bool = True  # the street façade case too
     curvature_orthographic: bool = True  # the convex panel in an orthographic camera too (an elevation)
+    # Cycles samples of ours in the curvature section's scores (0: aa_samples). At 64 the render's own noise
+    # caps a score near 40-50 dB (Cycles' mirror itself at 64 scores 40.1 dB on the street façade), and a
+    # sharper reflection carries more of it: the convex panel at 64 facets scored Exact 46.8 / Follow Curve
+    # 46.9 dB at 64 samples and 52.0 / 49.3 at 256.
+    curvature_samples: int = 0
+
+    @property
+    def curvature_render_samples(self):
+        return self.curvature_samples or self.aa_samples
 
 
 def _table2_cases():
@@ -93,7 +102,7 @@ FULL = Mode(
     table2=_table2_cases(), smooth_segments=256,
     scaling_facets=(1, 2, 4, 8, 16, 32, 64, 128), scaling_polygons=(2000, 10000, 50000, 200000),
     scaling_resolution=(128, 256, 512, 1024), cube_faces=(64, 128, 256, 512), draw_repeats=10,
-    eevee=True, eevee_samples=4, feature_frames=20, bake_frames=12,
+    eevee=True, eevee_samples=4, feature_frames=20, bake_frames=12, curvature_samples=256,
 )
 
 QUICK = Mode(

@@ -26,7 +26,10 @@ Panes and Exact: what EEVEE costs the Exact glass.
 Scores are of renders, so each scored update is drawn as a render's is, with
 the set's Render anti-aliasing (4 x 4 samples per pane texel by default);
 Exact is also scored as the viewport draws it (Viewport anti-aliasing, Off),
-and the update times are the viewport's (while the apple falls).
+and the update times are the viewport's (while the apple falls). Ours is
+rendered at the mode's curvature_samples, above which Cycles' own noise no
+longer decides the scores (each scene's noise floor records it); the render
+cost's interleaved renders keep the accuracy section's samples.
 """
 
 import time
@@ -80,7 +83,7 @@ def _first_update_scored(bench, scene, glass, correction, reference, mask, for_r
     start = time.perf_counter()
     update_glass(glass, scene, depsgraph, for_render=for_render)
     first_ms = (time.perf_counter() - start) * 1000.0
-    ours, render_seconds = imaging.render_linear(scene, bench.mode.aa_samples, seed=1)
+    ours, render_seconds = imaging.render_linear(scene, bench.mode.curvature_render_samples, seed=1)
     return imaging.compare(ours, reference, mask), first_ms, render_seconds
 
 
@@ -199,7 +202,8 @@ def run_section(bench):
     m = bench.mode
     columns, rows = m.curvature_columns, m.curvature_rows
     out = {"columns": columns, "rows": rows, "cases": [], "density": [],
-           "reference": {"engine": "CYCLES", "samples": m.reference_samples, "px": list(m.size)}}
+           "reference": {"engine": "CYCLES", "samples": m.reference_samples, "px": list(m.size)},
+           "ours_samples": m.curvature_render_samples}
     # Each scene's builder takes the glass's rows: the bench's, or one row of quads.
     scenes = [(f"paper room R = {r:g} cm (concave, seen from inside)", r,
                (lambda rows, r=r: room_case(r, columns, rows, m.size))) for r in m.curvature_radii]
@@ -214,7 +218,7 @@ def run_section(bench):
     one_row_facets = 16 if 16 in m.curvature_facets else max(m.curvature_facets)
     for label, radius, build_rows in scenes:
         build = (lambda build_rows=build_rows: build_rows(rows))
-        reference, mask, seconds, floor = _reference(build, m.reference_samples, m.aa_samples)
+        reference, mask, seconds, floor = _reference(build, m.reference_samples, m.curvature_render_samples)
         case = {"scene": label, "radius_cm": radius, "reference_seconds": seconds, "mask_pixels": int(mask.sum()),
                 "noise_floor_db": round(floor, 3), "facets": []}
         for facets in m.curvature_facets:

@@ -85,7 +85,8 @@ def markdown(results):
         return []
     lines = ["## Curvature correction: smooth glass against Cycles' mirror on it", "",
              f"Glass of {section['columns']} smooth columns x {section['rows']} rows; reference Cycles "
-             f"{section['reference']['samples']} samples at {'x'.join(map(str, section['reference']['px']))}. "
+             f"{section['reference']['samples']} samples at {'x'.join(map(str, section['reference']['px']))}, "
+             f"ours {section.get('ours_samples', '?')} samples. "
              "Update times are medians over the falling apple, with every facet redrawn (defaults: the same "
              "frames with the add-on's defaults, only what changed redrawn); the correction's own "
              "time is all rays on the first update, and only rays the apple crossed after. Scored images are "
