@@ -205,7 +205,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     factor = atlas.supersampling_factor(width, height, supersampling, gpu.capabilities.max_texture_size_get())
     timings.extra["supersampling"], timings.extra["supersampling_wanted"] = factor, supersampling
     offscreen = pool.acquire(width * factor, height * factor)
-    shader = shaders.surface_shader()
+    shader = shaders.surface_shader(cycles_filtering)
     textures = ImageTextures(cycles_filtering)
     with offscreen.bind():
         framebuffer = gpu.state.active_framebuffer_get()

@@ -61,6 +61,7 @@ vec4 bilinear_texel(vec2 uv, bool encoded)
   return encoded ? vec4(srgb_decoded(t.rgb), t.a) : t;
 }
 
+#ifdef CYCLES_FILTERING
 /* What a Cycles render shows of an 8-bit sRGB image over this fragment. Cycles looks up between the
    encoded values (bilinear_texel) and its samples average what they find over the pixel: where the
    fragment covers more than half a texel, taps spread over its footprint average such lookups, half
@@ -89,6 +90,7 @@ vec4 cycles_texel(vec2 uv)
   }
   return sum / (taps.x * taps.y);
 }
+#endif
 
 void main()
 {
@@ -103,8 +105,10 @@ void main()
     /* A hit has no footprint: bilinear at full resolution (llvmpipe's sampler blurred lookups near
        texel centres even with textureLod). */
     base *= bilinear_texel(tex_uv, flags.w > 0.5);
-#else
+#elif defined(CYCLES_FILTERING)
     base *= flags.w > 0.5 ? cycles_texel(tex_uv) : texture(image, tex_uv);
+#else
+    base *= texture(image, tex_uv);
 #endif
   }
   vec3 color = emission.rgb;
@@ -137,7 +141,7 @@ void main()
 }
 """
 
-_shader = None
+_shaders = {}
 
 
 def mesh_shader_info(interface_name, vertex_source, fragment_source, extra_inputs=()):
@@ -190,12 +194,21 @@ def _surface_info(name, vertex_source, extra_inputs=()):
     return info
 
 
-def surface_shader():
-    """The lit/unlit, textured/plain surface shader, built once per session."""
-    global _shader
-    if _shader is None:
-        _shader = gpu.shader.create_from_info(_surface_info("cgr_surface_interface", VERTEX))
-    return _shader
+def surface_shader(cycles_filtering=False):
+    """The lit/unlit, textured/plain surface shader, built once per session for each kind of filtering.
+
+    cycles_filtering: 8-bit sRGB images filtered as a Cycles render filters them (flags.w says which); its
+    own variant, as llvmpipe pays for a branch's code even where no fragment takes it: the falling apple's
+    pane drawing (R = 80 cm, 16 panes) took 44 ms with the Cycles filtering in the one shader, 30 ms with the
+    single lookup between encoded values it had before, and 19-25 ms with neither.
+    """
+    shader = _shaders.get(cycles_filtering)
+    if shader is None:
+        info = _surface_info("cgr_surface_interface", VERTEX)
+        if cycles_filtering:
+            info.define("CYCLES_FILTERING")
+        shader = _shaders[cycles_filtering] = gpu.shader.create_from_info(info)
+    return shader
 
 
 def point_shader():
@@ -209,5 +222,6 @@ def point_shader():
 
 
 def release():
-    global _shader, _point_shader
-    _shader = _point_shader = None
+    global _point_shader
+    _shaders.clear()
+    _point_shader = None
