@@ -108,9 +108,10 @@ class Bench:
             "numpy": np.__version__,
             "os": platform.platform(),
         }
-        compiled_here = shaders._shader is None
+        compiled_here = not shaders.surface_shader_built()
         start = time.perf_counter()
-        shaders.surface_shader()
+        for cycles_filtering in (False, True):  # the viewport's and a Cycles render's
+            shaders.surface_shader(cycles_filtering)
         surface_ms = (time.perf_counter() - start) * 1000.0
         _shader, glass_ms = viewdraw.glass_shader()
         self.results["setup"] = {

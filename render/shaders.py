@@ -211,6 +211,11 @@ def surface_shader(cycles_filtering=False):
     return shader
 
 
+def surface_shader_built():
+    """Whether both variants of the surface shader are built in this session."""
+    return len(_shaders) == 2
+
+
 def point_shader():
     """The surface shader's fragment over hits placed at given pixels (render/hit_colours.py), built once."""
     global _point_shader
