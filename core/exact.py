@@ -17,7 +17,7 @@ glass's own image, a point S of the smooth glass with smooth normal N:
    beyond the pane's image (OUTSIDE_TEXELS), the flat mapping's; where the
    ray met nothing but its vanishing point shows a surface, the ray is taken
    to that surface's depth: it meets it there, or passes beside it and sees
-   the world (a street's sky beside a tree).
+   the world (a street's sky beside a tree); both guesses are cast.
 
 The linear samples lie at t_k = tau s_k / (1 - s_k), s_k = k / (LINEAR_STEPS
 + 1), tau the pane's mean distance from its glass to what it shows: dense
@@ -261,7 +261,9 @@ def search(row, sample_depth, points, directions):
     sees it across the ray's direction): the world's colour is shown there.
     Where the ray meets it at that depth, uv is that meeting's. unseen: what
     the ray meets is in no texel of this pane's image (it passed in front of
-    an occluder, or left the image); scene/exact_image.py casts those rays.
+    an occluder, or left the image), or only guessed from its vanishing point
+    (the world, or the surface met there); scene/exact_image.py casts those
+    rays.
     In float32, as the GPU computes.
     """
     f32 = np.float32
@@ -352,7 +354,7 @@ def search(row, sample_depth, points, directions):
     with np.errstate(divide="ignore", invalid="ignore"):
         unclamped = np.nan_to_num(h_end[:, :2] / h_end[:, 2:3], nan=0.0, posinf=0.0, neginf=0.0)
     outside = np.linalg.norm(unclamped - uv, axis=1) > OUTSIDE_TEXELS * row[6, 2]
-    return uv, hit, outside, world & ~outside, (silhouette & ~meets_occluder) | outside
+    return uv, hit, outside, world & ~outside, (silhouette & ~meets_occluder) | outside | looked
 
 
 def nearest(image, uv):

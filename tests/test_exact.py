@@ -269,19 +269,22 @@ def test_a_ray_beside_a_post_before_the_sky_sees_the_world():
     row, depth, point, direction, _wall_uv, far, (width, height) = _gentle_ray(sky=True)
     x, y = int(far[0] * width), int(far[1] * height)
     depth[y - 2:y + 3, x - 2:x + 3] = 4.0  # a post 1 m before the glass (the mirrored eye is 3 m behind it)
-    uv, hit, outside, world, _unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    uv, hit, outside, world, unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
     assert not hit.any() and not outside.any()
     assert world.all(), "the ray passes beside the post"
+    assert unseen.all(), "a guess from the vanishing point: the update casts it"
     depth[y - 2:y + 3, x - 2:x + 3] = exact.SKY_DEPTH
-    assert not exact.search(row, lambda q: exact.nearest(depth, q), point, direction)[3].any(), "the sky alone"
+    _uv, _hit, _outside, world, unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    assert not world.any() and not unseen.any(), "the sky alone: the world's colour, with nothing to cast"
 
 
 def test_a_ray_past_the_search_meets_what_its_vanishing_point_shows():
     """A wall further than the linear samples reach: taken to the wall's depth, the ray meets it near its true hit."""
     row, depth, point, direction, wall_uv, far, size = _gentle_ray(sky=False)
     row[3, 3] /= 40.0  # tau: the last linear sample falls far short of the wall
-    uv, hit, outside, world, _unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
+    uv, hit, outside, world, unseen = exact.search(row, lambda q: exact.nearest(depth, q), point, direction)
     assert not hit.any() and not world.any() and not outside.any()
+    assert unseen.all(), "a guess from the vanishing point: the update casts it"
     texels = np.array(size)
     assert np.abs((uv[0] - wall_uv) * texels).max() < 0.5 * np.abs((far - wall_uv) * texels).max()
 
