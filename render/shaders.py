@@ -28,7 +28,6 @@ void main()
 """
 
 FRAGMENT = """
-#define FOOTPRINT_TAPS 4
 vec3 srgb_encoded(vec3 c)
 {
   c = max(c, vec3(0.0));
@@ -62,6 +61,7 @@ vec4 bilinear_texel(vec2 uv, bool encoded)
 }
 
 #ifdef CYCLES_FILTERING
+#define FOOTPRINT_TAPS 4
 /* What a Cycles render shows of an 8-bit sRGB image over this fragment. Cycles looks up between the
    encoded values (bilinear_texel) and its samples average what they find over the pixel: where the
    fragment covers more than half a texel, taps spread over its footprint average such lookups, half
@@ -213,7 +213,7 @@ def surface_shader(cycles_filtering=False):
 
 def surface_shader_built():
     """Whether both variants of the surface shader are built in this session."""
-    return len(_shaders) == 2
+    return all(cycles_filtering in _shaders for cycles_filtering in (False, True))
 
 
 def point_shader():
