@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import projection
-from .correction import segments_meet_box
+from .correction import segment_bounds, segments_meet_box
 
 
 @dataclass
@@ -66,6 +66,7 @@ class TexelCasts:
     ray_key: object  # the rays are the same while it holds (the eye, the glass)
     shade_key: object  # the colours are the same at the same hits while it holds (looks, lights)
     states: dict  # ray target key -> (state, box_min, box_max) when cast, in the targets' order
+    bounds: object = None  # correction.segment_bounds of the rays up to their hits, once kept_casts needs them
 
 
 def target_states(targets):
@@ -85,8 +86,11 @@ def kept_casts(before, texels, ray_key, states):
     texels = np.asarray(texels, dtype=np.int64)
     if before is None or before.ray_key != ray_key or not len(before.texels):
         return np.full(len(texels), -1, dtype=np.int64)
-    at = np.minimum(np.searchsorted(before.texels, texels), len(before.texels) - 1)
-    found = before.texels[at] == texels
+    if np.array_equal(before.texels, texels):  # the same texels unseen (no search result changed): no lookup
+        at, found = np.arange(len(texels)), np.ones(len(texels), dtype=bool)
+    else:
+        at = np.minimum(np.searchsorted(before.texels, texels), len(before.texels) - 1)
+        found = before.texels[at] == texels
     stale = np.zeros(len(before.texels), dtype=bool)
     changed = set()
     for key in set(states) | set(before.states):
@@ -94,9 +98,12 @@ def kept_casts(before, texels, ray_key, states):
         if now is not None and then is not None and now[0] == then[0]:
             continue
         changed.add(key)
+        if before.bounds is None:
+            before.bounds = segment_bounds(before.origins, before.directions, before.hits.distance)
         for entry in (now, then):
             if entry is not None:
-                stale |= segments_meet_box(before.origins, before.directions, before.hits.distance, entry[1], entry[2])
+                stale |= segments_meet_box(before.origins, before.directions, before.hits.distance, entry[1], entry[2],
+                                           before.bounds)
     # A hit on a changed target is stale whatever the bounds test says: the hit lies on its box's boundary
     # when the target is flat. The last entry stands for the misses (target -1).
     hit_changed = np.array([key in changed for key in before.states] + [False])

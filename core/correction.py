@@ -68,8 +68,35 @@ def reflect_rays(eye, points, normals):
     return out, valid
 
 
-def segments_meet_box(origins, directions, lengths, box_min, box_max):
-    """Which rays meet an axis-aligned box within their length (slab test, conservative)."""
+def segment_bounds(origins, directions, lengths):
+    """(low, high): the (N, 3) corners of a box round each ray's segment up to its length, grown a little.
+
+    A box a segment meets overlaps its bounds, so segments_meet_box tests only those rays. The growth
+    covers the slab test's own slack; an infinite length reaches infinity only along the axes the ray moves on.
+    """
+    reach = np.asarray(lengths, dtype=np.float64) * (1.0 + 1e-8) + 1e-8
+    with np.errstate(invalid="ignore", over="ignore"):
+        ends = origins + directions * reach[:, None]
+    low, high = np.fmin(origins, ends), np.fmax(origins, ends)
+    return low - 1e-6 * (1.0 + np.abs(low)), high + 1e-6 * (1.0 + np.abs(high))
+
+
+def segments_meet_box(origins, directions, lengths, box_min, box_max, bounds=None):
+    """Which rays meet an axis-aligned box within their length (slab test, conservative).
+
+    bounds: segment_bounds of the rays, kept by a caller that tests them against many boxes: only the rays
+    whose bounds overlap the box are slab-tested.
+    """
+    if bounds is not None:
+        low, high = bounds
+        near = np.ones(len(low), dtype=bool)
+        for axis in range(3):  # column by column: a reduce over an axis of 3 costs several times more
+            near &= (low[:, axis] <= box_max[axis]) & (high[:, axis] >= box_min[axis])
+        out = np.zeros(len(low), dtype=bool)
+        picked = np.nonzero(near)[0]
+        if len(picked):
+            out[picked] = segments_meet_box(origins[picked], directions[picked], lengths[picked], box_min, box_max)
+        return out
     with np.errstate(divide="ignore", invalid="ignore"):
         inverse = 1.0 / directions
         t1 = (box_min - origins) * inverse
@@ -100,6 +127,7 @@ class ReflectionRays:
         self.hits = None
         self.corner_ray = None  # corner -> ray: corners sharing a position and a normal share a ray
         self.states = {}  # target key -> (state, box_min, box_max)
+        self.bounds = None  # segment_bounds of the rays up to their hits
 
     def update(self, eye, positions, normals, ray_scene, far, stats):
         """Hit points (or far points) and validity per corner."""
@@ -114,15 +142,19 @@ class ReflectionRays:
             self.origins = rays[:, :3]
             self.directions, self.valid = reflect_rays(eye, self.origins, rays[:, 3:])
             self.hits = ray_scene.cast(self.origins, self.directions, far)
+            self.bounds = None
             stats.recast += len(self.origins)
         else:
             changed = [k for k in set(states) | set(self.states)
                        if k not in states or k not in self.states or states[k][0] != self.states[k][0]]
             redo = np.zeros(len(self.origins), dtype=bool)
+            if changed and self.bounds is None:
+                self.bounds = segment_bounds(self.origins, self.directions, self.hits.distance)
             for k in changed:
                 for entry in (states.get(k), self.states.get(k)):
                     if entry is not None:
-                        redo |= segments_meet_box(self.origins, self.directions, self.hits.distance, entry[1], entry[2])
+                        redo |= segments_meet_box(self.origins, self.directions, self.hits.distance, entry[1], entry[2],
+                                                  self.bounds)
             picked = np.nonzero(redo)[0]
             if len(picked):
                 again = ray_scene.cast(self.origins[picked], self.directions[picked], far)
@@ -130,6 +162,9 @@ class ReflectionRays:
                 self.hits.distance[picked] = again.distance
                 self.hits.hit[picked] = again.hit
                 self.hits.target[picked] = again.target
+                if self.bounds is not None:
+                    low, high = segment_bounds(self.origins[picked], self.directions[picked], again.distance)
+                    self.bounds[0][picked], self.bounds[1][picked] = low, high
             stats.recast += len(picked)
         self.states = states
         stats.rays += len(self.origins)

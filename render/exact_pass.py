@@ -3,12 +3,16 @@
 The pane images (colour, with each texel's view depth in alpha) are drawn
 as for every curvature. The glass's own image has the same layout, and each
 of its texels is a point S of the smooth glass with its smooth normal N:
-the surface image, drawn once while the glass and its layout stay as they
-are (the glass's triangles at their texture coordinates, writing position
-and normal). Each update then draws one quad per tile: its fragment reads
-S and N there, reflects the eye's ray about N and searches the pane image
-for where the reflected ray meets the scene, as core.exact.search does in
-numpy (the same steps, the same constants), and writes the colour found.
+the surface image (render/exact_surface.py). Each update then draws one
+quad per tile: its fragment reads S and N there, reflects the eye's ray
+about N and searches the pane image for where the reflected ray meets the
+scene, as core.exact.search does in numpy (the same steps, the same
+constants), and writes the colour found.
+
+While the glass, the eye and a pane's camera stand still (the falling
+apple), a texel's result depends only on the pane image's texels its ray
+reads: where none of them changed since the last search, the last result
+is kept, and only the rays across what moved are searched again.
 
 The material then reads that image through the glass's texture coordinates,
 as Flat Panes' does: a final render, EEVEE or any viewport shading pays one
@@ -22,8 +26,6 @@ edge reads the curved reflection carried on, not the flat pane's, and
 never the background.
 """
 
-from typing import NamedTuple
-
 import gpu
 import numpy as np
 from gpu_extras.batch import batch_for_shader
@@ -31,6 +33,11 @@ from gpu_extras.batch import batch_for_shader
 from .. import compat
 from ..core import exact
 from .atlas_renderer import flat_pass
+from .exact_surface import texture_of
+
+# Texels around a ray's lookups that its result reads: the Catmull-Rom colour's 4 x 4 reach 2.5
+# texels from the lookup, and one more for the floor of the depth's texelFetch.
+REUSE_MARGIN = 3.0
 
 LIB = f"""
 #define LINEAR_STEPS {exact.LINEAR_STEPS}
@@ -40,6 +47,7 @@ LIB = f"""
 #define OUTSIDE_TEXELS {exact.OUTSIDE_TEXELS:.6f}
 #define FAR_T {exact.FAR_T:.6e}
 #define SKY_DEPTH {exact.SKY_DEPTH:.6e}
+#define REUSE_MARGIN {REUSE_MARGIN:.1f}
 """
 
 # The pane's data row (core.exact.ROW_TEXELS texels) reaches each quad corner as vertex
@@ -60,23 +68,8 @@ void main()
   pane_rect = row_rect;
   pane_k = row_k;
   pane_size = row_size;
+  pane_changed = changed;
   gl_Position = vec4(uv * 2.0 - 1.0, 0.0, 1.0);
-}
-"""
-
-SURFACE_VERTEX = """
-void main()
-{
-  value = which > 0.5 ? nor : pos;
-  /* Drawn at its texture coordinate: the texel the material will read for this point. */
-  gl_Position = vec4(uv * 2.0 - 1.0, 0.0, 1.0);
-}
-"""
-
-SURFACE_FRAGMENT = """
-void main()
-{
-  frag_color = vec4(value, 1.0);
 }
 """
 
@@ -144,6 +137,18 @@ void main()
   vec3 d = i - 2.0 * dot(i, n) * n;
   vec3 h_start = vec3(dot(cu, world), dot(cv, world), dot(cw, world)) + k;
   vec3 h_dir = vec3(dot(cu, d), dot(cv, d), dot(cw, d));
+  /* In front of the camera all along, the ray's image runs monotonically from its start to its
+     vanishing point, and every lookup (clamped into the tile) lies in their box: where that box,
+     with the lookups' reach, misses every texel of the pane image that changed since the last
+     search, the last search's result stands (the same inputs give the same texel). */
+  if (h_start.z > 0.0 && h_dir.z > 1e-6) {
+    vec2 a = uv_of(h_start, rect) * size.xy, b = uv_of(h_dir, rect) * size.xy;
+    vec2 lo = min(a, b) - REUSE_MARGIN, hi = max(a, b) + REUSE_MARGIN;
+    if (hi.x < pane_changed.x || lo.x > pane_changed.z || hi.y < pane_changed.y || lo.y > pane_changed.w) {
+      frag_color = texelFetch(previous, texel, 0);
+      return;
+    }
+  }
 
   float prev_t = 0.0;
   float prev_d = stored_depth(uv_of(h_start, rect));
@@ -245,26 +250,6 @@ void main()
 """
 
 _shader = None
-_surface_shader = None
-
-
-def surface_shader():
-    """The shader that writes the glass's position or normal at its texture coordinates."""
-    global _surface_shader
-    if _surface_shader is None:
-        info = gpu.types.GPUShaderCreateInfo()
-        info.vertex_in(0, "VEC2", "uv")
-        info.vertex_in(1, "VEC3", "pos")
-        info.vertex_in(2, "VEC3", "nor")
-        interface = gpu.types.GPUStageInterfaceInfo("cgr_exact_surface_interface")
-        interface.smooth("VEC3", "value")
-        info.vertex_out(interface)
-        info.push_constant("FLOAT", "which")
-        info.fragment_out(0, "VEC4", "frag_color")
-        info.vertex_source(SURFACE_VERTEX)
-        info.fragment_source(SURFACE_FRAGMENT)
-        _surface_shader = gpu.shader.create_from_info(info)
-    return _surface_shader
 
 
 def search_shader():
@@ -277,17 +262,20 @@ def search_shader():
         info.vertex_in(2, "VEC3", "nor")
         for slot, name in enumerate(ROW_ATTRIBUTES, start=3):
             info.vertex_in(slot, "VEC4", name)
+        info.vertex_in(3 + len(ROW_ATTRIBUTES), "VEC4", "changed")
         interface = gpu.types.GPUStageInterfaceInfo("cgr_exact_interface")
         interface.smooth("VEC3", "world_pos")
         interface.smooth("VEC3", "world_nor")
         for name in ROW_ATTRIBUTES:
             interface.flat("VEC4", name.replace("row_", "pane_"))
+        interface.flat("VEC4", "pane_changed")
         info.vertex_out(interface)
         info.push_constant("VEC4", "eye")
         info.push_constant("VEC4", "world_colour")
         info.sampler(0, "FLOAT_2D", "atlas")
         info.sampler(1, "FLOAT_2D", "surface_pos")
         info.sampler(2, "FLOAT_2D", "surface_nor")
+        info.sampler(3, "FLOAT_2D", "previous")
         info.fragment_out(0, "VEC4", "frag_color")
         info.typedef_source(LIB)
         info.vertex_source(VERTEX)
@@ -297,55 +285,17 @@ def search_shader():
 
 
 def release():
-    global _shader, _surface_shader
-    _shader = _surface_shader = None
+    global _shader
+    _shader = None
 
 
-def _texture(pixels):
-    height, width = pixels.shape[:2]
-    data = gpu.types.Buffer("FLOAT", width * height * 4, np.ascontiguousarray(pixels, dtype=np.float32).ravel())
-    return gpu.types.GPUTexture((width, height), format="RGBA32F", data=data)
+# A pane's changed rectangle (texels x0, y0, x1, y1, ends exclusive): nothing reusable, and nothing changed.
+EVERYWHERE = (-1e30, -1e30, 1e30, 1e30)
+NOWHERE = (1e30, 1e30, -1e30, -1e30)
 
 
-class Surface(NamedTuple):
-    """The glass at every texel its triangles cover (alpha 1 there, else 0), as textures and as (H, W, 4) arrays."""
-
-    position: object  # GPUTexture
-    normal: object
-    points: np.ndarray
-    normals: np.ndarray
-
-
-def surface_image(width, height, triangles, pool):
-    """The glass's Surface: position and normal at every texel.
-
-    triangles: (uv, pos, nor, indices) of the glass, uv its texture coordinates.
-    """
-    shader = surface_shader()
-    uv, pos, nor, indices = triangles
-    batch = (batch_for_shader(shader, "TRIS", {"uv": uv, "pos": pos, "nor": nor}, indices=indices)
-             if len(indices) else None)
-    offscreen = pool.acquire(width, height)
-    out = []
-    for which in (0.0, 1.0):
-        with flat_pass(offscreen, (0.0, 0.0, 0.0, 0.0)):
-            if batch is not None:
-                shader.bind()
-                shader.uniform_float("which", which)
-                batch.draw(shader)
-        # Read back and kept as a texture of its own: the pooled offscreen is drawn into next.
-        out.append(offscreen.texture_color.read())
-    textures = [gpu.types.GPUTexture((width, height), format="RGBA32F", data=data) for data in out]
-    arrays = [compat.buffer_to_array(data, width * height * 4).reshape(height, width, 4) for data in out]
-    return Surface(*textures, *arrays)
-
-
-def with_normals(surface, normals):
-    """The Surface with other normals (H, W, 4): alpha 1 where the search is to use them."""
-    return surface._replace(normal=_texture(normals), normals=normals)
-
-
-def search_image(atlas_pixels, rows, quads, surface, eye_location, background, pool):
+def search_image(atlas_pixels, rows, quads, surface, eye_location, background, pool, previous=None, changed=None,
+                 scissors=None):
     """The glass's image: per texel, the colour its smooth reflection meets (H, W, 4) float32.
 
     Alpha is 0 where core.exact.search's unseen holds (on the glass only), 1 elsewhere.
@@ -354,13 +304,23 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
     (groups, DATA_WIDTH, 4) pane data, one row per group; quads: (uv, pos,
     nor, group, indices) of the tiles to search, their points on their
     panes' planes; surface: surface_image's Surface, of the same size.
+    previous: the last search's image (H, W, 4), for the same glass, eye and
+    rows, and changed: {group: the rectangle of its pane image's texels that
+    changed since (EVERYWHERE where none is known)}; a texel whose ray reads
+    none of them keeps previous's value. None: every texel is searched.
+    scissors: {group: (x, y, width, height)}, the texels of its tile drawn
+    (the rest of the image is the background): llvmpipe shades every
+    fragment drawn whole, even one that returns at once.
     """
     height, width = atlas_pixels.shape[:2]
-    atlas = _texture(atlas_pixels)
+    atlas = texture_of(atlas_pixels)
+    before = texture_of(previous if previous is not None else np.zeros((1, 1, 4), np.float32))
     shader = search_shader()
     offscreen = pool.acquire(width, height)
+    uv, pos, nor, group, indices = quads
+    groups = np.asarray(group, dtype=np.int64)
+    rects = {} if previous is None or changed is None else changed
     with flat_pass(offscreen, (*background[:3], 1.0)):
-        uv, pos, nor, group, indices = quads
         if len(indices):
             shader.bind()
             shader.uniform_float("eye", (*np.asarray(eye_location, dtype=np.float64).tolist(), 1.0))
@@ -368,9 +328,29 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
             shader.uniform_sampler("atlas", atlas)
             shader.uniform_sampler("surface_pos", surface[0])
             shader.uniform_sampler("surface_nor", surface[1])
-            corner_rows = np.asarray(rows, dtype=np.float32)[np.asarray(group, dtype=np.int64)]
+            shader.uniform_sampler("previous", before)
+            corner_rows = np.asarray(rows, dtype=np.float32)[groups]
             attributes = {"uv": uv, "pos": pos, "nor": nor}
             attributes.update({name: np.ascontiguousarray(corner_rows[:, k]) for k, name in enumerate(ROW_ATTRIBUTES)})
-            batch_for_shader(shader, "TRIS", attributes, indices=indices).draw(shader)
+            attributes["changed"] = np.array([rects.get(int(g), EVERYWHERE) for g in groups], dtype=np.float32)
+            if scissors is None:
+                batch_for_shader(shader, "TRIS", attributes, indices=indices).draw(shader)
+            else:
+                _draw_scissored(shader, attributes, indices, groups, scissors)
     pixels = compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
     return pixels
+
+
+def _draw_scissored(shader, attributes, indices, groups, scissors):
+    """Each group's quads drawn inside its scissor rectangle alone."""
+    corners = groups[np.asarray(indices, dtype=np.int64)[:, 0]]
+    gpu.state.scissor_test_set(True)
+    try:
+        for g, (x, y, w, h) in scissors.items():
+            mine = indices[corners == g]
+            if not len(mine) or w <= 0 or h <= 0:
+                continue
+            gpu.state.scissor_set(int(x), int(y), int(w), int(h))
+            batch_for_shader(shader, "TRIS", attributes, indices=mine).draw(shader)
+    finally:
+        gpu.state.scissor_test_set(False)

@@ -15,7 +15,7 @@ from ..core import atlas, planning
 from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
 from ..render import scene_batches, shaders
-from . import exact_image, material, ray_targets, renderers
+from . import exact_casts, exact_image, material, ray_targets, renderers
 from .eye import current_eye
 from .glass_frame import frame_of
 from .glass_objects import facet_camera_names, glass_objects
@@ -162,7 +162,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
                                            lighting, background, pool, with_depth=settings.exact)
     timings.extra["pane_scale"] = panes.scale
     # The Exact search reads each texel's depth from the atlas alpha; with none kept, nothing is cast.
-    cast = (exact_image.CastScene(exact_scene,
+    cast = (exact_casts.CastScene(exact_scene,
                                   items, lighting,
                                   (global_key, tuple(states)), (global_key, tuple((s[0], s[3], s[4]) for s in states)),
                                   settings.cycles_filtering)
@@ -189,9 +189,10 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
             known.pop(group, None)
     kept = (pixels.copy(), known)
     if settings.exact:  # the glass's own image: the search's colour at every texel
-        earlier = previous[2] if previous is not None and len(previous) > 2 else None
+        with_state = previous is not None and len(previous) > 2
+        earlier, earlier_atlas = (previous[2], previous[0]) if with_state else (None, None)
         pixels, state = exact_image.exact_pixels(planned, panes, pixels, eye, background, pool, timings, draw,
-                                                 earlier, cast)
+                                                 earlier, cast, earlier_atlas)
         kept += (state,)
     RUNTIME.previous[image_name] = kept
     return frame_of(planned, members, image_name, pixels, timings, eye)

@@ -15,10 +15,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..core import atlas, cast_rays, exact, padding
-from ..core.correction import reflect_rays
-from ..core.ray_scene import RayHits
-from ..render import exact_pass, hit_colours
+from ..core import atlas, exact, padding
+from ..render import exact_pass, exact_surface
+from . import exact_casts, exact_changes
 
 
 def _bounds(corners):
@@ -72,28 +71,48 @@ def pane_taus(pixels, views, groups):
             for g in groups}
 
 
-def pane_rows(panes, taus, known=None):
-    """(groups, DATA_WIDTH, 4) float32: the camera, tile and mean depth of each group in taus, zeros elsewhere.
+# tau, which only spreads the search's samples, is rounded to a step of this factor: a pane then
+# keeps its row while what it shows moves a little (the falling apple), and the search keeps the
+# texels whose rays read nothing that changed (render/exact_pass.py), the same texels a search
+# from scratch finds.
+TAU_STEP = 2.0 ** 0.25
 
-    panes: the pane images' scene.draw.PaneViews.
-    known: {group: (camera key, row)} of earlier updates, brought up to date here: a pane whose camera
-    and tile stand still keeps its row, with only its tau new (the falling apple moves no camera).
+
+def rounded_tau(tau):
+    """tau rounded to a power of TAU_STEP (within 9 % of it); not finite or not positive: as it is."""
+    if not (np.isfinite(tau) and tau > 0.0):
+        return tau
+    return float(TAU_STEP ** round(np.log(tau) / np.log(TAU_STEP)))
+
+
+def pane_rows(panes, taus, known=None):
+    """The rows of the groups in taus; returns ((groups, DATA_WIDTH, 4) float32 (zeros elsewhere), kept).
+
+    A row is the group's camera, tile and mean depth (tau). panes: the pane
+    images' scene.draw.PaneViews. known: {group: (camera key, row)} of
+    earlier updates, brought up to date here: a pane whose camera and tile
+    stand still keeps its row, with only its tau new (rounded_tau) if that
+    changed (the falling apple moves no camera). kept: the groups whose
+    rows are the ones known before.
     """
     known = {} if known is None else known
-    rows = [None] * len(panes.views)
-    for group, tau in taus.items():
+    rows, kept = [None] * len(panes.views), set()
+    for group, mean in taus.items():
+        tau = rounded_tau(mean)
         view = panes.views[group]
         cam = view.camera
         key = (cam.matrix_world.tobytes(), cam.left, cam.right, cam.bottom, cam.top, cam.near, view.tile,
                panes.width, panes.height)
         entry = known.get(group)
-        if entry is None or entry[0] != key:
-            entry = (key, exact.pane_row(cam, view.tile, panes.width, panes.height, tau))
-            known[group] = entry
-        row = entry[1].copy()
-        row[3, 3] = tau
-        rows[group] = row
-    return exact.data_pixels(rows)
+        if entry is not None and entry[0] == key and entry[1][3, 3] == np.float32(tau):
+            kept.add(group)
+        else:
+            row = (exact.pane_row(cam, view.tile, panes.width, panes.height, tau) if entry is None or entry[0] != key
+                   else entry[1].copy())
+            row[3, 3] = tau
+            entry = known[group] = (key, row)
+        rows[group] = entry[1]
+    return exact.data_pixels(rows), kept
 
 
 def glass_triangles(planned):
@@ -137,9 +156,9 @@ class TileQuads(NamedTuple):
 
 def padded_surface(planned, panes, pool):
     """The glass's Surface at the panes' scale, its normals padded into each tile beside the glass (core.padding)."""
-    surface = exact_pass.surface_image(panes.width, panes.height, glass_triangles(planned), pool)
+    surface = exact_surface.surface_image(panes.width, panes.height, glass_triangles(planned), pool)
     pad = padding.padding_map(surface.points[..., 3] > 0.5, [v.tile for v in panes.views if v is not None])
-    return exact_pass.with_normals(surface, padding.padded(surface.normals, pad))
+    return exact_surface.with_normals(surface, padding.padded(surface.normals, pad))
 
 
 def tile_quads(planned):
@@ -161,120 +180,24 @@ def tile_quads(planned):
 
 
 @dataclass
-class CastScene:
-    """What Exact's cast rays read: the scene's triangles and how the panes draw it."""
-
-    ray_scene: object  # core.ray_scene.RayScene whose targets keep their surfaces (the frusta's rays' too)
-    items: list  # render.scene_batches.DrawItem of everything drawn
-    lighting: object  # render.scene_batches.Lighting
-    scene_key: object  # differs whenever anything drawn, or its lighting, changed
-    shade_key: object  # differs whenever a look or the lighting changed
-    cycles_filtering: bool = False  # textures filtered as a Cycles render filters them (SetSettings)
-
-
-def _items_by_target(items):
-    """{(object name, occurrence): DrawItem}, as core.ray_scene.RayTarget keys name the instances."""
-    out, counts = {}, {}
-    for item in items:
-        occurrence = counts.get(item.owner, 0)
-        counts[item.owner] = occurrence + 1
-        out[(item.owner, occurrence)] = item
-    return out
-
-
-def _hit_looks(scene, hits, items, wanted):
-    """(world normals, texture coordinates, look index (-1: none), looks) of the wanted hits, from their triangles.
-
-    looks: the render.scene_batches.SurfaceLooks the indices name.
-    """
-    count = len(hits.points)
-    normals, uv, which, looks = np.zeros((count, 3)), np.zeros((count, 2)), np.full(count, -1), []
-    by_key = _items_by_target(items)
-    for t in np.unique(hits.target[wanted]):
-        target, mine = scene.targets[t], wanted & (hits.target == t)
-        item = by_key.get(target.key)
-        attributes = (cast_rays.hit_attributes(target.surface, target.triangles, target.matrix, hits.triangle[mine],
-                                               hits.points[mine]) if target.surface is not None else None)
-        if attributes is None or item is None:
-            continue
-        normals[mine], uv[mine], slots = attributes
-        which[mine] = len(looks) + np.minimum(slots, len(item.looks) - 1)
-        looks.extend(item.looks)
-    return normals, uv, which, looks
-
-
-def _merged_hits(before, kept, fresh_hits, fresh, states):
-    """RayHits of every texel: before's where kept (index >= 0), fresh_hits' in order where fresh.
-
-    Kept hits' targets are renumbered as the targets are now (states: their target_states).
-    """
-    fields = ("points", "distance", "hit", "target", "triangle")
-    merged = {}
-    for name in fields:
-        part = getattr(fresh_hits, name)
-        out = np.empty((len(kept),) + part.shape[1:], dtype=part.dtype)
-        out[fresh] = part
-        if before is not None and (~fresh).any():
-            old = getattr(before.hits, name)[kept[~fresh]]
-            out[~fresh] = cast_rays.targets_now(before, states)[old] if name == "target" else old
-        merged[name] = out
-    return RayHits(**merged)
-
-
-def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, before, ray_key):
-    """Write, at the texels (H, W) bool, the colour their reflected rays really meet; returns the TexelCasts.
-
-    The rays are cast into the scene, their hits drawn as the panes draw
-    surfaces. before: the TexelCasts of the last update (None: none); a
-    texel's earlier cast and colour are kept while they hold (kept_casts,
-    the shade key). A ray that meets nothing shows the world's colour; one
-    whose hit cannot be shaded (no surface kept for it) keeps what the pixels
-    hold. timings.extra gets "cast" (texels), "recast" (rays cast this
-    update), "cast_missed" (rays that met nothing) and "cast_ms".
-    """
-    start = time.perf_counter()
-    ys, xs = np.nonzero(texels)
-    flat = ys * texels.shape[1] + xs
-    if before is not None and before.ray_key == ray_key and np.array_equal(before.texels, flat):
-        origins, directions = before.origins, before.directions  # the same eye, glass and texels
-    else:
-        origins = surface.points[ys, xs, :3].astype(np.float64)
-        directions, _valid = reflect_rays(eye.location, origins, surface.normals[ys, xs, :3])
-    ray_scene = cast.ray_scene
-    states = cast_rays.target_states(ray_scene.targets)
-    kept = cast_rays.kept_casts(before, flat, ray_key, states)
-    fresh = kept < 0
-    hits = _merged_hits(before, kept, ray_scene.cast(origins[fresh], directions[fresh], eye.far), fresh, states)
-    colours = np.tile(np.asarray(background[:3], dtype=np.float32), (len(ys), 1))
-    shade = fresh.copy() if before is not None and before.shade_key == cast.shade_key else np.ones(len(ys), bool)
-    if (~shade).any():
-        colours[~shade] = before.colours[kept[~shade]]
-    normals, uv, which, looks = _hit_looks(ray_scene, hits, cast.items, shade & hits.hit)
-    drawn = which >= 0
-    colours[drawn] = hit_colours.hit_colours(hits.points[drawn], normals[drawn], uv[drawn], which[drawn], looks,
-                                             cast.lighting, pool, cast.cycles_filtering)
-    shown = ~shade | drawn | ~hits.hit
-    pixels[ys[shown], xs[shown], :3] = colours[shown]
-    timings.extra.update(cast=len(ys), recast=int(fresh.sum()), cast_missed=int((~hits.hit).sum()),
-                         cast_ms=(time.perf_counter() - start) * 1000.0)
-    return cast_rays.TexelCasts(flat, origins, directions, hits, colours, ray_key, cast.shade_key, states)
-
-
-@dataclass
 class ExactState:
     """What an Exact update keeps for the next: its image, what it was drawn for, and its unseen texels."""
 
     pixels: np.ndarray  # the glass's image at the panes' scale
     key: tuple  # (glass, layout): the surface image is kept while it holds
-    surface: object  # render.exact_pass.Surface
+    surface: object  # render.exact_surface.Surface
     unseen: np.ndarray  # (H, W) bool: the texels whose rays were cast
     cast_key: object  # CastScene.scene_key the casts saw
     casts: object = None  # core.cast_rays.TexelCasts of the unseen texels
     quads: TileQuads = None  # of the glass and tiles of key
     rows: dict = None  # pane_rows' known rows
+    searched: np.ndarray = None  # the search's own image (H, W, 4): alpha 0 where unseen, no casts
+    eye_key: object = None  # the eye and world colour it was searched for
+    boxes: dict = None  # exact_changes.ray_boxes_of's, for that eye
 
 
-def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None, cast=None):
+def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None, cast=None,
+                 earlier_atlas=None):
     """The set's image under Exact: the search's colour at every texel of the glass; returns (pixels, ExactState).
 
     panes: the scene.draw.PaneViews atlas_pixels holds (the pane images, at their scale). The glass's image
@@ -282,15 +205,16 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
     the same texture coordinates, and a renderer's pixel, filtering the finer image, averages the rays over
     it (averaged down to planned's size first, R = 200 cm and 80 cm lost 2.5 dB at 16 and 64 facets).
     redrawn: the groups whose pane images were drawn this update. earlier:
-    the ExactState the last update returned (None: none). The surface image
-    (position and normal per texel) is drawn again only when the glass or
-    its tiles changed. A group's searched texels depend only on its pane
-    image, the eye (which moves every camera, so every group is redrawn) and
-    the glass; while the glass is unchanged only the redrawn groups are
-    searched again and the rest keep their texels. cast: the CastScene the
+    the ExactState the last update returned (None: none), and earlier_atlas
+    the pane images it searched. The surface image (position and normal per
+    texel) is drawn again only when the glass or its tiles changed. A
+    texel's search depends only on the glass, the eye, its pane's row and
+    the pane image's texels its ray reads: while the glass is unchanged only
+    the redrawn groups are searched again, and of them only the texels whose
+    rays read what changed (render/exact_pass.py). cast: the CastScene the
     rays the search flags unseen are cast into (None: nothing is cast).
     timings.extra["search_ms"] holds the pass's time, with the casts, which
-    counts as drawing.
+    counts as drawing; "searched_groups" how many groups the pass drew.
     """
     start = time.perf_counter()
     glass_key = tuple(mv.glass.key for mv in planned.members)
@@ -300,33 +224,46 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
     quads = earlier.quads if same_glass else tile_quads(planned)
     known_rows = earlier.rows if same_glass else {}
     groups = set(redrawn) if same_glass else {g for g, v in enumerate(planned.views) if v is not None}
-    searched_texels = np.zeros((panes.height, panes.width), dtype=bool)
-    if same_glass and not groups:
-        pixels, unseen = earlier.pixels, earlier.unseen
-    else:
-        rows = pane_rows(panes, pane_taus(atlas_pixels, panes.views, groups), known_rows)  # only the groups searched
-        searched = exact_pass.search_image(atlas_pixels, rows, quads.of(groups), surface, eye.location,
-                                           background, pool)
-        pixels, unseen = (earlier.pixels.copy(), earlier.unseen.copy()) if same_glass else (searched, None)
-        if unseen is None:
-            unseen = np.zeros((panes.height, panes.width), dtype=bool)
-        for g in groups:
-            t = panes.views[g].tile
-            window = (slice(t.y, t.y + t.height), slice(t.x, t.x + t.width))
-            pixels[window] = searched[window]
-            unseen[window] = searched[window][..., 3] < 0.5
-            searched_texels[window] = True
-        pixels[..., 3] = 1.0
+    eye_key = (np.asarray(eye.location, dtype=np.float64).tobytes(), tuple(float(c) for c in background[:3]))
+    rows, kept_rows = pane_rows(panes, pane_taus(atlas_pixels, panes.views, groups), known_rows)
+    reusable = (same_glass and earlier.searched is not None and earlier.eye_key == eye_key
+                and earlier_atlas is not None and earlier_atlas.shape == atlas_pixels.shape)
+    boxes = earlier.boxes if reusable and earlier.boxes is not None else {}
+    search = (exact_changes.changed_rects(atlas_pixels, earlier_atlas, panes.views, groups, kept_rows) if reusable
+              else {g: exact_pass.EVERYWHERE for g in groups})
+    drawn = exact_changes.drawn_rects(search, boxes, rows, surface, quads, panes.views, eye.location)
+    search = {g: rect for g, rect in search.items() if g in drawn}
+    rewritten = np.zeros((panes.height, panes.width), dtype=bool)  # texels whose search result changed
+    if same_glass:
+        pixels, unseen, searched = earlier.pixels, earlier.unseen, earlier.searched
+    if search or not same_glass:
+        scissors = None if all(rect == exact_pass.EVERYWHERE for rect in search.values()) else drawn
+        out = exact_pass.search_image(atlas_pixels, rows, quads.of(search), surface, eye.location, background,
+                                      pool, earlier.searched if same_glass else None, search, scissors)
+        if not same_glass or searched is None:
+            pixels, unseen, searched = out.copy(), out[..., 3] < 0.5, out
+            pixels[..., 3] = 1.0
+            rewritten[:] = True
+        else:
+            pixels, unseen, searched = pixels.copy(), unseen.copy(), searched.copy()
+            for x, y, w, h in drawn.values():
+                window = (slice(y, y + h), slice(x, x + w))
+                rewritten[window] = exact_changes.texels_differ(out[window], searched[window])
+                searched[window] = out[window]
+            pixels[rewritten] = out[rewritten]
+            unseen[rewritten] = out[rewritten][:, 3] < 0.5
+            pixels[rewritten, 3] = 1.0
     cast_key, casts = (earlier.cast_key, earlier.casts) if earlier is not None else (None, None)
-    if cast is None and searched_texels.any():
+    if cast is None and rewritten.any():
         cast_key, casts = None, None  # searched again and not cast: the next update with casts casts them all
-    if cast is not None and unseen.any() and (cast_key != cast.scene_key or searched_texels.any()):
+    if cast is not None and unseen.any() and (cast_key != cast.scene_key or rewritten.any()):
         # A cast ray may meet what no pane's frustum holds: with anything changed, every unseen texel
         # is looked at again (its cast kept where nothing it could meet changed).
         pixels = pixels.copy() if earlier is not None and pixels is earlier.pixels else pixels
-        casts = cast_unseen(pixels, unseen, surface, eye, background, cast, pool, timings, casts,
-                            (np.asarray(eye.location, dtype=np.float64).tobytes(), float(eye.far),
-                             key if None not in glass_key else object()))  # glass read afresh: nothing kept
+        casts = exact_casts.cast_unseen(pixels, unseen, surface, eye, background, cast, pool, timings, casts,
+                                        (np.asarray(eye.location, dtype=np.float64).tobytes(), float(eye.far),
+                                         key if None not in glass_key else object()),  # glass read afresh
+                                        searched, rewritten)
     if cast is not None:
         cast_key = cast.scene_key
         # Nothing looked at this update: the counts of the casts kept.
@@ -335,6 +272,7 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
             timings.extra.setdefault(name, value)
     elapsed = (time.perf_counter() - start) * 1000.0
     timings.extra["search_ms"] = elapsed
+    timings.extra["searched_groups"] = len(search)
     timings.draw_ms += elapsed
-    state = ExactState(pixels, key, surface, unseen, cast_key, casts, quads, known_rows)
+    state = ExactState(pixels, key, surface, unseen, cast_key, casts, quads, known_rows, searched, eye_key, boxes)
     return pixels, state

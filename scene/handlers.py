@@ -13,7 +13,7 @@ import traceback
 import bpy
 from bpy.app.handlers import persistent
 
-from ..render import downsample, engine_fallback, exact_pass, gpu_context, shaders
+from ..render import downsample, engine_fallback, exact_pass, exact_surface, gpu_context, shaders
 from . import cameras, changes, live, viewer
 from .errors import GlassError
 from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, forget_glass_scan, glass_objects
@@ -253,4 +253,5 @@ def unregister():
     RUNTIME.reset()
     shaders.release()
     exact_pass.release()
+    exact_surface.release()
     downsample.release()

@@ -42,6 +42,33 @@ def test_segment_box_test_respects_length_and_direction():
     assert hit.tolist() == [True, False, False]
 
 
+def test_the_segment_box_test_with_kept_bounds_answers_as_without():
+    """segment_bounds' boxes only spare the slab test rays that cannot meet a box: the answers are the same,
+    for rays along the axes, rays ending on a box's face and rays as long as the far distance."""
+    from curved_glass_reflections.core.correction import segment_bounds, segments_meet_box
+
+    rng = np.random.default_rng(11)
+    count = 4000
+    origins = rng.uniform(-5.0, 5.0, (count, 3))
+    directions = rng.normal(size=(count, 3))
+    directions[:500, 1:] = 0.0  # along x
+    directions[500:800, 0] = 0.0  # in a plane x = const
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    lengths = rng.uniform(0.0, 8.0, count)
+    lengths[800:1200] = 1e4  # misses: the far distance
+    box_min, box_max = np.array([-1.0, -0.5, -2.0]), np.array([1.5, 0.5, 0.0])
+    # Rays that end exactly on the box's top face.
+    lengths[1200:1300] = np.abs((box_max[2] - origins[1200:1300, 2]) / np.where(directions[1200:1300, 2] == 0.0, 1.0,
+                                                                            directions[1200:1300, 2]))
+    bounds = segment_bounds(origins, directions, lengths)
+    for low, high in ((box_min, box_max), (box_min - 3.0, box_max - 3.0), (np.full(3, -0.1), np.full(3, 0.1)),
+                      (np.array([-1.0, -1.0, -np.inf]), np.array([1.0, 1.0, np.inf]))):
+        plain = segments_meet_box(origins, directions, lengths, low, high)
+        kept = segments_meet_box(origins, directions, lengths, low, high, bounds)
+        assert np.array_equal(plain, kept)
+        assert 0 < plain.sum() < count
+
+
 def test_widening_holds_the_points_within_the_margin():
     from curved_glass_reflections.core.correction import widened_facet
     from curved_glass_reflections.core.facets import Facet

@@ -46,6 +46,19 @@ def _wall_depth(camera, tile, width, height, wall_y):
     return depth
 
 
+def _scene_depth(scene, camera, tile, width, height):
+    """(depth, posts) of the atlas for the named scene: a wall, posts before the sky or before a far wall."""
+    depth = _wall_depth(camera, tile, width, height, -4.0 if scene == "posts before a far wall" else -1.5)
+    posts = (np.mgrid[0:height, 0:width][1] // 6) % 2 == 0
+    if scene == "posts before the sky":
+        # Posts 6 texels wide every 12 before the sky: rays that meet a post, pass beside one, or see the sky.
+        depth = np.where(posts, 4.0, exact.SKY_DEPTH)
+    elif scene == "posts before a far wall":
+        # Posts in front of the wall hide where some rays meet it: those rays meet a post or pass in front of one.
+        depth = np.where(posts, 0.6 * depth, depth)
+    return depth, posts
+
+
 def test_pane_projection_is_the_cameras():
     _facet, _eye, tile, camera = _pane()
     width, height = 256, 128
@@ -329,7 +342,7 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     GPU's interpolation gives each texel exactly the point and normal numpy computes for it.
     """
     _blender()
-    from curved_glass_reflections.render import exact_pass
+    from curved_glass_reflections.render import exact_pass, exact_surface
     from curved_glass_reflections.render.atlas_renderer import OffscreenPool
     from curved_glass_reflections.render.gpu_context import ensure_gpu
 
@@ -337,15 +350,8 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     facet, eye, tile, camera = _pane()
     width, height = 256, 128
     wall_y = -4.0 if scene == "posts before a far wall" else -1.5
-    depth = _wall_depth(camera, tile, width, height, wall_y)
+    depth, posts = _scene_depth(scene, camera, tile, width, height)
     ys, xs = np.mgrid[0:height, 0:width]
-    posts = (xs // 6) % 2 == 0
-    if scene == "posts before the sky":
-        # Posts 6 texels wide every 12 before the sky: rays that meet a post, pass beside one, or see the sky.
-        depth = np.where(posts, 4.0, exact.SKY_DEPTH)
-    elif scene == "posts before a far wall":
-        # Posts in front of the wall hide where some rays meet it: those rays meet a post or pass in front of one.
-        depth = np.where(posts, 0.6 * depth, depth)
     row = exact.pane_row(camera, tile, width, height,
                          exact.mean_distance(depth[tile.y:tile.y + tile.height, tile.x:tile.x + tile.width],
                                              camera.near))
@@ -369,7 +375,7 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     pool = OffscreenPool()
     try:
         # The surface image from the quad's triangles, then the search over the same quad.
-        textures = exact_pass.surface_image(width, height, (quad[0], quad[1], quad[2], quad[4]), pool)
+        textures = exact_surface.surface_image(width, height, (quad[0], quad[1], quad[2], quad[4]), pool)
         gpu_pixels = exact_pass.search_image(atlas_pixels, exact.data_pixels([row]), quad, textures, eye,
                                              (0.0, 0.0, 0.0), pool)
     finally:

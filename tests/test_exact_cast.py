@@ -110,9 +110,9 @@ def _room(size):
 
 def _recording_casts(monkeypatch, cast=True):
     """Each update's (texels looked at, rays cast), in a list; cast False: the search's colours are kept."""
-    from curved_glass_reflections.scene import exact_image
+    from curved_glass_reflections.scene import exact_casts
 
-    counts, real = [], exact_image.cast_unseen
+    counts, real = [], exact_casts.cast_unseen
 
     def recorded(pixels, texels, surface, eye, background, scene_cast, pool, timings, *rest):
         if not cast:
@@ -122,7 +122,7 @@ def _recording_casts(monkeypatch, cast=True):
         counts.append((timings.extra["cast"], timings.extra["recast"]))
         return out
 
-    monkeypatch.setattr(exact_image, "cast_unseen", recorded)
+    monkeypatch.setattr(exact_casts, "cast_unseen", recorded)
     return counts
 
 
@@ -232,7 +232,7 @@ def test_hits_on_instances_take_their_own_instances_look_and_placement(addon):
     from curved_glass_reflections.render.atlas_renderer import OffscreenPool
     from curved_glass_reflections.render.gpu_context import ensure_gpu
     from curved_glass_reflections.render.scene_batches import BatchCache, Lighting, collect_draw_items
-    from curved_glass_reflections.scene import exact_image, ray_targets
+    from curved_glass_reflections.scene import exact_casts, ray_targets
 
     fresh_file()
     ensure_gpu()
@@ -263,7 +263,7 @@ def test_hits_on_instances_take_their_own_instances_look_and_placement(addon):
     hits = scene.cast(origins, directions, 100.0)
     assert hits.hit.all()
     assert np.allclose(hits.distance, [1.0, 1.0, 7.0, 7.0])
-    normals, uv, which, looks = exact_image._hit_looks(scene, hits, items, hits.hit)
+    normals, uv, which, looks = exact_casts._hit_looks(scene, hits, items, hits.hit)
     pool = OffscreenPool()
     try:
         colours = hit_colours.hit_colours(hits.points, normals, uv, which, looks, Lighting((0, 0, 0), [], []), pool)

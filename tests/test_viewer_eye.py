@@ -123,19 +123,19 @@ def test_while_the_view_moves_exact_casts_nothing_then_casts_once_it_stops(addon
     """The viewer's timer, tick by tick: the first view is drawn with Exact's casts; a view after it, while the
     view moves, without them; the next tick, the view unchanged, casts them, and the glass shows what an update
     for that eye from scratch shows; then the timer stops."""
-    from curved_glass_reflections.scene import exact_image, live, viewer
+    from curved_glass_reflections.scene import exact_casts, live, viewer
     from curved_glass_reflections.scene.runtime import RUNTIME
 
     scene, built = apple_room()
     glass = built["glass"]
     glass.curved_glass.correction = "PIXEL"
-    casts, real = [], exact_image.cast_unseen
+    casts, real = [], exact_casts.cast_unseen
 
     def counted(*args):
         casts.append(int(args[1].sum()))
         return real(*args)
 
-    monkeypatch.setattr(exact_image, "cast_unseen", counted)
+    monkeypatch.setattr(exact_casts, "cast_unseen", counted)
     live.reset()
     viewer.forget()
     scene.curved_glass.live = True

@@ -11,7 +11,7 @@ texture at its nearest texel), writes them into the glass's image and renders ag
 It reaches into the update (scene.draw.facet_views, render.exact_pass.search_image) to keep what they
 saw. Measured 2026-12-20: R = 80 cm, 16 facets, 1,465 of 90,112 texels: 32.97 -> 36.08 dB; R = 100 cm
 31.89 -> 33.29; R = 200 cm unchanged (texel-limited). Exact now casts such rays itself (core.exact.search's
-unseen, scene/exact_image.cast_unseen), so its own score is close to this bound; the tool stays as a check
+unseen, scene/exact_casts.cast_unseen), so its own score is close to this bound; the tool stays as a check
 of the casts' shading against the scenes' emission. Ends with os._exit (bpy 4.2/4.5 hang at exit).
 """
 import os

@@ -1,0 +1,55 @@
+"""Which texels of the glass's image the Exact search must run again after a pane image changed.
+
+While the glass, the eye and a pane's row (its camera, tile and tau) stand
+still, a texel's search reads only the pane image's texels along the image
+of its reflected ray: in front of the pane's camera all along, that image
+runs monotonically from the ray's start to its vanishing point, and each
+lookup is clamped into the tile, so every lookup lies in the box of those
+two points, grown by the lookups' reach. The boxes are worked out once per
+texel (ray_boxes); after a change, only the texels whose boxes meet the
+changed texels are searched again (stale). The GPU pass makes the same test
+per texel (render/exact_pass.py, REUSE_MARGIN); these boxes are a little
+larger, so the texels drawn include every texel that pass would search.
+"""
+
+import numpy as np
+
+# Texels: the pass's reach (3: the Catmull-Rom colour's 2.5 and the depth's texel) and one more for
+# float64 here against float32 there.
+MARGIN = 4.0
+# The pass searches every ray whose direction's view depth is at most 1e-6; here a little more.
+PARALLEL = 2e-6
+EVERY_TEXEL = (-np.inf, -np.inf, np.inf, np.inf)
+
+
+def ray_boxes(row, points, normals, eye):
+    """(N, 4) boxes (x0, y0, x1, y1), in atlas texels, of the pane image's texels each ray may read.
+
+    row: the pane's (ROW_TEXELS, 4) (core.exact's layout); points, normals:
+    (N, 3) where each texel's ray leaves the glass and the normal it is
+    reflected about; eye: the eye's location. A ray that reaches the plane
+    of the pane's camera may read any texel: its box is EVERY_TEXEL.
+    """
+    row = np.asarray(row, dtype=np.float64)
+    m = np.column_stack((row[0:3, :3], row[5, :3]))
+    rect, size = row[4], row[6, :2]
+    points = np.asarray(points, dtype=np.float64)
+    incoming = points - np.asarray(eye, dtype=np.float64)
+    length = np.linalg.norm(incoming, axis=1, keepdims=True)
+    incoming = np.where(length > 0.0, incoming / np.maximum(length, 1e-300), (0.0, 0.0, -1.0))
+    normals = np.asarray(normals, dtype=np.float64)
+    normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    directions = incoming - 2.0 * np.sum(incoming * normals, axis=1, keepdims=True) * normals
+    h_start = points @ m[:, :3].T + m[:, 3]
+    h_dir = directions @ m[:, :3].T
+    valid = (h_start[:, 2] > 0.0) & (h_dir[:, 2] > PARALLEL)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ends = [np.clip(h[:, :2] / h[:, 2:3], rect[:2], rect[2:]) * size for h in (h_start, h_dir)]
+    boxes = np.column_stack((np.minimum(*ends) - MARGIN, np.maximum(*ends) + MARGIN))
+    boxes[~(valid & np.isfinite(boxes).all(axis=1))] = EVERY_TEXEL
+    return boxes
+
+
+def stale(boxes, rect):
+    """Which boxes meet the rectangle of changed texels (x0, y0, x1, y1, ends exclusive)."""
+    return ~((boxes[:, 2] < rect[0]) | (boxes[:, 0] > rect[2]) | (boxes[:, 3] < rect[1]) | (boxes[:, 1] > rect[3]))
