@@ -174,12 +174,15 @@ def _sweep_result(m, info, ours_psnr, ours_ssim, rows, needed, used, hd_seconds,
     }
 
 
-def _curved_update_ms(bench, radius, facets, correction="PIXEL"):
-    """The median update under correction in the lit room (as Table 2 times Flat Panes), the apple falling."""
+def _curved_update_ms(bench, radius, facets, correction="PIXEL", texture=None):
+    """The median update under correction in the lit room (as Table 2 times Flat Panes), the apple falling.
+
+    texture: pixels along a facet's long side (the mode's when None).
+    """
     m = bench.mode
     scene, built = cases.build_room(radius, emission_only=False, segments=96, size=m.size, smooth=True)
     glass = built["glass"]
-    cases.facetize(glass, facets, m.texture, bare=False)
+    cases.facetize(glass, facets, texture or m.texture, bare=False)
     glass.curved_glass.correction = correction
     times = []
     for frame in range(1, 2 + m.feature_frames):
@@ -192,9 +195,10 @@ def _curved_update_ms(bench, radius, facets, correction="PIXEL"):
     return float(np.median(times))
 
 
-def _curved_render(bench, radius, facets, correction="PIXEL"):
+def _curved_render(bench, radius, facets, correction="PIXEL", texture=None):
     """The smooth glass facetized into `facets` under correction (Exact by default), rendered and scored.
 
+    texture: pixels along a facet's long side (the mode's when None).
     Returns (scene, glass, facet count, linear pixels, accuracy) against the mirror.
     """
     m = bench.mode
@@ -202,7 +206,7 @@ def _curved_render(bench, radius, facets, correction="PIXEL"):
     scene, built = cases.build_room(radius, emission_only=True, segments=m.smooth_segments, size=m.size,
                                     smooth=True)
     glass = built["glass"]
-    count = cases.facetize(glass, facets, m.texture)
+    count = cases.facetize(glass, facets, texture or m.texture)
     glass.curved_glass.correction = correction
     update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
     ours, _seconds = imaging.render_linear(scene, m.aa_samples, seed=1)
@@ -241,22 +245,28 @@ CURVED_METHODS = (("VERTEX", "ours_follow"), ("PIXEL", "ours_exact"))
 
 
 def _curved_points(bench, radius, draws):
-    """Follow Curve and Exact at a few facet counts on the smooth glass: time (the lit room's update + the frame's
-    drawing) and PSNR.
+    """Follow Curve and Exact at a few facet counts on the smooth glass, and Exact at coarser resolutions too: time
+    (the lit room's update + the frame's drawing) and PSNR.
 
-    The cube-map comparison asks for the add-on's best at each time budget, and each curvature setting is one.
+    The cube-map comparison asks for the add-on's best at each time budget, and each curvature setting is one,
+    as each resolution is: the cube map is swept over its face size.
     """
+    m = bench.mode
+    settings = [(correction, method, facets, m.texture) for correction, method in CURVED_METHODS
+                for facets in m.curved_pareto_facets]
+    settings += [("PIXEL", "ours_exact", facets, texture) for texture in m.curved_pareto_textures
+                 for facets in m.curved_pareto_texture_facets]
     points = []
-    for correction, method in CURVED_METHODS:
-        for facets in bench.mode.curved_pareto_facets:
-            _scene, _glass, count, _ours, acc = _curved_render(bench, radius, facets, correction)
-            update_ms = _curved_update_ms(bench, radius, facets, correction)
-            points.append({"method": method, "facets": count, "radius_cm": radius_json(radius),
-                           "time_ms": round(update_ms + draws["render_px"]["median"], 3),
-                           "update_ms": round(update_ms, 3),
-                           "time_note": "median update (lit room) + GPU drawing of the frame",
-                           "psnr_db": acc["psnr_db"], "ssim": acc["ssim"]})
-            bench.log(f"  {method}, {count} facets: {points[-1]['time_ms']:.1f} ms, {acc['psnr_db']:.2f} dB")
+    for correction, method, facets, texture in settings:
+        _scene, _glass, count, _ours, acc = _curved_render(bench, radius, facets, correction, texture)
+        update_ms = _curved_update_ms(bench, radius, facets, correction, texture)
+        points.append({"method": method, "facets": count, "radius_cm": radius_json(radius), "texture_px": texture,
+                       "time_ms": round(update_ms + draws["render_px"]["median"], 3),
+                       "update_ms": round(update_ms, 3),
+                       "time_note": "median update (lit room) + GPU drawing of the frame",
+                       "psnr_db": acc["psnr_db"], "ssim": acc["ssim"]})
+        bench.log(f"  {method}, {count} facets at {texture} px: {points[-1]['time_ms']:.1f} ms, "
+                  f"{acc['psnr_db']:.2f} dB")
     return points
 
 

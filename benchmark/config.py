@@ -65,6 +65,10 @@ class Mode:
     # Follow Curve and Exact at these facet counts join the Pareto front of the accuracy section (its cube-map
     # comparison).
     curved_pareto_facets: tuple = (2, 4, 8, 16)
+    # Exact also at these coarser resolutions (pixels along a facet's long side) and facet counts: the cube
+    # map is swept over its face size, so ours is over its Resolution setting too.
+    curved_pareto_textures: tuple = (32, 64, 128)
+    curved_pareto_texture_facets: tuple = (1, 2, 4)
     wall_panels: tuple = (1, 10, 100, 1000)
     street_facets: int = 200
     bake_frames: int = 5
@@ -123,7 +127,8 @@ SMOKE = Mode(
     feature_frames=2, wall_panels=(1, 10), street_facets=16, bake_frames=2, bake_facets=8, dirty_facets=8,
     curvature_columns=16, curvature_rows=4, curvature_radii=(80.0,), curvature_facets=(4,),
     curvature_density_rows=(1, 4), curvature_density_facets=4, curvature_facade=False,
-    curvature_orthographic=False, curved_pareto_facets=(2,),
+    curvature_orthographic=False, curved_pareto_facets=(2,), curved_pareto_textures=(16,),
+    curved_pareto_texture_facets=(1,),
 )
 
 

@@ -13,6 +13,13 @@ OURS_METHODS = ("ours", "ours_scaling", "ours_follow", "ours_exact")
 CURVATURE_LABELS = {"ours_follow": ", Follow Curve", "ours_exact": ", Exact"}
 
 
+def _at_texture(point, results):
+    """' at N px' where a point of ours was drawn at another resolution than the run's own."""
+    texture = point.get("texture_px")
+    own = (results.get("settings") or {}).get("texture_resolution")
+    return f" at {texture} px" if texture is not None and texture != own else ""
+
+
 def _entry(results, radius, facets):
     for e in results.get("table2", []):
         p = e["params"]
@@ -77,8 +84,8 @@ def targets(results):
             best = max(within, key=lambda o: o["psnr_db"])
             verdicts.append(best["psnr_db"] > c["psnr_db"])
             details.append(f"cube {c['face_px']} px {c['time_ms']:.1f} ms {c['psnr_db']:.2f} dB vs ours "
-                           f"{best['facets']} facets{CURVATURE_LABELS.get(best['method'], '')} "
-                           f"{best['time_ms']:.1f} ms {best['psnr_db']:.2f} dB")
+                           f"{best['facets']} facets{CURVATURE_LABELS.get(best['method'], '')}"
+                           f"{_at_texture(best, results)} {best['time_ms']:.1f} ms {best['psnr_db']:.2f} dB")
         out.append({"name": "a per-frame cube map beaten on accuracy at equal time (near-field room)",
                     "target": "ours PSNR > cube map PSNR at <= its time",
                     "value": sum(verdicts),

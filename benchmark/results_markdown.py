@@ -131,10 +131,12 @@ def markdown(results):
                   f"{acc['reference']['seconds']:.1f} s at {'x'.join(map(str, case['px']))}. Emission-only "
                   "materials, so no lighting differs. Time: what one frame costs with each method.", "",
                   "| method | setting | time per frame ms | PSNR dB | SSIM |", "|---|---|---|---|---|"]
+        texture = (results.get("settings") or {}).get("texture_resolution")
         for m in acc["methods"]:
             setting = {"ours": f"{m.get('facets')} facets", "ours_scaling": f"{m.get('facets')} facets (scaling)",
                        "ours_follow": f"{m.get('facets')} facets, Follow Curve curvature",
-                       "ours_exact": f"{m.get('facets')} facets, Exact curvature",
+                       "ours_exact": f"{m.get('facets')} facets, Exact curvature"
+                                     + (f", {m['texture_px']} px" if m.get("texture_px") not in (None, texture) else ""),
                        "cubemap": f"{m.get('face_px')} px faces, per frame",
                        "cycles": f"{m.get('samples')} samples", "eevee": f"{m.get('samples')} samples, first frame"}
             lines.append(f"| {m['method']} | {setting.get(m['method'], '')} | {_f(m['time_ms'])} | "

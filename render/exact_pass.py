@@ -38,6 +38,8 @@ from .exact_surface import texture_of
 # Texels around a ray's lookups that its result reads: the Catmull-Rom colour's 4 x 4 reach 2.5
 # texels from the lookup, and one more for the floor of the depth's texelFetch.
 REUSE_MARGIN = 3.0
+# The alpha a texel whose last result stands is written with (kept_over puts that result back).
+KEPT = -1.0
 
 LIB = f"""
 #define LINEAR_STEPS {exact.LINEAR_STEPS}
@@ -48,6 +50,7 @@ LIB = f"""
 #define FAR_T {exact.FAR_T:.6e}
 #define SKY_DEPTH {exact.SKY_DEPTH:.6e}
 #define REUSE_MARGIN {REUSE_MARGIN:.1f}
+#define KEPT {KEPT:.1f}
 """
 
 # The pane's data row (core.exact.ROW_TEXELS texels) reaches each quad corner as vertex
@@ -145,7 +148,7 @@ void main()
     vec2 a = uv_of(h_start, rect) * size.xy, b = uv_of(h_dir, rect) * size.xy;
     vec2 lo = min(a, b) - REUSE_MARGIN, hi = max(a, b) + REUSE_MARGIN;
     if (hi.x < pane_changed.x || lo.x > pane_changed.z || hi.y < pane_changed.y || lo.y > pane_changed.w) {
-      frag_color = texelFetch(previous, texel, 0);
+      frag_color = vec4(0.0, 0.0, 0.0, KEPT);
       return;
     }
   }
@@ -275,7 +278,6 @@ def search_shader():
         info.sampler(0, "FLOAT_2D", "atlas")
         info.sampler(1, "FLOAT_2D", "surface_pos")
         info.sampler(2, "FLOAT_2D", "surface_nor")
-        info.sampler(3, "FLOAT_2D", "previous")
         info.fragment_out(0, "VEC4", "frag_color")
         info.typedef_source(LIB)
         info.vertex_source(VERTEX)
@@ -294,8 +296,7 @@ EVERYWHERE = (-1e30, -1e30, 1e30, 1e30)
 NOWHERE = (1e30, 1e30, -1e30, -1e30)
 
 
-def search_image(atlas_pixels, rows, quads, surface, eye_location, background, pool, previous=None, changed=None,
-                 scissors=None):
+def search_image(atlas_pixels, rows, quads, surface, eye_location, background, pool, changed=None, scissors=None):
     """The glass's image: per texel, the colour its smooth reflection meets (H, W, 4) float32.
 
     Alpha is 0 where core.exact.search's unseen holds (on the glass only), 1 elsewhere.
@@ -304,22 +305,21 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
     (groups, DATA_WIDTH, 4) pane data, one row per group; quads: (uv, pos,
     nor, group, indices) of the tiles to search, their points on their
     panes' planes; surface: surface_image's Surface, of the same size.
-    previous: the last search's image (H, W, 4), for the same glass, eye and
-    rows, and changed: {group: the rectangle of its pane image's texels that
-    changed since (EVERYWHERE where none is known)}; a texel whose ray reads
-    none of them keeps previous's value. None: every texel is searched.
+    changed: {group: the rectangle of its pane image's texels that changed
+    since the last search, for the same glass, eye and row (EVERYWHERE where
+    none is known)}; a texel whose ray reads none of them gets alpha KEPT,
+    its last result standing (kept_over). None: every texel is searched.
     scissors: {group: (x, y, width, height)}, the texels of its tile drawn
     (the rest of the image is the background): llvmpipe shades every
     fragment drawn whole, even one that returns at once.
     """
     height, width = atlas_pixels.shape[:2]
     atlas = texture_of(atlas_pixels)
-    before = texture_of(previous if previous is not None else np.zeros((1, 1, 4), np.float32))
     shader = search_shader()
     offscreen = pool.acquire(width, height)
     uv, pos, nor, group, indices = quads
     groups = np.asarray(group, dtype=np.int64)
-    rects = {} if previous is None or changed is None else changed
+    rects = changed or {}
     with flat_pass(offscreen, (*background[:3], 1.0)):
         if len(indices):
             shader.bind()
@@ -328,7 +328,6 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
             shader.uniform_sampler("atlas", atlas)
             shader.uniform_sampler("surface_pos", surface[0])
             shader.uniform_sampler("surface_nor", surface[1])
-            shader.uniform_sampler("previous", before)
             corner_rows = np.asarray(rows, dtype=np.float32)[groups]
             attributes = {"uv": uv, "pos": pos, "nor": nor}
             attributes.update({name: np.ascontiguousarray(corner_rows[:, k]) for k, name in enumerate(ROW_ATTRIBUTES)})
@@ -337,8 +336,12 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
                 batch_for_shader(shader, "TRIS", attributes, indices=indices).draw(shader)
             else:
                 _draw_scissored(shader, attributes, indices, groups, scissors)
-    pixels = compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
-    return pixels
+    return compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
+
+
+def kept_over(searched, previous):
+    """search_image's texels with their last result (previous, the same shape) put back where it stands."""
+    return np.where(searched[..., 3:] == KEPT, previous, searched)
 
 
 def _draw_scissored(shader, attributes, indices, groups, scissors):

@@ -239,20 +239,24 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
     if search or not same_glass:
         scissors = None if all(rect == exact_pass.EVERYWHERE for rect in search.values()) else drawn
         out = exact_pass.search_image(atlas_pixels, rows, quads.of(search), surface, eye.location, background,
-                                      pool, earlier.searched if same_glass else None, search, scissors)
+                                      pool, search, scissors)
         if not same_glass or searched is None:
             pixels, unseen, searched = out.copy(), out[..., 3] < 0.5, out
             pixels[..., 3] = 1.0
             rewritten[:] = True
         else:
-            pixels, unseen, searched = pixels.copy(), unseen.copy(), searched.copy()
+            # The last search's image is this update's to change: taken from the earlier state first, so
+            # that an update that fails after this point leaves nothing to keep a search from.
+            earlier.searched = None
+            pixels, unseen = pixels.copy(), unseen.copy()
             for x, y, w, h in drawn.values():
                 window = (slice(y, y + h), slice(x, x + w))
-                rewritten[window] = exact_changes.texels_differ(out[window], searched[window])
-                searched[window] = out[window]
-            pixels[rewritten] = out[rewritten]
-            unseen[rewritten] = out[rewritten][:, 3] < 0.5
-            pixels[rewritten, 3] = 1.0
+                found = exact_pass.kept_over(out[window], searched[window])
+                changed = rewritten[window] = exact_changes.texels_differ(found, searched[window])
+                searched[window] = found
+                pixels[window][changed] = found[changed]
+                unseen[window][changed] = found[changed][:, 3] < 0.5
+                pixels[window][changed, 3] = 1.0
     cast_key, casts = (earlier.cast_key, earlier.casts) if earlier is not None else (None, None)
     if cast is None and rewritten.any():
         cast_key, casts = None, None  # searched again and not cast: the next update with casts casts them all

@@ -78,7 +78,8 @@ def test_smoke_results_are_sane(smoke):
     assert exact["ours_psnr_db"] > sweep["ours_psnr_db"]
     # Exact's own points join the Pareto front, and the cube-map comparison weighs them.
     points = [m for m in results["accuracy"]["methods"] if m["method"] == "ours_exact"]
-    assert [p["facets"] for p in points] == [2] and all(p["time_ms"] > p["update_ms"] > 0 for p in points)
+    assert [(p["facets"], p["texture_px"]) for p in points] == [(2, 32), (1, 16)]
+    assert all(p["time_ms"] > p["update_ms"] > 0 for p in points)
     flat_one = next(m for m in results["accuracy"]["methods"] if m["method"] == "ours_scaling" and m["facets"] == 1)
     assert points[0]["psnr_db"] > flat_one["psnr_db"]
     # So do Follow Curve's: a curvature setting the add-on offers at its own cost.

@@ -127,12 +127,12 @@ def test_the_search_keeps_what_no_change_reaches_and_equals_a_search_from_scratc
         first, scratch = search(before), search(after)
         changed = exact_changes.changed_rects(after, before, views, {0}, {0})
         drawn = exact_changes.drawn_rects(changed, {}, rows, surface, quads, views, eye)
-        again = search(after, first, changed, drawn)
+        again = search(after, changed, drawn)
     finally:
         pool.release()
     x, y, w, h = drawn[0]
     kept = first.copy()
-    kept[y:y + h, x:x + w] = again[y:y + h, x:x + w]
+    kept[y:y + h, x:x + w] = exact_pass.kept_over(again[y:y + h, x:x + w], first[y:y + h, x:x + w])
     moved = exact_changes.texels_differ(scratch, first)
     print(f"\nthe block changed {moved.sum()} texels of the glass's image; {w} x {h} drawn again "
           f"of the tile's {tile.width} x {tile.height}")
@@ -161,7 +161,7 @@ def test_while_the_apple_falls_exact_searches_only_across_it_and_shows_a_fresh_u
     drawn, real = [], exact_pass.search_image
 
     def recorded(atlas_pixels, *rest):
-        scissors = rest[-1] if len(rest) == 9 else None
+        scissors = rest[-1] if len(rest) == 8 else None
         height, width = atlas_pixels.shape[:2]
         drawn.append(width * height if scissors is None else sum(w * h for _x, _y, w, h in scissors.values()))
         return real(atlas_pixels, *rest)
