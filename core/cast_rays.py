@@ -74,6 +74,14 @@ def target_states(targets):
     return {t.key: (t.state, t.box_min, t.box_max) for t in targets}
 
 
+def texel_lookup(before, texels):
+    """(index in before.texels, found) of each texel (ascending flat indices); before has texels."""
+    if np.array_equal(before.texels, texels):  # the same texels unseen (no search result changed): no lookup
+        return np.arange(len(texels)), np.ones(len(texels), dtype=bool)
+    at = np.minimum(np.searchsorted(before.texels, texels), len(before.texels) - 1)
+    return at, before.texels[at] == texels
+
+
 def kept_casts(before, texels, ray_key, states):
     """For each texel (ascending flat indices), the index of its cast in before that still holds, or -1.
 
@@ -86,11 +94,7 @@ def kept_casts(before, texels, ray_key, states):
     texels = np.asarray(texels, dtype=np.int64)
     if before is None or before.ray_key != ray_key or not len(before.texels):
         return np.full(len(texels), -1, dtype=np.int64)
-    if np.array_equal(before.texels, texels):  # the same texels unseen (no search result changed): no lookup
-        at, found = np.arange(len(texels)), np.ones(len(texels), dtype=bool)
-    else:
-        at = np.minimum(np.searchsorted(before.texels, texels), len(before.texels) - 1)
-        found = before.texels[at] == texels
+    at, found = texel_lookup(before, texels)
     stale = np.zeros(len(before.texels), dtype=bool)
     changed = set()
     for key in set(states) | set(before.states):

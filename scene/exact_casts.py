@@ -100,12 +100,19 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
     start = time.perf_counter()
     ys, xs = np.nonzero(texels)
     flat = ys * texels.shape[1] + xs
-    same_texels = before is not None and before.ray_key == ray_key and np.array_equal(before.texels, flat)
+    same_rays = before is not None and before.ray_key == ray_key and len(before.texels) > 0
+    same_texels = same_rays and np.array_equal(before.texels, flat)
     if same_texels:
         origins, directions = before.origins, before.directions  # the same eye, glass and texels
     else:
-        origins = surface.points[ys, xs, :3].astype(np.float64)
-        directions, _valid = reflect_rays(eye.location, origins, surface.normals[ys, xs, :3])
+        # The same eye and glass: a texel unseen before keeps its ray; only the others' are worked out.
+        at, found = cast_rays.texel_lookup(before, flat) if same_rays else (None, np.zeros(len(ys), dtype=bool))
+        origins, directions = np.empty((len(ys), 3)), np.empty((len(ys), 3))
+        if found.any():
+            origins[found], directions[found] = before.origins[at[found]], before.directions[at[found]]
+        new = ~found
+        origins[new] = surface.points[ys[new], xs[new], :3]
+        directions[new], _valid = reflect_rays(eye.location, origins[new], surface.normals[ys[new], xs[new], :3])
     ray_scene = cast.ray_scene
     states = cast_rays.target_states(ray_scene.targets)
     kept = cast_rays.kept_casts(before, flat, ray_key, states)
