@@ -82,19 +82,20 @@ def texel_lookup(before, texels):
     return at, before.texels[at] == texels
 
 
-def kept_casts(before, texels, ray_key, states):
+def kept_casts(before, texels, ray_key, states, lookup=None):
     """For each texel (ascending flat indices), the index of its cast in before that still holds, or -1.
 
     A cast holds while the rays are the same (ray_key), its hit's target did
     not change, and no ray target that changed since (moved, deformed, came
     or went) has bounds, before or now, across the ray's segment up to its
     hit: the rule of core.correction.ReflectionRays. states: target_states
-    of the targets now.
+    of the targets now. lookup: texel_lookup(before, texels), where the
+    caller has it.
     """
     texels = np.asarray(texels, dtype=np.int64)
     if before is None or before.ray_key != ray_key or not len(before.texels):
         return np.full(len(texels), -1, dtype=np.int64)
-    at, found = texel_lookup(before, texels)
+    at, found = texel_lookup(before, texels) if lookup is None else lookup
     stale = np.zeros(len(before.texels), dtype=bool)
     changed = set()
     for key in set(states) | set(before.states):

@@ -14,6 +14,8 @@ larger, so the texels drawn include every texel that pass would search.
 
 import numpy as np
 
+from .correction import reflect_rays
+
 # Texels: the pass's reach (3: the Catmull-Rom colour's 2.5 and the depth's texel) and one more for
 # float64 here against float32 there.
 MARGIN = 4.0
@@ -28,21 +30,18 @@ def ray_boxes(row, points, normals, eye):
     row: the pane's (ROW_TEXELS, 4) (core.exact's layout); points, normals:
     (N, 3) where each texel's ray leaves the glass and the normal it is
     reflected about; eye: the eye's location. A ray that reaches the plane
-    of the pane's camera may read any texel: its box is EVERY_TEXEL.
+    of the pane's camera, or has no normal, may read any texel: its box is
+    EVERY_TEXEL.
     """
     row = np.asarray(row, dtype=np.float64)
     m = np.column_stack((row[0:3, :3], row[5, :3]))
     rect, size = row[4], row[6, :2]
     points = np.asarray(points, dtype=np.float64)
-    incoming = points - np.asarray(eye, dtype=np.float64)
-    length = np.linalg.norm(incoming, axis=1, keepdims=True)
-    incoming = np.where(length > 0.0, incoming / np.maximum(length, 1e-300), (0.0, 0.0, -1.0))
-    normals = np.asarray(normals, dtype=np.float64)
-    normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-    directions = incoming - 2.0 * np.sum(incoming * normals, axis=1, keepdims=True) * normals
+    directions, reflected = reflect_rays(eye, points, normals)
     h_start = points @ m[:, :3].T + m[:, 3]
     h_dir = directions @ m[:, :3].T
-    valid = (h_start[:, 2] > 0.0) & (h_dir[:, 2] > PARALLEL)
+    # A ray with no normal to reflect about (the pass's would be NaN) may read anything too.
+    valid = reflected & (h_start[:, 2] > 0.0) & (h_dir[:, 2] > PARALLEL)
     with np.errstate(divide="ignore", invalid="ignore"):
         ends = [np.clip(h[:, :2] / h[:, 2:3], rect[:2], rect[2:]) * size for h in (h_start, h_dir)]
     boxes = np.column_stack((np.minimum(*ends) - MARGIN, np.maximum(*ends) + MARGIN))

@@ -101,12 +101,14 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
     ys, xs = np.nonzero(texels)
     flat = ys * texels.shape[1] + xs
     same_rays = before is not None and before.ray_key == ray_key and len(before.texels) > 0
-    same_texels = same_rays and np.array_equal(before.texels, flat)
+    lookup = cast_rays.texel_lookup(before, flat) if same_rays else None
+    # Both ascending: every texel found, and as many, is the same texels.
+    same_texels = same_rays and len(flat) == len(before.texels) and bool(lookup[1].all())
     if same_texels:
         origins, directions = before.origins, before.directions  # the same eye, glass and texels
     else:
         # The same eye and glass: a texel unseen before keeps its ray; only the others' are worked out.
-        at, found = cast_rays.texel_lookup(before, flat) if same_rays else (None, np.zeros(len(ys), dtype=bool))
+        at, found = lookup if same_rays else (None, np.zeros(len(ys), dtype=bool))
         origins, directions = np.empty((len(ys), 3)), np.empty((len(ys), 3))
         if found.any():
             origins[found], directions[found] = before.origins[at[found]], before.directions[at[found]]
@@ -115,7 +117,7 @@ def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, b
         directions[new], _valid = reflect_rays(eye.location, origins[new], surface.normals[ys[new], xs[new], :3])
     ray_scene = cast.ray_scene
     states = cast_rays.target_states(ray_scene.targets)
-    kept = cast_rays.kept_casts(before, flat, ray_key, states)
+    kept = cast_rays.kept_casts(before, flat, ray_key, states, lookup)
     fresh = kept < 0
     same_shade = before is not None and before.shade_key == cast.shade_key
     rewrite = np.ones(len(ys), bool) if rewritten is None or before is None else rewritten[ys, xs]

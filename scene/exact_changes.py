@@ -19,6 +19,14 @@ def texels_differ(a, b):
     return np.not_equal(a, b).view(np.uint32)[..., 0] != 0
 
 
+def _mask_box(mask):
+    """(x0, y0, x1, y1), ends exclusive, of the True texels of an (H, W) mask, or None where there are none."""
+    columns, lines = np.nonzero(mask.any(axis=0))[0], np.nonzero(mask.any(axis=1))[0]
+    if not len(columns):
+        return None
+    return int(columns[0]), int(lines[0]), int(columns[-1]) + 1, int(lines[-1]) + 1
+
+
 def changed_rects(atlas_pixels, earlier_atlas, views, groups, kept_rows):
     """{group: exact_pass's rectangle of what changed in its pane image} of the groups to search again.
 
@@ -32,10 +40,9 @@ def changed_rects(atlas_pixels, earlier_atlas, views, groups, kept_rows):
             out[g] = exact_pass.EVERYWHERE
             continue
         t = views[g].tile
-        window = differs[t.y:t.y + t.height, t.x:t.x + t.width]
-        columns, lines = np.nonzero(window.any(axis=0))[0], np.nonzero(window.any(axis=1))[0]
-        if len(columns):
-            out[g] = (t.x + columns[0], t.y + lines[0], t.x + columns[-1] + 1, t.y + lines[-1] + 1)
+        box = _mask_box(differs[t.y:t.y + t.height, t.x:t.x + t.width])
+        if box is not None:
+            out[g] = (t.x + box[0], t.y + box[1], t.x + box[2], t.y + box[3])
     return out
 
 
@@ -76,9 +83,7 @@ def drawn_rects(search, boxes, rows, surface, quads, views, eye_location):
         if entry is None or entry[0] != row_key:
             points, normals = tile_rays(surface, quads, g, t)
             entry = boxes[g] = (row_key, exact_reuse.ray_boxes(rows[g], points, normals, eye_location))
-        stale = exact_reuse.stale(entry[1], rect).reshape(t.height, t.width)
-        columns, lines = np.nonzero(stale.any(axis=0))[0], np.nonzero(stale.any(axis=1))[0]
-        if len(columns):
-            out[g] = (t.x + int(columns[0]), t.y + int(lines[0]), int(columns[-1] - columns[0] + 1),
-                      int(lines[-1] - lines[0] + 1))
+        box = _mask_box(exact_reuse.stale(entry[1], rect).reshape(t.height, t.width))
+        if box is not None:
+            out[g] = (t.x + box[0], t.y + box[1], box[2] - box[0], box[3] - box[1])
     return out

@@ -193,7 +193,7 @@ class ExactState:
     rows: dict = None  # pane_rows' known rows
     searched: np.ndarray = None  # the search's own image (H, W, 4): alpha 0 where unseen, no casts
     eye_key: object = None  # the eye and world colour it was searched for
-    boxes: dict = None  # exact_changes.ray_boxes_of's, for that eye
+    boxes: dict = None  # exact_changes.drawn_rects' ray boxes, for that eye
 
 
 def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None, cast=None,
@@ -214,7 +214,7 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
     rays read what changed (render/exact_pass.py). cast: the CastScene the
     rays the search flags unseen are cast into (None: nothing is cast).
     timings.extra["search_ms"] holds the pass's time, with the casts, which
-    counts as drawing; "searched_groups" how many groups the pass drew.
+    counts as drawing.
     """
     start = time.perf_counter()
     glass_key = tuple(mv.glass.key for mv in planned.members)
@@ -276,7 +276,6 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
             timings.extra.setdefault(name, value)
     elapsed = (time.perf_counter() - start) * 1000.0
     timings.extra["search_ms"] = elapsed
-    timings.extra["searched_groups"] = len(search)
     timings.draw_ms += elapsed
     state = ExactState(pixels, key, surface, unseen, cast_key, casts, quads, known_rows, searched, eye_key, boxes)
     return pixels, state
