@@ -223,7 +223,9 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
     surface = earlier.surface if same_glass else padded_surface(planned, panes, pool)
     quads = earlier.quads if same_glass else tile_quads(planned)
     known_rows = earlier.rows if same_glass else {}
-    groups = set(redrawn) if same_glass else {g for g, v in enumerate(planned.views) if v is not None}
+    # With no search to build on (an update that failed after taking it), every pane is searched.
+    groups = (set(redrawn) if same_glass and earlier.searched is not None
+              else {g for g, v in enumerate(planned.views) if v is not None})
     eye_key = (np.asarray(eye.location, dtype=np.float64).tobytes(), tuple(float(c) for c in background[:3]))
     rows, kept_rows = pane_rows(panes, pane_taus(atlas_pixels, panes.views, groups), known_rows)
     reusable = (same_glass and earlier.searched is not None and earlier.eye_key == eye_key

@@ -183,3 +183,36 @@ def test_while_the_apple_falls_exact_searches_only_across_it_and_shows_a_fresh_u
     assert len(shares) == 5 and max(shares) < 0.1, "the apple crosses a small part of the reflection"
     assert drawn[-1] == atlas_area, "nothing kept: the whole image is searched"
     assert np.abs(pixels - fresh).max() < 1e-5
+
+
+def test_an_update_after_one_that_failed_mid_search_shows_a_fresh_updates_image(addon):
+    """An update takes the last search's image from its state before changing it: one that fails after that
+    leaves a state with no search to keep. The next update, with the defaults (only the panes the apple
+    crosses redrawn), must then search every pane, not show the others as the background."""
+    import bpy
+
+    from curved_glass_reflections.benchmark import cases, curvature_scenes
+    from curved_glass_reflections.scene import update as scene_update
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, glass = curvature_scenes.room_case(80.0, 128, 16, (160, 120))
+    cases.facetize(glass, 16, 256)
+    glass.curved_glass.correction = "PIXEL"
+    cases.set_update_options(scene, False)
+    image = glass.curved_glass.image
+
+    def update(frame):
+        scene.frame_set(frame)
+        stats = scene_update.update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
+        pixels = np.empty(len(image.pixels), dtype=np.float32)
+        image.pixels.foreach_get(pixels)
+        return stats, pixels
+
+    update(1)
+    update(2)
+    RUNTIME.previous[image.name][2].searched = None  # as an update that failed after taking it leaves it
+    stats, after = update(3)
+    assert 0 < stats.rendered < 16, "only the panes the apple crosses are redrawn"
+    RUNTIME.previous.clear()
+    _stats, fresh = update(3)
+    assert np.abs(after - fresh).max() < 1e-5
