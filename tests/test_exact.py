@@ -824,6 +824,11 @@ def test_eevee_renders_the_exact_search(addon):
         texture = imaging.image_pixels(glass.curved_glass.image).copy()
         again, _ = imaging.render_linear(scene, 16, engine=engine, seed=7)
         assert np.array_equal(imaging.image_pixels(glass.curved_glass.image), texture)
+        import gpu
+
+        node = glass.curved_glass.material.node_tree.nodes["CGR Reflection"]
+        print(f"the glass's image {tuple(glass.curved_glass.image.size)}, sampled {node.interpolation}; "
+              f"{gpu.platform.renderer_get()}, largest texture {gpu.capabilities.max_texture_size_get()}")
         print(f"EEVEE rendered the same frame again: Exact {renders[-1][1]:.2f} dB, then "
               f"{imaging.psnr(again, renders[-1][2], renders[-1][3]):.2f} dB; they differ by "
               f"{np.abs(again - renders[-1][0]).max():.4f} at most")
