@@ -55,17 +55,28 @@ def _correction_numbers(glass):
     return numbers
 
 
-def _timed_frames(scene, glass, frames):
-    """Median update ms and median correction ms over an animation stretch."""
-    totals, fixes = [], []
+def _timed_frames(scene, glass, frames, parts=None):
+    """Median update ms and median correction ms over an animation stretch.
+
+    parts: a dict that gets the medians of the update's parts: the objects drawn into the panes, the pane
+    images' drawing and read-back (panes_ms), Exact's search with its casts and bookkeeping (search_ms),
+    and the rest (planning, frusta, the upload).
+    """
+    totals, fixes, pieces = [], [], []
     for frame in range(2, 2 + frames):
         scene.frame_set(frame)
         depsgraph = bpy.context.evaluated_depsgraph_get()
         start = time.perf_counter()
         update_glass(glass, scene, depsgraph)
         totals.append((time.perf_counter() - start) * 1000.0)
-        fixes.append(RUNTIME.stats_for(glass.name).correction_ms)
+        stats = RUNTIME.stats_for(glass.name)
+        fixes.append(stats.correction_ms)
+        panes = stats.draw_ms - stats.search_ms + stats.readback_ms
+        pieces.append((stats.draw_calls, panes, stats.search_ms, totals[-1] - panes - stats.search_ms))
     scene.frame_set(1)
+    if parts is not None:
+        for name, values in zip(("draw_calls", "panes_ms", "search_ms", "other_ms"), np.array(pieces).T):
+            parts[name] = round(float(np.median(values)), 3)
     return float(np.median(totals)), float(np.median(fixes))
 
 
@@ -97,10 +108,12 @@ def _measure(bench, build, facets, reference, mask):
     for correction in ("NONE", "VERTEX", "PIXEL"):
         accuracy, first_ms, render_seconds = _first_update_scored(bench, scene, glass, correction, reference, mask)
         numbers = _correction_numbers(glass) if correction == "VERTEX" else {}
-        update_ms, fix_ms = _timed_frames(scene, glass, m.feature_frames)
+        parts = {}
+        update_ms, fix_ms = _timed_frames(scene, glass, m.feature_frames, parts)
         key = keys[correction]
         entry[key] = {"accuracy": accuracy, "first_update_ms": round(first_ms, 3),
-                      "update_ms_median": round(update_ms, 3), "render_seconds": round(render_seconds, 3)}
+                      "update_ms_median": round(update_ms, 3), "update_parts": parts,
+                      "render_seconds": round(render_seconds, 3)}
         if correction != "VERTEX":
             # The same frames with the add-on's defaults (only what changed is redrawn and searched again).
             cases.set_update_options(scene, False)

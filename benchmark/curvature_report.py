@@ -5,6 +5,22 @@ import os
 from . import imaging, plots
 
 
+def _scene_of(section, entry):
+    return next((case["scene"] for case in section["cases"] if any(e is entry for e in case["facets"])), "density sweep")
+
+
+def update_parts_note(entry, scene):
+    """Where an entry's Exact update goes against Flat Panes', in words ("" where the bench did not record it)."""
+    exact, flat = entry["exact"].get("update_parts"), entry["flat"].get("update_parts")
+    if not exact or not flat:
+        return ""
+    return (f"; worst, {scene} at {entry['facets']} facets (medians, ms): Exact {entry['exact']['update_ms_median']:.1f}"
+            f", of it the panes {exact['panes_ms']:.1f} ({exact['draw_calls']:.0f} objects drawn), the search "
+            f"{exact['search_ms']:.1f}, the rest {exact['other_ms']:.1f}; Flat Panes "
+            f"{entry['flat']['update_ms_median']:.1f}, of it the panes {flat['panes_ms']:.1f} ({flat['draw_calls']:.0f} "
+            f"objects drawn), the rest {flat['other_ms']:.1f}")
+
+
 def targets(results):
     out = []
     section = results.get("curvature")
@@ -48,10 +64,11 @@ def targets(results):
                     "note": "; ".join(f"{e['facets']} facets: {e['exact_over_follow_db']:+.2f} dB" for e in below)
                     or "none below"})
         ratios = sorted(e["exact_update_ratio"] for e in exact_entries)
+        worst = max(exact_entries, key=lambda e: e["exact_update_ratio"])
         out.append({"name": "Exact update <= 1.3x Flat Panes (worst case)", "target": "<= 1.3x", "value": ratios[-1],
                     "unit": "x", "met": ratios[-1] <= 1.3,
                     "note": f"median update while the apple falls, every pane redrawn; median case "
-                            f"{ratios[len(ratios) // 2]:.2f}x"})
+                            f"{ratios[len(ratios) // 2]:.2f}x{update_parts_note(worst, _scene_of(section, worst))}"})
         defaults = sorted(e["exact_update_ratio_defaults"] for e in exact_entries if "exact_update_ratio_defaults" in e)
         if defaults:
             out.append({"name": "Exact update <= 1.3x Flat Panes with the add-on's defaults (worst case)",

@@ -27,6 +27,8 @@ class GlassStats:
     supersampling: int = 1  # samples per pane texel along each axis the last update drew with
     supersampling_wanted: int = 1  # what the set's anti-aliasing asked for (more than the GPU's limits allowed)
     pane_scale: int = 1  # Exact's pane images drawn at this many texels per glass texel along each axis
+    draw_calls: int = 0  # objects drawn into the panes by the last update, summed over panes
+    search_ms: float = 0.0  # of draw_ms, Exact's search with its casts and bookkeeping (0 under the other modes)
     correction_stats: object = None  # core.correction.CorrectionStats of the last update, when it ran
 
     @property

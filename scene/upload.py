@@ -108,7 +108,8 @@ def _write_stats(found, frame, width, height):
               "correction_stats": frame.correction, "eye": frame.eye.label if frame.eye is not None else "",
               "supersampling": timings.extra.get("supersampling", 1),
               "supersampling_wanted": timings.extra.get("supersampling_wanted", 1),
-              "pane_scale": timings.extra.get("pane_scale", 1)}
+              "pane_scale": timings.extra.get("pane_scale", 1), "draw_calls": timings.draw_calls,
+              "search_ms": timings.extra.get("search_ms", 0.0)}
     for name, member in found:
         stats = RUNTIME.stats_for(name)
         facet_count = member_facets.get(name)

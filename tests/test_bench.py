@@ -100,6 +100,14 @@ def test_smoke_results_are_sane(smoke):
         assert len(cost["flat_seconds"]) == len(cost["exact_seconds"]) >= 3
         assert cost["ratio"] == pytest.approx(np.median(cost["exact_seconds"]) / np.median(cost["flat_seconds"]),
                                               rel=0.01)
+        # Where each update goes: Exact's search under Exact alone, and objects drawn into the panes under both.
+        for entry in (e for e in case["facets"] if "exact" in e):
+            exact_parts, flat_parts = entry["exact"]["update_parts"], entry["flat"]["update_parts"]
+            assert exact_parts["search_ms"] > 0 and flat_parts["search_ms"] == 0
+            assert exact_parts["draw_calls"] >= 1 and flat_parts["draw_calls"] >= 1
+            assert 0 < exact_parts["panes_ms"] < entry["exact"]["update_ms_median"] * 1.5
+    update_target = next(t for t in results["targets"] if t["name"].startswith("Exact update <= 1.3x Flat Panes ("))
+    assert "objects drawn" in update_target["note"] and "the search" in update_target["note"]
     render_target = next(t for t in results["targets"] if t["name"].startswith("Cycles render with Exact"))
     assert render_target["value"] == max(c["render_cost"]["ratio"] for c in results["curvature"]["cases"])
 
