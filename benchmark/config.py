@@ -90,6 +90,9 @@ class Mode:
     # sharper reflection carries more of it: the convex panel at 64 facets scored Exact 46.8 / Follow Curve
     # 46.9 dB at 64 samples and 52.0 / 49.3 at 256.
     curvature_samples: int = 0
+    # Interleaved Cycles renders of each of Flat Panes and Exact per scene (the render cost): with 3, one
+    # run's medians read 1.25x where others read 0.96-1.12x (R = 200 cm, Flat Panes' own renders 1.03-1.54 s).
+    render_pairs: int = 3
 
     @property
     def curvature_render_samples(self):
@@ -106,7 +109,7 @@ FULL = Mode(
     table2=_table2_cases(), smooth_segments=256,
     scaling_facets=(1, 2, 4, 8, 16, 32, 64, 128), scaling_polygons=(2000, 10000, 50000, 200000),
     scaling_resolution=(128, 256, 512, 1024), cube_faces=(64, 128, 256, 512), draw_repeats=10,
-    eevee=True, eevee_samples=4, feature_frames=20, bake_frames=12, curvature_samples=256,
+    eevee=True, eevee_samples=4, feature_frames=20, bake_frames=12, curvature_samples=256, render_pairs=7,
 )
 
 QUICK = Mode(

@@ -170,21 +170,17 @@ def _eevee_cost(bench, build, facets):
     return out
 
 
-# Interleaved pairs of Cycles renders (Flat Panes, Exact) that time what the Exact material costs a render:
-# one render of each swings by a third on these machines.
-RENDER_PAIRS = 3
-
-
 def _render_cost(bench, build, facets):
     """Cycles renders of the glass under Flat Panes and Exact, each drawn as for a render: the median seconds.
 
-    The pairs alternate which goes first, so a machine that slows or speeds up weighs on both alike.
+    The Mode's render_pairs pairs alternate which goes first, so a machine that slows or speeds up weighs on
+    both alike: one render of each swings by a third on these machines.
     """
     m = bench.mode
     scene, glass = build()
     count = cases.facetize(glass, facets, m.texture)
     seconds = {"NONE": [], "PIXEL": []}
-    for pair in range(RENDER_PAIRS):
+    for pair in range(m.render_pairs):
         for correction in (("NONE", "PIXEL") if pair % 2 == 0 else ("PIXEL", "NONE")):
             glass.curved_glass.correction = correction
             scene.frame_set(1)
@@ -251,7 +247,7 @@ def run_section(bench):
                   f"({case['one_row']['exact']['viewport_accuracy']['psnr_db']:.2f} as the viewport draws it)")
         case["render_cost"] = _render_cost(bench, build, one_row_facets)
         bench.log(f"  {label}, Cycles render, {case['render_cost']['facets']} facets: Exact "
-                  f"{case['render_cost']['ratio']:.2f}x Flat Panes (medians of {RENDER_PAIRS})")
+                  f"{case['render_cost']['ratio']:.2f}x Flat Panes (medians of {bench.mode.render_pairs})")
         out["cases"].append(case)
     if m.eevee:
         first = scenes[0][2]
