@@ -6,7 +6,8 @@ from . import imaging, plots
 
 
 def _scene_of(section, entry):
-    return next((case["scene"] for case in section["cases"] if any(e is entry for e in case["facets"])), "density sweep")
+    cases = (case["scene"] for case in section["cases"] if any(e is entry for e in case["facets"]))
+    return next(cases, "density sweep")
 
 
 def update_parts_note(entry, scene):
@@ -14,11 +15,11 @@ def update_parts_note(entry, scene):
     exact, flat = entry["exact"].get("update_parts"), entry["flat"].get("update_parts")
     if not exact or not flat:
         return ""
-    return (f"; worst, {scene} at {entry['facets']} facets (medians, ms): Exact {entry['exact']['update_ms_median']:.1f}"
-            f", of it the panes {exact['panes_ms']:.1f} ({exact['draw_calls']:.0f} objects drawn), the search "
-            f"{exact['search_ms']:.1f}, the rest {exact['other_ms']:.1f}; Flat Panes "
-            f"{entry['flat']['update_ms_median']:.1f}, of it the panes {flat['panes_ms']:.1f} ({flat['draw_calls']:.0f} "
-            f"objects drawn), the rest {flat['other_ms']:.1f}")
+    return (f"; worst, {scene} at {entry['facets']} facets (medians, ms): Exact "
+            f"{entry['exact']['update_ms_median']:.1f}, of it the panes {exact['panes_ms']:.1f} "
+            f"({exact['draw_calls']:.0f} objects drawn), the search {exact['search_ms']:.1f}, the rest "
+            f"{exact['other_ms']:.1f}; Flat Panes {entry['flat']['update_ms_median']:.1f}, of it the panes "
+            f"{flat['panes_ms']:.1f} ({flat['draw_calls']:.0f} objects drawn), the rest {flat['other_ms']:.1f}")
 
 
 def targets(results):
