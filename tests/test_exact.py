@@ -808,10 +808,10 @@ def test_solid_texture_shading_shows_the_exact_reflection(addon):
 def test_eevee_renders_the_exact_search(addon):
     """The same node tree in EEVEE: close to Cycles' mirror, far above Flat Panes (llvmpipe: the compile is slow)."""
     _blender()
-    from curved_glass_reflections import compat
-    from curved_glass_reflections.benchmark import curvature_scenes
+    import gpu
 
-    from curved_glass_reflections.benchmark import imaging
+    from curved_glass_reflections import compat
+    from curved_glass_reflections.benchmark import curvature_scenes, imaging
 
     scene, glass = curvature_scenes.build_convex_panel(64, 1, (160, 120))
     engine = compat.eevee_engine_id()
@@ -821,18 +821,17 @@ def test_eevee_renders_the_exact_search(addon):
     if scores["PIXEL"] < 30.0:
         # One CI run scored 25.4 dB where every run here scores 32.6. Rendered again with nothing changed
         # (the glass's image the same, bit for bit): a second score tells EEVEE's render varying from ours.
-        texture = imaging.image_pixels(glass.curved_glass.image).copy()
+        first, first_score, reference, mask = renders[-1]
+        texture = imaging.image_pixels(glass.curved_glass.image)
         again, _ = imaging.render_linear(scene, 16, engine=engine, seed=7)
         assert np.array_equal(imaging.image_pixels(glass.curved_glass.image), texture)
-        import gpu
-
+        again_score = imaging.psnr(again, reference, mask)
         node = glass.curved_glass.material.node_tree.nodes["CGR Reflection"]
         print(f"the glass's image {tuple(glass.curved_glass.image.size)}, sampled {node.interpolation}; "
               f"{gpu.platform.renderer_get()}, largest texture {gpu.capabilities.max_texture_size_get()}")
-        print(f"EEVEE rendered the same frame again: Exact {renders[-1][1]:.2f} dB, then "
-              f"{imaging.psnr(again, renders[-1][2], renders[-1][3]):.2f} dB; they differ by "
-              f"{np.abs(again - renders[-1][0]).max():.4f} at most")
-        scores["PIXEL"] = max(scores["PIXEL"], imaging.psnr(again, renders[-1][2], renders[-1][3]))
+        print(f"EEVEE rendered the same frame again: Exact {first_score:.2f} dB, then {again_score:.2f} dB; "
+              f"they differ by {np.abs(again - first).max():.4f} at most")
+        scores["PIXEL"] = max(scores["PIXEL"], again_score)
     assert scores["PIXEL"] >= 30.0 and scores["PIXEL"] >= scores["NONE"] + 8.0
 
 

@@ -191,7 +191,7 @@ def test_an_update_after_one_that_failed_mid_search_shows_a_fresh_updates_image(
     crosses redrawn), must then search every pane, not show the others as the background."""
     import bpy
 
-    from curved_glass_reflections.benchmark import cases, curvature_scenes
+    from curved_glass_reflections.benchmark import cases, curvature_scenes, imaging
     from curved_glass_reflections.scene import update as scene_update
     from curved_glass_reflections.scene.runtime import RUNTIME
 
@@ -204,9 +204,7 @@ def test_an_update_after_one_that_failed_mid_search_shows_a_fresh_updates_image(
     def update(frame):
         scene.frame_set(frame)
         stats = scene_update.update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())
-        pixels = np.empty(len(image.pixels), dtype=np.float32)
-        image.pixels.foreach_get(pixels)
-        return stats, pixels
+        return stats, imaging.image_pixels(image)
 
     update(1)
     update(2)
