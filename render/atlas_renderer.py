@@ -184,7 +184,7 @@ def draw_items(shader, items, textures, depth_alpha=False):
 
 
 def render_atlas(width, height, views, items, lighting, background, pool, cull_objects=True, with_depth=False,
-                 supersampling=1, cycles_filtering=False):
+                 supersampling=1, cycles_filtering=False, regions=None):
     """Draw each TileView into its tile; returns (pixels (H, W, 4) float32, timings).
 
     with_depth (the Exact curvature): each texel's alpha holds the view depth
@@ -197,7 +197,9 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     Tiles without a view are left at the background colour; the caller keeps
     their previous content where it wants to. cull_objects skips, per view,
     the objects whose bounds lie outside its frustum (they cannot show).
-    cycles_filtering: textures filtered as a Cycles render filters them (ImageTextures).
+    cycles_filtering: textures filtered as a Cycles render filters them (ImageTextures). regions: per view,
+    the (x, y, width, height) of its tile to draw (None: all of it); the rest of its tile is left at the
+    background colour too (scene/pane_changes.py fills it from the last update).
     """
     ensure_gpu()
     timings = RenderTimings()
@@ -218,10 +220,13 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
         boxes = np.array([item.bounds for item in items]) if items else np.zeros((0, 8, 3))
         # Each view draws inside its own tile only, whatever its frustum holds.
         gpu.state.scissor_test_set(True)
-        for view in views:
+        for view, region in zip(views, regions or [None] * len(views)):
+            if region is not None and (region[2] <= 0 or region[3] <= 0):
+                continue  # nothing of what changed lands in its tile
+            timings.rendered += 1
             x, y, w, h = (factor * v for v in (view.tile.x, view.tile.y, view.tile.width, view.tile.height))
             gpu.state.viewport_set(x, y, w, h)
-            gpu.state.scissor_set(x, y, w, h)
+            gpu.state.scissor_set(*(factor * v for v in region) if region is not None else (x, y, w, h))
             cam = view.camera
             view_projection = cam.projection_matrix() @ cam.view_matrix()
             block = scene_block(view_projection, cam.clip_plane, lighting)
@@ -254,5 +259,4 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     else:
         pixels[..., 3] = 1.0
     timings.readback_ms = (time.perf_counter() - start) * 1000.0
-    timings.rendered = len(views)
     return pixels, timings

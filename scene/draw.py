@@ -1,21 +1,20 @@
 """Drawing a glass set's reflections for an eye, redrawing only what changed.
 
 With change tracking, a group is drawn only when its camera moved or an
-object whose bounds meet its reflection frustum changed; the others keep
-their last pixels (RUNTIME.previous). Culled groups keep theirs too. Which
+object whose bounds meet its reflection frustum changed, and then only
+where that object was or is, if that is all (scene/pane_changes.py); the
+others keep their last pixels (RUNTIME.previous). Culled groups keep theirs too. Which
 renderer draws is scene/renderers.py's choice. Nothing is written to Blender
 data here: the GlassFrame goes to scene/upload.py.
 """
 
 from typing import NamedTuple
 
-import numpy as np
-
-from ..core import atlas, planning
+from ..core import atlas
 from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
 from ..render import scene_batches, shaders
-from . import exact_casts, exact_image, material, ray_targets, renderers
+from . import exact_casts, exact_image, material, pane_changes, ray_targets, renderers
 from .eye import current_eye
 from .glass_frame import frame_of
 from .glass_objects import facet_camera_names, glass_objects
@@ -25,13 +24,6 @@ from .views import facet_views
 
 # Other glass is drawn with its base transparency, not its reflection.
 OTHER_GLASS_OPACITY = 0.25
-
-
-def _item_state(item):
-    """What an object contributes to a reflection, as bytes for comparison."""
-    looks = tuple((tuple(look.base_color), tuple(look.emission), look.image.name if look.image else "", look.unlit)
-                  for look in item.looks)
-    return (item.owner, np.asarray(item.matrix, dtype=np.float64).tobytes(), item.fingerprint, looks, item.alpha)
 
 
 class PaneViews(NamedTuple):
@@ -76,22 +68,6 @@ def ray_scene(depsgraph, skip, see_through, cache_name, shaded=False, items=None
         targets = ray_targets.collect_ray_targets(depsgraph, cache, skip, see_through)
     # One cache per glass set: it remembers what moved since that set's last update.
     return RayScene(targets, RUNTIME.bvh.setdefault(cache_name, {}), world_space=shaded)
-
-
-def _view_keys(planned, items, states, global_key, tracking):
-    """The change key of every drawable group's view (only with change tracking); states: each item's _item_state."""
-    if not tracking:
-        return {}
-    boxes = np.array([item.bounds for item in items]) if items else np.zeros((0, 8, 3))
-    keys = {}
-    for group, view in enumerate(planned.views):
-        if view is None or not planned.visible[group]:
-            continue
-        seen = planning.boxes_in_frustum(planning.frustum_planes(view.camera), boxes)
-        cam = view.camera
-        keys[group] = (global_key, cam.matrix_world.tobytes(), (cam.left, cam.right, cam.bottom, cam.top, cam.near),
-                       (view.tile.width, view.tile.height), tuple(s for s, inside in zip(states, seen) if inside))
-    return keys
 
 
 def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=None, members=None, **overrides):
@@ -152,15 +128,19 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     if previous is not None and previous[0].shape[:2] != (panes.height, panes.width):
         previous = None
     tracking = settings.tracks_changes
-    states = [_item_state(item) for item in items] if tracking or settings.exact else None
-    keys = _view_keys(planned, items, states, global_key, tracking)
-    draw = [group for group, view in enumerate(planned.views)
-            if view is not None and planned.visible[group]
-            and (not tracking or previous is None or previous[1].get(group) != keys[group])]
+    states = [pane_changes.item_state(item) for item in items] if tracking or settings.exact else None
+    keys = pane_changes.view_keys(planned, items, states, global_key, tracking)
+    draw, regions = pane_changes.redraws(planned, panes, keys, previous[1] if previous is not None else None,
+                                         tracking)
     drawn = [panes.views[g] for g in draw]
     pixels, timings = renderers.draw_atlas(members, settings, scene, panes.width, panes.height, drawn, items,
-                                           lighting, background, pool, with_depth=settings.exact)
+                                           lighting, background, pool, with_depth=settings.exact,
+                                           regions=[regions.get(g) for g in draw])
     timings.extra["pane_scale"] = panes.scale
+    timings.extra["drawn_in_part"] = sum(1 for _x, _y, w, h in regions.values() if w > 0 and h > 0)
+    if regions:  # their tiles' other texels are the last update's
+        pane_changes.keep_outside(pixels, previous[0], [v.tile if v is not None else None for v in panes.views],
+                                  regions)
     # The Exact search reads each texel's depth from the atlas alpha; with none kept, nothing is cast.
     cast = (exact_casts.CastScene(exact_scene,
                                   items, lighting,

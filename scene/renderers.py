@@ -106,8 +106,13 @@ def render_without_gpu(planned, members, image_name, scene, depsgraph, exact_sho
     return np.ascontiguousarray(pixels), timings
 
 
-def draw_atlas(members, settings, scene, width, height, views, items, lighting, background, pool, with_depth=False):
-    """Draw the TileViews with the GPU in the set's draw mode; returns (pixels, timings)."""
+def draw_atlas(members, settings, scene, width, height, views, items, lighting, background, pool, with_depth=False,
+               regions=None):
+    """Draw the TileViews with the GPU in the set's draw mode; returns (pixels, timings).
+
+    regions: per view, the part of its tile to draw (None: all of it), in the Fast draw mode; the Viewport
+    draw mode draws whole tiles.
+    """
     names = [m.name for m in members]
     note = ""
     if settings.draw_mode == "VIEWPORT":
@@ -126,6 +131,6 @@ def draw_atlas(members, settings, scene, width, height, views, items, lighting, 
         note = "Viewport draw mode needs an open 3D Viewport (there is none here): drawn with Fast"
     pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool,
                                                   with_depth=with_depth, supersampling=settings.pane_supersampling,
-                                                  cycles_filtering=settings.cycles_filtering)
+                                                  cycles_filtering=settings.cycles_filtering, regions=regions)
     set_note(names, note)
     return pixels, timings

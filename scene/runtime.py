@@ -29,6 +29,7 @@ class GlassStats:
     pane_scale: int = 1  # Exact's pane images drawn at this many texels per glass texel along each axis
     draw_calls: int = 0  # objects drawn into the panes by the last update, summed over panes
     search_ms: float = 0.0  # of draw_ms, Exact's search with its casts and bookkeeping (0 under the other modes)
+    drawn_in_part: int = 0  # of the panes redrawn, those drawn only where objects changed (scene/pane_changes.py)
     correction_stats: object = None  # core.correction.CorrectionStats of the last update, when it ran
 
     @property

@@ -98,7 +98,9 @@ def apply_frame(obj, scene, frame, members=None):
 def _write_stats(found, frame, width, height):
     timings = frame.timings
     culled = ", ".join(f"{n} {reason}" for reason, n in sorted(frame.culled.items()))
-    status = (f"{timings.rendered}/{frame.group_count} cameras redrawn in {timings.total_ms:.1f} ms"
+    in_part = timings.extra.get("drawn_in_part", 0)
+    status = (f"{timings.rendered}/{frame.group_count} cameras redrawn"
+              + (f" ({in_part} where changed)" if in_part else "") + f" in {timings.total_ms:.1f} ms"
               + (f" (culled: {culled})" if culled else ""))
     member_facets = dict(zip(frame.members, frame.member_facets)) if frame.member_facets else {}
     # The same for every member, worked out once: a wall has a thousand.
@@ -109,7 +111,7 @@ def _write_stats(found, frame, width, height):
               "supersampling": timings.extra.get("supersampling", 1),
               "supersampling_wanted": timings.extra.get("supersampling_wanted", 1),
               "pane_scale": timings.extra.get("pane_scale", 1), "draw_calls": timings.draw_calls,
-              "search_ms": timings.extra.get("search_ms", 0.0)}
+              "search_ms": timings.extra.get("search_ms", 0.0), "drawn_in_part": in_part}
     for name, member in found:
         stats = RUNTIME.stats_for(name)
         facet_count = member_facets.get(name)

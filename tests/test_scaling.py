@@ -243,9 +243,13 @@ def test_far_facets_get_fewer_texels(addon):
     assert sizes["Far"] <= 64
 
 
-@pytest.mark.parametrize("correction", ["NONE", "VERTEX"])
-def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon, correction):
+@pytest.mark.parametrize("correction, anti_aliasing", [("NONE", "1"), ("VERTEX", "1"), ("PIXEL", "1"), ("NONE", "2"),
+                                                        ("PIXEL", "2")])
+def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon, monkeypatch, correction, anti_aliasing):
+    """Redrawn only where the apple was and is (scene/pane_changes.py), the image is the full update's, texel
+    for texel; anti_aliasing 2: the panes supersampled (Flat Panes) or drawn at twice the scale (Exact)."""
     from curved_glass_reflections import sample_scenes
+    from curved_glass_reflections.scene import pane_changes
     from curved_glass_reflections.scene import update as scene_update
     from curved_glass_reflections.scene.runtime import RUNTIME
 
@@ -256,6 +260,17 @@ def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon, correc
     select_only(glass)
     assert bpy.ops.curved_glass.facetize(facets=16, resolution=48) == {"FINISHED"}
     glass.curved_glass.correction = correction
+    glass.curved_glass.viewport_anti_aliasing = anti_aliasing
+    in_part = []  # (texels drawn, texels of their tiles) of each pane drawn in part
+
+    def spied(planned, panes, keys, known, tracking):
+        draw, regions = redraws(planned, panes, keys, known, tracking)
+        in_part.extend((w * h, panes.views[g].tile.width * panes.views[g].tile.height)
+                       for g, (_x, _y, w, h) in regions.items())
+        return draw, regions
+
+    redraws = pane_changes.redraws
+    monkeypatch.setattr(pane_changes, "redraws", spied)
     runs = {}
     for dirty in (True, False):
         scene.curved_glass.use_dirty = dirty
@@ -267,6 +282,7 @@ def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon, correc
             scene_update.update_all(scene, bpy.context.evaluated_depsgraph_get())
             frames.append(image_pixels(glass.curved_glass.image).copy())
             rendered.append(RUNTIME.stats[glass.name].rendered)
+            assert RUNTIME.stats[glass.name].drawn_in_part <= rendered[-1]
             layer = glass.data.uv_layers["ReflectionUV"].data
             uv = np.empty(len(layer) * 2, dtype=np.float32)
             layer.foreach_get("uv", uv)
@@ -281,6 +297,10 @@ def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon, correc
           f"(mean {np.mean(with_tracking):.1f}); without: {runs[False][1][1:]}")
     assert max(with_tracking) < 16 and min(runs[False][1]) == 16
     assert sum(with_tracking) > 0, "the apple's facets are redrawn"
+    # Drawn where the apple was and is: a small part of each tile it crosses.
+    drawn, tiles = np.array(in_part).sum(axis=0)
+    print(f"drawn in part: {len(in_part)} panes, {drawn} of their {tiles} texels ({100.0 * drawn / tiles:.1f} %)")
+    assert len(in_part) >= sum(with_tracking) // 2 and drawn < 0.3 * tiles
 
 
 def baked_room(addon, name="Glass"):
