@@ -15,7 +15,7 @@ import gpu
 import numpy as np
 
 from .. import compat
-from ..core import atlas, exact, planning
+from ..core import atlas, exact, pane_regions, planning
 from . import downsample, shaders
 from .gpu_context import ensure_gpu
 
@@ -234,6 +234,8 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             # Only what the view can see: each draw call costs, even when nothing of it lands.
             seen = (planning.boxes_in_frustum(planning.frustum_planes(cam), boxes) if cull_objects
                     else np.ones(len(items), dtype=bool))
+            if region is not None and seen.any():  # drawn in part: only what can land there
+                seen[seen] = pane_regions.meeting(view_projection, view.tile, boxes[seen], region)
             draw_items(shader, [item for item, inside in zip(items, seen) if inside], textures, with_depth)
             timings.draw_calls += int(seen.sum())
         gpu.state.scissor_test_set(False)

@@ -74,3 +74,19 @@ def test_no_finite_image_covers_all():
     bad = _box((-0.1, -0.1, -2.0), (0.1, 0.1, -1.0))
     bad[0, 0] = np.nan
     assert _rect([bad], tile) is None
+
+
+def test_boxes_meeting_a_rect_are_those_whose_image_lands_in_it():
+    tile = atlas.Tile(40, 20, 100, 50)
+    cam = _camera()
+    view_projection = cam.projection_matrix() @ cam.view_matrix()
+    left, right = _box((-0.3, -0.1, -2.0), (-0.25, -0.05, -1.9)), _box((0.2, 0.1, -2.0), (0.25, 0.15, -1.9))
+    behind = _box((-0.1, -0.1, -1.0), (0.1, 0.1, 0.5))
+    rect = _rect([right], tile)
+    meets = pane_regions.meeting(view_projection, tile, np.array([left, right, behind]), rect)
+    # The right box lands in its own rect, the left one does not; one reaching behind the eye may land anywhere.
+    assert meets.tolist() == [False, True, True]
+    # Any texel of the rect shared is enough; none is not.
+    x, y, w, h = _rect([left], tile)
+    assert pane_regions.meeting(view_projection, tile, left[None], (x + w - 1, y + h - 1, 5, 5)).tolist() == [True]
+    assert pane_regions.meeting(view_projection, tile, left[None], (x + w, y, 5, h)).tolist() == [False]
