@@ -9,7 +9,8 @@ glass's own image, a point S of the smooth glass with smooth normal N:
 2. finds where that ray meets the scene the pane's camera saw, as the root
    of g(t) = depth of X(t) - stored depth at X(t)'s image (a distance
    impostor, Szirmay-Kalos et al. 2005; Umenhoffer et al., GPU Gems 3
-   ch. 17): LINEAR_STEPS samples first, then SECANT_STEPS steps of regula
+   ch. 17): NEAR_STEPS and LINEAR_STEPS samples first (the start read in
+   front of the farthest surface its texel and the next four show), then SECANT_STEPS steps of regula
    falsi inside the first bracket where g changes sign with the stored
    depth continuous (else the first sign change, and the ray taken to the
    occluder's depth: see DEPTH_JUMP and MEETS_DEPTH);
@@ -21,8 +22,8 @@ glass's own image, a point S of the smooth glass with smooth normal N:
 
 The linear samples lie at t_k = tau s_k / (1 - s_k), s_k = k / (LINEAR_STEPS
 + 1), tau the pane's mean distance from its glass to what it shows: dense
-near the glass, the last at LINEAR_STEPS tau. The linear steps keep only
-where each bracket starts; its far end is the next sample (next_sample).
+near the glass, the last at LINEAR_STEPS tau; two near samples come before
+them. Each bracket keeps where it starts and ends.
 The secant steps work in t. A ray that meets nothing (the sky, or further
 than the last linear sample) reads the image at its vanishing point, the
 direction seen from the camera: the right answer for anything far (step 3
@@ -41,7 +42,7 @@ the same arithmetic as the GPU pass's shader, for the tests and the bench.
 
 import numpy as np
 
-from . import projection
+from . import memo, projection
 from .correction import reflect_rays
 
 LINEAR_STEPS = 8
@@ -56,6 +57,8 @@ DATA_WIDTH = 8
 # The depth stored where a pane sees nothing (the world): far enough that no
 # ray sample ever lies behind it.
 SKY_DEPTH = 1.0e6
+# A colour lookup on a surface leaves out the taps showing the world; below this weight left, the nearest texel.
+MIN_SURFACE_WEIGHT = 0.25
 
 
 # A sign change of g between two samples is taken first where the stored depth is continuous
@@ -68,6 +71,10 @@ DEPTH_JUMP = 1.5
 # the depth stored there is within this factor of it; else it passed in front of the occluder
 # (seen only by the pane's camera) and the background beside the silhouette is shown.
 MEETS_DEPTH = 1.1
+# The near samples (units of tau) before the linear ones (from tau / LINEAR_STEPS): a ray that meets a surface at
+# once (the floor at the foot of curved glass) is bracketed there. Beyond the foot the pane shows the sky (its clip
+# cuts the floor off), where all the linear samples may fall: a line of the world's colour showed along the foot.
+NEAR_STEPS = (0.01, 0.04)
 # A lookup the tile clamp moved further than this many texels lies outside the pane's image:
 # the flat mapping is shown there.
 OUTSIDE_TEXELS = 4.0
@@ -117,6 +124,11 @@ def linear_steps():
     """The distance of each linear sample in units of tau: s / (1 - s) for s = k / (LINEAR_STEPS + 1)."""
     s = np.arange(1, LINEAR_STEPS + 1) / (LINEAR_STEPS + 1.0)
     return s / (1.0 - s)
+
+
+def sample_steps():
+    """Every sample before the refinement, in units of tau: the near ones, then the linear ones."""
+    return np.concatenate((NEAR_STEPS, linear_steps()))
 
 
 def pane_projection(camera, tile, atlas_width, atlas_height):
@@ -199,35 +211,8 @@ def far_points(eye, positions, normals, far, bounds=None):
     return positions + directions * reach[:, None], valid
 
 
-class Memo:
-    """The last results of a pure function of arrays, by the bytes of its arguments.
-
-    While the eye and the glass stand still (most frames of an animation),
-    the widening of every pane is the same as the frame before: it is kept.
-    """
-
-    def __init__(self, function, size):
-        self.function, self.size, self.results = function, size, {}
-
-    def __call__(self, *args):
-        # Hashes of the bytes, not the bytes: a large glass's corners would be kept twice.
-        key = tuple((a.shape, hash(a.tobytes())) if isinstance(a, np.ndarray)
-                    else hash(_facet_key(a)) if hasattr(a, "half_size") else a for a in args)
-        found = self.results.get(key)
-        if found is None:
-            if len(self.results) >= self.size:
-                self.results.clear()
-            found = self.results[key] = self.function(*args)
-        return found
-
-
-def _facet_key(facet):
-    return b"".join(np.asarray(v, dtype=np.float64).tobytes()
-                    for v in (facet.centre, facet.normal, facet.axis_u, facet.axis_v, facet.half_size, facet.faces))
-
-
 # What the pipeline calls: far_points, remembered.
-cached_far_points = Memo(lambda eye, positions, normals, far, low, high: far_points(
+cached_far_points = memo.Memo(lambda eye, positions, normals, far, low, high: far_points(
     eye, positions, normals, far, None if low is None else (low, high)), size=64)
 
 
@@ -290,25 +275,32 @@ def search(row, sample_depth, points, directions):
     count = len(s_points)
     far = np.full(count, FAR_T, dtype=f32)
     prev_t = np.zeros(count, dtype=f32)
-    g, prev_d, _ = evaluate(prev_t)
-    prev_behind = (g > 0.0).astype(f32)
-    # Where each bracket starts: the first sign change where the stored depth is continuous
-    # (smooth_lo), and the first of any kind (first_lo); FAR_T until one is found. A sign
-    # change at a sample puts its previous sample in: max(prev_t, 0) = prev_t, else FAR_T.
-    smooth_lo, first_lo = far.copy(), far.copy()
-    for c_k in linear_steps():
+    g, prev_d, uv_start = evaluate(prev_t)
+    # The start is in front where it is in front of the farthest surface its texel and the next four show: a
+    # texel's depth is its centre's, and where a surface meets the glass (the floor at its foot, at a grazing
+    # angle) the start's own texel can read a little nearer than the start.
+    farthest = prev_d
+    for step in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        beside = np.minimum(np.maximum(uv_start + np.asarray(step, f32) * row[6, 2:4].astype(f32), rect[:2]), rect[2:])
+        farthest = np.maximum(farthest, np.asarray(sample_depth(beside), dtype=f32))
+    prev_behind = (h_start[:, 2] - farthest > 0.0).astype(f32)
+    # Where each bracket starts and ends: the first sign change where the stored depth is continuous
+    # (smooth_lo), and the first of any kind (first_lo); FAR_T until one is found.
+    smooth_lo, first_lo, smooth_hi, first_hi = far.copy(), far.copy(), far.copy(), far.copy()
+    for c_k in sample_steps():
         t = np.full(count, tau * f32(c_k), dtype=f32)
         g, d_t, _ = evaluate(t)
         behind = (g > 0.0).astype(f32)
         crossing = (behind > prev_behind).astype(f32)
         continuous = (prev_d < d_t * f32(DEPTH_JUMP)).astype(f32)
-        for starts, change in ((smooth_lo, crossing * continuous), (first_lo, crossing)):
-            np.minimum(starts, np.maximum(prev_t, (f32(1.0) - change) * f32(FAR_T)), out=starts)
+        for starts, ends, change in ((smooth_lo, smooth_hi, crossing * continuous), (first_lo, first_hi, crossing)):
+            new = (change > 0.5) & (starts >= f32(FAR_T * 0.5))
+            starts[new], ends[new] = prev_t[new], t[new]
         prev_t, prev_behind, prev_d = t, behind, d_t
     use_smooth = (smooth_lo < f32(FAR_T * 0.5)).astype(f32)
     lo = first_lo * (f32(1.0) - use_smooth) + smooth_lo * use_smooth
     found = (lo < f32(FAR_T * 0.5)).astype(f32)
-    hi = next_sample(lo, tau)
+    hi = np.where(found > 0.5, np.where(use_smooth > 0.5, smooth_hi, first_hi), next_sample(lo, tau)).astype(f32)
     g_lo, d_lo, uv_hit = evaluate(lo)
     g_hi, _d_hi, _uv = evaluate(hi)
     t_hit = lo
@@ -365,11 +357,12 @@ def nearest(image, uv):
     return image[y, x]
 
 
-def catmull_rom(image, uv, rect):
+def catmull_rom(image, uv, rect, depth=None):
     """The GPU pass's colour lookup: Catmull-Rom over 4 x 4 texels of a (H, W) image at atlas coordinates (N, 2).
 
     rect: the pane's clamp rectangle (clamp_rect); the taps stay inside its texels. Negative results
-    (the filter's ringing) are clamped to 0.
+    (the filter's ringing) are clamped to 0. depth: the pane image's (H, W); a lookup on a surface leaves out the
+    taps showing the world, the rest scaled back up (MIN_SURFACE_WEIGHT): the ray met the surface, not the sky.
     """
     height, width = image.shape
     first = np.floor(np.asarray(rect[:2]) * (width, height)).astype(int)
@@ -379,13 +372,18 @@ def catmull_rom(image, uv, rect):
     f = x - a
     weights = (f * (-0.5 + f * (1.0 - 0.5 * f)), 1.0 + f * f * (-2.5 + 1.5 * f),
                f * (0.5 + f * (2.0 - 1.5 * f)), f * f * (-0.5 + 0.5 * f))
-    total = np.zeros(len(x))
+    on_surface = nearest(depth, uv) < SKY_DEPTH * 0.5 if depth is not None else np.zeros(len(x), dtype=bool)
+    total, weight = np.zeros(len(x)), np.zeros(len(x))
     for j in range(4):
         for i in range(4):
             px = np.clip(a[:, 0] + i - 1, first[0], last[0])
             py = np.clip(a[:, 1] + j - 1, first[1], last[1])
-            total += image[py, px] * weights[i][:, 0] * weights[j][:, 1]
-    return np.maximum(total, 0.0)
+            k = weights[i][:, 0] * weights[j][:, 1]
+            if depth is not None:
+                k = np.where(on_surface & (depth[py, px] >= SKY_DEPTH * 0.5), 0.0, k)
+            total, weight = total + image[py, px] * k, weight + k
+    enough = weight > MIN_SURFACE_WEIGHT
+    return np.where(enough, np.maximum(total / np.where(enough, weight, 1.0), 0.0), nearest(image, uv))
 
 
 def bilinear(image, uv):

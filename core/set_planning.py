@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import atlas, correction, exact, pane_fit, planning, projection
+from . import atlas, correction, exact, memo, pane_fit, planning, projection
 from .eye import orient_towards
 from .mirror import mirror_point
 
@@ -104,7 +104,7 @@ def group_sights(grouped, eye):
 
 
 # Exact's fit, remembered while the eye and the glass stand still (most frames of an animation).
-cached_fitted_facet = exact.Memo(pane_fit.fitted_facet, size=4096)
+cached_fitted_facet = memo.Memo(pane_fit.fitted_facet, size=4096)
 
 
 def plan_group_view(facet, members, tile, eye, settings, points=None, sight=None, hits=True):

@@ -46,6 +46,9 @@ LIB = f"""
 #define SECANT_STEPS {exact.SECANT_STEPS}
 #define DEPTH_JUMP {exact.DEPTH_JUMP:.6f}
 #define MEETS_DEPTH {exact.MEETS_DEPTH:.6f}
+#define NEAR_FIRST {exact.NEAR_STEPS[0]:.6f}
+#define NEAR_SECOND {exact.NEAR_STEPS[1]:.6f}
+#define MIN_SURFACE_WEIGHT {exact.MIN_SURFACE_WEIGHT:.6f}
 #define OUTSIDE_TEXELS {exact.OUTSIDE_TEXELS:.6f}
 #define FAR_T {exact.FAR_T:.6e}
 #define SKY_DEPTH {exact.SKY_DEPTH:.6e}
@@ -99,19 +102,25 @@ vec3 colour_at(vec2 uv)
      stay inside the pane's tile. */
   ivec2 size = textureSize(atlas, 0);
   ivec2 first = ivec2(pane_rect.xy * pane_size.xy), last = ivec2(pane_rect.zw * pane_size.xy);
+  /* On a surface, the taps that show the world are left out (core.exact.catmull_rom). */
+  bool on_surface = stored_depth(uv) < SKY_DEPTH * 0.5;
   vec2 x = uv * vec2(size) - 0.5;
   ivec2 a = ivec2(floor(x));
   vec2 f = x - vec2(a);
   vec2 w[4] = vec2[4](f * (-0.5 + f * (1.0 - 0.5 * f)), 1.0 + f * f * (-2.5 + 1.5 * f),
                       f * (0.5 + f * (2.0 - 1.5 * f)), f * f * (-0.5 + 0.5 * f));
   vec3 sum = vec3(0.0);
+  float weight = 0.0;
   for (int j = 0; j < 4; j++) {
     for (int i = 0; i < 4; i++) {
-      ivec2 p = clamp(a + ivec2(i - 1, j - 1), first, last);
-      sum += texelFetch(atlas, p, 0).rgb * (w[i].x * w[j].y);
+      vec4 tap = texelFetch(atlas, clamp(a + ivec2(i - 1, j - 1), first, last), 0);
+      float k = (on_surface && tap.a >= SKY_DEPTH * 0.5) ? 0.0 : w[i].x * w[j].y;
+      sum += tap.rgb * k;
+      weight += k;
     }
   }
-  return max(sum, vec3(0.0));
+  return weight > MIN_SURFACE_WEIGHT ? max(sum / weight, vec3(0.0))
+                                     : texelFetch(atlas, ivec2(uv * pane_size.xy), 0).rgb;
 }
 
 float next_sample(float lo, float tau)
@@ -154,26 +163,42 @@ void main()
   }
 
   float prev_t = 0.0;
-  float prev_d = stored_depth(uv_of(h_start, rect));
-  float prev_behind = h_start.z - prev_d > 0.0 ? 1.0 : 0.0;
-  float smooth_lo = FAR_T, first_lo = FAR_T;
-  for (int step = 1; step <= LINEAR_STEPS; step++) {
-    float s = float(step) / (float(LINEAR_STEPS) + 1.0);
-    float t = tau * (s / (1.0 - s));
+  vec2 uv_start = uv_of(h_start, rect);
+  float d_start = stored_depth(uv_start);
+  float prev_d = d_start;
+  /* In front of the farthest of its texel's and the next four's surfaces (core.exact.search). */
+  float farthest = d_start;
+  farthest = max(farthest, stored_depth(clamp(uv_start + vec2(size.z, 0.0), rect.xy, rect.zw)));
+  farthest = max(farthest, stored_depth(clamp(uv_start - vec2(size.z, 0.0), rect.xy, rect.zw)));
+  farthest = max(farthest, stored_depth(clamp(uv_start + vec2(0.0, size.w), rect.xy, rect.zw)));
+  farthest = max(farthest, stored_depth(clamp(uv_start - vec2(0.0, size.w), rect.xy, rect.zw)));
+  bool start_behind = h_start.z - farthest > 0.0;
+  float prev_behind = start_behind ? 1.0 : 0.0;
+  float smooth_lo = FAR_T, first_lo = FAR_T, smooth_hi = FAR_T, first_hi = FAR_T;
+  /* The near samples (core.exact.NEAR_STEPS), then the linear ones; each bracket keeps its far end. */
+  for (int step = 0; step < 2 + LINEAR_STEPS; step++) {
+    float s = float(step - 1) / (float(LINEAR_STEPS) + 1.0);
+    float t = step == 0 ? tau * NEAR_FIRST : (step == 1 ? tau * NEAR_SECOND : tau * (s / (1.0 - s)));
     vec3 h = h_start + t * h_dir;
     float d_t = stored_depth(uv_of(h, rect));
     float behind = h.z - d_t > 0.0 ? 1.0 : 0.0;
-    float crossing = behind > prev_behind ? 1.0 : 0.0;
-    float continuous = prev_d < d_t * DEPTH_JUMP ? 1.0 : 0.0;
-    smooth_lo = min(smooth_lo, max(prev_t, (1.0 - crossing * continuous) * FAR_T));
-    first_lo = min(first_lo, max(prev_t, (1.0 - crossing) * FAR_T));
+    bool crossing = behind > prev_behind;
+    if (crossing && prev_d < d_t * DEPTH_JUMP && smooth_lo >= FAR_T * 0.5) {
+      smooth_lo = prev_t;
+      smooth_hi = t;
+    }
+    if (crossing && first_lo >= FAR_T * 0.5) {
+      first_lo = prev_t;
+      first_hi = t;
+    }
     prev_t = t;
     prev_behind = behind;
     prev_d = d_t;
   }
-  float lo = smooth_lo < FAR_T * 0.5 ? smooth_lo : first_lo;
+  bool smooth_found = smooth_lo < FAR_T * 0.5;
+  float lo = smooth_found ? smooth_lo : first_lo;
   bool found = lo < FAR_T * 0.5;
-  float hi = next_sample(lo, tau);
+  float hi = found ? (smooth_found ? smooth_hi : first_hi) : next_sample(lo, tau);
   vec3 h_lo = h_start + lo * h_dir;
   vec2 uv_hit = uv_of(h_lo, rect);
   float d_lo = stored_depth(uv_hit);

@@ -391,7 +391,7 @@ def test_the_gpu_pass_finds_what_the_numpy_search_finds(addon, scene):
     flat = points @ m[:, :3].T + m[:, 3]
     flat_uv = np.clip(flat[:, :2] / flat[:, 2:], row[4, :2], row[4, 2:])
     uv = np.where(outside[:, None], flat_uv, uv)
-    expected = np.column_stack([exact.catmull_rom(atlas_pixels[..., c], uv, row[4]) for c in range(3)])
+    expected = np.column_stack([exact.catmull_rom(atlas_pixels[..., c], uv, row[4], depth) for c in range(3)])
     expected[world] = 0.0  # the world's colour, black here
     if scene == "posts before the sky":
         print(f"\n{hit.sum()} rays meet a post, {world.sum()} pass beside one, {(~hit & ~world).sum()} read the far image")

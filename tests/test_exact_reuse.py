@@ -47,10 +47,15 @@ def test_the_ray_boxes_hold_every_lookup_the_search_makes(scene):
     size = np.array((width, height), dtype=np.float64)
     reach = exact_reuse.MARGIN - 1e-3  # every lookup lies on the path; the box adds the lookups' reach
     read = np.stack(lookups + [uv]) * size  # (lookups, rays, 2) in texels: the depths, then the colour's
+    # The start's four next texels are read a texel off the path (the box's reach holds them too).
+    reach = np.full((len(read), 1, 1), reach)
+    reach[1:5] -= 1.0
     inside = ((read >= boxes[None, :, :2] + reach) & (read <= boxes[None, :, 2:] - reach)).all(axis=2)
-    # Where the linear steps found no bracket, its refinement (the far end, then the secant steps) reads
-    # points off the ray, which decide nothing: the ray shows its vanishing point's image.
-    refinement = slice(exact.LINEAR_STEPS + 2, exact.LINEAR_STEPS + 3 + exact.SECANT_STEPS)
+    # Where the linear steps found no bracket, its refinement (the far end, then the secant steps: after the
+    # start and its four next texels, the near and the linear samples and the near end) reads points off the
+    # ray, which decide nothing: the ray shows its vanishing point's image.
+    first = 5 + len(exact.sample_steps()) + 1
+    refinement = slice(first, first + 1 + exact.SECANT_STEPS)
     inside[refinement] |= ~hit
     inside = inside.all(axis=0)
     assert inside[finite & ~outside].all(), f"{(~inside[finite & ~outside]).sum()} rays read outside their box"
