@@ -73,13 +73,13 @@ def test_the_foot_of_curved_glass_on_a_floor_reflects_the_floor(addon, flipped):
     state = RUNTIME.previous[glass.curved_glass.image.name][2]
     points, pixels = state.surface.points, state.pixels[..., :3]
     on_glass = points[..., 3] > 0.5
-    texel_height = 2.0 / 512  # 2 m over a pane's rows
-    foot = on_glass & (points[..., 2] < 1.5 * texel_height)
+    # The lowest row: a pane's 256 rows (Resolution 128 at twice the scale) over 2 m, centred half a texel up.
+    foot = on_glass & (points[..., 2] < 2.0 / 256)
     worldly = np.abs(pixels - np.array(WORLD)).max(axis=-1) < 0.1
     floor_far = np.abs(pixels[foot] - np.array(FLOOR)).max(axis=-1)
     print(f"\nthe foot's {foot.sum()} texels: {worldly[foot].sum()} show the world, a median "
-          f"{np.median(floor_far):.3f} off the floor's colour; the rest of the glass: {worldly[on_glass & ~foot].mean():.4f} "
-          f"shows it")
+          f"{np.median(floor_far):.3f} off the floor's colour; {worldly[on_glass & ~foot].mean():.4f} of the rest "
+          f"of the glass shows it")
     assert foot.sum() >= 400
     # Before the near samples and the start read against its next texels, 35 of the 400 (9 %) showed the world.
     assert worldly[foot].mean() < 0.02
