@@ -46,8 +46,8 @@ LIB = f"""
 #define SECANT_STEPS {exact.SECANT_STEPS}
 #define DEPTH_JUMP {exact.DEPTH_JUMP:.6f}
 #define MEETS_DEPTH {exact.MEETS_DEPTH:.6f}
-#define NEAR_FIRST {exact.NEAR_STEPS[0]:.6f}
-#define NEAR_SECOND {exact.NEAR_STEPS[1]:.6f}
+#define SAMPLE_COUNT {len(exact.sample_steps())}
+const float SAMPLE_STEPS[SAMPLE_COUNT] = float[]({", ".join(f"{c:.9e}" for c in exact.sample_steps())});
 #define MIN_SURFACE_WEIGHT {exact.MIN_SURFACE_WEIGHT:.6f}
 #define OUTSIDE_TEXELS {exact.OUTSIDE_TEXELS:.6f}
 #define FAR_T {exact.FAR_T:.6e}
@@ -168,17 +168,15 @@ void main()
   float prev_d = d_start;
   /* In front of the farthest of its texel's and the next four's surfaces (core.exact.search). */
   float farthest = d_start;
-  farthest = max(farthest, stored_depth(clamp(uv_start + vec2(size.z, 0.0), rect.xy, rect.zw)));
-  farthest = max(farthest, stored_depth(clamp(uv_start - vec2(size.z, 0.0), rect.xy, rect.zw)));
-  farthest = max(farthest, stored_depth(clamp(uv_start + vec2(0.0, size.w), rect.xy, rect.zw)));
-  farthest = max(farthest, stored_depth(clamp(uv_start - vec2(0.0, size.w), rect.xy, rect.zw)));
-  bool start_behind = h_start.z - farthest > 0.0;
-  float prev_behind = start_behind ? 1.0 : 0.0;
+  const vec2 next_texels[4] = vec2[](vec2(1.0, 0.0), vec2(-1.0, 0.0), vec2(0.0, 1.0), vec2(0.0, -1.0));
+  for (int k = 0; k < 4; k++) {
+    farthest = max(farthest, stored_depth(clamp(uv_start + next_texels[k] * size.zw, rect.xy, rect.zw)));
+  }
+  float prev_behind = h_start.z - farthest > 0.0 ? 1.0 : 0.0;
   float smooth_lo = FAR_T, first_lo = FAR_T, smooth_hi = FAR_T, first_hi = FAR_T;
-  /* The near samples (core.exact.NEAR_STEPS), then the linear ones; each bracket keeps its far end. */
-  for (int step = 0; step < 2 + LINEAR_STEPS; step++) {
-    float s = float(step - 1) / (float(LINEAR_STEPS) + 1.0);
-    float t = step == 0 ? tau * NEAR_FIRST : (step == 1 ? tau * NEAR_SECOND : tau * (s / (1.0 - s)));
+  /* core.exact.sample_steps: the near samples, then the linear ones; each bracket keeps its far end. */
+  for (int step = 0; step < SAMPLE_COUNT; step++) {
+    float t = tau * SAMPLE_STEPS[step];
     vec3 h = h_start + t * h_dir;
     float d_t = stored_depth(uv_of(h, rect));
     float behind = h.z - d_t > 0.0 ? 1.0 : 0.0;

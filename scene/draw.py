@@ -139,8 +139,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     timings.extra["pane_scale"] = panes.scale
     timings.extra["drawn_in_part"] = sum(1 for _x, _y, w, h in regions.values() if w > 0 and h > 0)
     if regions:  # their tiles' other texels are the last update's
-        pane_changes.keep_outside(pixels, previous[0], [v.tile if v is not None else None for v in panes.views],
-                                  regions)
+        pane_changes.keep_outside(pixels, previous[0], panes.views, regions)
     # The Exact search reads each texel's depth from the atlas alpha; with none kept, nothing is cast.
     cast = (exact_casts.CastScene(exact_scene,
                                   items, lighting,

@@ -87,10 +87,13 @@ def redraws(planned, panes, keys, known, tracking):
     return draw, regions
 
 
-def keep_outside(pixels, earlier, tiles, regions):
-    """Each region's tile in pixels (the pane images just drawn) gets earlier's texels outside the region."""
+def keep_outside(pixels, earlier, views, regions):
+    """Each region's tile in pixels (the pane images just drawn) gets earlier's texels outside the region.
+
+    views: the TileViews drawn, by group.
+    """
     for group, (x, y, w, h) in regions.items():
-        t = tiles[group]
+        t = views[group].tile
         fresh = pixels[y:y + h, x:x + w].copy()
         pixels[t.y:t.y + t.height, t.x:t.x + t.width] = earlier[t.y:t.y + t.height, t.x:t.x + t.width]
         pixels[y:y + h, x:x + w] = fresh
