@@ -16,11 +16,15 @@ demo: setup
 test: setup
 	CGR_OPENJD=$$(tools/setup_openjd.sh) CGR_REQUIRE_OPENJD=1 $(PYTEST) tests
 
+# MATRIX_PRUNE=1 removes each venv the matrix itself created, once its run is
+# done, so a clean clone holds at most two bpy venvs at a time (CI's disk).
 test-matrix:
 	@for v in 4.2 4.5 5.3; do \
 	  echo "== bpy $$v"; \
+	  made=; [ -x .venv/bpy-$$v/bin/python ] || made=1; \
 	  tools/setup.sh $$v >/dev/null || exit 1; \
 	  .venv/bpy-$$v/bin/python -m pytest -q -p no:cacheprovider tests --ignore=tests/real_blender || exit 1; \
+	  if [ -n "$(MATRIX_PRUNE)" ] && [ -n "$$made" ] && [ "$$v" != "$(BPY)" ]; then rm -rf .venv/bpy-$$v; fi; \
 	done
 
 test-real: setup

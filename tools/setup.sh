@@ -62,6 +62,6 @@ if ! PYTHON=$(find_python); then
 fi
 echo "setup: creating $VENV with $PYTHON ($PINS)" >&2
 "$PYTHON" -m venv "$VENV" >&2
-"$VENV/bin/pip" install --disable-pip-version-check -q $PINS >&2
+"$VENV/bin/pip" install --disable-pip-version-check --no-cache-dir -q $PINS >&2
 echo "$PINS" > "$MARKER"
 echo "$VENV/bin/python"
