@@ -17,7 +17,7 @@ import gpu
 import numpy as np
 
 from ..core import atlas, facets, planning
-from . import cameras, legacy_exact, material, mesh_io, solid_view
+from . import cameras, glass_checks, legacy_exact, material, mesh_io, solid_view
 from .errors import GlassError
 from .eye import current_eye
 from .glass_objects import FACET_CAMERA_KEY, forget_glass_scan, in_edit_mode, is_glass
@@ -74,6 +74,7 @@ def plan_facets(obj, depsgraph, count, method, tolerance):
         raise GlassError(f"'{obj.name}' already has a UV map named '{mesh_io.UV_MAP}' of its own: rename it first")
     if len(obj.data.polygons) == 0:
         raise GlassError(f"'{obj.name}' has no faces")
+    glass_checks.check_glass_of_its_own(obj)
     glass = mesh_io.GlassMesh(obj, depsgraph)
     if not glass.is_finite:
         raise GlassError(f"'{obj.name}' has vertices with invalid (NaN or infinite) coordinates")
@@ -124,7 +125,10 @@ def _restore_materials(obj):
     backups = list(settings.material_backup)
     if backups:
         for slot, backup in zip(obj.material_slots, backups):
-            slot.material = backup.material
+            # A mesh that glass shared (files from before glass_checks refused it) can have backed up the
+            # reflective material another object put on it: that is never the material to give back.
+            if backup.material != settings.material:
+                slot.material = backup.material
     elif settings.material is not None and len(obj.data.materials) == 1 and obj.data.materials[0] == settings.material:
         obj.data.materials.clear()
     settings.material_backup.clear()

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import atlas, correction, exact, facets, pane_fit, planning, set_planning
-from . import changes, exact_image, mesh_io
+from . import changes, exact_image, glass_checks, mesh_io
 from .changes import JOURNAL
 from .errors import GlassError
 from .eye import current_eye
@@ -109,6 +109,7 @@ def _read_member(member, depsgraph, corrected, trust=None):
     stamp = JOURNAL.stamp()  # taken first: a change reported from now on is newer than this read
     settings = member.curved_glass
     facet_raw, facet_index, facet_count = mesh_io.read_facet_index(member.data)
+    glass_checks.check_glass_of_its_own(member)
     if facet_index is None or facet_count != len(settings.facet_data):
         raise GlassError(f"'{member.name}' was edited since it was facetized: facetize it again")
     inputs = mesh_io.read_inputs(member, depsgraph, with_normals=corrected)

@@ -750,13 +750,122 @@ def _(env):
     return result + ", shape keys kept"
 
 
-@case("topology-changing modifier (array)")
+@case("modifiers that repeat the glass (array, mirror)")
 def _(env):
     env.fresh()
-    obj = env.panel("Arrayed")
-    array = obj.modifiers.new("Array", "ARRAY")
-    array.count = 2
-    return env.facetized_ok(obj)
+    results = []
+    for kind in ("ARRAY", "MIRROR"):
+        obj = env.panel(kind.title() + "ed")
+        modifier = obj.modifiers.new(kind.title(), kind)
+        env.give_material(obj)
+        env.select(obj)
+        # Every copy would carry the original's panes, planned for where the original lies.
+        results.append(env.refused(obj, f"{kind.title()} modifier .* repeats the glass"))
+        modifier.show_viewport = modifier.show_render = False
+        results.append(env.facetized_ok(obj))
+        env.bpy.data.objects.remove(obj)
+    return "; ".join(results)
+
+
+@case("a repeating modifier added to facetized glass")
+def _(env):
+    env.fresh()
+    obj = env.panel("Arrayed Later")
+    env.give_material(obj)
+    env.select(obj)
+    check(env.op("facetize", facets=4, resolution=16).status == "FINISHED", "facetize was refused")
+    obj.modifiers.new("Array", "ARRAY")
+    env.select(obj)
+    refused = env.op("update")
+    check(refused.status == "CANCELLED" and "Array modifier" in refused.message,
+          f"update with an Array modifier: {refused.status} {refused.message!r}")
+    obj.modifiers.remove(obj.modifiers["Array"])
+    check(env.op("update").status == "FINISHED", "update refused once the modifier was removed")
+    return f"update refused: {refused.message}; it works again once the modifier is gone"
+
+
+def _linked_duplicate(env, obj):
+    """Alt+D: a new object sharing obj's mesh, a little to the side."""
+    duplicate = obj.copy()
+    duplicate.name = obj.name + " Linked"
+    duplicate.location.x += 2.5
+    env.bpy.context.scene.collection.objects.link(duplicate)
+    check(duplicate.data == obj.data, "the duplicate has a mesh of its own")
+    return duplicate
+
+
+def _cleared_in_turn(env, order, mesh, original, counts):
+    """Clear each glass of order in turn: their shared mesh must get its own material back, nothing left."""
+    names = [glass.name for glass in order]
+    for glass in order:
+        env.select(glass)
+        check(env.op("clear").status == "FINISHED", f"clear of {glass.name} was refused")
+    check(list(mesh.materials) == [original],
+          f"clearing {' then '.join(names)} left {[m.name for m in mesh.materials]}")
+    check(env.datablocks() == counts, f"add-on data left after clearing: {env.datablocks()} vs {counts}")
+    return f"cleared {names[0]} first: the original material is back, nothing left"
+
+
+@case("linked duplicates (Alt+D) facetized alone or together")
+def _(env):
+    env.fresh()
+    obj = env.panel("Shared")
+    duplicate = _linked_duplicate(env, obj)
+    results = []
+    env.select(obj)
+    results.append(env.refused(obj, "shares its mesh with 'Shared Linked'.*Make Single User"))
+    env.select(obj, duplicate)
+    results.append(env.refused(duplicate, "shares its mesh"))
+    duplicate.data = obj.data.copy()  # Make Single User > Object & Data
+    results.append(env.facetized_ok(obj))
+    return "; ".join(results)
+
+
+@case("linked duplicates facetized together by an earlier version, then cleared")
+def _(env):
+    env.fresh()
+    obj = env.panel("Shared Then")
+    duplicate = _linked_duplicate(env, obj)
+    original = obj.data.materials[0]
+    counts = env.datablocks()
+    checks = sys.modules[env.fa.PACKAGE + ".scene.glass_checks"]
+    refuse = checks.check_own_mesh
+    checks.check_own_mesh = lambda glass: None  # as versions before the refusal facetized them
+    try:
+        env.select(obj, duplicate)
+        check(env.op("facetize", facets=4, resolution=16).status == "FINISHED", "facetize was refused")
+    finally:
+        checks.check_own_mesh = refuse
+    # The second object's backup holds the reflective material the first one had just put on their mesh.
+    return _cleared_in_turn(env, (obj, duplicate), obj.data, original, counts)
+
+
+@case("a linked duplicate (Alt+D) of facetized glass")
+def _(env):
+    bpy = env.bpy
+    env.fresh()
+    obj = env.panel("Before Sharing")
+    original = obj.data.materials[0]
+    counts = env.datablocks()
+    env.select(obj)
+    check(env.op("facetize", facets=4, resolution=16).status == "FINISHED", "facetize was refused")
+    results = []
+    for first in (0, 1):
+        duplicate = _linked_duplicate(env, obj)
+        env.select(duplicate)
+        refused = env.op("update")
+        check(refused.status == "CANCELLED" and "shares its mesh" in refused.message,
+              f"update of a linked duplicate: {refused.status} {refused.message!r}")
+        order = (obj, duplicate) if first == 0 else (duplicate, obj)
+        mesh = obj.data
+        with_duplicate = {**counts, "objects": sorted(counts["objects"] + [duplicate.name])}
+        results.append(_cleared_in_turn(env, order, mesh, original, with_duplicate))
+        bpy.data.objects.remove(duplicate)
+        check(env.datablocks() == counts, f"the duplicate's removal left {env.datablocks()} vs {counts}")
+        if first == 0:
+            env.select(obj)
+            check(env.op("facetize", facets=4, resolution=16).status == "FINISHED", "facetize again was refused")
+    return f"update refused: {refused.message}; " + "; ".join(results)
 
 
 @case("object-linked material slots")

@@ -100,6 +100,12 @@ def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
         results["facet_cameras"]
     assert results["is_facetized"], results
     assert results["facet_count"] > 1, results
+    # Alt+D on the glass: its panes cannot be the duplicate's too, so Update and Facetize say what to do.
+    assert results["linked_shares_mesh"], results
+    for key in ("linked_update", "linked_facetize"):
+        status, message = results[key]
+        assert status == ["CANCELLED"] and "shares its mesh" in message and "Make Single User" in message, results
+    assert results["linked_deleted_update"] == [["FINISHED"], ""], results
 
     # The atlas holds a drawn reflection, not a constant fill.
     assert results["atlas_name"], results

@@ -277,6 +277,32 @@ def _image_pixels(image):
     return pixels.reshape(image.size[1], image.size[0], image.channels)
 
 
+def _refusal(operator):
+    """(status, message) of an operator run as the panel's button runs it; an error report raises here."""
+    try:
+        with _override():
+            return sorted(operator("INVOKE_DEFAULT")), ""
+    except RuntimeError as error:
+        return ["CANCELLED"], str(error).strip()
+
+
+def step_linked_duplicate():
+    """Alt+D on the facetized glass: Update and Facetize refuse the shared mesh; deleting the duplicate mends it."""
+    glass = bpy.data.objects[GLASS]
+    with _override():
+        bpy.ops.object.duplicate_move_linked()
+    duplicate = bpy.context.view_layer.objects.active
+    results["linked_shares_mesh"] = duplicate != glass and duplicate.data == glass.data
+    results["linked_update"] = _refusal(bpy.ops.curved_glass.update)
+    results["linked_facetize"] = _refusal(bpy.ops.curved_glass.facetize)
+    with _override():
+        bpy.ops.object.delete()
+    for obj in bpy.context.view_layer.objects:
+        obj.select_set(obj == glass)
+    bpy.context.view_layer.objects.active = glass
+    results["linked_deleted_update"] = _refusal(bpy.ops.curved_glass.update)
+
+
 def step_curvature():
     """With CGR_UI_CORRECTION: the Curvature dropdown set as a click sets it, then Update again."""
     if not CORRECTION:
@@ -406,6 +432,7 @@ STEPS = [
     (step_select, TICK),
     (step_facetize, TICK),
     (step_update, TICK),
+    (step_linked_duplicate, TICK),
     (step_curvature, TICK),
     (step_anti_aliasing, TICK),
     (step_display_uv, TICK),
