@@ -7,6 +7,7 @@ Every command prints one clear line and returns non-zero on bad input.
 
 import argparse
 import os
+import re
 import sys
 import time
 
@@ -69,6 +70,28 @@ def open_blend(path):
     except RuntimeError as error:
         raise CommandError(f"cannot open {path}: {str(error).splitlines()[0]}") from None
     return bpy.context.scene
+
+
+def engine_choices(error):
+    """The engines Blender names when it refuses one (its own and those add-ons register): its TypeError's list."""
+    found = re.search(r"not found in \((.*)\)", str(error))
+    return ", ".join(re.findall(r"'([^']+)'", found.group(1))) if found else str(error).strip()
+
+
+def missing_images():
+    """Names of the images the file reads from disk that are not there (they render pink)."""
+    import bpy
+
+    return sorted(image.name for image in bpy.data.images
+                  if image.source in {"FILE", "SEQUENCE"} and image.packed_file is None and image.filepath
+                  and image.users and not os.path.exists(bpy.path.abspath(image.filepath, library=image.library)))
+
+
+def note_missing_images(path):
+    missing = missing_images()
+    if missing:
+        shown = ", ".join(f"'{name}'" for name in missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
+        print(f"{PROG}: note: {path} reads images that are not on this machine: {shown} (they render pink)")
 
 
 def _progress(done, total, label):
@@ -140,14 +163,16 @@ def command_render(args):
     frames = parse_frames(args.frames, scene) if args.frames else scene_frames(scene)
     if scene.camera is None:
         raise CommandError(f"{args.file} has no scene camera to render from")
+    if args.samples is not None and args.samples < 1:
+        raise CommandError(f"--samples must be 1 or more, not {args.samples}")
+    note_missing_images(args.file)
     if not glass_objects(scene):
         print(f"{PROG}: note: {args.file} has no facetized glass; rendering without reflections")
     if args.engine:
         try:
             scene.render.engine = args.engine
-        except TypeError:
-            engines = bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items.keys()
-            raise CommandError(f"unknown --engine {args.engine!r}; choose from {', '.join(engines)}") from None
+        except TypeError as error:
+            raise CommandError(f"unknown --engine {args.engine!r}; choose from {engine_choices(error)}") from None
     if args.samples and scene.render.engine == "CYCLES":
         scene.cycles.samples = args.samples
     scene.render.filepath = os.path.join(out, "frame_")
@@ -163,10 +188,12 @@ def command_render(args):
 
 def command_bake(args):
     from .scene import bake
+    from .scene.errors import GlassError
 
     out = writable_folder(args.out)
     scene = open_blend(args.file)
     frames = parse_frames(args.frames, scene) if args.frames else scene_frames(scene)
+    note_missing_images(args.file)
     flattened = bake.corrected_glass(scene)
     if flattened:
         print(f"curved_glass bake: curvature set to Flat Panes on {', '.join(flattened)} "
@@ -174,7 +201,7 @@ def command_bake(args):
     try:
         written = bake.bake_sequence(scene, frames, out, args.format,
                                      progress=lambda d, t: _progress(d, t, "baked frame"))
-    except bake.BakeError as error:
+    except (bake.BakeError, GlassError) as error:
         raise CommandError(str(error)) from None
     if args.save:
         target = os.path.abspath(args.save)

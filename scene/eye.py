@@ -26,9 +26,26 @@ def _render_size(scene):
     return width, height
 
 
+def frame_camera(scene):
+    """The camera this frame renders from: a camera marker's, as Blender switches them, else the scene's.
+
+    Blender switches scene.camera to a marker's only after the frame change
+    handlers ran (frame_set), so Live drawing at a marker would draw for the
+    camera before it. As Blender picks: the camera of the last marker at or
+    before the frame, else that of the first marker; markers whose camera is
+    hidden in renders do not count.
+    """
+    markers = [m for m in scene.timeline_markers if m.camera is not None and not m.camera.hide_render]
+    if not markers:
+        return scene.camera
+    frame = scene.frame_current
+    before = [m for m in markers if m.frame <= frame]
+    return (max(before, key=lambda m: m.frame) if before else min(markers, key=lambda m: m.frame)).camera
+
+
 def camera_eye(scene, depsgraph):
-    """The scene camera's Eye; GlassError when there is none to draw for."""
-    cam = scene.camera
+    """The scene camera's Eye (frame_camera); GlassError when there is none to draw for."""
+    cam = frame_camera(scene)
     if cam is None:
         raise GlassError("The scene has no camera: add one and make it the active camera")
     evaluated = cam.evaluated_get(depsgraph) if depsgraph is not None else cam

@@ -155,7 +155,7 @@ def apply_set(objects, scene, set_plan, values):
         if mat is None:
             mat = material.build_material(f"{objects[0].name} Reflective Glass", image, first)
         material.apply_settings(mat, first)
-        material.set_image(mat, image)
+        material.set_image(mat, image, replace_bake=True)
         home = cameras.home_collection(objects[0], scene)
         reusable = list(dict.fromkeys(old_cameras))
         group_cameras = []
@@ -252,8 +252,11 @@ def clear_glass(obj, scene=None):
     _restore_materials(obj)
     mat = settings.material
     settings.material = None
+    baked = material.shown_bake(mat)
     if mat is not None and mat.users == 0:
         bpy.data.materials.remove(mat)
+        if baked is not None and baked.users == 0:  # the frames' files stay where the bake wrote them
+            bpy.data.images.remove(baked)
     image = settings.image
     settings.image = None
     if image is not None and image.users == 0:

@@ -14,7 +14,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from ..render import downsample, engine_fallback, exact_pass, exact_surface, gpu_context, shaders
-from . import cameras, changes, live, viewer
+from . import cameras, changes, live, material, viewer
 from .errors import GlassError
 from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, forget_glass_scan, glass_objects
 from .leftovers import leftover_cameras, remove_leftovers
@@ -116,7 +116,14 @@ def on_render_start(scene, *_args):
     if (not bpy.app.background or not live.on_main_thread() or STATE.prerendering
             or STATE.rendering_with_reflections):  # that path has drawn this frame for the camera already
         return
-    if not glass_objects(scene) or not (scene.curved_glass.live or shows_viewer_eye(scene)):
+    glass = glass_objects(scene)
+    if not glass:
+        return
+    if not (scene.curved_glass.live or shows_viewer_eye(scene)):
+        if any(material.shown_bake(obj.curved_glass.material) is None for obj in glass):
+            # As in the viewport, Live off keeps the reflections as last drawn: said, as a render would not show it.
+            print("curved_glass: Live is off: every frame of this render shows the reflections as last drawn "
+                  "(turn Live on, render with `--command curved_glass render`, or bake)")
         return
     if engine_fallback.forced() or RUNTIME.force_engine_fallback or RUNTIME.gpu_fallback:
         # Probing the GPU can abort Blender on such machines; and the engine

@@ -131,10 +131,20 @@ def apply_settings(material, settings):
         material.diffuse_color = wanted_color
 
 
-def set_image(material, image, interpolation="Linear"):
-    """The material shows the set's live image, sampled as the planning chose (a baked sequence is left as it is)."""
+def shown_bake(material):
+    """The baked image sequence the glass material shows instead of the live image, or None."""
+    node = material.node_tree.nodes.get(IMAGE_NODE) if material is not None and material.node_tree else None
+    return node.image if node is not None and node.image is not None and node.image.get(BAKE_KEY) else None
+
+
+def set_image(material, image, interpolation="Linear", replace_bake=False):
+    """The material shows the set's live image, sampled as the planning chose.
+
+    A baked sequence is left as it is, unless replace_bake (Facetize: the new panes' coordinates are not the
+    baked frames').
+    """
     node = material.node_tree.nodes.get(IMAGE_NODE)
-    if node is None or (node.image and node.image.get(BAKE_KEY)):
+    if node is None or (shown_bake(material) is not None and not replace_bake):
         return
     if node.image != image:
         node.image = image

@@ -92,6 +92,12 @@ def apply_frame(obj, scene, frame, members=None):
     timings = frame.timings
     timings.upload_ms = (time.perf_counter() - start) * 1000.0
     _write_stats(found, frame, width, height)
+    baked = material.shown_bake(mat)
+    if baked is not None:
+        # Drawn, but not shown: the material reads the bake until the glass is facetized again.
+        for name, _member in found:
+            RUNTIME.stats_for(name).note = (f"'{members[0].name}' shows its baked frames ('{baked.name}'): updates "
+                                            f"draw reflections it does not show; facetize it again to show them")
     return RUNTIME.stats_for(obj.name)
 
 

@@ -9,6 +9,19 @@ def fresh_file():
     bpy.ops.wm.read_factory_settings(use_empty=True)
 
 
+def scene_with_camera():
+    """A new file whose camera stands 3 m before the plane y = 0, looking at it."""
+    import math
+
+    fresh_file()
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0.0, -3.0, 1.0), (math.radians(90), 0.0, 0.0)
+    scene.camera = cam
+    return scene
+
+
 def select_only(*objects):
     for obj in bpy.context.view_layer.objects:
         obj.select_set(False)
@@ -46,3 +59,15 @@ def mesh_object(name, positions, faces, collection=None, material=None):
     if material is not None:
         mesh.materials.append(material)
     return obj
+
+
+def facetized_room(name="Glass", facets=8, resolution=32):
+    """A new file with the emission-only paper room (R = 80 cm, 24 columns), its glass facetized; (scene, glass)."""
+    from curved_glass_reflections import sample_scenes
+
+    fresh_file()
+    built = sample_scenes.build("paper_room", radius_cm=80.0, emission_only=True, glass_segments=24)
+    built["glass"].name = name
+    select_only(built["glass"])
+    assert bpy.ops.curved_glass.facetize(facets=facets, resolution=resolution) == {"FINISHED"}
+    return bpy.context.scene, built["glass"]

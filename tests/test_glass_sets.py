@@ -1,25 +1,13 @@
 """A glass set's settings are the set's: the panel says so and a change reaches every member (issue 15)."""
 
-import math
 from types import SimpleNamespace
 
 import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from blender_support import fresh_file, mesh_object, select_only  # noqa: E402
+from blender_support import mesh_object, scene_with_camera, select_only  # noqa: E402
 from surfaces import flat_panel  # noqa: E402
-
-
-def scene_with_camera():
-    """A new file whose camera stands 3 m before the plane y = 0, looking at it."""
-    fresh_file()
-    scene = bpy.context.scene
-    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    scene.collection.objects.link(cam)
-    cam.location, cam.rotation_euler = (0.0, -3.0, 1.0), (math.radians(90), 0.0, 0.0)
-    scene.camera = cam
-    return scene
 
 
 def two_panel_set():

@@ -139,3 +139,32 @@ def test_changing_what_an_update_may_skip_asks_for_a_live_update(addon):
         for name in ("use_culling", "use_lod", "use_dirty"):
             setattr(settings, name, True)
         live.reset()
+
+
+def test_live_at_a_camera_marker_draws_for_the_marker_camera(addon):
+    """Blender switches to a marker's camera only after the frame change handlers ran: Live draws for it anyway."""
+    scene, built = apple_room(addon, resolution=48)
+    glass = built["glass"]
+    scene.curved_glass.eye = "CAMERA"
+    first = scene.camera
+    second = bpy.data.objects.new("Camera 2", first.data.copy())
+    scene.collection.objects.link(second)
+    second.matrix_world = first.matrix_world.copy()
+    second.location.x += 0.6
+    scene.timeline_markers.new("F01", frame=1).camera = first
+    scene.timeline_markers.new("F05", frame=5).camera = second
+    scene.curved_glass.live = True
+    scene.frame_set(1)
+    seen_first = atlas(glass)
+    scene.frame_set(5)
+    live = atlas(glass)
+    assert scene.camera == second
+    scene.curved_glass.live = False
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    assert np.array_equal(live, atlas(glass)), "Live drew frame 5 for another camera than Update does"
+    assert np.abs(live - seen_first).max() > 0.05, "the second camera sees another reflection"
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene.frame_set(7)  # after the last marker: still its camera
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    assert "'Camera 2'" in RUNTIME.stats[glass.name].eye, RUNTIME.stats[glass.name].eye

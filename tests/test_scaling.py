@@ -9,7 +9,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 bmesh = pytest.importorskip("bmesh")
 
-from blender_support import fresh_file, image_pixels, mesh_object, select_only  # noqa: E402
+from blender_support import facetized_room, fresh_file, image_pixels, mesh_object, select_only  # noqa: E402
 
 
 def camera_scene():
@@ -304,14 +304,7 @@ def test_dirty_tracking_equals_full_updates_over_the_falling_apple(addon, monkey
 
 
 def baked_room(addon, name="Glass"):
-    from curved_glass_reflections import sample_scenes
-
-    fresh_file()
-    built = sample_scenes.build("paper_room", radius_cm=80.0, emission_only=True, glass_segments=24)
-    built["glass"].name = name
-    select_only(built["glass"])
-    assert bpy.ops.curved_glass.facetize(facets=8, resolution=32) == {"FINISHED"}
-    return bpy.context.scene, built["glass"]
+    return facetized_room(name)
 
 
 def load_pixels(path):

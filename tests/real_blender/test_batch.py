@@ -197,6 +197,8 @@ def test_without_updates_frames_do_not_change(batch, sequence):
     proc = _timed(session, "static -f 1,12",
                   ["-b", batch["static"], "-o", out / "f_####", "-f", "1,12"], timeout=120, **GPU)
     assert proc.returncode == 0, _output(proc)
+    assert "curved_glass: Live is off: every frame of this render shows the reflections as last drawn" in proc.stdout, \
+        _output(proc)
     _assert_same_pixels(session, out / "f_0001.png", out / "f_0012.png")
     if sequence[0].returncode == 0:
         _assert_same_pixels(session, out / "f_0001.png", sequence[1] / "frame_0001.png")

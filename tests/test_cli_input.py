@@ -1,0 +1,79 @@
+"""The command line on files someone else saved: one error line and a non-zero exit, or a note, never a traceback."""
+
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from blender_support import fresh_file, mesh_object, scene_with_camera, select_only  # noqa: E402
+from surfaces import cylinder_panel  # noqa: E402
+
+
+def _error_line(capsys):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("curved_glass: error: "), err
+    return err[0]
+
+
+def _saved_glass_without_camera(tmp_path):
+    """A file with facetized glass whose camera was deleted afterwards (as a colleague might send it)."""
+    scene = scene_with_camera()
+    cam = scene.camera
+    positions, quads = cylinder_panel(1.0, segments=6)
+    glass = mesh_object("Glass", positions, quads)
+    glass.location = (0.0, 2.0, 1.0)
+    select_only(glass)
+    assert bpy.ops.curved_glass.facetize(facets=4, resolution=16) == {"FINISHED"}
+    bpy.data.objects.remove(cam)
+    path = tmp_path / "no_camera.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
+    return path
+
+
+def test_bake_without_a_camera_is_one_error_line(addon, tmp_path, capsys):
+    from curved_glass_reflections import cli_commands
+
+    path = _saved_glass_without_camera(tmp_path)
+    capsys.readouterr()
+    assert cli_commands.main(["bake", str(path), "--frames", "1", "--out", str(tmp_path / "bake")]) == 1
+    assert "no camera" in _error_line(capsys)
+    assert not any((tmp_path / "bake").iterdir()), "a refused bake wrote frames"
+
+
+def test_render_refuses_samples_below_one_and_names_every_engine(addon, tmp_path, capsys):
+    from curved_glass_reflections import cli_commands
+
+    fresh_file()
+    scene = bpy.context.scene
+    scene.camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(scene.camera)
+    path = tmp_path / "plain.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
+    capsys.readouterr()
+    out = str(tmp_path / "frames")
+    assert cli_commands.main(["render", str(path), "--frames", "1", "--out", out, "--samples", "-3"]) == 1
+    assert "--samples must be 1 or more, not -3" in _error_line(capsys)
+    assert cli_commands.main(["render", str(path), "--frames", "1", "--out", out, "--engine", "FOO"]) == 1
+    line = _error_line(capsys)
+    for engine in ("CYCLES", "BLENDER_WORKBENCH"):
+        assert engine in line, line
+
+
+def test_a_missing_texture_gets_a_note(addon, tmp_path, capsys):
+    from curved_glass_reflections import cli_commands
+
+    fresh_file()
+    material = bpy.data.materials.new("Wall")
+    material.use_nodes = True
+    for name in ("Wall Texture", "Packed Texture"):
+        node = material.node_tree.nodes.new("ShaderNodeTexImage")
+        node.image = bpy.data.images.new(name, 4, 4)
+        if name == "Packed Texture":
+            node.image.pack()  # packed: it renders wherever the file goes, no note
+        else:
+            node.image.filepath = "//textures/missing_wall.png"
+            node.image.source = "FILE"
+    mesh_object("Wall", *cylinder_panel(1.0, segments=2)).data.materials.append(material)
+    capsys.readouterr()
+    assert cli_commands.missing_images() == ["Wall Texture"]
+    cli_commands.note_missing_images("colleague.blend")
+    assert "'Wall Texture'" in capsys.readouterr().out
