@@ -155,6 +155,7 @@ def apply_set(objects, scene, set_plan, values):
         if mat is None:
             mat = material.build_material(f"{objects[0].name} Reflective Glass", image, first)
         material.apply_settings(mat, first)
+        replaced_bake = material.shown_bake(mat)
         material.set_image(mat, image, replace_bake=True)
         home = cameras.home_collection(objects[0], scene)
         reusable = list(dict.fromkeys(old_cameras))
@@ -209,6 +210,8 @@ def apply_set(objects, scene, set_plan, values):
                 bpy.data.materials.remove(old_material)
             if old_image is not None and old_image != image and old_image.users == 0:
                 bpy.data.images.remove(old_image)
+        if replaced_bake is not None and replaced_bake.users == 0:  # as Clear does; its files stay on disk
+            bpy.data.images.remove(replaced_bake)
     except Exception:
         for obj, was in zip(objects, was_facetized):
             if not was:

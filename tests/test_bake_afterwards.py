@@ -21,6 +21,7 @@ def test_update_after_a_bake_says_the_glass_shows_it(addon, tmp_path, capfd):
     scene, glass = _baked(tmp_path)
     baked = material.shown_bake(glass.curved_glass.material)
     assert baked is not None and baked.source == "SEQUENCE"
+    baked_name = baked.name
     select_only(glass)
     capfd.readouterr()
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
@@ -29,6 +30,7 @@ def test_update_after_a_bake_says_the_glass_shows_it(addon, tmp_path, capfd):
     # Facetize again: new panes, whose coordinates are not the baked frames', show the live image.
     assert bpy.ops.curved_glass.facetize(facets=6, resolution=32) == {"FINISHED"}
     assert material.shown_bake(glass.curved_glass.material) is None
+    assert baked_name not in bpy.data.images, "the bake's image was left in the file without users"
     node = glass.curved_glass.material.node_tree.nodes[material.IMAGE_NODE]
     assert node.image == glass.curved_glass.image and image_pixels(node.image).std() > 0.01
     capfd.readouterr()
