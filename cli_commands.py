@@ -11,6 +11,7 @@ import re
 import sys
 import time
 
+from .core.listing import quoted_names
 from .core.safe_write import write_then_rename
 
 PROG = "curved_glass"
@@ -90,8 +91,8 @@ def missing_images():
 def note_missing_images(path):
     missing = missing_images()
     if missing:
-        shown = ", ".join(f"'{name}'" for name in missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
-        print(f"{PROG}: note: {path} reads images that are not on this machine: {shown} (they render pink)")
+        print(f"{PROG}: note: {path} reads images that are not on this machine: {quoted_names(missing, 5)} "
+              "(they render pink)")
 
 
 def _progress(done, total, label):

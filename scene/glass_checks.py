@@ -11,6 +11,7 @@ Facetize before anything is written and by every update, with what to do.
 
 import bpy
 
+from ..core.listing import quoted_names
 from .errors import GlassError
 
 # Modifiers whose result holds copies of the mesh placed elsewhere, each carrying the original's panes.
@@ -45,8 +46,7 @@ def sharers(obj):
 def check_own_mesh(obj):
     others = sharers(obj)
     if others:
-        named = ", ".join(f"'{name}'" for name in others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
-        raise GlassError(f"'{obj.name}' shares its mesh with {named} (a linked duplicate): give it a mesh of its "
+        raise GlassError(f"'{obj.name}' shares its mesh with {quoted_names(others, 3)} (a linked duplicate): give it a mesh of its "
                          f"own first (Object > Relations > Make Single User > Object & Data)")
 
 

@@ -4,7 +4,7 @@ import time
 
 import bpy
 
-from . import cameras, legacy_exact, material, mesh_io
+from . import cameras, legacy_exact, material, mesh_io, renderers
 from .glass_objects import EYE_KEY
 from .glass_sets import ensure_image
 from .runtime import RUNTIME
@@ -95,9 +95,9 @@ def apply_frame(obj, scene, frame, members=None):
     baked = material.shown_bake(mat)
     if baked is not None:
         # Drawn, but not shown: the material reads the bake until the glass is facetized again.
-        for name, _member in found:
-            RUNTIME.stats_for(name).note = (f"'{members[0].name}' shows its baked frames ('{baked.name}'): updates "
-                                            f"draw reflections it does not show; facetize it again to show them")
+        renderers.set_note([name for name, _member in found],
+                           f"'{members[0].name}' shows its baked frames ('{baked.name}'): updates draw reflections "
+                           f"it does not show; facetize it again to show them")
     return RUNTIME.stats_for(obj.name)
 
 

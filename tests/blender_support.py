@@ -9,15 +9,15 @@ def fresh_file():
     bpy.ops.wm.read_factory_settings(use_empty=True)
 
 
-def scene_with_camera():
-    """A new file whose camera stands 3 m before the plane y = 0, looking at it."""
+def scene_with_camera(location=(0.0, -3.0, 1.0)):
+    """A new file whose camera stands at location (by default 3 m before the plane y = 0), looking along +y."""
     import math
 
     fresh_file()
     scene = bpy.context.scene
     cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     scene.collection.objects.link(cam)
-    cam.location, cam.rotation_euler = (0.0, -3.0, 1.0), (math.radians(90), 0.0, 0.0)
+    cam.location, cam.rotation_euler = location, (math.radians(90), 0.0, 0.0)
     scene.camera = cam
     return scene
 

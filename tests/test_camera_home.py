@@ -5,13 +5,11 @@ in each collection list: a camera collection of the add-on's own would be
 offered there too.
 """
 
-import math
-
 import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from blender_support import fresh_file, mesh_object, select_only  # noqa: E402
+from blender_support import mesh_object, scene_with_camera, select_only  # noqa: E402
 from surfaces import cylinder_panel, flat_panel  # noqa: E402
 
 FACET_KEY = "curved_glass_facet"
@@ -20,12 +18,7 @@ OWNER_KEY = "curved_glass_owner"
 
 def building(two_panes=False):
     """A camera, a box to reflect and curved glass in a collection 'Building' of the user's."""
-    fresh_file()
-    scene = bpy.context.scene
-    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    scene.collection.objects.link(cam)
-    cam.location, cam.rotation_euler = (0.3, -1.0, 1.6), (math.radians(90), 0.0, 0.0)
-    scene.camera = cam
+    scene = scene_with_camera((0.3, -1.0, 1.6))
     house = bpy.data.collections.new("Building")
     scene.collection.children.link(house)
     positions, quads = cylinder_panel(1.0, segments=24)
