@@ -72,13 +72,20 @@ class OffscreenPool:
 
 
 @contextmanager
-def flat_pass(offscreen, colour):
-    """Bind offscreen cleared to colour, with no depth test, culling or blending: a pass that writes what it covers."""
+def bound_pass(offscreen):
+    """Bind offscreen with no depth test, culling or blending: a pass that writes what it covers."""
     with offscreen.bind():
-        gpu.state.active_framebuffer_get().clear(color=colour)
         gpu.state.depth_test_set("NONE")
         gpu.state.face_culling_set("NONE")
         gpu.state.blend_set("NONE")
+        yield
+
+
+@contextmanager
+def flat_pass(offscreen, colour):
+    """bound_pass with offscreen cleared to colour first."""
+    with bound_pass(offscreen):
+        gpu.state.active_framebuffer_get().clear(color=colour)
         yield
 
 

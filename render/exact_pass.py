@@ -32,7 +32,7 @@ from gpu_extras.batch import batch_for_shader
 
 from .. import compat
 from ..core import exact
-from .atlas_renderer import flat_pass
+from .atlas_renderer import bound_pass, flat_pass
 from .exact_surface import texture_of
 
 # Texels around a ray's lookups that its result reads: the Catmull-Rom colour's 4 x 4 reach 2.5
@@ -333,8 +333,9 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
     none is known)}; a texel whose ray reads none of them gets alpha KEPT,
     its last result standing (kept_over). None: every texel is searched.
     scissors: {group: (x, y, width, height)}, the texels of its tile drawn
-    (the rest of the image is the background): llvmpipe shades every
-    fragment drawn whole, even one that returns at once.
+    (llvmpipe shades every fragment drawn whole, even one that returns at
+    once); only they are read back, and the rest of the image returned is
+    undefined.
     """
     height, width = atlas_pixels.shape[:2]
     atlas = texture_of(atlas_pixels)
@@ -343,7 +344,11 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
     uv, pos, nor, group, indices = quads
     groups = np.asarray(group, dtype=np.int64)
     rects = changed or {}
-    with flat_pass(offscreen, (*background[:3], 1.0)):
+    clear_colour = (*background[:3], 1.0)
+    # Scissored, only the rectangles are cleared and read: a whole image's clear costs llvmpipe about a
+    # millisecond, most of a small search.
+    with (flat_pass(offscreen, clear_colour) if scissors is None else bound_pass(offscreen)):
+        framebuffer = gpu.state.active_framebuffer_get()
         if len(indices):
             shader.bind()
             shader.uniform_float("eye", (*np.asarray(eye_location, dtype=np.float64).tolist(), 1.0))
@@ -355,11 +360,19 @@ def search_image(atlas_pixels, rows, quads, surface, eye_location, background, p
             attributes = {"uv": uv, "pos": pos, "nor": nor}
             attributes.update({name: np.ascontiguousarray(corner_rows[:, k]) for k, name in enumerate(ROW_ATTRIBUTES)})
             attributes["changed"] = np.array([rects.get(int(g), EVERYWHERE) for g in groups], dtype=np.float32)
+            batch = batch_for_shader(shader, "TRIS", attributes, indices=indices)
             if scissors is None:
-                batch_for_shader(shader, "TRIS", attributes, indices=indices).draw(shader)
+                batch.draw(shader)
             else:
-                _draw_scissored(shader, attributes, indices, groups, scissors)
-    return compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
+                _draw_scissored(shader, batch, framebuffer, clear_colour, indices, groups, scissors)
+        if scissors is None:
+            return compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
+        out = np.empty((height, width, 4), dtype=np.float32)  # only the rectangles are the caller's to read
+        for x, y, w, h in scissors.values():
+            if w > 0 and h > 0:
+                out[y:y + h, x:x + w] = compat.buffer_to_array(
+                    framebuffer.read_color(int(x), int(y), int(w), int(h), 4, 0, "FLOAT"), w * h * 4).reshape(h, w, 4)
+        return out
 
 
 def kept_over(searched, previous):
@@ -367,16 +380,19 @@ def kept_over(searched, previous):
     return np.where(searched[..., 3:] == KEPT, previous, searched)
 
 
-def _draw_scissored(shader, attributes, indices, groups, scissors):
-    """Each group's quads drawn inside its scissor rectangle alone."""
+def _draw_scissored(shader, batch, framebuffer, clear_colour, indices, groups, scissors):
+    """Each group's quads cleared and drawn inside its scissor rectangle alone (its triangles one range of batch)."""
     corners = groups[np.asarray(indices, dtype=np.int64)[:, 0]]
     gpu.state.scissor_test_set(True)
     try:
         for g, (x, y, w, h) in scissors.items():
-            mine = indices[corners == g]
-            if not len(mine) or w <= 0 or h <= 0:
+            if w <= 0 or h <= 0:
                 continue
             gpu.state.scissor_set(int(x), int(y), int(w), int(h))
-            batch_for_shader(shader, "TRIS", attributes, indices=mine).draw(shader)
+            framebuffer.clear(color=clear_colour)
+            mine = np.nonzero(corners == g)[0]
+            if len(mine):
+                # tile_quads' triangles come group by group: each group's are one run of the index buffer.
+                batch.draw_range(shader, elem_start=int(mine[0]) * 3, elem_count=len(mine) * 3)
     finally:
         gpu.state.scissor_test_set(False)
