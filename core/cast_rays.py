@@ -62,7 +62,7 @@ class TexelCasts:
     origins: np.ndarray  # (M, 3)
     directions: np.ndarray  # (M, 3)
     hits: object  # core.ray_scene.RayHits
-    colours: np.ndarray  # (M, 3)
+    colours: np.ndarray  # (M, 3); NaN where the hit has no surface to shade (the search's guess shows)
     ray_key: object  # the rays are the same while it holds (the eye, the glass)
     shade_key: object  # the colours are the same at the same hits while it holds (looks, lights)
     states: dict  # ray target key -> (state, box_min, box_max) when cast, in the targets' order
@@ -82,38 +82,76 @@ def texel_lookup(before, texels):
     return at, before.texels[at] == texels
 
 
-def kept_casts(before, texels, ray_key, states, lookup=None):
+def texel_list(unseen, before, ray_key, rewritten=None):
+    """(ascending flat indices of the unseen texels, each one's index in before.texels or -1).
+
+    unseen: (H, W) bool. rewritten: the ascending flat indices of the only
+    texels whose search result changed since before was cast (None: any may
+    have): while the rays are before's, the list differs from before's only
+    there, so only they are looked at, not the whole image.
+    """
+    same_rays = before is not None and before.ray_key == ray_key and len(before.texels) > 0
+    if not same_rays:
+        flat = np.flatnonzero(unseen)
+        return flat, np.full(len(flat), -1, dtype=np.int64)
+    old = before.texels
+    if rewritten is None:
+        flat = np.flatnonzero(unseen)
+        at, found = texel_lookup(before, flat)
+        return flat, np.where(found, at, -1)
+    rewritten = np.asarray(rewritten, dtype=np.int64)
+    now_unseen = unseen.ravel()[rewritten]
+    position = np.minimum(np.searchsorted(old, rewritten), len(old) - 1)
+    listed = old[position] == rewritten
+    gone, added = position[listed & ~now_unseen], rewritten[~listed & now_unseen]
+    if not len(gone) and not len(added):
+        return old, np.arange(len(old))
+    staying = np.ones(len(old), dtype=bool)
+    staying[gone] = False
+    kept_at = np.flatnonzero(staying)
+    # Both ascending: each added texel goes in before the first kept one past it.
+    slots = np.searchsorted(old[kept_at], added)
+    return np.insert(old[kept_at], slots, added), np.insert(kept_at, slots, -1)
+
+
+def kept_casts(before, texels, ray_key, states, at=None):
     """For each texel (ascending flat indices), the index of its cast in before that still holds, or -1.
 
     A cast holds while the rays are the same (ray_key), its hit's target did
     not change, and no ray target that changed since (moved, deformed, came
     or went) has bounds, before or now, across the ray's segment up to its
     hit: the rule of core.correction.ReflectionRays. states: target_states
-    of the targets now. lookup: texel_lookup(before, texels), where the
-    caller has it.
+    of the targets now. at: each texel's index in before.texels or -1
+    (texel_list's), where the caller has it.
     """
     texels = np.asarray(texels, dtype=np.int64)
     if before is None or before.ray_key != ray_key or not len(before.texels):
         return np.full(len(texels), -1, dtype=np.int64)
-    at, found = texel_lookup(before, texels) if lookup is None else lookup
-    stale = np.zeros(len(before.texels), dtype=bool)
-    changed = set()
+    if at is None:
+        at, found = texel_lookup(before, texels)
+        at = np.where(found, at, -1)
+    stale = np.zeros(len(before.texels) + 1, dtype=bool)  # the last entry: a texel new to the list
+    stale[-1] = True
+    changed, boxes = set(), []
     for key in set(states) | set(before.states):
         now, then = states.get(key), before.states.get(key)
         if now is not None and then is not None and now[0] == then[0]:
             continue
         changed.add(key)
+        boxes.extend((entry[1], entry[2]) for entry in (now, then) if entry is not None)
+    if boxes:
         if before.bounds is None:
             before.bounds = segment_bounds(before.origins, before.directions, before.hits.distance)
-        for entry in (now, then):
-            if entry is not None:
-                stale |= segments_meet_box(before.origins, before.directions, before.hits.distance, entry[1], entry[2],
-                                           before.bounds)
-    # A hit on a changed target is stale whatever the bounds test says: the hit lies on its box's boundary
-    # when the target is flat. The last entry stands for the misses (target -1).
-    hit_changed = np.array([key in changed for key in before.states] + [False])
-    stale |= hit_changed[before.hits.target]
-    return np.where(found & ~stale[at], at, -1)
+        # All the boxes in one pass over the rays: a pass per box cost the street façade 1.2 ms a frame
+        # (3 objects moving, 11,000 rays).
+        stale[:-1] = segments_meet_box(before.origins, before.directions, before.hits.distance,
+                                       [b[0] for b in boxes], [b[1] for b in boxes], before.bounds)
+    if changed:
+        # A hit on a changed target is stale whatever the bounds test says: the hit lies on its box's boundary
+        # when the target is flat. The last entry stands for the misses (target -1).
+        hit_changed = np.array([key in changed for key in before.states] + [False])
+        stale[:-1] |= hit_changed[before.hits.target]
+    return np.where(stale[at], -1, at)
 
 
 def targets_now(before, states):

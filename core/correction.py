@@ -84,19 +84,45 @@ def segment_bounds(origins, directions, lengths):
 def segments_meet_box(origins, directions, lengths, box_min, box_max, bounds=None):
     """Which rays meet an axis-aligned box within their length (slab test, conservative).
 
+    box_min, box_max: (3,), or (B, 3) for which rays meet any of B boxes (one pass over the rays for all).
     bounds: segment_bounds of the rays, kept by a caller that tests them against many boxes: only the rays
-    whose bounds overlap the box are slab-tested.
+    whose bounds overlap a box are slab-tested against it.
     """
-    if bounds is not None:
-        low, high = bounds
-        near = np.ones(len(low), dtype=bool)
-        for axis in range(3):  # column by column: a reduce over an axis of 3 costs several times more
-            near &= (low[:, axis] <= box_max[axis]) & (high[:, axis] >= box_min[axis])
-        out = np.zeros(len(low), dtype=bool)
-        picked = np.nonzero(near)[0]
-        if len(picked):
-            out[picked] = segments_meet_box(origins[picked], directions[picked], lengths[picked], box_min, box_max)
+    box_min, box_max = np.asarray(box_min, dtype=np.float64), np.asarray(box_max, dtype=np.float64)
+    several = box_min.ndim == 2
+    if bounds is None:
+        if several:  # rays along the first axis, boxes along the second
+            return _slab_test(origins[:, None], directions[:, None], np.asarray(lengths)[:, None], box_min[None],
+                              box_max[None]).any(axis=1)
+        return _slab_test(origins, directions, lengths, box_min, box_max)
+    low, high = bounds
+    reach_min, reach_max = (box_min.min(axis=0), box_max.max(axis=0)) if several else (box_min, box_max)
+    near = np.ones(len(low), dtype=bool)
+    for axis in range(3):  # column by column: a reduce over an axis of 3 costs several times more
+        near &= (low[:, axis] <= reach_max[axis]) & (high[:, axis] >= reach_min[axis])
+    out = np.zeros(len(low), dtype=bool)
+    picked = np.flatnonzero(near)
+    if not len(picked):
         return out
+    # take, not fancy indexing: numpy's fancy indexing of rows costs about four times more.
+    origins, directions, low, high = (np.take(a, picked, axis=0) for a in (origins, directions, low, high))
+    lengths = np.asarray(lengths)[picked]
+    if not several:
+        out[picked] = _slab_test(origins, directions, lengths, box_min, box_max)
+        return out
+    # Each box's slab test over the rays whose bounds overlap it alone: the test costs per ray and box.
+    overlap = np.ones((len(picked), len(box_min)), dtype=bool)
+    for axis in range(3):
+        overlap &= (low[:, None, axis] <= box_max[None, :, axis]) & (high[:, None, axis] >= box_min[None, :, axis])
+    ray, box = np.nonzero(overlap)
+    meets = _slab_test(np.take(origins, ray, axis=0), np.take(directions, ray, axis=0), lengths[ray],
+                       np.take(box_min, box, axis=0), np.take(box_max, box, axis=0))
+    out[picked[ray[meets]]] = True
+    return out
+
+
+def _slab_test(origins, directions, lengths, box_min, box_max):
+    """segments_meet_box's slab test, element by element: rays (..., 3) and lengths (...) against boxes (..., 3)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         inverse = 1.0 / directions
         t1 = (box_min - origins) * inverse
@@ -104,8 +130,8 @@ def segments_meet_box(origins, directions, lengths, box_min, box_max, bounds=Non
     # fmin/fmax skip the NaN of a ray lying in a slab's boundary plane; column by column, as a
     # reduce over an axis of 3 costs several times more.
     low, high = np.fmin(t1, t2), np.fmax(t1, t2)
-    near = np.fmax(np.fmax(low[:, 0], low[:, 1]), low[:, 2])
-    far = np.fmin(np.fmin(high[:, 0], high[:, 1]), high[:, 2])
+    near = np.fmax(np.fmax(low[..., 0], low[..., 1]), low[..., 2])
+    far = np.fmin(np.fmin(high[..., 0], high[..., 1]), high[..., 2])
     near[np.isnan(near)] = -np.inf
     far[np.isnan(far)] = np.inf
     # A little slack: a hit on the box's face (a flat object's) lies at the segment's very end.
@@ -147,14 +173,13 @@ class ReflectionRays:
         else:
             changed = [k for k in set(states) | set(self.states)
                        if k not in states or k not in self.states or states[k][0] != self.states[k][0]]
+            boxes = [entry[1:] for k in changed for entry in (states.get(k), self.states.get(k)) if entry is not None]
             redo = np.zeros(len(self.origins), dtype=bool)
-            if changed and self.bounds is None:
-                self.bounds = segment_bounds(self.origins, self.directions, self.hits.distance)
-            for k in changed:
-                for entry in (states.get(k), self.states.get(k)):
-                    if entry is not None:
-                        redo |= segments_meet_box(self.origins, self.directions, self.hits.distance, entry[1], entry[2],
-                                                  self.bounds)
+            if boxes:
+                if self.bounds is None:
+                    self.bounds = segment_bounds(self.origins, self.directions, self.hits.distance)
+                redo = segments_meet_box(self.origins, self.directions, self.hits.distance,
+                                         [b[0] for b in boxes], [b[1] for b in boxes], self.bounds)
             picked = np.nonzero(redo)[0]
             if len(picked):
                 again = ray_scene.cast(self.origins[picked], self.directions[picked], far)
@@ -170,7 +195,7 @@ class ReflectionRays:
         stats.rays += len(self.origins)
         stats.missed += int((~self.hits.hit & self.valid).sum())
         stats.corners += len(self.corner_ray)
-        return self.hits.points[self.corner_ray], self.valid[self.corner_ray]
+        return np.take(self.hits.points, self.corner_ray, axis=0), self.valid[self.corner_ray]
 
 
 def plane_coordinates(virtual_eye, facet, points):

@@ -42,19 +42,21 @@ def _items_by_target(items):
     return out
 
 
-def _hit_looks(scene, hits, items, wanted):
-    """(world normals, texture coordinates, look index (-1: none), looks) of the wanted hits, from their triangles.
+def _hit_looks(scene, hits, items, rays):
+    """(world normals, texture coordinates, look index (-1: none), looks) of the hits of rays (indices), in order.
 
     looks: the render.scene_batches.SurfaceLooks the indices name.
     """
-    count = len(hits.points)
+    count = len(rays)
     normals, uv, which, looks = np.zeros((count, 3)), np.zeros((count, 2)), np.full(count, -1), []
+    targets = hits.target[rays]
     by_key = _items_by_target(items)
-    for t in np.unique(hits.target[wanted]):
-        target, mine = scene.targets[t], wanted & (hits.target == t)
+    for t in np.unique(targets[targets >= 0]):
+        target, mine = scene.targets[t], targets == t
         item = by_key.get(target.key)
-        attributes = (cast_rays.hit_attributes(target.surface, target.triangles, target.matrix, hits.triangle[mine],
-                                               hits.points[mine]) if target.surface is not None else None)
+        attributes = (cast_rays.hit_attributes(target.surface, target.triangles, target.matrix,
+                                               hits.triangle[rays[mine]], hits.points[rays[mine]])
+                      if target.surface is not None else None)
         if attributes is None or item is None:
             continue
         normals[mine], uv[mine], slots = attributes
@@ -63,92 +65,117 @@ def _hit_looks(scene, hits, items, wanted):
     return normals, uv, which, looks
 
 
-def _merged_hits(before, kept, fresh_hits, fresh, states):
-    """RayHits of every texel: before's where kept (index >= 0), fresh_hits' in order where fresh.
+def _carried(values, source):
+    """values[source], a copy; source None: all of values, in order."""
+    # take, not values[source]: numpy's fancy indexing of rows costs about four times more.
+    return values.copy() if source is None else np.take(values, source, axis=0)
+
+
+def _merged_hits(before, source, fresh_hits, fresh, states):
+    """RayHits of every texel: before's at source (None: all of before's, in order), fresh_hits' at fresh.
 
     Kept hits' targets are renumbered as the targets are now (states: their target_states).
     """
-    fields = ("points", "distance", "hit", "target", "triangle")
+    if before is None:
+        return fresh_hits
+    renumber = list(states) != list(before.states)
     merged = {}
-    for name in fields:
-        part = getattr(fresh_hits, name)
-        out = np.empty((len(kept),) + part.shape[1:], dtype=part.dtype)
-        out[fresh] = part
-        if before is not None and (~fresh).any():
-            old = getattr(before.hits, name)[kept[~fresh]]
-            out[~fresh] = cast_rays.targets_now(before, states)[old] if name == "target" else old
+    for name in ("points", "distance", "hit", "target", "triangle"):
+        out = _carried(getattr(before.hits, name), source)
+        if name == "target" and renumber:
+            out = cast_rays.targets_now(before, states)[out]
+        out[fresh] = getattr(fresh_hits, name)
         merged[name] = out
     return RayHits(**merged)
 
 
-def cast_unseen(pixels, texels, surface, eye, background, cast, pool, timings, before, ray_key, guesses,
-                rewritten=None):
-    """Write, at the texels (H, W) bool, the colour their reflected rays really meet; returns the TexelCasts.
+@dataclass
+class CastPixels:
+    """What cast_unseen writes: the colour at each of some texels (flat indices) of the glass's image."""
+
+    texels: np.ndarray  # (K,) flat indices
+    colours: np.ndarray  # (K, 3)
+
+    def write(self, pixels):
+        height, width = pixels.shape[:2]
+        pixels.reshape(height * width, pixels.shape[2])[self.texels, :3] = self.colours
+
+
+def cast_unseen(unseen, surface, eye, background, cast, pool, timings, before, ray_key, guesses, rewritten=None):
+    """The colour the reflected rays of the unseen texels (H, W) bool really meet; returns (TexelCasts, CastPixels).
 
     The rays are cast into the scene, their hits drawn as the panes draw
     surfaces. before: the TexelCasts of the last update (None: none); a
     texel's earlier cast and colour are kept while they hold (kept_casts,
-    the shade key). A ray that meets nothing shows the world's colour; one
-    whose hit cannot be shaded (no surface kept for it) shows its guess
-    (guesses: the search's image, (H, W, 4)). rewritten: the texels (H, W)
-    bool whose pixels were set from the search this update; pixels elsewhere
-    still show what the last update wrote, so only casts that changed are
-    written there (None: every texel is written). timings.extra gets "cast"
+    the shade key), and only the casts that changed are worked on: the
+    rest is carried over as arrays. A ray that meets nothing shows the
+    world's colour; one whose hit cannot be shaded (no surface kept for it)
+    shows its guess (guesses: the search's image, (H, W, 4)). rewritten: the
+    ascending flat indices of the texels whose pixels were set from the
+    search this update (None: every texel's); pixels elsewhere still show
+    what the last update wrote, so the CastPixels hold those texels and the
+    casts that changed (None: every unseen texel). timings.extra gets "cast"
     (texels), "recast" (rays cast this update), "cast_missed" (rays that met
     nothing) and "cast_ms".
     """
     start = time.perf_counter()
-    ys, xs = np.nonzero(texels)
-    flat = ys * texels.shape[1] + xs
-    same_rays = before is not None and before.ray_key == ray_key and len(before.texels) > 0
-    lookup = cast_rays.texel_lookup(before, flat) if same_rays else None
-    # Both ascending: every texel found, and as many, is the same texels.
-    same_texels = same_rays and len(flat) == len(before.texels) and bool(lookup[1].all())
+    width = unseen.shape[1]
+    flat, at = cast_rays.texel_list(unseen, before, ray_key, None if before is None else rewritten)
+    count = len(flat)
+    listed = at >= 0
+    carry = before if listed.any() else None  # the rays and casts before's list had
+    same_texels = carry is not None and count == len(before.texels) and bool(listed.all())
+    source = None if same_texels else np.maximum(at, 0)  # where each texel's ray and cast are carried from
     if same_texels:
         origins, directions = before.origins, before.directions  # the same eye, glass and texels
     else:
         # The same eye and glass: a texel unseen before keeps its ray; only the others' are worked out.
-        at, found = lookup if same_rays else (None, np.zeros(len(ys), dtype=bool))
-        origins, directions = np.empty((len(ys), 3)), np.empty((len(ys), 3))
-        if found.any():
-            origins[found], directions[found] = before.origins[at[found]], before.directions[at[found]]
-        new = ~found
-        origins[new] = surface.points[ys[new], xs[new], :3]
-        directions[new], _valid = reflect_rays(eye.location, origins[new], surface.normals[ys[new], xs[new], :3])
+        if carry is not None:
+            origins, directions = _carried(carry.origins, source), _carried(carry.directions, source)
+        else:
+            origins, directions = np.empty((count, 3)), np.empty((count, 3))
+        new = np.flatnonzero(at < 0)
+        ys, xs = np.divmod(flat[new], width)
+        origins[new] = surface.points[ys, xs, :3]
+        directions[new], _valid = reflect_rays(eye.location, origins[new], surface.normals[ys, xs, :3])
     ray_scene = cast.ray_scene
     states = cast_rays.target_states(ray_scene.targets)
-    kept = cast_rays.kept_casts(before, flat, ray_key, states, lookup)
-    fresh = kept < 0
-    same_shade = before is not None and before.shade_key == cast.shade_key
-    rewrite = np.ones(len(ys), bool) if rewritten is None or before is None else rewritten[ys, xs]
-    if same_texels and same_shade and list(states) == list(before.states) and not (fresh | rewrite).any():
+    kept = cast_rays.kept_casts(before, flat, ray_key, states, at)
+    fresh = np.flatnonzero(kept < 0)
+    same_shade = carry is not None and carry.shade_key == cast.shade_key
+    if rewritten is None or before is None:
+        rewrite = np.arange(count)
+    else:
+        position = np.minimum(np.searchsorted(flat, rewritten), max(count - 1, 0))
+        rewrite = position[flat[position] == rewritten] if count else np.zeros(0, dtype=np.int64)
+    if same_texels and same_shade and list(states) == list(before.states) and not len(fresh) and not len(rewrite):
         # Every cast holds and every pixel still shows it: nothing to cast, shade or write.
-        timings.extra.update(cast=len(ys), recast=0, cast_missed=int((~before.hits.hit).sum()),
+        timings.extra.update(cast=count, recast=0, cast_missed=int((~before.hits.hit).sum()),
                              cast_ms=(time.perf_counter() - start) * 1000.0)
-        return dataclasses.replace(before, states=states)
-    hits = _merged_hits(before, kept, ray_scene.cast(origins[fresh], directions[fresh], eye.far), fresh, states)
-    colours = np.tile(np.asarray(background[:3], dtype=np.float32), (len(ys), 1))
-    shade = fresh.copy() if same_shade else np.ones(len(ys), bool)
-    if (~shade).any():
-        colours[~shade] = before.colours[kept[~shade]]
-    normals, uv, which, looks = _hit_looks(ray_scene, hits, cast.items, shade & hits.hit)
+        return dataclasses.replace(before, states=states), CastPixels(np.zeros(0, dtype=np.int64),
+                                                                      np.zeros((0, 3), dtype=np.float32))
+    hits = _merged_hits(carry, source, ray_scene.cast(origins[fresh], directions[fresh], eye.far), fresh, states)
+    shade = fresh if same_shade else np.arange(count)
+    colours = _carried(carry.colours, source) if same_shade else np.empty((count, 3), dtype=np.float32)
+    colours[shade] = np.asarray(background[:3], dtype=np.float32)  # a miss shows the world
+    lit = shade[hits.hit[shade]]
+    normals, uv, which, looks = _hit_looks(ray_scene, hits, cast.items, lit)
     drawn = which >= 0
-    colours[drawn] = hit_colours.hit_colours(hits.points[drawn], normals[drawn], uv[drawn], which[drawn], looks,
-                                             cast.lighting, pool, cast.cycles_filtering)
-    shown = ~shade | drawn | ~hits.hit
-    write = rewrite | shade
-    pixels[ys[shown & write], xs[shown & write], :3] = colours[shown & write]
-    guessed = ~shown & write
-    pixels[ys[guessed], xs[guessed], :3] = guesses[ys[guessed], xs[guessed], :3]
-    timings.extra.update(cast=len(ys), recast=int(fresh.sum()), cast_missed=int((~hits.hit).sum()),
+    colours[lit[drawn]] = hit_colours.hit_colours(hits.points[lit[drawn]], normals[drawn], uv[drawn], which[drawn],
+                                                  looks, cast.lighting, pool, cast.cycles_filtering)
+    colours[lit[~drawn]] = np.nan  # a hit with no surface to shade: the search's guess shows, whatever it is then
+    write = np.union1d(rewrite, shade)
+    shown = colours[write]
+    guessed = np.isnan(shown[:, 0])
+    ys, xs = np.divmod(flat[write[guessed]], width)
+    shown[guessed] = guesses[ys, xs, :3]
+    timings.extra.update(cast=count, recast=len(fresh), cast_missed=int((~hits.hit).sum()),
                          cast_ms=(time.perf_counter() - start) * 1000.0)
     bounds = None
-    if before is not None and before.bounds is not None:
+    if carry is not None and carry.bounds is not None:
         # The kept rays' boxes carried over, the new ones' worked out: kept_casts tests them all next time.
-        bounds = tuple(np.empty((len(ys), 3)) for _ in range(2))
-        fresh_bounds = segment_bounds(origins[fresh], directions[fresh], hits.distance[fresh])
-        for side, part in zip(bounds, fresh_bounds):
+        bounds = tuple(_carried(side, source) for side in carry.bounds)
+        for side, part in zip(bounds, segment_bounds(origins[fresh], directions[fresh], hits.distance[fresh])):
             side[fresh] = part
-        for side, old in zip(bounds, before.bounds):
-            side[~fresh] = old[kept[~fresh]]
-    return cast_rays.TexelCasts(flat, origins, directions, hits, colours, ray_key, cast.shade_key, states, bounds)
+    casts = cast_rays.TexelCasts(flat, origins, directions, hits, colours, ray_key, cast.shade_key, states, bounds)
+    return casts, CastPixels(flat[write], shown)

@@ -235,7 +235,7 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
               else {g: exact_pass.EVERYWHERE for g in groups})
     drawn = exact_changes.drawn_rects(search, boxes, rows, surface, quads, panes.views, eye.location)
     search = {g: rect for g, rect in search.items() if g in drawn}
-    rewritten = np.zeros((panes.height, panes.width), dtype=bool)  # texels whose search result changed
+    rewritten = np.zeros(0, dtype=np.int64)  # flat indices of the texels whose search result changed; None: all
     if same_glass:
         pixels, unseen, searched = earlier.pixels, earlier.unseen, earlier.searched
     if search or not same_glass:
@@ -245,37 +245,44 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
         if not same_glass or searched is None:
             pixels, unseen, searched = out.copy(), out[..., 3] < 0.5, out
             pixels[..., 3] = 1.0
-            rewritten[:] = True
+            rewritten = None
         else:
             # The last search's image is this update's to change: taken from the earlier state first, so
             # that an update that fails after this point leaves nothing to keep a search from.
             earlier.searched = None
             pixels, unseen = pixels.copy(), unseen.copy()
+            parts = []
             for x, y, w, h in drawn.values():
                 window = (slice(y, y + h), slice(x, x + w))
                 found = exact_pass.kept_over(out[window], searched[window])
-                changed = rewritten[window] = exact_changes.texels_differ(found, searched[window])
+                changed = exact_changes.texels_differ(found, searched[window])
                 searched[window] = found
                 pixels[window][changed] = found[changed]
                 unseen[window][changed] = found[changed][:, 3] < 0.5
                 pixels[window][changed, 3] = 1.0
+                lines, columns = np.nonzero(changed)
+                parts.append((lines + y) * panes.width + columns + x)
+            rewritten = np.sort(np.concatenate(parts)) if parts else rewritten
+    anything_rewritten = rewritten is None or len(rewritten) > 0
     cast_key, casts = (earlier.cast_key, earlier.casts) if earlier is not None else (None, None)
-    if cast is None and rewritten.any():
+    if cast is None and anything_rewritten:
         cast_key, casts = None, None  # searched again and not cast: the next update with casts casts them all
-    if cast is not None and unseen.any() and (cast_key != cast.scene_key or rewritten.any()):
+    any_unseen = cast is not None and bool(unseen.any())
+    if any_unseen and (cast_key != cast.scene_key or anything_rewritten):
         # A cast ray may meet what no pane's frustum holds: with anything changed, every unseen texel
         # is looked at again (its cast kept where nothing it could meet changed).
-        pixels = pixels.copy() if earlier is not None and pixels is earlier.pixels else pixels
-        casts = exact_casts.cast_unseen(pixels, unseen, surface, eye, background, cast, pool, timings, casts,
-                                        (np.asarray(eye.location, dtype=np.float64).tobytes(), float(eye.far),
-                                         key if None not in glass_key else object()),  # glass read afresh
-                                        searched, rewritten)
+        casts, written = exact_casts.cast_unseen(unseen, surface, eye, background, cast, pool, timings, casts,
+                                                 (np.asarray(eye.location, dtype=np.float64).tobytes(),
+                                                  float(eye.far), key if None not in glass_key else object()),
+                                                 searched, rewritten)  # key: glass read afresh keeps no cast
+        if len(written.texels):
+            pixels = pixels.copy() if earlier is not None and pixels is earlier.pixels else pixels
+            written.write(pixels)
     if cast is not None:
         cast_key = cast.scene_key
-        # Nothing looked at this update: the counts of the casts kept.
-        missed = int((~casts.hits.hit).sum()) if casts is not None else 0
-        for name, value in (("cast", int(unseen.sum())), ("recast", 0), ("cast_missed", missed), ("cast_ms", 0.0)):
-            timings.extra.setdefault(name, value)
+        if "cast" not in timings.extra:  # nothing looked at this update: the counts of the casts kept
+            timings.extra.update(cast=len(casts.texels) if casts is not None and any_unseen else 0, recast=0,
+                                 cast_ms=0.0, cast_missed=int((~casts.hits.hit).sum()) if casts is not None else 0)
     elapsed = (time.perf_counter() - start) * 1000.0
     timings.extra["search_ms"] = elapsed
     timings.draw_ms += elapsed

@@ -67,6 +67,16 @@ def test_the_segment_box_test_with_kept_bounds_answers_as_without():
         kept = segments_meet_box(origins, directions, lengths, low, high, bounds)
         assert np.array_equal(plain, kept)
         assert 0 < plain.sum() < count
+    # Several boxes in one pass: the rays that meet any of them, with the kept bounds or without.
+    boxes = [(box_min, box_max), (box_min - 3.0, box_max - 3.0), (np.full(3, -0.1), np.full(3, 0.1)),
+             (np.array([4.0, 4.0, 4.0]), np.array([4.5, 6.0, 4.2]))]
+    each = np.zeros(count, dtype=bool)
+    for low, high in boxes:
+        each |= segments_meet_box(origins, directions, lengths, low, high, bounds)
+    lows, highs = [b[0] for b in boxes], [b[1] for b in boxes]
+    assert np.array_equal(segments_meet_box(origins, directions, lengths, lows, highs, bounds), each)
+    assert np.array_equal(segments_meet_box(origins, directions, lengths, lows, highs), each)
+    assert each.sum() > segments_meet_box(origins, directions, lengths, box_min, box_max).sum()
 
 
 def test_widening_holds_the_points_within_the_margin():

@@ -114,11 +114,11 @@ def _recording_casts(monkeypatch, cast=True):
 
     counts, real = [], exact_casts.cast_unseen
 
-    def recorded(pixels, texels, surface, eye, background, scene_cast, pool, timings, *rest):
+    def recorded(texels, surface, eye, background, scene_cast, pool, timings, *rest):
         if not cast:
             counts.append((int(texels.sum()), 0))
-            return None
-        out = real(pixels, texels, surface, eye, background, scene_cast, pool, timings, *rest)
+            return None, exact_casts.CastPixels(np.zeros(0, dtype=np.int64), np.zeros((0, 3), dtype=np.float32))
+        out = real(texels, surface, eye, background, scene_cast, pool, timings, *rest)
         counts.append((timings.extra["cast"], timings.extra["recast"]))
         return out
 
@@ -206,6 +206,47 @@ def test_casts_are_kept_until_something_they_could_meet_changes(addon, monkeypat
     assert np.abs(_glass_pixels(glass) - incremental).max() < 1e-5
 
 
+def test_casts_kept_while_the_unseen_texels_change_show_a_fresh_updates_image(addon, monkeypatch):
+    """The street façade at 8 facets with the add-on's defaults: as the apple falls, texels become unseen and
+    seen again, so the list of cast texels changes between updates, and only its changes are worked on (the rest
+    carried over). Every update's image is the one a fresh update (nothing kept) draws."""
+    from curved_glass_reflections.benchmark import cases, curvature_scenes
+    from curved_glass_reflections.core import cast_rays
+    from curved_glass_reflections.scene import update as scene_update
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, glass = curvature_scenes.build_street_facade(128, 16, (160, 120))
+    cases.facetize(glass, 8, 128)
+    glass.curved_glass.correction = "PIXEL"
+    cases.set_update_options(scene, False)
+    counts = _recording_casts(monkeypatch)
+    lists, real_list = [], cast_rays.texel_list
+
+    def recorded_list(unseen, before, ray_key, rewritten=None):
+        flat, at = real_list(unseen, before, ray_key, rewritten)
+        lists.append((before is not None and len(flat) == len(before.texels) and bool((at >= 0).all()),
+                      int((at >= 0).sum())))
+        return flat, at
+
+    monkeypatch.setattr(cast_rays, "texel_list", recorded_list)
+    update = lambda: scene_update.update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())  # noqa: E731
+    changed_lists = 0
+    for frame in range(1, 9):
+        scene.frame_set(frame)
+        update()
+        incremental = _glass_pixels(glass)
+        same, carried = lists[-1]
+        changed_lists += int(not same and carried > 0)
+        kept = RUNTIME.previous[glass.curved_glass.image.name]
+        RUNTIME.previous.clear()
+        update()
+        assert counts[-1][1] == counts[-1][0], "nothing kept: every unseen texel cast"
+        assert np.abs(_glass_pixels(glass) - incremental).max() < 1e-5, f"frame {frame}"
+        RUNTIME.previous[glass.curved_glass.image.name] = kept  # the next frame builds on the incremental one
+    print(f"\nthe list of cast texels changed (and was carried over) in {changed_lists} of 7 updates")
+    assert changed_lists >= 2
+
+
 def test_glass_read_afresh_every_update_keeps_no_cast(addon, monkeypatch):
     """Very large glass has no key to tell it unchanged (scene.mesh_io.CACHED_LOOPS): it may have changed
     unreported, so no cast ray of its texels is kept, whatever else stood still."""
@@ -263,7 +304,7 @@ def test_hits_on_instances_take_their_own_instances_look_and_placement(addon):
     hits = scene.cast(origins, directions, 100.0)
     assert hits.hit.all()
     assert np.allclose(hits.distance, [1.0, 1.0, 7.0, 7.0])
-    normals, uv, which, looks = exact_casts._hit_looks(scene, hits, items, hits.hit)
+    normals, uv, which, looks = exact_casts._hit_looks(scene, hits, items, np.flatnonzero(hits.hit))
     pool = OffscreenPool()
     try:
         colours = hit_colours.hit_colours(hits.points, normals, uv, which, looks, Lighting((0, 0, 0), [], []), pool)

@@ -132,7 +132,7 @@ def test_while_the_view_moves_exact_casts_nothing_then_casts_once_it_stops(addon
     casts, real = [], exact_casts.cast_unseen
 
     def counted(*args):
-        casts.append(int(args[1].sum()))
+        casts.append(int(args[0].sum()))
         return real(*args)
 
     monkeypatch.setattr(exact_casts, "cast_unseen", counted)

@@ -66,3 +66,29 @@ def test_affine_inverse_is_the_inverse():
     assert projection.affine_inverse(flattened) is None
     assert cast_rays.hit_attributes(TriangleSurface(np.zeros(1, int), np.ones((1, 3, 3)), np.zeros((1, 3, 2))),
                                     np.eye(3)[None], flattened, np.array([0]), np.zeros((1, 3))) is None
+
+
+def test_the_texel_list_looked_at_only_where_rewritten_is_the_list_of_a_whole_scan():
+    """While the rays stand, the unseen texels change only where the search rewrote them: the list worked out
+    from those texels alone (ascending, each with its index in the last list or -1) is the whole image's."""
+    rng = np.random.default_rng(5)
+    height, width = 60, 80
+    before_mask = rng.random((height, width)) < 0.2
+    texels = np.flatnonzero(before_mask)
+    count = len(texels)
+    before = cast_rays.TexelCasts(texels, np.zeros((count, 3)), np.zeros((count, 3)), None, np.zeros((count, 3)),
+                                  "rays", "looks", {})
+    for rewritten_share in (0.0, 0.01, 0.1, 1.0):
+        rewritten = np.flatnonzero(rng.random(height * width) < rewritten_share)
+        mask = before_mask.copy().ravel()
+        mask[rewritten] = rng.random(len(rewritten)) < 0.5
+        mask = mask.reshape(height, width)
+        flat, at = cast_rays.texel_list(mask, before, "rays", rewritten)
+        assert np.array_equal(flat, np.flatnonzero(mask))
+        expected = np.searchsorted(texels, flat)
+        expected = np.where((expected < count) & (texels[np.minimum(expected, count - 1)] == flat), expected, -1)
+        assert np.array_equal(at, expected)
+        scanned_flat, scanned_at = cast_rays.texel_list(mask, before, "rays")
+        assert np.array_equal(scanned_flat, flat) and np.array_equal(scanned_at, at)
+    flat, at = cast_rays.texel_list(before_mask, before, "other rays", np.zeros(0, dtype=np.int64))
+    assert np.array_equal(flat, texels) and (at == -1).all(), "new rays: nothing carried over"
