@@ -57,15 +57,19 @@ def reflect_rays(eye, points, normals):
 
     A zero normal leaves the ray unreflected; valid is False there.
     """
-    points = np.asarray(points, dtype=np.float64)
-    incoming = points - np.asarray(eye, dtype=np.float64)
-    incoming /= np.maximum(np.linalg.norm(incoming, axis=1, keepdims=True), 1e-300)
-    normals = np.asarray(normals, dtype=np.float64)
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    valid = (length[:, 0] > 1e-12) & np.isfinite(points).all(axis=1) & np.isfinite(normals).all(axis=1)
-    unit = np.where(length > 1e-12, normals / np.maximum(length, 1e-300), 0.0)
-    out = incoming - 2.0 * np.sum(incoming * unit, axis=1, keepdims=True) * unit
-    return out, valid
+    # Worked on as three long rows (x, y, z), not as N short ones: numpy's every operation over an axis of 3
+    # (a norm, a dot product, a broadcast) costs several times more.
+    p = np.ascontiguousarray(np.asarray(points, dtype=np.float64).T)
+    n = np.ascontiguousarray(np.asarray(normals, dtype=np.float64).T)
+    incoming = p - np.asarray(eye, dtype=np.float64).reshape(3, 1)
+    incoming /= np.maximum(np.sqrt((incoming * incoming).sum(axis=0)), 1e-300)
+    length = np.sqrt((n * n).sum(axis=0))
+    # A sum is finite only where all three are (an infinity or NaN carries into it).
+    valid = (length > 1e-12) & np.isfinite(p.sum(axis=0)) & np.isfinite(n.sum(axis=0))
+    unit = n / np.maximum(length, 1e-300)
+    unit[:, ~(length > 1e-12)] = 0.0
+    out = incoming - 2.0 * (incoming * unit).sum(axis=0) * unit
+    return np.ascontiguousarray(out.T), valid
 
 
 def segment_bounds(origins, directions, lengths):

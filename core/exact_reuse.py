@@ -34,18 +34,26 @@ def ray_boxes(row, points, normals, eye):
     EVERY_TEXEL.
     """
     row = np.asarray(row, dtype=np.float64)
-    m = np.column_stack((row[0:3, :3], row[5, :3]))
+    m, offset = row[0:3, :3], row[5, :3]
     rect, size = row[4], row[6, :2]
     points = np.asarray(points, dtype=np.float64)
     directions, reflected = reflect_rays(eye, points, normals)
-    h_start = points @ m[:, :3].T + m[:, 3]
-    h_dir = directions @ m[:, :3].T
+    # Homogeneous image coordinates as three long rows: numpy's operations over an axis of 3 cost more.
+    h_start = m @ points.T + offset[:, None]
+    h_dir = m @ directions.T
     # A ray with no normal to reflect about (the pass's would be NaN) may read anything too.
-    valid = reflected & (h_start[:, 2] > 0.0) & (h_dir[:, 2] > PARALLEL)
+    valid = reflected & (h_start[2] > 0.0) & (h_dir[2] > PARALLEL)
+    ends = []
     with np.errstate(divide="ignore", invalid="ignore"):
-        ends = [np.clip(h[:, :2] / h[:, 2:3], rect[:2], rect[2:]) * size for h in (h_start, h_dir)]
-    boxes = np.column_stack((np.minimum(*ends) - MARGIN, np.maximum(*ends) + MARGIN))
-    boxes[~(valid & np.isfinite(boxes).all(axis=1))] = EVERY_TEXEL
+        for h in (h_start, h_dir):
+            ends.append([np.minimum(np.maximum(h[axis] / h[2], rect[axis]), rect[axis + 2]) * size[axis]
+                         for axis in (0, 1)])
+    boxes = np.empty((len(points), 4))
+    for axis in (0, 1):
+        boxes[:, axis] = np.minimum(ends[0][axis], ends[1][axis]) - MARGIN
+        boxes[:, axis + 2] = np.maximum(ends[0][axis], ends[1][axis]) + MARGIN
+    finite = np.isfinite(boxes[:, 0] + boxes[:, 1] + boxes[:, 2] + boxes[:, 3])
+    boxes[~(valid & finite)] = EVERY_TEXEL
     return boxes
 
 
