@@ -33,14 +33,14 @@ def changed_rects(atlas_pixels, earlier_atlas, views, groups, kept_rows):
     A group whose row is new (kept_rows: those that are not) is searched
     everywhere; one whose pane image is the same as before, not at all.
     """
-    differs = texels_differ(atlas_pixels, earlier_atlas)
     out = {}
     for g in groups:
         if g not in kept_rows:
             out[g] = exact_pass.EVERYWHERE
             continue
         t = views[g].tile
-        box = _mask_box(differs[t.y:t.y + t.height, t.x:t.x + t.width])
+        window = (slice(t.y, t.y + t.height), slice(t.x, t.x + t.width))  # the groups' tiles alone: few redrawn
+        box = _mask_box(texels_differ(atlas_pixels[window], earlier_atlas[window]))
         if box is not None:
             out[g] = (t.x + box[0], t.y + box[1], t.x + box[2], t.y + box[3])
     return out
