@@ -75,6 +75,7 @@ def plan_facets(obj, depsgraph, count, method, tolerance):
     if len(obj.data.polygons) == 0:
         raise GlassError(f"'{obj.name}' has no faces")
     glass_checks.check_glass_of_its_own(obj)
+    glass_checks.check_one_material(obj)
     glass = mesh_io.GlassMesh(obj, depsgraph)
     if not glass.is_finite:
         raise GlassError(f"'{obj.name}' has vertices with invalid (NaN or infinite) coordinates")

@@ -7,9 +7,12 @@ panes to a place they were not planned for, and clearing one object would
 take the other's material with it; a modifier that repeats the mesh (Array,
 Mirror) gives every copy the original's panes. Both are refused, by
 Facetize before anything is written and by every update, with what to do.
+Facetize also refuses an object whose faces show several materials (glass
+modelled as part of a wall): it would make the wall a mirror.
 """
 
 import bpy
+import numpy as np
 
 from ..core.listing import quoted_names
 from .errors import GlassError
@@ -48,6 +51,51 @@ def check_own_mesh(obj):
     if others:
         raise GlassError(f"'{obj.name}' shares its mesh with {quoted_names(others, 3)} (a linked duplicate): give it a mesh of its "
                          f"own first (Object > Relations > Make Single User > Object & Data)")
+
+
+def face_materials(obj):
+    """The distinct materials obj's faces show, in slot order (None for an empty slot)."""
+    slots = obj.material_slots
+    if len(slots) <= 1:
+        return [slots[0].material] if len(slots) else []
+    mesh = obj.data
+    indices = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("material_index", indices)
+    shown = []
+    for index in np.unique(np.minimum(indices, len(slots) - 1)):  # Blender draws an index past the end as the last
+        found = slots[int(index)].material
+        if found not in shown:
+            shown.append(found)
+    return shown
+
+
+def check_one_material(obj):
+    """Refuse glass whose faces show more than one material: Facetize makes every face of it reflective."""
+    shown = face_materials(obj)
+    if len(shown) > 1:
+        names = [m.name if m is not None else "(an empty slot)" for m in shown]
+        raise GlassError(f"'{obj.name}' has faces of {len(shown)} materials ({quoted_names(names, 3)}): Facetize "
+                         f"makes every face of an object reflective glass; put the glass faces in an object of their "
+                         f"own first (Edit Mode: select them, Mesh > Separate > Selection, or By Material)")
+
+
+# Modifiers that make new faces on a surface of another shape. Where a modifier changes the faces,
+# scene/mesh_io.py reads the mesh without it (the panes are written on the mesh's own faces): after
+# these the glass drawn is not the glass planned. Others that make faces (Solidify, Bevel, Triangulate)
+# keep the surface nearly where the mesh has it, and are read as the mesh without them silently.
+RESHAPING_MODIFIERS = {"SUBSURF": "Subdivision Surface", "MULTIRES": "Multiresolution", "REMESH": "Remesh"}
+
+
+def unfollowed_note(obj):
+    """What to say of glass whose faces are changed by a modifier that reshapes it (see above), or ""."""
+    shown = [m.name for m in obj.modifiers
+             if m.type in RESHAPING_MODIFIERS and (m.show_viewport or m.show_render)]
+    if not shown:
+        return ""
+    one = len(shown) == 1
+    return (f"'{obj.name}': its modifier{'' if one else 's'} {quoted_names(shown, 3)} change{'s' if one else ''} its "
+            f"faces, so its panes follow its mesh without {'it' if one else 'them'}, not the shape drawn: apply "
+            f"{'it' if one else 'them'} (Object > Apply) for reflections that follow that shape")
 
 
 def check_glass_of_its_own(obj):

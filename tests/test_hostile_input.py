@@ -878,6 +878,48 @@ def _(env):
     return env.facetized_ok(obj)
 
 
+@case("glass modelled as part of a wall (faces of two materials)")
+def _(env):
+    bpy = env.bpy
+    env.fresh()
+    obj = env.panel("Bay")
+    wall = bpy.data.materials.new("Bay Wall")
+    obj.data.materials.append(wall)
+    for polygon in list(obj.data.polygons)[:3]:
+        polygon.material_index = 1
+    env.select(obj)
+    # Facetize makes every face reflective: the wall would have become a mirror.
+    refused = env.refused(obj, "faces of 2 materials .*'Bay Original'.*'Bay Wall'.*Separate")
+    check(list(obj.data.materials) == [obj.data.materials[0], wall], "the slots changed")
+    for polygon in obj.data.polygons:
+        polygon.material_index = 0  # the glass faces alone (as after Separate)
+    return f"{refused}; {env.facetized_ok(obj, keep_slots=True)} once its faces show one material"
+
+
+@case("a modifier that changes the glass's faces (Subdivision Surface)")
+def _(env):
+    env.fresh()
+    obj = env.panel("Subdivided")
+    modifier = obj.modifiers.new("Subdivision", "SUBSURF")
+    env.give_material(obj)
+    env.select(obj)
+    outcome = env.op("facetize", facets=4, resolution=16)
+    check(outcome.status == "FINISHED", f"facetize was refused: {outcome.message}")
+    # The panes are cut from the mesh without the modifier: that must be said, not left silent.
+    check(re.search(r"modifier 'Subdivision' changes its faces.*apply it", outcome.message),
+          f"no word of the modifier: {outcome.message!r}")
+    stats = env.runtime().stats_for(obj.name)
+    check("changes its faces" in stats.note, f"the panel's note: {stats.note!r}")
+    update = re.search(r"in ([0-9.]+) ms of a ([0-9.]+) ms update", stats.status)
+    check(update and float(update.group(2)) >= float(update.group(1)), f"the status line: {stats.status!r}")
+    modifier.show_viewport = modifier.show_render = False
+    env.select(obj)
+    quiet = env.op("update")
+    check(quiet.status == "FINISHED" and "changes its faces" not in quiet.message
+          and not env.runtime().stats_for(obj.name).note, f"update with the modifier off: {quiet.message!r}")
+    return f"facetized with the note; none once the modifier is off ({stats.status})"
+
+
 @case("non-mesh objects (curve, text, empty)")
 def _(env):
     bpy = env.bpy
