@@ -8,13 +8,14 @@ renderer draws is scene/renderers.py's choice. Nothing is written to Blender
 data here: the GlassFrame goes to scene/upload.py.
 """
 
+import time
 from typing import NamedTuple
 
 from ..core import atlas
 from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
 from ..render import scene_batches, shaders
-from . import exact_casts, exact_image, material, pane_changes, ray_targets, renderers
+from . import exact_casts, exact_image, glass_checks, material, pane_changes, ray_targets, renderers
 from .eye import current_eye
 from .glass_frame import frame_of
 from .glass_objects import facet_camera_names, glass_objects
@@ -70,6 +71,16 @@ def ray_scene(depsgraph, skip, see_through, cache_name, shaded=False, items=None
     return RayScene(targets, RUNTIME.bvh.setdefault(cache_name, {}), world_space=shaded)
 
 
+def note_unfollowed(planned, members):
+    """Note the members whose modifiers change their faces: planning read their meshes without them."""
+    by_name = {m.name: m for m in members}
+    for mv in planned.members:
+        if not mv.glass.uses_evaluated and mv.obj_name in by_name:
+            note = glass_checks.unfollowed_note(by_name[mv.obj_name])
+            if note:
+                renderers.add_note([mv.obj_name], note)
+
+
 def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=None, members=None, **overrides):
     """Draw the reflections of obj's glass set for the eye (core.eye.Eye); returns a GlassFrame.
 
@@ -78,6 +89,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     dirty) applied. scene_glass: glass_objects(scene), and members:
     set_members(obj, scene), where the caller has them.
     """
+    started = time.perf_counter()
     eye = current_eye(scene, depsgraph) if eye is None else eye
     engine = renderers.engine_needed()
     if engine:
@@ -115,6 +127,8 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     if engine:  # no GPU: the slow path, each camera rendered with the render engine
         pixels, timings = renderers.render_without_gpu(planned, members, image_name, scene, depsgraph,
                                                        exact_shown_flat)
+        note_unfollowed(planned, members)
+        timings.extra["update_ms"] = (time.perf_counter() - started) * 1000.0
         return frame_of(planned, members, image_name, pixels, timings, eye)
     lighting = scene_batches.scene_lighting(scene, depsgraph)
     background = scene_batches.world_color(scene)
@@ -137,6 +151,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
                                            lighting, background, pool, with_depth=settings.exact,
                                            regions=[regions.get(g) for g in draw])
     timings.extra["pane_scale"] = panes.scale
+    note_unfollowed(planned, members)  # after draw_atlas, which says this update's note first
     timings.extra["drawn_in_part"] = sum(1 for _x, _y, w, h in regions.values() if w > 0 and h > 0)
     if regions:  # their tiles' other texels are the last update's
         pane_changes.keep_outside(pixels, previous[0], panes.views, regions)
@@ -174,4 +189,5 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
                                                  earlier, cast, earlier_atlas)
         kept += (state,)
     RUNTIME.previous[image_name] = kept
+    timings.extra["update_ms"] = (time.perf_counter() - started) * 1000.0  # planning and the ray casts too
     return frame_of(planned, members, image_name, pixels, timings, eye)

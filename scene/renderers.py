@@ -56,6 +56,14 @@ def set_note(names, note):
         RUNTIME.stats_for(name).note = note
 
 
+def add_note(names, note):
+    """note after what the named glass's note already says this update."""
+    for name in names:
+        stats = RUNTIME.stats_for(name)
+        if note not in stats.note:
+            stats.note = f"{stats.note}; {note}" if stats.note else note
+
+
 def notes(names):
     """The distinct notes of the named glass, in order: what the operators report as warnings."""
     found = []

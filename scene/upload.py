@@ -107,6 +107,8 @@ def _write_stats(found, frame, width, height):
     in_part = timings.extra.get("drawn_in_part", 0)
     status = (f"{timings.rendered}/{frame.group_count} cameras redrawn"
               + (f" ({in_part} where changed)" if in_part else "") + f" in {timings.total_ms:.1f} ms"
+              + (f" of a {timings.extra['update_ms'] + timings.upload_ms:.1f} ms update"
+                 if "update_ms" in timings.extra else "")
               + (f" (culled: {culled})" if culled else ""))
     member_facets = dict(zip(frame.members, frame.member_facets)) if frame.member_facets else {}
     # The same for every member, worked out once: a wall has a thousand.
