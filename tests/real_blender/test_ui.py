@@ -106,6 +106,14 @@ def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
         status, message = results[key]
         assert status == ["CANCELLED"] and "shares its mesh" in message and "Make Single User" in message, results
     assert results["linked_deleted_update"] == [["FINISHED"], ""], results
+    # Glass modelled with its wall: Facetize refuses it, with what to do, and changes nothing; a Subdivision
+    # Surface on the glass is said, and nothing once it is removed.
+    status, message = results["bay_facetize"]
+    assert status == ["CANCELLED"] and "faces of 2 materials" in message and "Separate" in message, results
+    assert results["bay_slots"] == ["cgr ui bay glass", "cgr ui bay wall"], results
+    assert results["subsurf_update"] == [["FINISHED"], ""], results
+    assert "modifier 'Subdivision' changes its faces" in results["subsurf_note"], results
+    assert results["subsurf_removed_update"] == [["FINISHED"], ""] and not results["subsurf_removed_note"], results
 
     # The atlas holds a drawn reflection, not a constant fill.
     assert results["atlas_name"], results

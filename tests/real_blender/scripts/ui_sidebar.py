@@ -303,6 +303,37 @@ def step_linked_duplicate():
     results["linked_deleted_update"] = _refusal(bpy.ops.curved_glass.update)
 
 
+def _select_only(obj):
+    for other in bpy.context.view_layer.objects:
+        other.select_set(other == obj)
+    bpy.context.view_layer.objects.active = obj
+
+
+def step_part_of_wall():
+    """Glass modelled with its wall (faces of two materials): Facetize refuses it; then a Subdivision Surface on the
+    glass: Update says its panes follow the mesh without it, and says nothing once it is removed."""
+    glass = bpy.data.objects[GLASS]
+    mesh = bpy.data.meshes.new("cgr ui bay")
+    mesh.from_pydata([(0, 3, 0), (1, 3, 0), (2, 3, 0), (0, 3, 1), (1, 3, 1), (2, 3, 1)], [],
+                     [(0, 1, 4, 3), (1, 2, 5, 4)])
+    for name in ("cgr ui bay glass", "cgr ui bay wall"):
+        mesh.materials.append(bpy.data.materials.new(name))
+    mesh.polygons[1].material_index = 1
+    bay = bpy.data.objects.new("cgr ui bay", mesh)
+    bpy.context.scene.collection.objects.link(bay)
+    _select_only(bay)
+    results["bay_facetize"] = _refusal(bpy.ops.curved_glass.facetize)
+    results["bay_slots"] = [slot.material.name for slot in bay.material_slots]
+    bpy.data.objects.remove(bay)
+    _select_only(glass)
+    modifier = glass.modifiers.new("Subdivision", "SUBSURF")
+    results["subsurf_update"] = _refusal(bpy.ops.curved_glass.update)
+    results["subsurf_note"] = _runtime().stats_for(glass.name).note
+    glass.modifiers.remove(modifier)
+    results["subsurf_removed_update"] = _refusal(bpy.ops.curved_glass.update)
+    results["subsurf_removed_note"] = _runtime().stats_for(glass.name).note
+
+
 def step_curvature():
     """With CGR_UI_CORRECTION: the Curvature dropdown set as a click sets it, then Update again."""
     if not CORRECTION:
@@ -433,6 +464,7 @@ STEPS = [
     (step_facetize, TICK),
     (step_update, TICK),
     (step_linked_duplicate, TICK),
+    (step_part_of_wall, TICK),
     (step_curvature, TICK),
     (step_anti_aliasing, TICK),
     (step_display_uv, TICK),
