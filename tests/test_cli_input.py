@@ -59,11 +59,11 @@ def test_render_refuses_samples_below_one_and_names_every_engine(addon, tmp_path
 
 
 def test_a_missing_texture_gets_a_note(addon, tmp_path, capsys):
-    from curved_glass_reflections import cli_commands
+    from curved_glass_reflections import cli_commands, compat
 
     fresh_file()
     material = bpy.data.materials.new("Wall")
-    material.use_nodes = True
+    compat.enable_nodes(material)  # use_nodes is deprecated from Blender 5.0, where every material has nodes
     for name in ("Wall Texture", "Packed Texture"):
         node = material.node_tree.nodes.new("ShaderNodeTexImage")
         node.image = bpy.data.images.new(name, 4, 4)

@@ -17,6 +17,7 @@ def _blender():
 def _cycles_row(bpy, path, width):
     """Cycles' emission of the image at path across a plane seen square on, in a fresh file: (width,) red, the
     plane's u at pixel centres, and the image."""
+    from curved_glass_reflections import compat
     from curved_glass_reflections.benchmark import cases, imaging
 
     cases.fresh_file()
@@ -29,7 +30,7 @@ def _cycles_row(bpy, path, width):
     plane = bpy.data.objects.new("Plane", mesh)
     scene.collection.objects.link(plane)
     material = bpy.data.materials.new("Texture")
-    material.use_nodes = True
+    compat.enable_nodes(material)  # use_nodes is deprecated from Blender 5.0, where every material has nodes
     nodes = material.node_tree.nodes
     nodes.clear()
     texture = nodes.new("ShaderNodeTexImage")
