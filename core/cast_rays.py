@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import projection
-from .correction import segment_bounds, segments_meet_box
+from .correction import changed_targets, segment_bounds, segments_meet_box
 
 
 @dataclass
@@ -74,12 +74,19 @@ def target_states(targets):
     return {t.key: (t.state, t.box_min, t.box_max) for t in targets}
 
 
+def positions_in(ascending, values):
+    """(index in ascending of each of values, found): where found is False the index is any in range (0 if empty)."""
+    if not len(ascending):
+        return np.zeros(len(values), dtype=np.int64), np.zeros(len(values), dtype=bool)
+    at = np.minimum(np.searchsorted(ascending, values), len(ascending) - 1)
+    return at, ascending[at] == values
+
+
 def texel_lookup(before, texels):
-    """(index in before.texels, found) of each texel (ascending flat indices); before has texels."""
+    """(index in before.texels, found) of each texel (ascending flat indices)."""
     if np.array_equal(before.texels, texels):  # the same texels unseen (no search result changed): no lookup
         return np.arange(len(texels)), np.ones(len(texels), dtype=bool)
-    at = np.minimum(np.searchsorted(before.texels, texels), len(before.texels) - 1)
-    return at, before.texels[at] == texels
+    return positions_in(before.texels, texels)
 
 
 def texel_list(unseen, before, ray_key, rewritten=None):
@@ -101,8 +108,7 @@ def texel_list(unseen, before, ray_key, rewritten=None):
         return flat, np.where(found, at, -1)
     rewritten = np.asarray(rewritten, dtype=np.int64)
     now_unseen = unseen.ravel()[rewritten]
-    position = np.minimum(np.searchsorted(old, rewritten), len(old) - 1)
-    listed = old[position] == rewritten
+    position, listed = positions_in(old, rewritten)
     gone, added = position[listed & ~now_unseen], rewritten[~listed & now_unseen]
     if not len(gone) and not len(added):
         return old, np.arange(len(old))
@@ -132,20 +138,14 @@ def kept_casts(before, texels, ray_key, states, at=None):
         at = np.where(found, at, -1)
     stale = np.zeros(len(before.texels) + 1, dtype=bool)  # the last entry: a texel new to the list
     stale[-1] = True
-    changed, boxes = set(), []
-    for key in set(states) | set(before.states):
-        now, then = states.get(key), before.states.get(key)
-        if now is not None and then is not None and now[0] == then[0]:
-            continue
-        changed.add(key)
-        boxes.extend((entry[1], entry[2]) for entry in (now, then) if entry is not None)
-    if boxes:
+    changed, box_mins, box_maxs = changed_targets(states, before.states)
+    if box_mins:
         if before.bounds is None:
             before.bounds = segment_bounds(before.origins, before.directions, before.hits.distance)
         # All the boxes in one pass over the rays: a pass per box cost the street façade 1.2 ms a frame
         # (3 objects moving, 11,000 rays).
-        stale[:-1] = segments_meet_box(before.origins, before.directions, before.hits.distance,
-                                       [b[0] for b in boxes], [b[1] for b in boxes], before.bounds)
+        stale[:-1] = segments_meet_box(before.origins, before.directions, before.hits.distance, box_mins, box_maxs,
+                                       before.bounds)
     if changed:
         # A hit on a changed target is stale whatever the bounds test says: the hit lies on its box's boundary
         # when the target is flat. The last entry stands for the misses (target -1).

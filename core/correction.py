@@ -85,6 +85,15 @@ def segment_bounds(origins, directions, lengths):
     return low - 1e-6 * (1.0 + np.abs(low)), high + 1e-6 * (1.0 + np.abs(high))
 
 
+def changed_targets(now, then):
+    """(keys, box_mins, box_maxs): the ray targets whose state differs between two {key: (state, box_min, box_max)}
+    (moved, deformed, come or gone), and their boxes before and now, for segments_meet_box."""
+    keys = {key for key in set(now) | set(then)
+            if key not in now or key not in then or now[key][0] != then[key][0]}
+    entries = [entry for key in keys for entry in (now.get(key), then.get(key)) if entry is not None]
+    return keys, [entry[1] for entry in entries], [entry[2] for entry in entries]
+
+
 def segments_meet_box(origins, directions, lengths, box_min, box_max, bounds=None):
     """Which rays meet an axis-aligned box within their length (slab test, conservative).
 
@@ -175,15 +184,13 @@ class ReflectionRays:
             self.bounds = None
             stats.recast += len(self.origins)
         else:
-            changed = [k for k in set(states) | set(self.states)
-                       if k not in states or k not in self.states or states[k][0] != self.states[k][0]]
-            boxes = [entry[1:] for k in changed for entry in (states.get(k), self.states.get(k)) if entry is not None]
+            _changed, box_mins, box_maxs = changed_targets(states, self.states)
             redo = np.zeros(len(self.origins), dtype=bool)
-            if boxes:
+            if box_mins:
                 if self.bounds is None:
                     self.bounds = segment_bounds(self.origins, self.directions, self.hits.distance)
-                redo = segments_meet_box(self.origins, self.directions, self.hits.distance,
-                                         [b[0] for b in boxes], [b[1] for b in boxes], self.bounds)
+                redo = segments_meet_box(self.origins, self.directions, self.hits.distance, box_mins, box_maxs,
+                                         self.bounds)
             picked = np.nonzero(redo)[0]
             if len(picked):
                 again = ray_scene.cast(self.origins[picked], self.directions[picked], far)

@@ -146,8 +146,8 @@ def cast_unseen(unseen, surface, eye, background, cast, pool, timings, before, r
     if rewritten is None or before is None:
         rewrite = np.arange(count)
     else:
-        position = np.minimum(np.searchsorted(flat, rewritten), max(count - 1, 0))
-        rewrite = position[flat[position] == rewritten] if count else np.zeros(0, dtype=np.int64)
+        position, listed = cast_rays.positions_in(flat, rewritten)
+        rewrite = position[listed]
     if same_texels and same_shade and list(states) == list(before.states) and not len(fresh) and not len(rewrite):
         # Every cast holds and every pixel still shows it: nothing to cast, shade or write.
         timings.extra.update(cast=count, recast=0, cast_missed=int((~before.hits.hit).sum()),
