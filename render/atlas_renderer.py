@@ -89,6 +89,9 @@ def flat_pass(offscreen, colour):
         yield
 
 
+# render_atlas clears and reads back only the drawn rectangles while they cover less than this share of the atlas.
+SPARSE_SHARE = 0.5
+
 _white = None
 
 
@@ -164,13 +167,26 @@ def look_uniforms(shader, look, textures, alpha=1.0, depth_alpha=False):
     shader.uniform_sampler("image", textures.get(look.image))
 
 
+def front_to_back(centres, origin):
+    """Indices of centres (N, 3) by their distance from origin, nearest first.
+
+    Opaque items drawn in this order hide more of what lies behind them before it is shaded: the pane
+    drawing of the paper room at R = 80 cm, 4 panes, took 9.6 ms against 11.4 (Flat Panes) and 11.9 against
+    14.4 (Exact), thread time with llvmpipe drawing in the calling thread, the orders interleaved per frame.
+    """
+    offset = centres - origin
+    return np.argsort(np.einsum("ij,ij->i", offset, offset), kind="stable")
+
+
 def draw_items(shader, items, textures, depth_alpha=False):
     """Draw the items, opaque ones first; depth_alpha: opaque ones write their view depth into alpha.
 
     Translucent items then blend their colour only, so the alpha keeps the depth of what lies behind them.
+    Items come nearest first where the caller orders them (front_to_back): translucent ones blend farthest
+    first, each over what lies behind it.
     """
     opaque = [item for item in items if item.alpha >= 1.0]
-    glass = [item for item in items if item.alpha < 1.0]
+    glass = [item for item in reversed(items) if item.alpha < 1.0]
     for group, blended in ((opaque, False), (glass, True)):
         if blended:
             gpu.state.blend_set("ALPHA")
@@ -213,43 +229,66 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     start = time.perf_counter()
     factor = atlas.supersampling_factor(width, height, supersampling, gpu.capabilities.max_texture_size_get())
     timings.extra["supersampling"], timings.extra["supersampling_wanted"] = factor, supersampling
+    clear_colour = (*background[:3], exact.SKY_DEPTH if with_depth else 1.0)
+    passes = [(view, (view.tile.x, view.tile.y, view.tile.width, view.tile.height) if region is None else region)
+              for view, region in zip(views, regions or [None] * len(views))
+              if region is None or (region[2] > 0 and region[3] > 0)]  # else nothing that changed lands there
+    # Where little is drawn (an animation's few changed regions), only it is cleared and read back: the whole
+    # atlas's clear and read cost more than the drawing (R = 80 cm, 4 panes, the falling apple).
+    sparse = factor == 1 and sum(w * h for _view, (_x, _y, w, h) in passes) < SPARSE_SHARE * width * height
+    if not passes:
+        return np.tile(np.float32(clear_colour), (height, width, 1)), _finished(timings, start, with_depth)
     offscreen = pool.acquire(width * factor, height * factor)
     shader = shaders.surface_shader(cycles_filtering)
     textures = ImageTextures(cycles_filtering)
     with offscreen.bind():
         framebuffer = gpu.state.active_framebuffer_get()
-        framebuffer.clear(color=(*background[:3], exact.SKY_DEPTH if with_depth else 1.0), depth=1.0)
+        gpu.state.scissor_test_set(sparse)
+        for _view, rect in passes if sparse else [(None, None)]:
+            if rect is not None:
+                gpu.state.scissor_set(*rect)
+            framebuffer.clear(color=clear_colour, depth=1.0)  # scissored: that rectangle alone
         gpu.state.depth_test_set("LESS_EQUAL")
         # Depth writes are off by default: without them the last face drawn wins.
         gpu.state.depth_mask_set(True)
         gpu.state.face_culling_set("NONE")
         shader.bind()
         boxes = np.array([item.bounds for item in items]) if items else np.zeros((0, 8, 3))
+        centres = boxes.mean(axis=1)
         # Each view draws inside its own tile only, whatever its frustum holds.
         gpu.state.scissor_test_set(True)
-        for view, region in zip(views, regions or [None] * len(views)):
-            if region is not None and (region[2] <= 0 or region[3] <= 0):
-                continue  # nothing of what changed lands in its tile
+        for view, rect in passes:
             timings.rendered += 1
             x, y, w, h = (factor * v for v in (view.tile.x, view.tile.y, view.tile.width, view.tile.height))
             gpu.state.viewport_set(x, y, w, h)
-            gpu.state.scissor_set(*(factor * v for v in region) if region is not None else (x, y, w, h))
+            gpu.state.scissor_set(*(factor * v for v in rect))
             cam = view.camera
             view_projection = cam.projection_matrix() @ cam.view_matrix()
-            block = scene_block(view_projection, cam.clip_plane, lighting)
+            block = scene_block(view_projection, cam.clip_plane, lighting)  # held while the view draws
             shader.uniform_block("scene", block)
             # Only what the view can see: each draw call costs, even when nothing of it lands.
             seen = (planning.boxes_in_frustum(planning.frustum_planes(cam), boxes) if cull_objects
                     else np.ones(len(items), dtype=bool))
-            if region is not None and seen.any():  # drawn in part: only what can land there
-                seen[seen] = pane_regions.meeting(view_projection, view.tile, boxes[seen], region)
-            draw_items(shader, [item for item, inside in zip(items, seen) if inside], textures, with_depth)
+            if rect != (view.tile.x, view.tile.y, view.tile.width, view.tile.height) and seen.any():
+                seen[seen] = pane_regions.meeting(view_projection, view.tile, boxes[seen], rect)  # what lands there
+            shown = np.flatnonzero(seen)
+            shown = shown[front_to_back(centres[shown], cam.location)]
+            draw_items(shader, [items[i] for i in shown], textures, with_depth)
             timings.draw_calls += int(seen.sum())
         gpu.state.scissor_test_set(False)
         gpu.state.viewport_set(0, 0, width * factor, height * factor)
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)
         gpu.state.blend_set("NONE")
+        if sparse:
+            # The draw calls are queued; the reads wait for them to finish.
+            timings.draw_ms = (time.perf_counter() - start) * 1000.0
+            start = time.perf_counter()
+            pixels = np.tile(np.float32(clear_colour), (height, width, 1))
+            for _view, (x, y, w, h) in passes:
+                pixels[y:y + h, x:x + w] = compat.buffer_to_array(
+                    framebuffer.read_color(int(x), int(y), int(w), int(h), 4, 0, "FLOAT"), w * h * 4).reshape(h, w, 4)
+            return zero_non_finite(pixels), _finished(timings, start, with_depth, pixels)
     if factor > 1:
         # Each tile's samples are whole blocks of its texels: no texel mixes two tiles.
         drawn = offscreen
@@ -260,12 +299,18 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     timings.draw_ms = (time.perf_counter() - start) * 1000.0
     start = time.perf_counter()
     pixels = compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
-    # A reflection is opaque (translucent surroundings blend over what lies
-    # behind them), and degenerate objects (zero scale) must not put NaN in it.
-    zero_non_finite(pixels)
+    # Degenerate objects (zero scale) must not put NaN in a reflection.
+    return zero_non_finite(pixels), _finished(timings, start, with_depth, pixels)
+
+
+def _finished(timings, start, with_depth, pixels=None):
+    """timings with the read-back's time from start, and the alpha said (with_depth) or made opaque in pixels.
+
+    A reflection is opaque: translucent surroundings blend over what lies behind them.
+    """
     if with_depth:
         timings.extra["depth_in_alpha"] = True
-    else:
+    elif pixels is not None:
         pixels[..., 3] = 1.0
     timings.readback_ms = (time.perf_counter() - start) * 1000.0
-    return pixels, timings
+    return timings
