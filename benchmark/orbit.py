@@ -42,7 +42,7 @@ def _view_state(scene, angle, height=1.3, distance=3.0, label="3D Viewport 1"):
         depsgraph, x=r.resolution_x, y=r.resolution_y))
     view = np.linalg.inv(np.array(matrix))
     return ViewState(tuple(map(tuple, view)), tuple(map(tuple, window)), r.resolution_x, r.resolution_y, True,
-                     False, scene.camera.data.clip_end, label)
+                     False, label)
 
 
 def _run_timer_until(stop):

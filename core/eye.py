@@ -10,7 +10,7 @@ its rays differ from parallel by less than PARALLEL_TOLERANCE_DEG over the
 view; every reflection camera then stays an ordinary perspective camera.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -22,6 +22,29 @@ PARALLEL_TOLERANCE_DEG = 0.05
 # What the distant eye of an orthographic view may be at most, in view widths:
 # far past that, float32 positions on the GPU lose more than they gain.
 MAX_DISTANCE_FACTOR = 5000.0
+# Reflection cameras see at least this far (scene units), and beyond it as far as the scene reaches
+# (reflection_far), in powers of two: a scene that moves a little keeps its cameras and its panes. Rays
+# that meet nothing end there too, their end points standing for their directions: the scene camera's
+# reflections saw this far before (twice Blender's default Clip End), and the samples' rooms and façade
+# still do.
+MIN_FAR = 200.0
+
+
+def reflection_far(location, low, high, minimum=MIN_FAR):
+    """How far the reflection cameras of an eye at location must see to reach every point of the box (low, high).
+
+    A pane's camera stands at the eye mirrored across the pane's plane, at most twice the eye's distance
+    to the glass away from it: with the glass inside the box, three times the eye's distance to the box's
+    farthest corner bounds every distance from a mirrored eye to a point of the box. The camera's own
+    Clip End plays no part: a render clips only what the camera sees directly, never its reflections.
+    """
+    if low is None or high is None:
+        return minimum
+    corners = np.array(np.meshgrid(*zip(low, high), indexing="ij"), dtype=np.float64).reshape(3, -1).T
+    reach = 3.0 * float(np.max(np.linalg.norm(corners - np.asarray(location, dtype=np.float64), axis=1)))
+    if not np.isfinite(reach) or reach <= minimum:
+        return minimum
+    return float(2.0 ** np.ceil(np.log2(reach)))
 
 
 @dataclass(frozen=True)
@@ -33,6 +56,11 @@ class Eye:
     source: str  # CAMERA or VIEWPORT
     label: str  # what the panel says, e.g. "Scene camera 'Camera'"
     parallel: bool = False  # an orthographic view, drawn for a distant eye
+
+    def reaching(self, low, high):
+        """This eye with its reflection cameras seeing far enough for the box (low, high) (reflection_far)."""
+        far = max(self.far, reflection_far(self.location, low, high))
+        return self if far == self.far else replace(self, far=far)
 
     @property
     def key(self):
@@ -80,7 +108,6 @@ class ViewState:
     height: int
     perspective: bool  # False: orthographic
     in_camera_view: bool  # looking through the scene camera
-    clip_end: float
     label: str  # which viewport, in words
 
     @property
@@ -88,12 +115,12 @@ class ViewState:
         return (self.view_matrix, self.window_matrix, self.width, self.height, self.in_camera_view)
 
 
-def view_eye(state, far_minimum=100.0):
-    """The Eye of a viewport's ViewState."""
+def view_eye(state):
+    """The Eye of a viewport's ViewState: its reflection cameras see MIN_FAR, or past a distant eye (reaching)."""
     view = np.array(state.view_matrix, dtype=np.float64)
     window = np.array(state.window_matrix, dtype=np.float64)
     to_world = rigid_inverse(view)  # a viewport's view matrix is a rotation and a translation
-    far = max(float(state.clip_end) * 2.0, far_minimum)
+    far = MIN_FAR
     if state.perspective:
         location, parallel, label = to_world[:3, 3], False, state.label
     else:

@@ -60,8 +60,7 @@ def camera_eye(scene, depsgraph):
     r = scene.render
     projection = np.array(evaluated.calc_matrix_camera(depsgraph, x=width, y=height,
                                                        scale_x=r.pixel_aspect_x, scale_y=r.pixel_aspect_y))
-    clip_end = cam.data.clip_end if cam.type == "CAMERA" else 1000.0
-    far = max(clip_end * 2.0, 100.0)
+    far = core_eye.MIN_FAR  # render_glass lets it reach the scene (Eye.reaching)
     label = f"Scene camera '{cam.name}'"
     location, parallel = to_world[:3, 3], False
     if kind == "ORTHO":

@@ -68,10 +68,8 @@ def observe(context):
     navigated = last is not None and (last[1] != in_camera or (last[0] != view and not in_camera))
     if not navigated and pointer != _viewer_region:
         return False
-    space = context.space_data
     state = ViewState(view_matrix=view, window_matrix=_rows(rv3d.window_matrix), width=region.width,
                       height=region.height, perspective=bool(rv3d.is_perspective), in_camera_view=in_camera,
-                      clip_end=float(getattr(space, "clip_end", 1000.0)),
                       label=_label(context, rv3d) if navigated or RUNTIME.viewer is None else RUNTIME.viewer.label)
     if RUNTIME.viewer is not None and pointer == _viewer_region and state.key == RUNTIME.viewer.key:
         return False

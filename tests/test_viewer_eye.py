@@ -52,7 +52,7 @@ def view_state_of(matrix_world, scene, perspective=True, in_camera_view=False, l
                                                                        y=r.resolution_y))
     view = np.linalg.inv(np.array(matrix_world))
     return ViewState(tuple(map(tuple, view)), tuple(map(tuple, window)), r.resolution_x, r.resolution_y,
-                     perspective, in_camera_view, cam.data.clip_end, label)
+                     perspective, in_camera_view, label)
 
 
 def atlas(glass):

@@ -131,7 +131,7 @@ def test_view_eye_of_perspective_and_orthographic_views():
     view = np.eye(4)
     view[:3, 3] = (0.0, 0.0, -5.0)  # the eye at z = +5 looking down -Z
     window = np.diag((1.0, 1.0, -1.0, 1.0))
-    state = core_eye.ViewState(tuple(map(tuple, view)), tuple(map(tuple, window)), 100, 80, True, False, 100.0, "V")
+    state = core_eye.ViewState(tuple(map(tuple, view)), tuple(map(tuple, window)), 100, 80, True, False, "V")
     assert np.allclose(core_eye.view_eye(state).location, (0.0, 0.0, 5.0))
     ortho = core_eye.view_eye(SimpleNamespace(**{**state.__dict__, "perspective": False}))
     assert ortho.parallel and ortho.location[2] > 1000.0, "an orthographic view is drawn for a distant eye"
