@@ -8,11 +8,14 @@ runs, the atlas is left alone, and Render Image / Render Animation with
 Reflections (operators/) draw the camera's reflection first.
 """
 
+import sys
+import time
 import traceback
 
 import bpy
 from bpy.app.handlers import persistent
 
+from ..core.render_request import requested_frames
 from ..render import downsample, engine_fallback, exact_pass, exact_surface, gpu_context, shaders
 from . import cameras, changes, live, material, viewer
 from .errors import GlassError
@@ -108,7 +111,8 @@ def on_render_start(scene, *_args):
     second frame on no GPU context is current in frame handlers. Frames are
     drawn ahead with Live on, and also with it off when the saved atlas shows
     a viewport's eye (a render shows the camera's). In the UI the render runs
-    in a job thread, where nothing may be drawn.
+    in a job thread, where nothing may be drawn. A command line that renders
+    frames (-f) has those drawn, not the whole range.
     """
     if engine_fallback.in_progress():
         return  # the add-on's own render of a reflection camera
@@ -138,8 +142,12 @@ def on_render_start(scene, *_args):
         return
     STATE.prerendering = STATE.updating = True
     try:
-        frames = range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1))
-        prerender_frames(scene, frames)
+        frames = (requested_frames(sys.argv, scene.frame_start, scene.frame_end)
+                  or range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1)))
+        started = time.perf_counter()
+        done = prerender_frames(scene, frames)
+        print(f"curved_glass: reflections drawn ahead for {done} frame{'s' if done != 1 else ''} of the render "
+              f"in {time.perf_counter() - started:.1f} s")
     except GlassError as error:
         # Something the user can fix: say what, without a traceback.
         print(f"curved_glass: reflections were not drawn ahead for this render: {error}")

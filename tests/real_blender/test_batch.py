@@ -219,7 +219,9 @@ def test_cli_single_frame_matches_sequence(batch, sequence):
 # (b) Blender's own animation render, `blender -b FILE -a`
 # --------------------------------------------------------------------------
 
-def _animation(batch, name, pre_args=()):
+def _animation(batch, name, pre_args=(), drawn_ahead=False):
+    """drawn_ahead: the render_init handler draws the frames ahead, and says how many: all four of -a, and of
+    -f 3 that frame alone (drawing the whole range for a still took minutes on long ranges)."""
     session, root = batch["session"], batch["root"]
     anim, single = root / f"{name}_anim", root / f"{name}_single"
     proc = _timed(session, f"{name} -a 1-4",
@@ -227,8 +229,12 @@ def _animation(batch, name, pre_args=()):
     assert proc.returncode == 0, "`blender -b scene.blend -o ... -s 1 -e 4 -a` failed:\n" + _output(proc)
     frames = sorted(p.name for p in anim.iterdir()) if anim.is_dir() else []
     assert frames == [f"f_{n:04d}.png" for n in range(1, 5)], frames
+    if drawn_ahead:
+        assert "curved_glass: reflections drawn ahead for 4 frames of the render" in proc.stdout, _output(proc)
     proc = _timed(session, f"{name} -f 3", ["-b", batch["scene"], *pre_args, "-o", single / "f_####", "-f", 3], **GPU)
     assert proc.returncode == 0, "`blender -b scene.blend -o ... -f 3` failed:\n" + _output(proc)
+    if drawn_ahead:
+        assert "curved_glass: reflections drawn ahead for 1 frame of the render" in proc.stdout, _output(proc)
     _assert_same_pixels(session, anim / "f_0003.png", single / "f_0003.png")
     # Reflections were drawn per frame, not once: the apple moved in the glass.
     _assert_reflection_moves(session, anim / "f_0001.png", anim / "f_0004.png", batch["info"]["glass_box"])
@@ -250,7 +256,7 @@ ENSURE_GPU = ("import importlib; importlib.import_module("
 
 
 def test_animation_render_with_gpu_ready(batch):
-    _animation(batch, "gpu_ready", pre_args=("--python-expr", ENSURE_GPU))
+    _animation(batch, "gpu_ready", pre_args=("--python-expr", ENSURE_GPU), drawn_ahead=True)
 
 
 # --------------------------------------------------------------------------
