@@ -24,10 +24,9 @@ PARALLEL_TOLERANCE_DEG = 0.05
 MAX_DISTANCE_FACTOR = 5000.0
 # Reflection cameras see at least this far (scene units), and beyond it as far as the scene reaches
 # (reflection_far), in powers of two: a scene that moves a little keeps its cameras and its panes. Rays
-# that meet nothing end there too, their end points standing for their directions: the scene camera's
-# reflections saw this far before (twice Blender's default Clip End), and the samples' rooms and façade
-# still do.
-MIN_FAR = 200.0
+# that meet nothing end there too, their end points standing for their directions, so it is far past
+# most scenes: twice the Clip End of a new camera and of a 3D Viewport (1,000 m), as they saw before.
+MIN_FAR = 2000.0
 
 
 def reflection_far(location, low, high, minimum=MIN_FAR):
