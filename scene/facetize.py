@@ -18,6 +18,7 @@ import numpy as np
 
 from ..core import atlas, facets, planning
 from . import cameras, glass_checks, legacy_exact, material, mesh_io, solid_view
+from .glass_copies import separate_copies
 from .errors import GlassError
 from .eye import current_eye
 from .glass_objects import FACET_CAMERA_KEY, forget_glass_scan, in_edit_mode, is_glass
@@ -73,7 +74,7 @@ def plan_facets(obj, depsgraph, count, method, tolerance):
     if obj.data.uv_layers.get(mesh_io.UV_MAP) is not None and not is_glass(obj):
         raise GlassError(f"'{obj.name}' already has a UV map named '{mesh_io.UV_MAP}' of its own: rename it first")
     if len(obj.data.polygons) == 0:
-        raise GlassError(f"'{obj.name}' has no faces")
+        raise GlassError(glass_checks.no_faces_message(obj, depsgraph))
     glass_checks.check_glass_of_its_own(obj)
     glass_checks.check_one_material(obj)
     glass = mesh_io.GlassMesh(obj, depsgraph)
@@ -199,6 +200,7 @@ def apply_set(objects, scene, set_plan, values):
                 item.centre = facet.centre
                 item.normal = facet.normal
             settings.plan_id = plan_id
+            settings.glass_id = uuid.uuid4().hex
             RUNTIME.last_uv.pop(obj.name, None)
             RUNTIME.reads.pop(obj.name, None)
             RUNTIME.stats_for(obj.name).facets = len(plan.facets)
@@ -297,6 +299,7 @@ def facetize(targets, scene, depsgraph, values, share_angle, share_distance):
     the Facetize operator and the CLI. values: the CGR_GlassSettings values (facets, method, tolerance,
     projection, resolution). Raises GlassError before anything is written; a failed write is undone.
     """
+    separate_copies(scene)  # a copy is facetized alone, not with the glass it was copied from
     targets = list(targets)
     names = {obj.name for obj in targets}
     for obj in list(targets):

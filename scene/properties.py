@@ -216,6 +216,11 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
         description="Glass facetized together shares this id, and with it one atlas, material and cameras",
         default="",
     )
+    glass_id: StringProperty(
+        description="This object's own id, new at each Facetize: a copy of the object carries it too, and so "
+        "becomes glass of its own (scene/glass_copies.py)",
+        default="",
+    )
     facet_data: CollectionProperty(type=CGR_FacetItem)
     plan_id: StringProperty(
         description="New each time facetize writes the facet data, which planning then need not read again",

@@ -5,6 +5,7 @@ import bpy
 from .draw import render_glass
 from .errors import GlassError
 from .eye import CAMERA, current_eye
+from .glass_copies import separate_copies
 from .glass_objects import EYE_KEY, glass_objects
 from .glass_sets import drawing_order, glass_sets, read_settings, set_members
 from .runtime import RUNTIME
@@ -18,6 +19,7 @@ def update_glass(obj, scene, depsgraph, eye=None, for_render=False, **overrides)
     overrides: SetSettings fields to replace for this update (culling, lod, dirty).
     """
     eye = current_eye(scene, depsgraph, for_render) if eye is None else eye
+    separate_copies(scene)  # a copied glass draws into an atlas of its own
     glass = glass_objects(scene)  # scanned once: a façade has thousands of objects
     members = set_members(obj, scene, glass)
     settings = read_settings(members, scene, for_render).with_overrides(**overrides)
@@ -40,6 +42,8 @@ def iter_update_all(scene, depsgraph, scene_glass=None, for_render=False, **over
     scene_glass: glass_objects(scene), where the caller has it already.
     """
     frame = scene.frame_current
+    if separate_copies(scene):  # a copied glass draws into an atlas of its own
+        scene_glass = None
     # Scanned once for all sets: a façade has thousands of objects.
     glass = glass_objects(scene) if scene_glass is None else scene_glass
     sets = drawing_order(glass_sets(scene, glass))  # Viewport sets last: they show the others' atlases
@@ -86,6 +90,7 @@ def prerender_frames(scene, frames, budget_bytes=2 * 2**30):
     drawn; it stops early, with a warning, past the memory budget.
     """
     original = scene.frame_current
+    separate_copies(scene)  # a copied glass draws into an atlas of its own
     used = 0
     done = 0
     try:

@@ -114,6 +114,10 @@ def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
     assert results["subsurf_update"] == [["FINISHED"], ""], results
     assert "modifier 'Subdivision' changes its faces" in results["subsurf_note"], results
     assert results["subsurf_removed_update"] == [["FINISHED"], ""] and not results["subsurf_removed_note"], results
+    # Shift+D: the copy becomes glass of its own on Update, the glass stays as it was; Clear and Delete leave nothing.
+    assert results["duplicate_is_copy"] and results["duplicate_update"] == [["FINISHED"], ""], results
+    assert results["duplicate_own"] == [True] * 5 and results["duplicate_glass_same"] == [True, True], results
+    assert results["duplicate_clear"] == [["FINISHED"], ""] and results["duplicate_left"] == [], results
 
     # The atlas holds a drawn reflection, not a constant fill.
     assert results["atlas_name"], results

@@ -303,6 +303,37 @@ def step_linked_duplicate():
     results["linked_deleted_update"] = _refusal(bpy.ops.curved_glass.update)
 
 
+def step_duplicate():
+    """Shift+D on the facetized glass, the copy moved 40 m away: Update gives the copy a set, atlas, material and
+    cameras of its own and leaves the glass's atlas and cameras as they were; Clear and Delete on the copy leave
+    nothing of it."""
+    import numpy as np
+
+    glass = bpy.data.objects[GLASS]
+    _select_only(glass)
+    before = _image_pixels(glass.curved_glass.image).copy()
+    cameras = sorted(item.camera.name for item in glass.curved_glass.facet_data if item.camera is not None)
+    with _override():
+        bpy.ops.object.duplicate_move(TRANSFORM_OT_translate={"value": (40.0, 0.0, 0.0)})
+    copy = bpy.context.view_layer.objects.active
+    results["duplicate_is_copy"] = copy != glass and copy.data != glass.data
+    results["duplicate_update"] = _refusal(bpy.ops.curved_glass.update)
+    own = copy.curved_glass
+    own_cameras = sorted(item.camera.name for item in own.facet_data if item.camera is not None)
+    results["duplicate_own"] = [own.set_id != glass.curved_glass.set_id, own.image != glass.curved_glass.image,
+                                own.material != glass.curved_glass.material, len(own_cameras) == len(cameras),
+                                not set(own_cameras) & set(cameras)]
+    results["duplicate_glass_same"] = [bool(np.array_equal(_image_pixels(glass.curved_glass.image), before)),
+                                       sorted(item.camera.name for item in glass.curved_glass.facet_data) == cameras]
+    made = [own.image.name, own.material.name]
+    results["duplicate_clear"] = _refusal(bpy.ops.curved_glass.clear)
+    with _override():
+        bpy.ops.object.delete()
+    results["duplicate_left"] = ([n for n in made if n in bpy.data.images or n in bpy.data.materials]
+                                 + [n for n in own_cameras if n in bpy.data.objects])
+    _select_only(glass)
+
+
 def _select_only(obj):
     for other in bpy.context.view_layer.objects:
         other.select_set(other == obj)
@@ -465,6 +496,7 @@ STEPS = [
     (step_update, TICK),
     (step_linked_duplicate, TICK),
     (step_part_of_wall, TICK),
+    (step_duplicate, TICK),
     (step_curvature, TICK),
     (step_anti_aliasing, TICK),
     (step_display_uv, TICK),
