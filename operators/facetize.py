@@ -4,7 +4,7 @@ from bpy.props import EnumProperty, FloatProperty, IntProperty
 from ..core.atlas import MAX_RESOLUTION, MIN_RESOLUTION
 from ..core.facets import MAX_FACETS
 from ..render.gpu_context import GPUUnavailable
-from ..scene import facetize, renderers
+from ..scene import facetize, glass_checks, renderers
 from ..scene.errors import GlassError
 from ..scene.properties import METHOD_ITEMS, PROJECTION_ITEMS
 from ..scene.update import update_glass
@@ -32,7 +32,7 @@ class CURVED_GLASS_OT_facetize(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         if not any(obj.type == "MESH" for obj in context.selected_objects):
-            cls.poll_message_set("Select a mesh object to use as glass")
+            cls.poll_message_set(glass_checks.not_a_mesh_message(context.selected_objects))
             return False
         return True
 
@@ -46,7 +46,7 @@ class CURVED_GLASS_OT_facetize(bpy.types.Operator):
     def execute(self, context):
         targets = selected_meshes(context)
         if not targets:
-            self.report({"ERROR"}, "Select a mesh object to use as glass")
+            self.report({"ERROR"}, glass_checks.not_a_mesh_message(context.selected_objects))
             return {"CANCELLED"}
         if self.facets > MAX_FACETS:
             self.report({"ERROR"}, f"At most {MAX_FACETS} panes per glass object, not {self.facets}")

@@ -83,7 +83,8 @@ def check_one_material(obj):
 # scene/mesh_io.py reads the mesh without it (the panes are written on the mesh's own faces): after
 # these the glass drawn is not the glass planned. Others that make faces (Solidify, Bevel, Triangulate)
 # keep the surface nearly where the mesh has it, and are read as the mesh without them silently.
-RESHAPING_MODIFIERS = {"SUBSURF": "Subdivision Surface", "MULTIRES": "Multiresolution", "REMESH": "Remesh"}
+RESHAPING_MODIFIERS = {"SUBSURF": "Subdivision Surface", "MULTIRES": "Multiresolution", "REMESH": "Remesh",
+                       "NODES": "Geometry Nodes"}
 
 
 def unfollowed_note(obj):
@@ -96,6 +97,29 @@ def unfollowed_note(obj):
     return (f"'{obj.name}': its modifier{'' if one else 's'} {quoted_names(shown, 3)} change{'s' if one else ''} its "
             f"faces, so its panes follow its mesh without {'it' if one else 'them'}, not the shape drawn: apply "
             f"{'it' if one else 'them'} (Object > Apply) for reflections that follow that shape")
+
+
+def no_faces_message(obj, depsgraph):
+    """Why obj, a mesh without faces, cannot be glass: its modifiers may make the faces it shows."""
+    evaluated = obj.evaluated_get(depsgraph) if depsgraph is not None else obj
+    shown = [m.name for m in obj.modifiers if m.show_viewport or m.show_render]
+    if shown and evaluated.type == "MESH" and len(evaluated.data.polygons):
+        return (f"'{obj.name}' has no faces of its own: its modifier{'' if len(shown) == 1 else 's'} "
+                f"{quoted_names(shown, 3)} make{'s' if len(shown) == 1 else ''} the faces it shows; apply "
+                f"{'it' if len(shown) == 1 else 'them'} (Object > Apply) to facetize them")
+    return f"'{obj.name}' has no faces"
+
+
+def not_a_mesh_message(objects):
+    """What to say when the selection holds no mesh: how the first object could become glass."""
+    obj = next(iter(objects), None)
+    kinds = {"CURVE": "a curve", "SURFACE": "a surface", "FONT": "a text", "META": "a metaball"}
+    if obj is not None and obj.type in kinds:
+        return f"'{obj.name}' is {kinds[obj.type]} object: glass must be a mesh (Object > Convert > Mesh)"
+    if obj is not None and obj.instance_type == "COLLECTION" and obj.instance_collection is not None:
+        return (f"'{obj.name}' is an instance of the collection '{obj.instance_collection.name}': glass must be a "
+                "mesh of its own (Object > Apply > Make Instances Real)")
+    return "Select a mesh object to use as glass"
 
 
 def check_glass_of_its_own(obj):

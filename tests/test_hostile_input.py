@@ -479,7 +479,8 @@ def _(env):
     holder.location = (0, 2, 1.5)
     bpy.context.scene.collection.objects.link(holder)
     env.select(holder)
-    refused = env.refused(holder, "Select a mesh")
+    refused = env.refused(holder, "'Instancer' is an instance of the collection 'Glass Collection': glass must be a "
+                                  "mesh of its own .*Make Instances Real")
     check(bpy.context.view_layer.objects.get(obj.name) is None, "the instanced glass is not selectable")
     return f"the instancer {refused}; the glass itself is not in the view layer, so it cannot be selected"
 
@@ -896,18 +897,24 @@ def _(env):
     return f"{refused}; {env.facetized_ok(obj, keep_slots=True)} once its faces show one material"
 
 
+def facetized_with_note(env, obj, modifier):
+    """Facetize obj, whose modifier (by name) changes its faces: it must say so, not stay silent; the outcome."""
+    env.give_material(obj)
+    env.select(obj)
+    outcome = env.op("facetize", facets=4, resolution=16)
+    check(outcome.status == "FINISHED", f"facetize was refused: {outcome.message}")
+    # The panes are cut from the mesh without the modifier.
+    check(re.search(rf"modifier '{modifier}' changes its faces.*apply it", outcome.message),
+          f"no word of the modifier: {outcome.message!r}")
+    return outcome
+
+
 @case("a modifier that changes the glass's faces (Subdivision Surface)")
 def _(env):
     env.fresh()
     obj = env.panel("Subdivided")
     modifier = obj.modifiers.new("Subdivision", "SUBSURF")
-    env.give_material(obj)
-    env.select(obj)
-    outcome = env.op("facetize", facets=4, resolution=16)
-    check(outcome.status == "FINISHED", f"facetize was refused: {outcome.message}")
-    # The panes are cut from the mesh without the modifier: that must be said, not left silent.
-    check(re.search(r"modifier 'Subdivision' changes its faces.*apply it", outcome.message),
-          f"no word of the modifier: {outcome.message!r}")
+    facetized_with_note(env, obj, "Subdivision")
     stats = env.runtime().stats_for(obj.name)
     check("changes its faces" in stats.note, f"the panel's note: {stats.note!r}")
     update = re.search(r"in ([0-9.]+) ms of a ([0-9.]+) ms update", stats.status)
@@ -928,12 +935,49 @@ def _(env):
     curve = bpy.data.curves.new("Curve", "CURVE")
     curve.splines.new("POLY").points.add(2)
     text = bpy.data.curves.new("Text", "FONT")
-    for data in (curve, text, None):
+    for data, said in ((curve, "'Curve' is a curve object: .*Convert > Mesh"),
+                       (text, "'Text' is a text object: .*Convert > Mesh"), (None, "Select a mesh")):
         obj = bpy.data.objects.new(data.name if data else "Empty", data)
         bpy.context.scene.collection.objects.link(obj)
         env.select(obj)
-        results.append(env.refused(obj, "Select a mesh"))
+        results.append(env.refused(obj, said))
     return "; ".join(sorted(set(results)))
+
+
+@case("glass whose faces a Geometry Nodes modifier makes, or changes")
+def _(env):
+    bpy = env.bpy
+    env.fresh()
+    # An empty mesh and a tree that makes a grid: it shows faces, and has none of its own.
+    tree = bpy.data.node_groups.new("Made Glass", "GeometryNodeTree")
+    compat_interface_output(tree)
+    grid = tree.nodes.new("GeometryNodeMeshGrid")
+    output = tree.nodes.new("NodeGroupOutput")
+    tree.links.new(grid.outputs["Mesh"], output.inputs[0])
+    made = bpy.data.objects.new("Made", bpy.data.meshes.new("Made"))
+    bpy.context.scene.collection.objects.link(made)
+    made.modifiers.new("Grid", "NODES").node_group = tree
+    env.select(made)
+    refused = env.refused(made, "'Made' has no faces of its own: its modifier 'Grid' makes the faces it shows; "
+                                "apply it")
+    # A tree that subdivides a panel: its panes follow the mesh without it, which is said.
+    tree = bpy.data.node_groups.new("Finer Glass", "GeometryNodeTree")
+    compat_interface_output(tree, with_input=True)
+    subdivide = tree.nodes.new("GeometryNodeSubdivideMesh")
+    source, output = tree.nodes.new("NodeGroupInput"), tree.nodes.new("NodeGroupOutput")
+    tree.links.new(source.outputs[0], subdivide.inputs["Mesh"])
+    tree.links.new(subdivide.outputs["Mesh"], output.inputs[0])
+    obj = env.panel("Finer")
+    obj.modifiers.new("Subdivide", "NODES").node_group = tree
+    facetized_with_note(env, obj, "Subdivide")
+    return f"{refused}; a subdividing tree facetized with the note"
+
+
+def compat_interface_output(tree, with_input=False):
+    """A geometry output (and input) socket on a node tree, as Blender 4.0 and later make them."""
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    if with_input:
+        tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
 
 
 @case("an attribute named facet_index of the user's own")
