@@ -14,7 +14,7 @@ import traceback
 
 import bpy
 
-from ..render import engine_fallback
+from ..render import engine_fallback, gpu_context
 from ..render.gpu_context import GPUUnavailable
 from . import renderers
 from .glass_objects import glass_objects, in_edit_mode
@@ -53,6 +53,10 @@ def run_live_update(scene, depsgraph, allow_engine=True, **overrides):
     if render_running() and RUNTIME.prerendered:
         # A batch render's frames were drawn ahead for the camera: they are uploaded.
         upload_prerendered(scene)
+        return False
+    if render_running() and not gpu_context.is_ready():
+        # Nothing can be drawn inside this render: bringing a GPU up (or the engine's fallback) takes a render of
+        # its own, which crashed Blender here (the add-on enabled by a script after the file loaded, then -f 1).
         return False
     glass = glass_objects(scene)
     if in_edit_mode(glass):

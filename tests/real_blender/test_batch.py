@@ -259,6 +259,26 @@ def test_animation_render_with_gpu_ready(batch):
     _animation(batch, "gpu_ready", pre_args=("--python-expr", ENSURE_GPU), drawn_ahead=True)
 
 
+def test_an_add_on_enabled_by_a_script_after_the_file_loads_renders_without_crashing(batch):
+    """--factory-startup (the extension not enabled), the add-on registered by --python-expr once the Live file is
+    open, then -f 1: no GPU context at the render's start, and Live's frame change must not bring one up by a render
+    inside the render (Blender crashed, rc 139: a newcomer's run). The frame renders and says why it keeps the
+    reflections as saved."""
+    session, root = batch["session"], batch["root"]
+    package = root / "late" / "curved_glass_reflections"
+    package.parent.mkdir(exist_ok=True)
+    package.symlink_to(Path(__file__).resolve().parents[2], target_is_directory=True)
+    register = (f"import sys; sys.path.insert(0, {str(package.parent)!r}); "
+                "import curved_glass_reflections as addon; addon.register()")
+    proc = _timed(session, "late register -f 1",
+                  ["--factory-startup", "-b", batch["scene"], "--python-expr", register,
+                   "-o", root / "late" / "f_####", "-f", 1], **GPU)
+    assert proc.returncode == 0, _output(proc)
+    assert (root / "late" / "f_0001.png").is_file(), _output(proc)
+    assert "curved_glass: no GPU context at render start; reflections keep their last state" in proc.stdout, \
+        _output(proc)
+
+
 # --------------------------------------------------------------------------
 # the saved atlas
 # --------------------------------------------------------------------------
