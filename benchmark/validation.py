@@ -70,7 +70,8 @@ def _check_timings(problems, where, t, min_n, full=True):
         problems.append(f"{where}: missing")
         return
     _check_summary(problems, f"{where}.update_ms", t.get("update_ms"), True, min_n)
-    _check_summary(problems, f"{where}.draw_ms", t.get("draw_ms"), True, min_n)
+    # Only what changed is drawn where not full: a frame with nothing to draw runs no GPU pass (0 ms).
+    _check_summary(problems, f"{where}.draw_ms", t.get("draw_ms"), full, min_n)
     for key in ("readback_ms", "upload_ms", "other_ms"):
         _check_summary(problems, f"{where}.{key}", t.get(key), False, min_n)
     if all(isinstance(t.get(k), dict) and _positive(t[k].get("median")) for k in ("update_ms", "draw_ms")):

@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .mirror import mirror_point
 from .projection import rigid_inverse
 
 CAMERA = "CAMERA"
@@ -29,18 +30,19 @@ MAX_DISTANCE_FACTOR = 5000.0
 MIN_FAR = 2000.0
 
 
-def reflection_far(location, low, high, minimum=MIN_FAR):
-    """How far the reflection cameras of an eye at location must see to reach every point of the box (low, high).
+def reflection_far(mirrored_eyes, low, high, minimum=MIN_FAR):
+    """How far reflection cameras at mirrored_eyes (N, 3) must see to reach every point of the box (low, high).
 
-    A pane's camera stands at the eye mirrored across the pane's plane, at most twice the eye's distance
-    to the glass away from it: with the glass inside the box, three times the eye's distance to the box's
-    farthest corner bounds every distance from a mirrored eye to a point of the box. The camera's own
-    Clip End plays no part: a render clips only what the camera sees directly, never its reflections.
+    The largest distance from one of them to a corner of the box, up to a power of two, and at least
+    minimum. The scene camera's Clip End plays no part: a render clips only what the camera sees directly,
+    never its reflections.
     """
-    if low is None or high is None:
+    eyes = np.asarray(mirrored_eyes, dtype=np.float64).reshape(-1, 3)
+    eyes = eyes[np.isfinite(eyes).all(axis=1)]
+    if low is None or high is None or not len(eyes):
         return minimum
     corners = np.array(np.meshgrid(*zip(low, high), indexing="ij"), dtype=np.float64).reshape(3, -1).T
-    reach = 3.0 * float(np.max(np.linalg.norm(corners - np.asarray(location, dtype=np.float64), axis=1)))
+    reach = float(np.max(np.linalg.norm(corners[None] - eyes[:, None], axis=2)))
     if not np.isfinite(reach) or reach <= minimum:
         return minimum
     return float(2.0 ** np.ceil(np.log2(reach)))
@@ -56,9 +58,14 @@ class Eye:
     label: str  # what the panel says, e.g. "Scene camera 'Camera'"
     parallel: bool = False  # an orthographic view, drawn for a distant eye
 
-    def reaching(self, low, high):
-        """This eye with its reflection cameras seeing far enough for the box (low, high) (reflection_far)."""
-        far = max(self.far, reflection_far(self.location, low, high))
+    def reaching(self, low, high, planes):
+        """This eye, its reflection cameras seeing the box (low, high) from across each of planes (reflection_far).
+
+        planes: (point, normal) of every pane's plane; one without a normal (glass scaled flat) mirrors nothing.
+        """
+        mirrored = [mirror_point(self.location, point, normal) for point, normal in planes
+                    if np.isfinite(normal).all() and np.any(normal)]
+        far = max(self.far, reflection_far(mirrored, low, high))
         return self if far == self.far else replace(self, far=far)
 
     @property

@@ -116,9 +116,6 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         cache, pool = RUNTIME.caches()
         shader = shaders.surface_shader()
         items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others, other_looks)
-    drawn_box = exact_image.drawn_bounds(items) if items is not None else exact_image.scene_bounds(depsgraph, skip)
-    # The panes see all the scene: the viewer's Clip End limits what it sees directly, not its reflections.
-    eye = eye.reaching(*exact_image.union_bounds(drawn_box, exact_image.object_bounds(members)))
     # Exact's one ray scene: its frusta grow to the hits of rays from its glass, and its unseen texels are
     # cast into it (neither while the viewer's view moves).
     exact_scene = (ray_scene(depsgraph, skip, others, image_name, shaded=True, items=items)
@@ -126,7 +123,9 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     planned = facet_views(members, eye, settings, depsgraph, RUNTIME,
                           exact_scene if exact_scene is not None
                           else correction_scene(settings, depsgraph, skip, others, image_name, items),
-                          drawn_box if items is not None and settings.exact else None)
+                          exact_image.drawn_bounds(items) if items is not None else None)
+    # Its cameras see all the set reflects: the viewer's Clip End limits what it sees directly, not its reflections.
+    eye = planned.eye
     if engine:  # no GPU: the slow path, each camera rendered with the render engine
         pixels, timings = renderers.render_without_gpu(planned, members, image_name, scene, depsgraph,
                                                        exact_shown_flat)

@@ -34,23 +34,6 @@ def drawn_bounds(items):
     return _bounds([item.bounds for item in items])
 
 
-def object_bounds(objects):
-    """World bounds (min, max) of the objects' bounding boxes, or (None, None)."""
-    corners = []
-    for obj in objects:
-        matrix = np.array(obj.matrix_world, dtype=np.float64)
-        corners.append(np.array([tuple(c) for c in obj.bound_box], dtype=np.float64) @ matrix[:3, :3].T + matrix[:3, 3])
-    return _bounds(corners)
-
-
-def union_bounds(*boxes):
-    """The (min, max) holding every (min, max) of boxes that is not (None, None)."""
-    boxes = [box for box in boxes if box[0] is not None]
-    if not boxes:
-        return None, None
-    return np.min([box[0] for box in boxes], axis=0), np.max([box[1] for box in boxes], axis=0)
-
-
 def scene_bounds(depsgraph, skip):
     """World bounds (min, max) of everything a pane can reflect (skip: names left out), or (None, None)."""
     corners = []

@@ -25,29 +25,27 @@ from .glass_objects import ATLAS_KEY, forget_glass_scan, glass_objects
 _checked = [None]
 
 
-def _glass_by_scene():
-    return tuple((scene.session_uid, tuple(obj.session_uid for obj in glass_objects(scene)))
-                 for scene in bpy.data.scenes)
-
-
-def copies_in(scene):
+def copies_in(scene, glass=None):
     """The scene's glass that copies older glass (see the module's doc), by the set id they came with.
 
-    Glass facetized before glass ids (older files) gets one here: copies made from then on are found.
+    glass: glass_objects(scene), where the caller has it. Glass facetized before glass ids (older files) gets
+    one here: copies made from then on are found.
     """
-    every = _glass_by_scene()
+    by_scene = {other.session_uid: glass_objects(other) for other in bpy.data.scenes if other != scene}
+    by_scene[scene.session_uid] = glass_objects(scene) if glass is None else glass
+    every = tuple((uid, tuple(obj.session_uid for obj in objects)) for uid, objects in sorted(by_scene.items()))
     if every == _checked[0]:
         return {}
     first = {}  # glass id: the glass of any scene that carries it with the lowest session id
-    for other in bpy.data.scenes:
-        for obj in glass_objects(other):
+    for objects in by_scene.values():
+        for obj in objects:
             settings = obj.curved_glass
             if not settings.glass_id:
                 settings.glass_id = uuid.uuid4().hex
             if settings.glass_id not in first or obj.session_uid < first[settings.glass_id].session_uid:
                 first[settings.glass_id] = obj
     found, refused = {}, False
-    for obj in glass_objects(scene):
+    for obj in by_scene[scene.session_uid]:
         if first[obj.curved_glass.glass_id] == obj:
             continue
         if glass_checks.sharers(obj):
@@ -100,10 +98,13 @@ def separate(copies):
     return set_id
 
 
-def separate_copies(scene):
-    """Separate the scene's copied glass (copies_in) into sets of their own; returns the objects separated."""
+def separate_copies(scene, glass=None):
+    """Separate the scene's copied glass (copies_in) into sets of their own; returns the objects separated.
+
+    glass: glass_objects(scene), where the caller has it (a wall of a thousand panels scans its scene in 1 ms).
+    """
     separated = []
-    for copies in copies_in(scene).values():
+    for copies in copies_in(scene, glass).values():
         separate(copies)
         separated += copies
     if separated:

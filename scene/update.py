@@ -19,8 +19,9 @@ def update_glass(obj, scene, depsgraph, eye=None, for_render=False, **overrides)
     overrides: SetSettings fields to replace for this update (culling, lod, dirty).
     """
     eye = current_eye(scene, depsgraph, for_render) if eye is None else eye
-    separate_copies(scene)  # a copied glass draws into an atlas of its own
     glass = glass_objects(scene)  # scanned once: a façade has thousands of objects
+    if separate_copies(scene, glass):  # a copied glass draws into an atlas of its own
+        glass = glass_objects(scene)
     members = set_members(obj, scene, glass)
     settings = read_settings(members, scene, for_render).with_overrides(**overrides)
     return apply_frame(obj, scene, render_glass(obj, scene, depsgraph, eye, settings, glass, members), members)
@@ -42,10 +43,10 @@ def iter_update_all(scene, depsgraph, scene_glass=None, for_render=False, **over
     scene_glass: glass_objects(scene), where the caller has it already.
     """
     frame = scene.frame_current
-    if separate_copies(scene):  # a copied glass draws into an atlas of its own
-        scene_glass = None
     # Scanned once for all sets: a façade has thousands of objects.
     glass = glass_objects(scene) if scene_glass is None else scene_glass
+    if separate_copies(scene, glass):  # a copied glass draws into an atlas of its own
+        glass = glass_objects(scene)
     sets = drawing_order(glass_sets(scene, glass))  # Viewport sets last: they show the others' atlases
     # Planning kept for sets that no longer exist (their first glass deleted or renamed) goes.
     firsts = {members[0].name for members in sets}

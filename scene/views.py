@@ -73,6 +73,7 @@ class SetViews:
     correction: object = None  # core.correction.CorrectionStats, when the curvature correction ran
     member_loop_groups: list = None  # the group of every corner, member by member (-1: no facet)
     interpolation: str = "Linear"  # how the material samples the image (core.set_planning.image_interpolation)
+    eye: object = None  # the core.eye.Eye planned for: the caller's, its cameras seeing all the set reflects
 
     @property
     def facet_count(self):
@@ -276,12 +277,15 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None, bound
     """Plan the cameras of a glass set for the eye (core.eye.Eye) under its SetSettings.
 
     ray_scene: the scene the curvature correction casts into, when the set follows the curve, and Exact's
-    frusta are fitted in (None: Exact's frusta hold where the rays leave the scene). bounds:
-    Exact's (min, max) of the scene (exact_image.drawn_bounds), where the caller has them; read here if None.
+    frusta are fitted in (None: Exact's frusta hold where the rays leave the scene). bounds: the (min, max)
+    of what the set reflects (exact_image.drawn_bounds), where the caller has them; read here if None.
+    The plan's eye is eye with its cameras seeing all of that from every pane (core.eye.Eye.reaching).
     """
     width, height = members[0].curved_glass.atlas_size
     corrected = settings.corrected and ray_scene is not None
     geometry = set_geometry(members, depsgraph, corrected or settings.exact, caches)
+    low, high = bounds if bounds is not None else exact_image.scene_bounds(depsgraph, {m.name for m in members})
+    eye = eye.reaching(low, high, [(f.centre, f.normal) for f in geometry.group_facets if f is not None])
     member_views, group_count = geometry.members, geometry.group_count
     start = time.perf_counter()
     reflected, fix_stats = (_reflected_points(member_views, eye, ray_scene, caches) if corrected
@@ -298,7 +302,6 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None, bound
         widen_to = _frustum_hits(member_views, eye, ray_scene, caches, samples)
         widen_groups = [groups for _points, _normals, groups in samples]
     elif settings.exact:
-        low, high = bounds if bounds is not None else exact_image.scene_bounds(depsgraph, {m.name for m in members})
         widen_to = [exact.cached_far_points(eye.location, mv.glass.loop_positions, mv.glass.loop_normals, eye.far,
                                             low, high) if mv.glass.loop_normals is not None else None
                     for mv in member_views]
@@ -339,7 +342,7 @@ def facet_views(members, eye, settings, depsgraph, caches, ray_scene=None, bound
     return SetViews(member_views, geometry.group_facets, tile_list, views, visible, culled, width, height, loop_uv,
                     fix_stats if any_reflected or fix_stats.skipped else None, geometry.member_loop_groups,
                     set_planning.image_interpolation(
-                        geometry.group_facets, [v.tile if v is not None else None for v in views], eye))
+                        geometry.group_facets, [v.tile if v is not None else None for v in views], eye), eye)
 
 
 def plan_views(obj, scene, depsgraph, eye=None, **overrides):
