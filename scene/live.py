@@ -54,9 +54,10 @@ def run_live_update(scene, depsgraph, allow_engine=True, **overrides):
         # A batch render's frames were drawn ahead for the camera: they are uploaded.
         upload_prerendered(scene)
         return False
-    if render_running() and not gpu_context.is_ready():
-        # Nothing can be drawn inside this render: bringing a GPU up (or the engine's fallback) takes a render of
-        # its own, which crashed Blender here (the add-on enabled by a script after the file loaded, then -f 1).
+    if render_running() and not (renderers.engine_forced() or RUNTIME.gpu_fallback) and not gpu_context.is_ready():
+        # Nothing can be drawn inside this render: bringing a GPU up takes a render of its own, which crashed
+        # Blender here (the add-on enabled by a script after the file loaded, then -f 1). The engine's fallback,
+        # where it is chosen already, refuses with what to do instead (renderers.check_engine_allowed).
         return False
     glass = glass_objects(scene)
     if in_edit_mode(glass):
