@@ -230,21 +230,22 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     factor = atlas.supersampling_factor(width, height, supersampling, gpu.capabilities.max_texture_size_get())
     timings.extra["supersampling"], timings.extra["supersampling_wanted"] = factor, supersampling
     clear_colour = (*background[:3], exact.SKY_DEPTH if with_depth else 1.0)
-    passes = [(view, (view.tile.x, view.tile.y, view.tile.width, view.tile.height) if region is None else region)
+    # (view, the rectangle it draws, whether that is its whole tile)
+    passes = [(view, _tile_rect(view) if region is None else region, region is None or region == _tile_rect(view))
               for view, region in zip(views, regions or [None] * len(views))
               if region is None or (region[2] > 0 and region[3] > 0)]  # else nothing that changed lands there
     # Where little is drawn (an animation's few changed regions), only it is cleared and read back: the whole
     # atlas's clear and read cost more than the drawing (R = 80 cm, 4 panes, the falling apple).
-    sparse = factor == 1 and sum(w * h for _view, (_x, _y, w, h) in passes) < SPARSE_SHARE * width * height
+    sparse = factor == 1 and sum(w * h for _view, (_x, _y, w, h), _whole in passes) < SPARSE_SHARE * width * height
     if not passes:
-        return np.tile(np.float32(clear_colour), (height, width, 1)), _finished(timings, start, with_depth)
+        return _filled(width, height, clear_colour), _finished(timings, start, with_depth)
     offscreen = pool.acquire(width * factor, height * factor)
     shader = shaders.surface_shader(cycles_filtering)
     textures = ImageTextures(cycles_filtering)
     with offscreen.bind():
         framebuffer = gpu.state.active_framebuffer_get()
         gpu.state.scissor_test_set(sparse)
-        for _view, rect in passes if sparse else [(None, None)]:
+        for _view, rect, _whole in passes if sparse else [(None, None, True)]:
             if rect is not None:
                 gpu.state.scissor_set(*rect)
             framebuffer.clear(color=clear_colour, depth=1.0)  # scissored: that rectangle alone
@@ -257,7 +258,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
         centres = boxes.mean(axis=1)
         # Each view draws inside its own tile only, whatever its frustum holds.
         gpu.state.scissor_test_set(True)
-        for view, rect in passes:
+        for view, rect, whole in passes:
             timings.rendered += 1
             x, y, w, h = (factor * v for v in (view.tile.x, view.tile.y, view.tile.width, view.tile.height))
             gpu.state.viewport_set(x, y, w, h)
@@ -269,7 +270,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             # Only what the view can see: each draw call costs, even when nothing of it lands.
             seen = (planning.boxes_in_frustum(planning.frustum_planes(cam), boxes) if cull_objects
                     else np.ones(len(items), dtype=bool))
-            if rect != (view.tile.x, view.tile.y, view.tile.width, view.tile.height) and seen.any():
+            if not whole and seen.any():
                 seen[seen] = pane_regions.meeting(view_projection, view.tile, boxes[seen], rect)  # what lands there
             shown = np.flatnonzero(seen)
             shown = shown[front_to_back(centres[shown], cam.location)]
@@ -284,8 +285,8 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             # The draw calls are queued; the reads wait for them to finish.
             timings.draw_ms = (time.perf_counter() - start) * 1000.0
             start = time.perf_counter()
-            pixels = np.tile(np.float32(clear_colour), (height, width, 1))
-            for _view, (x, y, w, h) in passes:
+            pixels = _filled(width, height, clear_colour)
+            for _view, (x, y, w, h), _whole in passes:
                 pixels[y:y + h, x:x + w] = compat.buffer_to_array(
                     framebuffer.read_color(int(x), int(y), int(w), int(h), 4, 0, "FLOAT"), w * h * 4).reshape(h, w, 4)
             return zero_non_finite(pixels), _finished(timings, start, with_depth, pixels)
@@ -301,6 +302,15 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     pixels = compat.buffer_to_array(offscreen.texture_color.read(), width * height * 4).reshape(height, width, 4)
     # Degenerate objects (zero scale) must not put NaN in a reflection.
     return zero_non_finite(pixels), _finished(timings, start, with_depth, pixels)
+
+
+def _tile_rect(view):
+    return (view.tile.x, view.tile.y, view.tile.width, view.tile.height)
+
+
+def _filled(width, height, colour):
+    """An atlas (height, width, 4) of float32 colour: what the GPU's clear leaves where nothing is drawn."""
+    return np.tile(np.float32(colour), (height, width, 1))
 
 
 def _finished(timings, start, with_depth, pixels=None):

@@ -95,7 +95,6 @@ def separate(copies):
         for item in settings.facet_data:
             item.camera = _own_camera(item, copies)  # the next update makes the missing ones
         settings.plan_id = uuid.uuid4().hex  # its planning is read anew
-    return set_id
 
 
 def separate_copies(scene, glass=None):
