@@ -146,8 +146,10 @@ def on_render_start(scene, *_args):
                   or range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1)))
         started = time.perf_counter()
         done = prerender_frames(scene, frames)
+        on_disk = len(RUNTIME.prerendered.spilled)
         print(f"curved_glass: reflections drawn ahead for {done} frame{'s' if done != 1 else ''} of the render "
-              f"in {time.perf_counter() - started:.1f} s")
+              f"in {time.perf_counter() - started:.1f} s"
+              + (f" ({on_disk} kept on disk in {RUNTIME.prerendered.spill_folder} until it ends)" if on_disk else ""))
     except GlassError as error:
         # Something the user can fix: say what, without a traceback.
         print(f"curved_glass: reflections were not drawn ahead for this render: {error}")

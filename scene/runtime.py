@@ -6,6 +6,7 @@ redo and file loads cannot leave it pointing at freed memory.
 
 from dataclasses import dataclass, field
 
+from ..core.frames_ahead import FramesAhead
 from ..render.atlas_renderer import OffscreenPool
 from ..render.scene_batches import BatchCache
 from .glass_objects import forget_glass_scan
@@ -60,7 +61,7 @@ class Runtime:
     set_geometry: dict = field(default_factory=dict)  # first member's name -> (members' keys, SetGeometry)
     reads: dict = field(default_factory=dict)  # glass name -> its last read for planning (scene/views.py)
     previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key}[, Exact's state])
-    prerendered: dict = field(default_factory=dict)  # (glass name, frame) -> glass_frame.GlassFrame
+    prerendered: FramesAhead = field(default_factory=FramesAhead)  # (glass name, frame) -> glass_frame.GlassFrame
     facet_indices: dict = field(default_factory=dict)  # mesh name -> mesh_io.read_facet_index result
     rays: dict = field(default_factory=dict)  # glass name (+ EXACT_FRUSTA) -> core.correction.ReflectionRays
     bvh: dict = field(default_factory=dict)  # atlas image name -> core.ray_scene.RayScene cache

@@ -1,6 +1,10 @@
 """Updating reflections: every set of the scene for one eye, and frames drawn ahead for batch renders."""
 
+import os
+
 import bpy
+
+from ..core import frames_ahead
 
 from .draw import render_glass
 from .errors import GlassError
@@ -10,6 +14,8 @@ from .glass_objects import EYE_KEY, glass_objects
 from .glass_sets import drawing_order, glass_sets, read_settings, set_members
 from .runtime import RUNTIME
 from .upload import apply_frame
+
+AHEAD_MEMORY_VARIABLE = "CGR_AHEAD_MEMORY_MB"
 
 
 def update_glass(obj, scene, depsgraph, eye=None, for_render=False, **overrides):
@@ -82,33 +88,62 @@ def update_all(scene, depsgraph, scene_glass=None, for_render=False, **overrides
     return results
 
 
-def prerender_frames(scene, frames, budget_bytes=2 * 2**30):
+def ahead_memory_bytes():
+    """The memory a render's frames drawn ahead may take before the rest go to disk (core.frames_ahead).
+
+    CGR_AHEAD_MEMORY_MB sets it (a render node with little memory); else core.frames_ahead.MEMORY_BYTES.
+    """
+    value = os.environ.get(AHEAD_MEMORY_VARIABLE, "").strip()
+    if not value:
+        return frames_ahead.MEMORY_BYTES
+    try:
+        megabytes = float(value)
+    except ValueError:
+        megabytes = -1.0
+    if not megabytes >= 0.0:
+        print(f"curved_glass: {AHEAD_MEMORY_VARIABLE}={value!r} is not a number of megabytes; "
+              f"using {frames_ahead.MEMORY_BYTES // 2**20}")
+        return frames_ahead.MEMORY_BYTES
+    return int(megabytes * 2**20)
+
+
+def prerender_frames(scene, frames):
     """Draw the reflections of a frame range now, for the scene camera, for a render that follows.
 
     Blender's batch animation render leaves no GPU context between frames,
     so the frames are drawn while one exists (when the render starts) and
-    each is uploaded when its frame comes. Returns how many frames were
-    drawn; it stops early, with a warning, past the memory budget.
+    each is uploaded when its frame comes. They are kept in RUNTIME.prerendered,
+    on disk past the memory budget (core.frames_ahead). Returns how many
+    frames were drawn; it stops early, with a warning, where the disk too
+    runs short.
     """
     original = scene.frame_current
     separate_copies(scene)  # a copied glass draws into an atlas of its own
-    used = 0
+    ahead = RUNTIME.prerendered
+    ahead.clear()
+    ahead.memory_bytes = ahead_memory_bytes()
     done = 0
     try:
         for frame in frames:
             scene.frame_set(frame)
             depsgraph = bpy.context.evaluated_depsgraph_get()
             eye = current_eye(scene, depsgraph, for_render=True)
+            keys = []
             for members in glass_sets(scene):
                 result = render_glass(members[0], scene, depsgraph, eye, read_settings(members, scene, for_render=True),
                                       members=members)
-                used += result.pixels.nbytes + sum(uv.nbytes for uv in result.loop_uv.values())
-                RUNTIME.prerendered[(result.image_name, frame)] = result
-            done += 1
-            if used > budget_bytes:
-                print(f"curved_glass: reflections drawn ahead for {done} frames only (memory); "
-                      "render longer animations with `--command curved_glass render` or bake them")
-                break
+                keys.append((result.image_name, frame))
+                if not ahead.put(keys[-1], result):
+                    break
+            else:
+                done += 1
+                continue
+            for key in keys:  # a frame with some sets drawn is not kept: each frame shows one moment
+                ahead.discard(key)
+            print(f"curved_glass: reflections drawn ahead for {done} frames only (disk: under "
+                  f"{frames_ahead.DISK_RESERVE // 2**20} MiB would be left in {ahead.spill_folder}); "
+                  "render longer animations with `--command curved_glass render` or bake them")
+            break
     finally:
         scene.frame_set(original)
     return done

@@ -168,3 +168,37 @@ def test_live_at_a_camera_marker_draws_for_the_marker_camera(addon):
     scene.frame_set(7)  # after the last marker: still its camera
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
     assert "'Camera 2'" in RUNTIME.stats[glass.name].eye, RUNTIME.stats[glass.name].eye
+
+
+def test_frames_drawn_ahead_past_the_memory_budget_are_uploaded_from_disk(addon, monkeypatch, capsys):
+    from curved_glass_reflections.core import frames_ahead
+    from curved_glass_reflections.scene import update
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, built = apple_room(addon, resolution=48)
+    glass = built["glass"]
+    frames = [1, 8, 14]
+    expected = {}
+    for frame in frames:
+        scene.frame_set(frame)
+        update.update_all(scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
+        expected[frame] = atlas(glass)
+    monkeypatch.setenv(update.AHEAD_MEMORY_VARIABLE, "0")
+    try:
+        assert update.prerender_frames(scene, frames) == 3
+        ahead = RUNTIME.prerendered
+        assert len(ahead.spilled) == 3 and ahead.in_memory == 0
+        folder = ahead.spill_folder
+        assert len(os.listdir(folder)) == 3
+        for frame in reversed(frames):
+            scene.frame_current = frame  # no frame change: the upload alone writes the atlas
+            assert update.upload_prerendered(scene) == 1
+            assert np.array_equal(atlas(glass), expected[frame]), f"frame {frame} came back from disk changed"
+    finally:
+        RUNTIME.prerendered.clear()
+    assert not os.path.exists(folder)
+    monkeypatch.setenv(update.AHEAD_MEMORY_VARIABLE, "lots")
+    assert update.ahead_memory_bytes() == frames_ahead.MEMORY_BYTES
+    assert "CGR_AHEAD_MEMORY_MB='lots' is not a number of megabytes" in capsys.readouterr().out
+    monkeypatch.setenv(update.AHEAD_MEMORY_VARIABLE, "512")
+    assert update.ahead_memory_bytes() == 512 * 2**20

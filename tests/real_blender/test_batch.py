@@ -259,6 +259,26 @@ def test_animation_render_with_gpu_ready(batch):
     _animation(batch, "gpu_ready", pre_args=("--python-expr", ENSURE_GPU), drawn_ahead=True)
 
 
+def test_animation_frames_past_the_memory_budget_are_kept_on_disk(batch, sequence):
+    """With no memory for frames drawn ahead (CGR_AHEAD_MEMORY_MB=0) every frame goes to disk, and each
+    frame of -a shows its own reflection, the CLI's to the pixel: past the 2 GiB budget in memory alone,
+    the later frames of a long animation showed the last reflection drawn. The files go when it ends."""
+    session, root = batch["session"], batch["root"]
+    anim, spill = root / "on_disk_anim", root / "on_disk_tmp"
+    spill.mkdir()
+    proc = _timed(session, "on disk -a 1-4",
+                  ["-b", batch["scene"], "--python-expr", ENSURE_GPU, "-o", anim / "f_####", "-s", 1, "-e", 4, "-a"],
+                  env={"CGR_AHEAD_MEMORY_MB": "0", "TMPDIR": str(spill)}, **GPU)
+    assert proc.returncode == 0, _output(proc)
+    assert "curved_glass: reflections drawn ahead for 4 frames of the render" in proc.stdout, _output(proc)
+    assert "(4 kept on disk in " in proc.stdout, _output(proc)
+    left = [p.name for p in spill.iterdir() if p.name.startswith("curved_glass_ahead_")]  # Blender's own stays
+    assert left == [], f"the frames kept on disk were left behind: {left}"
+    assert sequence[0].returncode == 0, _output(sequence[0])
+    for frame in range(1, 5):
+        _assert_same_pixels(session, anim / f"f_{frame:04d}.png", sequence[1] / f"frame_{frame:04d}.png")
+
+
 def test_an_add_on_enabled_by_a_script_after_the_file_loads_renders_without_crashing(batch):
     """--factory-startup (the extension not enabled), the add-on registered by --python-expr once the Live file is
     open, then -f 1: no GPU context at the render's start, and Live's frame change must not bring one up by a render
