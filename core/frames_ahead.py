@@ -17,9 +17,10 @@ kept in memory as it is.
 
 import dataclasses
 import os
-import pickle
 import shutil
 import tempfile
+
+import numpy as np
 
 MEMORY_BYTES = 2 * 2**30
 # Free disk space drawing ahead leaves at the least (the render's own output needs room too).
@@ -34,8 +35,8 @@ def frame_bytes(frame):
 class FramesAhead:
     """{key: frame} for a render's frames drawn ahead; its arrays past memory_bytes on disk.
 
-    memory_bytes, disk_reserve: the budgets (bytes); folder: where the
-    temporary folder of frames on disk is made (None: tempfile's default).
+    memory_bytes, disk_reserve: the budgets (bytes); folder: the folder the
+    temporary folder of frames on disk is made in (None: tempfile's default).
     """
 
     def __init__(self, memory_bytes=MEMORY_BYTES, disk_reserve=DISK_RESERVE, folder=None):
@@ -44,7 +45,7 @@ class FramesAhead:
         self.folder = folder
         self.in_memory = 0  # bytes of the arrays kept in memory
         self.frames = {}  # key -> frame (its arrays None where spilled)
-        self.spilled = {}  # key -> the file of its arrays
+        self.spilled = {}  # key -> (the file of its arrays, the names of its loop_uv's arrays in it)
         self.spill_folder = None  # made at the first frame spilled
         self.written = 0  # files written into it, for their names
 
@@ -63,27 +64,29 @@ class FramesAhead:
             self.in_memory += size
             return True
         if self.spill_folder is None:
-            if self.folder:
-                os.makedirs(self.folder, exist_ok=True)
             self.spill_folder = tempfile.mkdtemp(prefix="curved_glass_ahead_", dir=self.folder)
         if shutil.disk_usage(self.spill_folder).free - size < self.disk_reserve:
             return False
         self.written += 1
-        path = os.path.join(self.spill_folder, f"{self.written}.pickle")
-        with open(path, "wb") as out:
-            pickle.dump((frame.pixels, frame.loop_uv), out, protocol=pickle.HIGHEST_PROTOCOL)
+        path = os.path.join(self.spill_folder, f"{self.written}.npy")
+        names = list(frame.loop_uv)
+        with open(path, "wb") as out:  # the pixels, then each member's texture coordinates, in names' order
+            for array in [frame.pixels] + [frame.loop_uv[name] for name in names]:
+                np.save(out, array, allow_pickle=False)
         self.frames[key] = dataclasses.replace(frame, pixels=None, loop_uv=None)
-        self.spilled[key] = path
+        self.spilled[key] = (path, names)
         return True
 
     def get(self, key):
         """The frame kept under key, its arrays read back where they were spilled; None if none."""
         frame = self.frames.get(key)
-        path = self.spilled.get(key)
-        if frame is None or path is None:
+        spilled = self.spilled.get(key)
+        if frame is None or spilled is None:
             return frame
+        path, names = spilled
         with open(path, "rb") as source:
-            pixels, loop_uv = pickle.load(source)
+            pixels = np.load(source, allow_pickle=False)
+            loop_uv = {name: np.load(source, allow_pickle=False) for name in names}
         return dataclasses.replace(frame, pixels=pixels, loop_uv=loop_uv)
 
     def clear(self):
@@ -98,8 +101,8 @@ class FramesAhead:
     def discard(self, key):
         """Forget the frame kept under key, if any."""
         frame = self.frames.pop(key, None)
-        path = self.spilled.pop(key, None)
-        if path is not None:
-            os.remove(path)
+        spilled = self.spilled.pop(key, None)
+        if spilled is not None:
+            os.remove(spilled[0])
         elif frame is not None:
             self.in_memory -= frame_bytes(frame)
