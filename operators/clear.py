@@ -1,6 +1,7 @@
 import bpy
 
-from ..scene.facetize import clear_glass
+from ..scene.errors import GlassError
+from ..scene.facetize import check_clearable, clear_glass
 from .common import poll_selection, selected_glass
 
 
@@ -19,6 +20,12 @@ class CURVED_GLASS_OT_clear(bpy.types.Operator):
         targets = selected_glass(context)
         if not targets:
             self.report({"ERROR"}, "None of the selected objects has reflections to clear")
+            return {"CANCELLED"}
+        try:
+            for obj in targets:  # all checked before any is cleared: nothing is half done
+                check_clearable(obj)
+        except GlassError as error:
+            self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         for obj in targets:
             clear_glass(obj, context.scene)

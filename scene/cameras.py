@@ -17,11 +17,16 @@ from ..core.projection import blender_camera_settings
 from .glass_objects import FACET_CAMERA_KEY, GLASS_OWNER_KEY
 
 
+def is_local(id_block):
+    """Whether the add-on may edit id_block: neither linked from a library nor a library override."""
+    return id_block.library is None and id_block.override_library is None
+
+
 def home_collection(glass, scene):
-    """The collection a glass's cameras live in: the glass's first one in the scene."""
+    """The collection a glass's cameras live in: the glass's first one in the scene that this file owns."""
     in_scene = set(scene.collection.children_recursive)
     for collection in glass.users_collection:
-        if collection == scene.collection or collection in in_scene:
+        if (collection == scene.collection or collection in in_scene) and is_local(collection):
             return collection
     return scene.collection
 

@@ -58,6 +58,20 @@ def check_editable(obj):
         raise GlassError(f"'{obj.name}' is a library override: make it local first (Object > Relations > Make Local)")
 
 
+def check_clearable(obj):
+    """Raise GlassError where Clear could not take away all it made for obj: glass, or cameras, another file owns."""
+    check_editable(obj)
+    for item in obj.curved_glass.facet_data:
+        cam = item.camera
+        if cam is None:
+            continue
+        linked = [c.name for c in cam.users_collection if not cameras.is_local(c)]
+        if not cameras.is_local(cam) or linked:
+            where = f"the collection '{linked[0]}', which" if linked else "it"
+            raise GlassError(f"'{obj.name}''s reflection camera '{cam.name}' is linked from another file ({where} "
+                             f"cannot be edited here): clear the glass in that file, or make the collection local")
+
+
 def max_texture_size():
     try:
         return int(gpu.capabilities.max_texture_size_get())

@@ -39,11 +39,12 @@ def check_no_copies(obj):
 
 
 def sharers(obj):
-    """The other objects that use obj's mesh, by name."""
+    """The other objects that use obj's mesh, by name (a library override's linked original is not one)."""
     mesh = obj.data
     if mesh.users - int(mesh.use_fake_user) <= 1:  # the common case, told without looking at every object
         return []
-    return sorted(other.name for other in bpy.data.objects if other.data == mesh and other != obj)
+    original = obj.override_library.reference if obj.override_library is not None else None
+    return sorted(other.name for other in bpy.data.objects if other.data == mesh and other not in (obj, original))
 
 
 def check_own_mesh(obj):

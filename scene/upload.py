@@ -24,7 +24,8 @@ def _group_cameras(members, frame, scene):
             if group in missing and item.camera is not None and item.camera.name in objects:
                 found[group] = item.camera
                 missing.discard(group)
-    if missing:
+    if missing and cameras.is_local(members[0]) and members[0].data.library is None:
+        # Linked glass keeps the cameras its file has: a camera made here could not be stored in it.
         home = cameras.home_collection(members[0], scene)
         for group in sorted(missing):
             cam = found[group] = cameras.facet_camera_object(members[0], group, home, scene)
@@ -68,7 +69,8 @@ def apply_frame(obj, scene, frame, members=None):
         cameras.adopt_legacy()  # a file saved by an earlier version
     placed = _group_cameras(members, frame, scene)
     for group, virtual_camera, tile in frame.cameras:
-        cameras.place_camera(placed[group], virtual_camera, tile.width, tile.height)
+        if group in placed:
+            cameras.place_camera(placed[group], virtual_camera, tile.width, tile.height)
     for name, member in found:
         uv = frame.loop_uv.get(name)
         if uv is None:
