@@ -62,12 +62,12 @@ def measure_orbit(mode):
     orbit_seconds = 2.0 if mode.name != "smoke" else 0.3
     settled = []
     try:
-        RUNTIME.viewer = _view_state(scene, math.radians(-70))  # a first view, untimed: shaders, caches
+        RUNTIME.viewers[scene.name] = _view_state(scene, math.radians(-70))  # a first view, untimed: shaders, caches
         _run_timer_until(lambda: False)
         for index in range(positions):
             angle = math.radians(-60 + 120 * index / max(positions - 1, 1))
             changed = time.perf_counter()
-            RUNTIME.viewer = _view_state(scene, angle)
+            RUNTIME.viewers[scene.name] = _view_state(scene, angle)
             viewer._moved_at = changed
             _run_timer_until(lambda: False)
             settled.append((viewer.update_timings()[-1][2] - changed) * 1000.0)
@@ -76,7 +76,7 @@ def measure_orbit(mode):
 
         def move_and_check():
             now = time.perf_counter() - start
-            RUNTIME.viewer = _view_state(scene, math.radians(-60 + 60 * now))  # 60 degrees a second
+            RUNTIME.viewers[scene.name] = _view_state(scene, math.radians(-60 + 60 * now))  # 60 degrees a second
             viewer._moved_at = time.perf_counter()
             return now >= orbit_seconds
 
@@ -85,7 +85,7 @@ def measure_orbit(mode):
         updates = len(viewer.update_timings()) - before
         moving = updates / (time.perf_counter() - start)
     finally:
-        RUNTIME.viewer = None
+        RUNTIME.viewers.clear()
         scene.curved_glass.live = False
     settled_ms = np.array(settled)
     return {"facets": facets, "positions": positions, "settled_ms": {

@@ -76,7 +76,7 @@ def camera_eye(scene, depsgraph):
 def viewer_in_use(scene):
     """The ViewState an update draws for, or None for the scene camera (see the module's doc)."""
     mode = scene.curved_glass.eye
-    viewer = RUNTIME.viewer
+    viewer = RUNTIME.viewers.get(scene.name)  # a viewport showing another scene is not this scene's eye
     if mode == CAMERA or viewer is None:
         return None
     if mode == AUTO and viewer.in_camera_view:

@@ -96,11 +96,11 @@ def on_depsgraph_update(scene, depsgraph=None):
     if not names:
         return
     if skipped:
-        live.request_update()
+        live.request_update(scene)
         return
     if all(_is_own_update(update, names) for update in updates):
         return
-    live.request_update()
+    live.request_update(scene)
 
 
 @persistent

@@ -21,10 +21,12 @@ from .glass_objects import glass_objects, in_edit_mode
 from .render_state import STATE, render_running
 from .runtime import RUNTIME
 from .update import update_all, upload_prerendered
+from .windows import scene_context
 
 THROTTLE_SECONDS = 0.1
 
 _requested = False
+_requested_scenes = []  # names of the scenes asked for (None: the context's scene), in order
 _scheduled = False
 _skipped_for_edit_mode = False
 
@@ -89,25 +91,41 @@ def run_live_update(scene, depsgraph, allow_engine=True, **overrides):
 def _timer_update():
     global _requested, _scheduled
     _requested = False
-    try:
-        context = bpy.context
-        scene = context.scene
-        if scene is not None and scene.curved_glass.live:
-            # Evaluating the depsgraph can run the depsgraph handler, which may
-            # ask again: that request is kept (see the module's doc).
-            run_live_update(scene, context.evaluated_depsgraph_get(), allow_engine=False)
-    except Exception:
-        traceback.print_exc()
+    names, _requested_scenes[:] = list(_requested_scenes), []
+    for scene in _scenes_named(names):
+        try:
+            context = scene_context(scene)
+            if context is None or not scene.curved_glass.live:
+                continue
+            with context:
+                # Evaluating the depsgraph can run the depsgraph handler, which may
+                # ask again: that request is kept (see the module's doc).
+                run_live_update(scene, bpy.context.evaluated_depsgraph_get(), allow_engine=False)
+        except Exception:
+            traceback.print_exc()
     if _requested:
         return THROTTLE_SECONDS
     _scheduled = False
     return None
 
 
-def request_update():
-    """Schedule one throttled live update (viewport edits, setting changes)."""
+def _scenes_named(names):
+    """The scenes the requests named (None: the context's), each once, in order."""
+    scenes = []
+    for name in names:
+        scene = bpy.context.scene if name is None else bpy.data.scenes.get(name)
+        if scene is not None and scene not in scenes:
+            scenes.append(scene)
+    return scenes
+
+
+def request_update(scene=None):
+    """Schedule one throttled live update of scene (viewport edits, setting changes; None: the context's)."""
     global _requested, _scheduled
     _requested = True
+    name = scene.name if scene is not None else None
+    if name not in _requested_scenes:
+        _requested_scenes.append(name)
     if _scheduled and bpy.app.timers.is_registered(_timer_update):
         return
     _scheduled = True

@@ -85,14 +85,14 @@ class CGR_MaterialBackup(bpy.types.PropertyGroup):
 
 
 def _glass_setting_changed(self, context):
-    live.request_update()
+    live.request_update(getattr(context, "scene", None))
 
 
 def _live_changed(self, context):
     if self.live:
         # The default Solid shading shows no reflection unless it colours by texture.
         solid_view.show_in_solid(self.id_data)
-    live.request_update()
+    live.request_update(self.id_data)
 
 
 def _share_with_set(name):
@@ -111,7 +111,7 @@ def _share_with_set(name):
         if name in ("draw_mode", "viewport_shading") and self.image is not None:
             # Change tracking does not know how the tiles were drawn: redraw them all.
             RUNTIME.previous.pop(self.image.name, None)
-        live.request_update()
+        live.request_update(scene)
 
     return changed
 

@@ -67,7 +67,7 @@ class Runtime:
     bvh: dict = field(default_factory=dict)  # atlas image name -> core.ray_scene.RayScene cache
     triangles: object = None  # ray_targets.TriangleCache
     shaded_triangles: object = None  # ray_targets.TriangleCache with surfaces, for Exact's cast rays
-    viewer: object = None  # core.eye.ViewState of the 3D Viewport navigated last (scene/viewer.py)
+    viewers: dict = field(default_factory=dict)  # scene name -> core.eye.ViewState of its 3D Viewport navigated last
     render_progress: tuple = None  # (frames done, frames) while rendering with reflections
     drawn_eye: dict = field(default_factory=dict)  # atlas image name -> core.eye.Eye.key it shows
 
@@ -104,7 +104,7 @@ class Runtime:
         self.facet_indices.clear()
         self.bvh.clear()
         self.drawn_eye.clear()
-        self.viewer = None
+        self.viewers.clear()
         for triangles in (self.triangles, self.shaded_triangles):
             if triangles is not None:
                 triangles.clear()

@@ -2,8 +2,8 @@
 
 A draw handler runs for every 3D Viewport region each time it redraws. It
 only compares the region's view matrix with the last one it saw (no GPU
-work, no update): when a person navigates, that region becomes the viewer
-(RUNTIME.viewer, a core.eye.ViewState of plain values) and a timer is
+work, no update): when a person navigates, that region becomes its scene's
+viewer (RUNTIME.viewers, core.eye.ViewStates of plain values) and a timer is
 started. The timer updates at a steady rate while the view moves, one
 update at a time (timers run on the main thread, one after another), and
 once the view stops it draws the final view and stops. While the view
@@ -13,6 +13,10 @@ them for the view drawn last.
 
 A region in camera view follows the camera when it moves; that is no
 navigation, but entering or leaving camera view is.
+
+Each scene has its own viewer: with two windows showing two scenes, the
+viewport navigated in one is that scene's eye alone, and the timer updates
+that scene (in its window's context), not the one the active window shows.
 """
 
 import time
@@ -24,14 +28,15 @@ from . import live
 from .glass_objects import glass_objects
 from .render_state import STATE, render_running
 from .runtime import RUNTIME
+from .windows import scene_context
 
 PERIOD_SECONDS = 0.08  # at most 12.5 updates a second while the view moves
 MIN_GAP_SECONDS = 0.01  # the UI gets at least this long between two updates
 
 _seen = {}  # region pointer -> (view key, in camera view)
-_viewer_region = None
-_drawn_key = None
-_casts_pending = False  # the view drawn last was drawn without Exact's casts
+_viewer_regions = {}  # scene name -> the region pointer of its viewer
+_drawn_keys = {}  # scene name -> the key of the viewer's view drawn last
+_casts_pending = set()  # names of the scenes whose view drawn last was drawn without Exact's casts
 _draw_handle = None
 _moved_at = 0.0
 _timings = []  # (seconds from the view change to its atlas, for the bench)
@@ -55,10 +60,11 @@ def _label(context, region_data):
 
 def observe(context):
     """Note the view of the region being drawn; returns whether it was navigated."""
-    global _viewer_region, _moved_at
+    global _moved_at
     rv3d = context.region_data
     region = context.region
-    if rv3d is None or region is None:
+    scene = context.scene
+    if rv3d is None or region is None or scene is None:
         return False
     pointer = region.as_pointer()
     view = _rows(rv3d.view_matrix)
@@ -66,15 +72,16 @@ def observe(context):
     last = _seen.get(pointer)
     _seen[pointer] = (view, in_camera)
     navigated = last is not None and (last[1] != in_camera or (last[0] != view and not in_camera))
-    if not navigated and pointer != _viewer_region:
+    if not navigated and pointer != _viewer_regions.get(scene.name):
         return False
+    viewer = RUNTIME.viewers.get(scene.name)
     state = ViewState(view_matrix=view, window_matrix=_rows(rv3d.window_matrix), width=region.width,
                       height=region.height, perspective=bool(rv3d.is_perspective), in_camera_view=in_camera,
-                      label=_label(context, rv3d) if navigated or RUNTIME.viewer is None else RUNTIME.viewer.label)
-    if RUNTIME.viewer is not None and pointer == _viewer_region and state.key == RUNTIME.viewer.key:
+                      label=_label(context, rv3d) if navigated or viewer is None else viewer.label)
+    if viewer is not None and pointer == _viewer_regions.get(scene.name) and state.key == viewer.key:
         return False
-    RUNTIME.viewer = state
-    _viewer_region = pointer
+    RUNTIME.viewers[scene.name] = state
+    _viewer_regions[scene.name] = pointer
     _moved_at = time.perf_counter()
     start_watching()
     return navigated
@@ -87,28 +94,42 @@ def _draw_callback():
         pass
 
 
-def _tick():
-    global _drawn_key, _casts_pending
-    scene = bpy.context.scene
+def _update_scene(name, viewer, busy):
+    """One tick for the scene named name, whose viewer is viewer; returns seconds to the next, or None: settled."""
+    scene = bpy.data.scenes.get(name)
     if scene is None or not scene.curved_glass.live:
         return None
-    viewer = RUNTIME.viewer
-    settled = viewer is not None and viewer.key == _drawn_key
-    if viewer is None or (settled and not _casts_pending):
+    settled = viewer.key == _drawn_keys.get(name)
+    if settled and name not in _casts_pending:
         return None  # settled: the next navigation starts the timer again
-    if render_running() or STATE.rendering_with_reflections or STATE.updating:
+    if busy:
         return PERIOD_SECONDS  # the atlas is the render's now
+    context = scene_context(scene)
+    if context is None:
+        return None  # shown nowhere: nothing to keep current
     start = time.perf_counter()
     moved_at = _moved_at
-    moving = not settled and _drawn_key is not None  # a view after a view: Exact casts once they stop
-    if live.run_live_update(scene, bpy.context.evaluated_depsgraph_get(), allow_engine=False,
-                            exact_casts=not moving):
-        _casts_pending = moving and any(g.curved_glass.correction == "PIXEL" for g in glass_objects(scene))
+    moving = not settled and name in _drawn_keys  # a view after a view: Exact casts once they stop
+    with context:
+        updated = live.run_live_update(scene, bpy.context.evaluated_depsgraph_get(), allow_engine=False,
+                                       exact_casts=not moving)
+    if updated:
+        if moving and any(g.curved_glass.correction == "PIXEL" for g in glass_objects(scene)):
+            _casts_pending.add(name)
+        else:
+            _casts_pending.discard(name)
         if not settled:
-            _drawn_key = viewer.key
+            _drawn_keys[name] = viewer.key
             _timings.append((moved_at, start, time.perf_counter()))
             del _timings[:-512]
     return max(MIN_GAP_SECONDS, PERIOD_SECONDS - (time.perf_counter() - start))
+
+
+def _tick():
+    busy = render_running() or STATE.rendering_with_reflections or STATE.updating
+    waits = [_update_scene(name, viewer, busy) for name, viewer in list(RUNTIME.viewers.items())]
+    waits = [w for w in waits if w is not None]
+    return min(waits) if waits else None
 
 
 def start_watching():
@@ -117,10 +138,10 @@ def start_watching():
 
 
 def redraw_for_viewer():
-    """Draw the viewer's reflections again (after a render or a save drew the camera's)."""
-    global _drawn_key, _casts_pending
-    _drawn_key, _casts_pending = None, False
-    if RUNTIME.viewer is not None:
+    """Draw the viewers' reflections again (after a render or a save drew the camera's)."""
+    _drawn_keys.clear()
+    _casts_pending.clear()
+    if RUNTIME.viewers:
         start_watching()
 
 
@@ -147,8 +168,8 @@ def unregister():
 
 def forget():
     """A new file: no viewport has been navigated in it yet."""
-    global _viewer_region, _drawn_key, _casts_pending
     _seen.clear()
-    _viewer_region = _drawn_key = None
-    _casts_pending = False
-    RUNTIME.viewer = None
+    _viewer_regions.clear()
+    _drawn_keys.clear()
+    _casts_pending.clear()
+    RUNTIME.viewers.clear()

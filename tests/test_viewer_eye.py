@@ -92,19 +92,19 @@ def test_the_viewports_eye_draws_what_the_camera_would_from_there(addon, correct
     update(scene)
     camera_image = atlas(glass)
     view = orbited(scene)
-    RUNTIME.viewer = view_state_of(view, scene, perspective=perspective)
+    RUNTIME.viewers[scene.name] = view_state_of(view, scene, perspective=perspective)
     try:
         update(scene)
         from_viewport = atlas(glass)
         stats = RUNTIME.stats_for(glass.name)
         assert "3D Viewport 1" in stats.eye and ("orthographic" in stats.eye) != perspective
         # The scene camera moved to the viewport's eye draws the same image.
-        RUNTIME.viewer = None
+        RUNTIME.viewers.clear()
         scene.camera.matrix_world = view
         update(scene)
         at_eye = atlas(glass)
     finally:
-        RUNTIME.viewer = None
+        RUNTIME.viewers.clear()
     # Equal but for float32 rounding of the camera's stored matrix (2e-5 in bpy 5.3; an 8-bit step is 4e-3),
     # which an orthographic view's distant eye magnifies (1.7e-4 measured).
     tolerance = 1e-4 if perspective else 1e-3
@@ -140,9 +140,9 @@ def test_while_the_view_moves_exact_casts_nothing_then_casts_once_it_stops(addon
     viewer.forget()
     scene.curved_glass.live = True
     try:
-        RUNTIME.viewer = view_state_of(orbited(scene, 20.0), scene)
+        RUNTIME.viewers[scene.name] = view_state_of(orbited(scene, 20.0), scene)
         assert viewer._tick() is not None and len(casts) == 1 and casts[0] > 0, "the first view casts"
-        RUNTIME.viewer = view_state_of(orbited(scene, 30.0), scene)
+        RUNTIME.viewers[scene.name] = view_state_of(orbited(scene, 30.0), scene)
         assert viewer._tick() is not None and len(casts) == 1, "a view after a view: nothing cast"
         moving = atlas(glass)
         assert viewer._tick() is not None and len(casts) == 2 and casts[1] > 0, "stopped: the casts come"
@@ -154,7 +154,7 @@ def test_while_the_view_moves_exact_casts_nothing_then_casts_once_it_stops(addon
         assert np.abs(moving - settled).max() > 0.01, "the casts change what the moving view showed"
     finally:
         scene.curved_glass.live = False
-        RUNTIME.viewer = None
+        RUNTIME.viewers.clear()
         viewer.forget()
         live.reset()
         if bpy.app.timers.is_registered(viewer._tick):
@@ -172,7 +172,7 @@ def test_auto_uses_the_camera_in_camera_view_and_every_render_uses_the_camera(ad
     update(scene)
     camera_atlas = atlas(glass)
     try:
-        RUNTIME.viewer = view_state_of(orbited(scene), scene, in_camera_view=True)
+        RUNTIME.viewers[scene.name] = view_state_of(orbited(scene), scene, in_camera_view=True)
         update(scene)
         assert np.array_equal(atlas(glass), camera_atlas), "AUTO: a viewport in camera view uses the camera"
         scene.curved_glass.eye = "VIEWPORT"
@@ -182,11 +182,11 @@ def test_auto_uses_the_camera_in_camera_view_and_every_render_uses_the_camera(ad
         assert np.array_equal(atlas(glass), camera_render_atlas), "a render draws for the camera"
         assert glass.curved_glass.image.get("curved_glass_eye") == "CAMERA"
         scene.curved_glass.eye = "CAMERA"
-        RUNTIME.viewer = view_state_of(orbited(scene), scene)
+        RUNTIME.viewers[scene.name] = view_state_of(orbited(scene), scene)
         update(scene)
         assert np.array_equal(atlas(glass), camera_atlas), "CAMERA: the viewport is ignored"
     finally:
-        RUNTIME.viewer = None
+        RUNTIME.viewers.clear()
         scene.curved_glass.eye = "AUTO"
 
 
@@ -202,7 +202,7 @@ def test_render_animation_draws_the_camera_once_per_frame_and_gives_the_view_bac
     scene.frame_start, scene.frame_end = 1, 3
     scene.frame_set(2)
     camera_at_2 = atlas(glass)
-    RUNTIME.viewer = view_state_of(orbited(scene), scene)
+    RUNTIME.viewers[scene.name] = view_state_of(orbited(scene), scene)
     drawn = []
     real = scene_update.render_glass
 
@@ -220,7 +220,7 @@ def test_render_animation_draws_the_camera_once_per_frame_and_gives_the_view_bac
         assert scene.frame_current == 2 and drawn[-1] == (2, "VIEWPORT")
         assert not np.array_equal(atlas(glass), camera_at_2)
     finally:
-        RUNTIME.viewer = None
+        RUNTIME.viewers.clear()
         scene.curved_glass.live = False
 
 

@@ -47,6 +47,14 @@ def test_the_glass_follows_the_viewport_and_renders_use_the_camera(installed_add
     assert results["quad_views"] == 4 and "quad view" in results["eye_quad"], results
     assert results["windows_added"] == 1, results
     assert results["second_window_screen"] in results["eye_second_window"], results
+    # Two windows, two scenes: navigating the one showing A redraws A alone, for that viewport (B's
+    # atlas changed, and A was drawn for the other window's eye, before each scene had its own viewer).
+    assert results["facetize_again"] == results["update_b"] == ["FINISHED"] and results["atlases_apart"], results
+    assert results["window_a_scene"] != results["window_scenes"][0], results
+    assert results["a_changed_by_its_orbit"] > 0.05, results
+    assert results["b_changed_by_a_orbit"] == 0.0 and results["b_changed_by_a_frame"] == 0.0, results
+    for eye in (results["eye_a_after_orbit"], results["eye_a_after_frame"]):
+        assert results["window_a_screen"] in eye, results
     assert results["solid_color_after_live"] == "TEXTURE"
     assert results["solid_color_after_clear"] != "TEXTURE", "Clear gives Solid shading its colour back"
     assert results["import_rc"] == 0 and png.is_file()

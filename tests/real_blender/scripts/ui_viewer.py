@@ -57,11 +57,15 @@ def _psnr(a, b):
     return float("inf") if mse == 0 else 10 * math.log10(1.0 / mse)
 
 
-def _stats():
+def _runtime():
     from importlib import import_module
 
     package = next(name for name in sys.modules if name.endswith(".scene.runtime") and "curved_glass" in name)
-    return import_module(package).RUNTIME.stats_for("Glass")
+    return import_module(package).RUNTIME
+
+
+def _stats(name="Glass"):
+    return _runtime().stats_for(name)
 
 
 def step_setup():
@@ -260,6 +264,73 @@ def step_second_window_check():
         state.__setitem__("window_waits", state["window_waits"] + 1)
 
 
+def _image_pixels(image):
+    pixels = np.empty(len(image.pixels), dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    return pixels
+
+
+def step_two_scenes():
+    """The first window shows a Full Copy of the scene (B, its glass its own); the second keeps the first (A)."""
+    window, area, region = _view3d()
+    state["scene_a"] = window.scene.name
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        results["facetize_again"] = sorted(bpy.ops.curved_glass.facetize(facets=16, resolution=128))  # after Clear
+    _glass().curved_glass.correction = CORRECTION
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area):
+        bpy.ops.screen.screen_full_area()  # back from the maximized view, where New Main Window is not offered
+    window, area, region = _view3d()
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        bpy.ops.wm.window_new_main()  # a main window of its own: a child window (New Window) shows its parent's scene
+        state["window_a"] = bpy.context.window_manager.windows[-1].as_pointer()
+        bpy.ops.scene.new(type="FULL_COPY")
+    scene_b = window.scene
+    state["scene_b"] = scene_b.name
+    state["glass_b"] = next(o.name for o in scene_b.objects if o.type == "MESH" and len(o.curved_glass.facet_data))
+    area.spaces.active.region_3d.view_perspective = "CAMERA"
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        results["update_b"] = sorted(bpy.ops.curved_glass.update())  # B's glass gets an atlas of its own
+    results["window_scenes"] = [w.scene.name for w in bpy.context.window_manager.windows]
+
+
+def _window_a():
+    return next(w for w in bpy.context.window_manager.windows if w.as_pointer() == state["window_a"])
+
+
+def _atlas_b():
+    return _image_pixels(bpy.data.objects[state["glass_b"]].curved_glass.image)
+
+
+def step_two_scenes_orbit_a():
+    """Navigate the second window's viewport, which shows A, while the first shows B in camera view."""
+    state["a_before"], state["b_before"] = _atlas(), _atlas_b()
+    results["atlases_apart"] = (_glass().curved_glass.image.name
+                                != bpy.data.objects[state["glass_b"]].curved_glass.image.name)
+    window_a = _window_a()
+    results["window_a_scene"] = window_a.scene.name
+    area = max((a for a in window_a.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
+    r3d = area.spaces.active.region_3d
+    r3d.view_perspective = "PERSP"
+    r3d.view_location, r3d.view_distance = (0.0, 1.5, 1.2), 3.2
+    r3d.view_rotation = mathutils.Euler((math.radians(78), 0.0, math.radians(12))).to_quaternion()
+    for each in window_a.screen.areas:
+        each.tag_redraw()
+
+
+def step_two_scenes_check():
+    """Only A followed: its atlas is drawn for the second window's viewport, and B's stayed the camera's."""
+    results["a_changed_by_its_orbit"] = float(np.abs(_atlas() - state["a_before"]).max())
+    results["b_changed_by_a_orbit"] = float(np.abs(_atlas_b() - state["b_before"]).max())
+    results["eye_a_after_orbit"] = _stats().eye
+    results["eye_b_after_orbit"] = _stats(state["glass_b"]).eye
+    results["viewers"] = {name: view.label for name, view in _runtime().viewers.items()}
+    results["window_a_screen"] = _window_a().screen.name
+    scene_a = bpy.data.scenes[state["scene_a"]]
+    scene_a.frame_set(scene_a.frame_current + 2)  # Live: a frame change in A draws A for A's viewer
+    results["eye_a_after_frame"] = _stats().eye
+    results["b_changed_by_a_frame"] = float(np.abs(_atlas_b() - state["b_before"]).max())
+
+
 def step_clear():
     window, area, region = _view3d()
     with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
@@ -278,7 +349,8 @@ STEPS = [(step_setup, 1.5), (None, TICK), (step_camera_atlas, TICK), (step_orbit
          (step_camera_render, TICK), (step_ortho, TICK), (None, 1.0), (step_ortho_check, TICK),
          (step_quad, TICK), (None, TICK), (step_quad_orbit, TICK), (None, 1.0), (step_quad_check, TICK),
          (step_new_window, 1.0), (step_second_window_orbit, TICK), (None, 1.0), (step_second_window_check, TICK),
-         (step_clear, TICK)]
+         (step_clear, TICK), (step_two_scenes, 1.0), (None, 1.0), (step_two_scenes_orbit_a, TICK), (None, 1.5),
+         (step_two_scenes_check, TICK)]
 _index = 0
 
 
