@@ -9,6 +9,7 @@ import bpy
 from ..scene.eye import viewer_in_use
 from ..scene.glass_objects import glass_objects, is_glass
 from ..scene.glass_sets import set_members
+from ..scene.render_state import STATE
 from ..scene.runtime import RUNTIME
 
 LIVE_ICON = {True: "PAUSE", False: "PLAY"}  # what pressing Live does next, as Blender's playback buttons show
@@ -84,6 +85,8 @@ class CURVED_GLASS_PT_main(_GlassTab, bpy.types.Panel):
         _wrapped(layout, f"Seen from: {seen_from}", icon="HIDE_OFF")
         if viewer is not None:
             _wrapped(layout, "F12 shows this view's reflection: use Render Image with Reflections", icon="INFO")
+        if STATE.stale_animation:
+            _wrapped(layout, STATE.stale_animation, icon="ERROR")
         progress = RUNTIME.render_progress
         if progress is not None and hasattr(layout, "progress"):
             done, total = progress

@@ -117,6 +117,8 @@ def on_render_start(scene, *_args):
     if engine_fallback.in_progress():
         return  # the add-on's own render of a reflection camera
     STATE.render_running = True
+    STATE.started_frame = scene.frame_current
+    STATE.stale_animation = ""
     if (not bpy.app.background or not live.on_main_thread() or STATE.prerendering
             or STATE.rendering_with_reflections):  # that path has drawn this frame for the camera already
         return
@@ -161,10 +163,22 @@ def on_render_start(scene, *_args):
 
 @persistent
 def on_render_pre(scene, *_args):
-    """Every frame of a batch render uploads the frame drawn ahead, Live on or off."""
-    if (bpy.app.background and live.on_main_thread() and not engine_fallback.in_progress()
-            and not scene.curved_glass.live and RUNTIME.prerendered):
-        upload_prerendered(scene)
+    """Every frame of a batch render uploads the frame drawn ahead, Live on or off; in the UI, an animation
+    render (Ctrl+F12), which runs in a job thread where nothing may be drawn, is said to show one frame's."""
+    if engine_fallback.in_progress():
+        return
+    if bpy.app.background:
+        if live.on_main_thread() and not scene.curved_glass.live and RUNTIME.prerendered:
+            upload_prerendered(scene)
+        return
+    if (STATE.rendering_with_reflections or STATE.stale_animation or STATE.started_frame is None
+            or scene.frame_current == STATE.started_frame):
+        return
+    if any(material.shown_bake(obj.curved_glass.material) is None for obj in glass_objects(scene)):
+        # A bake's frames follow the render; drawn reflections cannot.
+        STATE.stale_animation = (f"Render Animation (Ctrl+F12) cannot redraw reflections between frames: every "
+                                 f"frame showed frame {STATE.started_frame}'s. Use Render Animation with Reflections")
+        print(f"curved_glass: {STATE.stale_animation}")
 
 
 @persistent

@@ -12,6 +12,8 @@ class RenderState:
     prerendering = False  # a batch render's frames are being drawn ahead
     updating = False  # the add-on is updating reflections: its own writes are no edits
     rendering_with_reflections = False  # Render Animation / Render Image with Reflections is running
+    started_frame = None  # the frame Blender's last render started at
+    stale_animation = ""  # what the last animation render in the UI showed instead of each frame's reflections
 
 
 STATE = RenderState()

@@ -43,6 +43,10 @@ def test_the_glass_follows_the_viewport_and_renders_use_the_camera(installed_add
     assert (results["settled_vs_camera_at_eye_max"] <= 1e-6 or results["settled_vs_camera_at_eye_db"] >= 45.0), results
     assert results["render_image"] == ["FINISHED"]
     assert results["render_vs_camera_atlas_max"] == 0.0 or results["render_vs_camera_atlas_db"] >= 45.0, results
+    # Blender's Render Animation (Ctrl+F12) draws nothing between frames: it says so (the panel shows it).
+    assert results["ctrl_f12"] == ["RUNNING_MODAL"] and len(results["ctrl_f12_frames"]) == 3, results
+    assert results["stale_before_ctrl_f12"] == "", results
+    assert "Render Animation with Reflections" in results["stale_after_ctrl_f12"], results
     assert "orthographic" in results["eye_ortho"], results
     assert results["quad_views"] == 4 and "quad view" in results["eye_quad"], results
     assert results["windows_added"] == 1, results

@@ -199,6 +199,35 @@ def step_camera_render():
     scene.curved_glass.eye = "AUTO"
 
 
+def _render_state():
+    from importlib import import_module
+
+    package = next(name for name in sys.modules if name.endswith(".scene.render_state") and "curved_glass" in name)
+    return import_module(package).STATE
+
+
+def step_ctrl_f12():
+    """Blender's own Render Animation of three frames, as Ctrl+F12 starts it: it cannot follow the frames."""
+    scene = bpy.context.scene
+    state["frame_range"] = (scene.frame_start, scene.frame_end, scene.render.filepath)
+    scene.frame_start, scene.frame_end = scene.frame_current, scene.frame_current + 2
+    scene.render.filepath = os.path.join(OUT, "ctrl_f12_")
+    results["stale_before_ctrl_f12"] = _render_state().stale_animation
+    window, area, region = _view3d()
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        results["ctrl_f12"] = sorted(bpy.ops.render.render("INVOKE_DEFAULT", animation=True))
+
+
+def step_wait_ctrl_f12():
+    if bpy.app.is_job_running("RENDER"):
+        return False
+    scene = bpy.context.scene
+    results["ctrl_f12_frames"] = sorted(f for f in os.listdir(OUT) if f.startswith("ctrl_f12_"))
+    results["stale_after_ctrl_f12"] = _render_state().stale_animation
+    scene.frame_start, scene.frame_end, scene.render.filepath = state["frame_range"]
+    return True
+
+
 def step_ortho():
     window, area, region = _view3d()
     r3d = area.spaces.active.region_3d
@@ -346,7 +375,7 @@ def step_screenshot():
 STEPS = [(step_setup, 1.5), (None, TICK), (step_camera_atlas, TICK), (step_orbit, 0.06), (None, 1.0),
          (step_settled, TICK), (step_wait_viewer_back, TICK), (None, TICK), (step_screenshot, TICK),
          (step_render_image, TICK), (step_wait_render, TICK),
-         (step_camera_render, TICK), (step_ortho, TICK), (None, 1.0), (step_ortho_check, TICK),
+         (step_camera_render, TICK), (step_ctrl_f12, TICK), (step_wait_ctrl_f12, TICK), (step_ortho, TICK), (None, 1.0), (step_ortho_check, TICK),
          (step_quad, TICK), (None, TICK), (step_quad_orbit, TICK), (None, 1.0), (step_quad_check, TICK),
          (step_new_window, 1.0), (step_second_window_orbit, TICK), (None, 1.0), (step_second_window_check, TICK),
          (step_clear, TICK), (step_two_scenes, 1.0), (None, 1.0), (step_two_scenes_orbit_a, TICK), (None, 1.5),
