@@ -1,6 +1,6 @@
 """Shared by the operators: which objects they act on, and how they report."""
 
-from ..scene.glass_objects import glass_objects, is_glass
+from ..scene.glass_objects import glass_objects, instanced_glass_message, is_glass
 
 
 def selected_meshes(context):
@@ -28,7 +28,8 @@ def poll_selection(cls, context, need_facetized=False):
 def poll_scene_glass(cls, context):
     """The poll of operators that act on all glass of the scene."""
     if context.scene is None or not glass_objects(context.scene):
-        cls.poll_message_set("No facetized glass in this scene: run Facetize first")
+        instanced = instanced_glass_message(context.scene) if context.scene is not None else ""
+        cls.poll_message_set(instanced or "No facetized glass in this scene: run Facetize first")
         return False
     return True
 

@@ -6,7 +6,7 @@ from ..render.gpu_context import GPUUnavailable
 from ..scene import renderers
 from ..scene.glass_sets import glass_sets
 from ..scene.update import iter_update_all
-from ..scene.glass_objects import glass_objects, in_edit_mode
+from ..scene.glass_objects import glass_objects, in_edit_mode, instanced_glass_message
 from . import common
 
 
@@ -24,7 +24,7 @@ class CURVED_GLASS_OT_update(bpy.types.Operator):
     def execute(self, context):
         scene = context.scene
         if not glass_objects(scene):
-            self.report({"ERROR"}, "No facetized glass in this scene: run Facetize first")
+            self.report({"ERROR"}, instanced_glass_message(scene) or "No facetized glass in this scene: run Facetize first")
             return {"CANCELLED"}
         editing = in_edit_mode(glass_objects(scene))
         if editing:

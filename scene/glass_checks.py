@@ -39,12 +39,16 @@ def check_no_copies(obj):
 
 
 def sharers(obj):
-    """The other objects that use obj's mesh, by name (a library override's linked original is not one)."""
+    """The other objects in a scene that use obj's mesh, by name.
+
+    An object in no scene shows no reflection: a library override's linked original, or the linked objects
+    whose collection instance was made real, share the mesh without being copies of the glass.
+    """
     mesh = obj.data
     if mesh.users - int(mesh.use_fake_user) <= 1:  # the common case, told without looking at every object
         return []
-    original = obj.override_library.reference if obj.override_library is not None else None
-    return sorted(other.name for other in bpy.data.objects if other.data == mesh and other not in (obj, original))
+    return sorted(other.name for other in bpy.data.objects
+                  if other.data == mesh and other != obj and other.users_scene)
 
 
 def check_own_mesh(obj):

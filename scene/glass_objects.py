@@ -59,6 +59,22 @@ def glass_objects(scene):
     return [listed[index] for _name, index in found]
 
 
+def instanced_glass_message(scene):
+    """What to do where the scene shows facetized glass only through a collection instance; "" where it does not.
+
+    A collection instance (File > Link's default, Add > Collection Instance) shows its collection's objects
+    without putting them in the scene: their reflections cannot be updated there.
+    """
+    for obj in scene.objects:
+        collection = obj.instance_collection if obj.instance_type == "COLLECTION" else None
+        glass = next((o for o in collection.all_objects if is_glass(o)), None) if collection is not None else None
+        if glass is not None:
+            return (f"'{glass.name}' is shown through the collection instance '{obj.name}', whose reflections "
+                    f"cannot be updated: make it real (Object > Apply > Make Instances Real), or link the "
+                    f"collection without instancing")
+    return ""
+
+
 def facet_camera_names(scene):
     """Names of the scene's reflection cameras, which no reflection shows."""
     # The type first: it is cheaper to read than the custom properties, on façades of thousands of objects.

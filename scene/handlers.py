@@ -19,7 +19,7 @@ from ..core.render_request import requested_frames
 from ..render import downsample, engine_fallback, exact_pass, exact_surface, gpu_context, shaders
 from . import cameras, changes, live, material, viewer
 from .errors import GlassError
-from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, forget_glass_scan, glass_objects
+from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, forget_glass_scan, glass_objects, instanced_glass_message
 from .leftovers import leftover_cameras, remove_leftovers
 from .render_state import STATE
 from .runtime import RUNTIME
@@ -124,6 +124,9 @@ def on_render_start(scene, *_args):
         return
     glass = glass_objects(scene)
     if not glass:
+        instanced = instanced_glass_message(scene)
+        if instanced:
+            print(f"curved_glass: the reflections keep their saved state in this render: {instanced}")
         return
     if not (scene.curved_glass.live or shows_viewer_eye(scene)):
         if any(material.shown_bake(obj.curved_glass.material) is None for obj in glass):

@@ -115,3 +115,27 @@ def test_linked_glass_missing_a_camera_is_updated_without_making_one(library, tm
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
     assert _counts() == before and _facet_cameras(glass)[0] is None
+
+
+def test_glass_shown_through_a_collection_instance_says_what_to_do_and_made_real_is_updated(library):
+    """File > Link's default instances the collection: its glass is in no scene, and Update said "run Facetize
+    first". Made real, the glass shares its mesh with the linked original, which is in no scene: no copy."""
+    from curved_glass_reflections.scene.glass_objects import glass_objects, instanced_glass_message
+
+    path, name = library
+    scene = _open_linking(path, instance=True)
+    empty = next(o for o in scene.objects if o.instance_type == "COLLECTION")
+    assert not glass_objects(scene)
+    message = instanced_glass_message(scene)
+    assert f"'{name}' is shown through the collection instance '{empty.name}'" in message
+    assert "Make Instances Real" in message
+    assert not bpy.ops.curved_glass.update.poll()
+    select_only(empty)
+    assert bpy.ops.object.duplicates_make_real() == {"FINISHED"}
+    assert instanced_glass_message(scene) == ""
+    glass = next(o for o in glass_objects(scene))
+    before = _counts()
+    select_only(glass)
+    assert bpy.ops.curved_glass.update() == {"FINISHED"}
+    assert RUNTIME.stats_for(glass.name).error == ""
+    assert _counts() == before
