@@ -23,6 +23,7 @@ import numpy as np
 
 from ..core.eye import ViewState
 from ..scene import viewer
+from ..scene.eye import set_viewer
 from ..scene.runtime import RUNTIME
 from . import cases
 
@@ -62,12 +63,12 @@ def measure_orbit(mode):
     orbit_seconds = 2.0 if mode.name != "smoke" else 0.3
     settled = []
     try:
-        RUNTIME.viewers[scene.name] = _view_state(scene, math.radians(-70))  # a first view, untimed: shaders, caches
+        set_viewer(scene, _view_state(scene, math.radians(-70)))  # a first view, untimed: shaders, caches
         _run_timer_until(lambda: False)
         for index in range(positions):
             angle = math.radians(-60 + 120 * index / max(positions - 1, 1))
             changed = time.perf_counter()
-            RUNTIME.viewers[scene.name] = _view_state(scene, angle)
+            set_viewer(scene, _view_state(scene, angle))
             viewer._moved_at = changed
             _run_timer_until(lambda: False)
             settled.append((viewer.update_timings()[-1][2] - changed) * 1000.0)
@@ -76,7 +77,7 @@ def measure_orbit(mode):
 
         def move_and_check():
             now = time.perf_counter() - start
-            RUNTIME.viewers[scene.name] = _view_state(scene, math.radians(-60 + 60 * now))  # 60 degrees a second
+            set_viewer(scene, _view_state(scene, math.radians(-60 + 60 * now)))  # 60 degrees a second
             viewer._moved_at = time.perf_counter()
             return now >= orbit_seconds
 

@@ -73,10 +73,24 @@ def camera_eye(scene, depsgraph):
                         screen=(width, height), far=far, source=CAMERA, label=label, parallel=parallel)
 
 
+def viewer_of(scene):
+    """The ViewState of the 3D Viewport navigated last that shows scene, or None.
+
+    Kept by the scene itself (its session_uid), not by its name: two scenes whose names were swapped kept
+    each other's viewers.
+    """
+    return RUNTIME.viewers.get(scene.session_uid)
+
+
+def set_viewer(scene, state):
+    """Make state (a core.eye.ViewState) the viewer of scene."""
+    RUNTIME.viewers[scene.session_uid] = state
+
+
 def viewer_in_use(scene):
     """The ViewState an update draws for, or None for the scene camera (see the module's doc)."""
     mode = scene.curved_glass.eye
-    viewer = RUNTIME.viewers.get(scene.name)  # a viewport showing another scene is not this scene's eye
+    viewer = viewer_of(scene)  # a viewport showing another scene is not this scene's eye
     if mode == CAMERA or viewer is None:
         return None
     if mode == AUTO and viewer.in_camera_view:

@@ -177,10 +177,12 @@ def on_render_pre(scene, *_args):
     if (STATE.rendering_with_reflections or STATE.stale_animation or STATE.started_frame is None
             or scene.frame_current == STATE.started_frame):
         return
-    if any(material.shown_bake(obj.curved_glass.material) is None for obj in glass_objects(scene)):
-        # A bake's frames follow the render; drawn reflections cannot.
+    drawn = [obj for obj in glass_objects(scene) if material.shown_bake(obj.curved_glass.material) is None]
+    if drawn:  # a bake's frames follow the render; drawn reflections cannot
+        seen_from = RUNTIME.stats_for(drawn[0].name).eye or "the eye drawn last"
         STATE.stale_animation = (f"Render Animation (Ctrl+F12) cannot redraw reflections between frames: every "
-                                 f"frame showed frame {STATE.started_frame}'s. Use Render Animation with Reflections")
+                                 f"frame shows those of frame {STATE.started_frame}, seen from {seen_from}. Use "
+                                 f"Render Animation with Reflections")
         print(f"curved_glass: {STATE.stale_animation}")
 
 

@@ -67,7 +67,7 @@ class Runtime:
     bvh: dict = field(default_factory=dict)  # atlas image name -> core.ray_scene.RayScene cache
     triangles: object = None  # ray_targets.TriangleCache
     shaded_triangles: object = None  # ray_targets.TriangleCache with surfaces, for Exact's cast rays
-    viewers: dict = field(default_factory=dict)  # scene name -> core.eye.ViewState of its 3D Viewport navigated last
+    viewers: dict = field(default_factory=dict)  # scene session_uid -> ViewState of its viewport navigated last
     render_progress: tuple = None  # (frames done, frames) while rendering with reflections
     drawn_eye: dict = field(default_factory=dict)  # atlas image name -> core.eye.Eye.key it shows
 

@@ -25,6 +25,7 @@ import bpy
 
 from ..core.eye import ViewState
 from . import live
+from .eye import set_viewer, viewer_of
 from .glass_objects import glass_objects
 from .render_state import STATE, render_running
 from .runtime import RUNTIME
@@ -34,9 +35,10 @@ PERIOD_SECONDS = 0.08  # at most 12.5 updates a second while the view moves
 MIN_GAP_SECONDS = 0.01  # the UI gets at least this long between two updates
 
 _seen = {}  # region pointer -> (view key, in camera view)
-_viewer_regions = {}  # scene name -> the region pointer of its viewer
-_drawn_keys = {}  # scene name -> the key of the viewer's view drawn last
-_casts_pending = set()  # names of the scenes whose view drawn last was drawn without Exact's casts
+# Scenes are named by their session_uid, as RUNTIME.viewers names them (scene.eye.viewer_of).
+_viewer_regions = {}  # scene -> the region pointer of its viewer
+_drawn_keys = {}  # scene -> the key of the viewer's view drawn last
+_casts_pending = set()  # the scenes whose view drawn last was drawn without Exact's casts
 _draw_handle = None
 _moved_at = 0.0
 _timings = []  # (seconds from the view change to its atlas, for the bench)
@@ -72,16 +74,16 @@ def observe(context):
     last = _seen.get(pointer)
     _seen[pointer] = (view, in_camera)
     navigated = last is not None and (last[1] != in_camera or (last[0] != view and not in_camera))
-    if not navigated and pointer != _viewer_regions.get(scene.name):
+    if not navigated and pointer != _viewer_regions.get(scene.session_uid):
         return False
-    viewer = RUNTIME.viewers.get(scene.name)
+    viewer = viewer_of(scene)
     state = ViewState(view_matrix=view, window_matrix=_rows(rv3d.window_matrix), width=region.width,
                       height=region.height, perspective=bool(rv3d.is_perspective), in_camera_view=in_camera,
                       label=_label(context, rv3d) if navigated or viewer is None else viewer.label)
-    if viewer is not None and pointer == _viewer_regions.get(scene.name) and state.key == viewer.key:
+    if viewer is not None and pointer == _viewer_regions.get(scene.session_uid) and state.key == viewer.key:
         return False
-    RUNTIME.viewers[scene.name] = state
-    _viewer_regions[scene.name] = pointer
+    set_viewer(scene, state)
+    _viewer_regions[scene.session_uid] = pointer
     _moved_at = time.perf_counter()
     start_watching()
     return navigated
@@ -94,13 +96,14 @@ def _draw_callback():
         pass
 
 
-def _update_scene(name, viewer, busy):
-    """One tick for the scene named name, whose viewer is viewer; returns seconds to the next, or None: settled."""
-    scene = bpy.data.scenes.get(name)
+def _update_scene(uid, viewer, busy):
+    """One tick for the scene of session_uid uid, whose viewer is viewer; returns seconds to the next, or None:
+    settled."""
+    scene = next((s for s in bpy.data.scenes if s.session_uid == uid), None)
     if scene is None or not scene.curved_glass.live:
         return None
-    settled = viewer.key == _drawn_keys.get(name)
-    if settled and name not in _casts_pending:
+    settled = viewer.key == _drawn_keys.get(uid)
+    if settled and uid not in _casts_pending:
         return None  # settled: the next navigation starts the timer again
     if busy:
         return PERIOD_SECONDS  # the atlas is the render's now
@@ -109,17 +112,17 @@ def _update_scene(name, viewer, busy):
         return None  # shown nowhere: nothing to keep current
     start = time.perf_counter()
     moved_at = _moved_at
-    moving = not settled and name in _drawn_keys  # a view after a view: Exact casts once they stop
+    moving = not settled and uid in _drawn_keys  # a view after a view: Exact casts once they stop
     with context:
         updated = live.run_live_update(scene, bpy.context.evaluated_depsgraph_get(), allow_engine=False,
                                        exact_casts=not moving)
     if updated:
         if moving and any(g.curved_glass.correction == "PIXEL" for g in glass_objects(scene)):
-            _casts_pending.add(name)
+            _casts_pending.add(uid)
         else:
-            _casts_pending.discard(name)
+            _casts_pending.discard(uid)
         if not settled:
-            _drawn_keys[name] = viewer.key
+            _drawn_keys[uid] = viewer.key
             _timings.append((moved_at, start, time.perf_counter()))
             del _timings[:-512]
     return max(MIN_GAP_SECONDS, PERIOD_SECONDS - (time.perf_counter() - start))
@@ -127,7 +130,7 @@ def _update_scene(name, viewer, busy):
 
 def _tick():
     busy = render_running() or STATE.rendering_with_reflections or STATE.updating
-    waits = [_update_scene(name, viewer, busy) for name, viewer in list(RUNTIME.viewers.items())]
+    waits = [_update_scene(uid, viewer, busy) for uid, viewer in list(RUNTIME.viewers.items())]
     waits = [w for w in waits if w is not None]
     return min(waits) if waits else None
 

@@ -26,6 +26,8 @@ from blender_support import (  # noqa: E402
 )
 from surfaces import cylinder_panel  # noqa: E402
 
+from curved_glass_reflections.scene.eye import set_viewer  # noqa: E402
+
 
 def apple_room(radius_cm=80.0, facets=16, resolution=64):
     from curved_glass_reflections import sample_scenes
@@ -92,7 +94,7 @@ def test_the_viewports_eye_draws_what_the_camera_would_from_there(addon, correct
     update(scene)
     camera_image = atlas(glass)
     view = orbited(scene)
-    RUNTIME.viewers[scene.name] = view_state_of(view, scene, perspective=perspective)
+    set_viewer(scene, view_state_of(view, scene, perspective=perspective))
     try:
         update(scene)
         from_viewport = atlas(glass)
@@ -140,9 +142,9 @@ def test_while_the_view_moves_exact_casts_nothing_then_casts_once_it_stops(addon
     viewer.forget()
     scene.curved_glass.live = True
     try:
-        RUNTIME.viewers[scene.name] = view_state_of(orbited(scene, 20.0), scene)
+        set_viewer(scene, view_state_of(orbited(scene, 20.0), scene))
         assert viewer._tick() is not None and len(casts) == 1 and casts[0] > 0, "the first view casts"
-        RUNTIME.viewers[scene.name] = view_state_of(orbited(scene, 30.0), scene)
+        set_viewer(scene, view_state_of(orbited(scene, 30.0), scene))
         assert viewer._tick() is not None and len(casts) == 1, "a view after a view: nothing cast"
         moving = atlas(glass)
         assert viewer._tick() is not None and len(casts) == 2 and casts[1] > 0, "stopped: the casts come"
@@ -172,7 +174,7 @@ def test_auto_uses_the_camera_in_camera_view_and_every_render_uses_the_camera(ad
     update(scene)
     camera_atlas = atlas(glass)
     try:
-        RUNTIME.viewers[scene.name] = view_state_of(orbited(scene), scene, in_camera_view=True)
+        set_viewer(scene, view_state_of(orbited(scene), scene, in_camera_view=True))
         update(scene)
         assert np.array_equal(atlas(glass), camera_atlas), "AUTO: a viewport in camera view uses the camera"
         scene.curved_glass.eye = "VIEWPORT"
@@ -182,7 +184,7 @@ def test_auto_uses_the_camera_in_camera_view_and_every_render_uses_the_camera(ad
         assert np.array_equal(atlas(glass), camera_render_atlas), "a render draws for the camera"
         assert glass.curved_glass.image.get("curved_glass_eye") == "CAMERA"
         scene.curved_glass.eye = "CAMERA"
-        RUNTIME.viewers[scene.name] = view_state_of(orbited(scene), scene)
+        set_viewer(scene, view_state_of(orbited(scene), scene))
         update(scene)
         assert np.array_equal(atlas(glass), camera_atlas), "CAMERA: the viewport is ignored"
     finally:
@@ -202,7 +204,7 @@ def test_render_animation_draws_the_camera_once_per_frame_and_gives_the_view_bac
     scene.frame_start, scene.frame_end = 1, 3
     scene.frame_set(2)
     camera_at_2 = atlas(glass)
-    RUNTIME.viewers[scene.name] = view_state_of(orbited(scene), scene)
+    set_viewer(scene, view_state_of(orbited(scene), scene))
     drawn = []
     real = scene_update.render_glass
 
@@ -329,3 +331,27 @@ def test_cameras_hidden_solid_viewports_shown_and_nothing_left_when_glass_goes(a
     assert handlers._remove_leftovers_soon() is None
     assert not any("curved_glass_facet" in o.keys() for o in bpy.data.objects)
     assert built["apple"].name in bpy.data.objects
+
+
+def test_a_scenes_viewer_stays_its_own_when_scenes_swap_names(addon):
+    """The viewer is kept by the scene, not its name: swapping two scenes' names gave each the other's viewport
+    eye (a newcomer's run: F12 10.9 dB against 32.2)."""
+    from curved_glass_reflections.scene.eye import current_eye, viewer_of
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, _built = apple_room()
+    other = bpy.data.scenes.new("Other")
+    other.camera = scene.camera
+    state = view_state_of(orbited(scene), scene)
+    try:
+        set_viewer(scene, state)
+        first, second = scene.name, other.name
+        scene.name, other.name = "swapping", first
+        scene.name = second
+        assert viewer_of(scene) is state and viewer_of(other) is None
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        assert current_eye(other, depsgraph).label == current_eye(other, depsgraph, for_render=True).label
+        assert current_eye(scene, depsgraph).label != current_eye(scene, depsgraph, for_render=True).label
+    finally:
+        RUNTIME.viewers.clear()
+        bpy.data.scenes.remove(other)

@@ -352,7 +352,7 @@ def step_two_scenes_check():
     results["b_changed_by_a_orbit"] = float(np.abs(_atlas_b() - state["b_before"]).max())
     results["eye_a_after_orbit"] = _stats().eye
     results["eye_b_after_orbit"] = _stats(state["glass_b"]).eye
-    results["viewers"] = {name: view.label for name, view in _runtime().viewers.items()}
+    results["viewers"] = [view.label for view in _runtime().viewers.values()]
     results["window_a_screen"] = _window_a().screen.name
     scene_a = bpy.data.scenes[state["scene_a"]]
     scene_a.frame_set(scene_a.frame_current + 2)  # Live: a frame change in A draws A for A's viewer
