@@ -6,8 +6,9 @@ Blender when its frame comes (scene/update.py). A frame of 16 panes of
 256 px is about 16 MiB: kept in memory alone, a 2 GiB budget held about 160
 frames, and the frames after those showed the last reflection drawn. Past
 the memory budget each frame's arrays go to a file in a temporary folder
-(TMPDIR's), read back when its frame is rendered and removed with the
-folder when the render ends. Only where the disk too runs short (less than
+(TMPDIR's: where /tmp is held in memory, set TMPDIR to a folder on disk),
+read back when its frame is rendered and removed with the folder when the
+render ends (a render that is killed leaves it, named curved_glass_ahead_*). Only where the disk too runs short (less than
 DISK_RESERVE would be left) does drawing ahead stop.
 
 Plain Python and numpy: the frames are dataclasses with `pixels` and
@@ -70,9 +71,14 @@ class FramesAhead:
         self.written += 1
         path = os.path.join(self.spill_folder, f"{self.written}.npy")
         names = list(frame.loop_uv)
-        with open(path, "wb") as out:  # the pixels, then each member's texture coordinates, in names' order
-            for array in [frame.pixels] + [frame.loop_uv[name] for name in names]:
-                np.save(out, array, allow_pickle=False)
+        try:
+            with open(path, "wb") as out:  # the pixels, then each member's texture coordinates, in names' order
+                for array in [frame.pixels] + [frame.loop_uv[name] for name in names]:
+                    np.save(out, array, allow_pickle=False)
+        except OSError:  # a quota, or the disk filled by another writer: as no room
+            if os.path.exists(path):
+                os.remove(path)
+            return False
         self.frames[key] = dataclasses.replace(frame, pixels=None, loop_uv=None)
         self.spilled[key] = (path, names)
         return True
@@ -84,9 +90,13 @@ class FramesAhead:
         if frame is None or spilled is None:
             return frame
         path, names = spilled
-        with open(path, "rb") as source:
-            pixels = np.load(source, allow_pickle=False)
-            loop_uv = {name: np.load(source, allow_pickle=False) for name in names}
+        try:
+            with open(path, "rb") as source:
+                pixels = np.load(source, allow_pickle=False)
+                loop_uv = {name: np.load(source, allow_pickle=False) for name in names}
+        except (OSError, ValueError) as error:  # removed or cut short under the render: as not drawn ahead
+            print(f"curved_glass: the frame kept on disk in {path} could not be read back ({error})")
+            return None
         return dataclasses.replace(frame, pixels=pixels, loop_uv=loop_uv)
 
     def clear(self):

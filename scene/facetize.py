@@ -68,8 +68,9 @@ def check_clearable(obj):
         linked = [c.name for c in cam.users_collection if not cameras.is_local(c)]
         if not cameras.is_local(cam) or linked:
             where = f"the collection '{linked[0]}', which" if linked else "it"
-            raise GlassError(f"'{obj.name}''s reflection camera '{cam.name}' is linked from another file ({where} "
-                             f"cannot be edited here): clear the glass in that file, or make the collection local")
+            raise GlassError(f"The reflection camera '{cam.name}' of '{obj.name}' is linked from another file "
+                             f"({where} cannot be edited here): clear the glass in that file, or make the "
+                             f"collection local")
 
 
 def max_texture_size():

@@ -27,9 +27,23 @@ def is_glass(obj):
 _SCANS = {}
 
 
+# scene session_uid -> (its objects' names and session ids, instanced_glass_message's answer)
+_INSTANCED = {}
+
+
 def forget_glass_scan():
     """Called wherever objects become glass or stop being it: facetize, clear, undo, redo, file loads."""
     _SCANS.clear()
+    _INSTANCED.clear()
+
+
+def _objects_key(scene):
+    """What identifies the scene's objects: their names and session ids (a few us for thousands)."""
+    objects = scene.objects
+    names = objects.keys()
+    uids = np.empty(len(names), dtype=np.int32)
+    objects.foreach_get("session_uid", uids)
+    return names, uids.tobytes()
 
 
 def glass_objects(scene):
@@ -41,12 +55,8 @@ def glass_objects(scene):
     is converted to another type), so the scan is kept while the scene holds
     the same objects (names and session ids).
     """
-    objects = scene.objects
-    names = objects.keys()
-    uids = np.empty(len(names), dtype=np.int32)
-    objects.foreach_get("session_uid", uids)
-    key = (names, uids.tobytes())
-    listed = list(objects)
+    key = _objects_key(scene)
+    listed = list(scene.objects)
     cached = _SCANS.get(scene.session_uid)
     if cached is not None and cached[0] == key:
         glass = [listed[index] for index in cached[1]]
@@ -63,8 +73,17 @@ def instanced_glass_message(scene):
     """What to do where the scene shows facetized glass only through a collection instance; "" where it does not.
 
     A collection instance (File > Link's default, Add > Collection Instance) shows its collection's objects
-    without putting them in the scene: their reflections cannot be updated there.
+    without putting them in the scene: their reflections cannot be updated there. Kept while the scene holds
+    the same objects (the Update button's poll asks on every redraw of a scene with no glass).
     """
+    key = _objects_key(scene)
+    cached = _INSTANCED.get(scene.session_uid)
+    if cached is None or cached[0] != key:
+        cached = _INSTANCED[scene.session_uid] = (key, _instanced_glass_message(scene))
+    return cached[1]
+
+
+def _instanced_glass_message(scene):
     for obj in scene.objects:
         collection = obj.instance_collection if obj.instance_type == "COLLECTION" else None
         glass = next((o for o in collection.all_objects if is_glass(o)), None) if collection is not None else None

@@ -202,6 +202,7 @@ def on_load(*_args):
     # Loading a file drops non-persistent timers: pending requests are gone.
     live.reset()
     STATE.render_running = False
+    STATE.started_frame, STATE.stale_animation = None, ""  # the last file's Ctrl+F12 note is not this one's
     cameras.adopt_legacy()  # a file saved by an earlier version
     # A batch render of this file will need the GPU from inside its render,
     # where it cannot be brought up: bring it up now.

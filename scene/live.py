@@ -26,7 +26,7 @@ from .windows import scene_context
 THROTTLE_SECONDS = 0.1
 
 _requested = False
-_requested_scenes = []  # names of the scenes asked for (None: the context's scene), in order
+_requested_scenes = []  # session_uids of the scenes asked for (None: the context's scene), in order
 _scheduled = False
 _skipped_for_edit_mode = False
 
@@ -91,8 +91,8 @@ def run_live_update(scene, depsgraph, allow_engine=True, **overrides):
 def _timer_update():
     global _requested, _scheduled
     _requested = False
-    names, _requested_scenes[:] = list(_requested_scenes), []
-    for scene in _scenes_named(names):
+    asked, _requested_scenes[:] = list(_requested_scenes), []
+    for scene in _scenes_asked(asked):
         try:
             context = scene_context(scene)
             if context is None or not scene.curved_glass.live:
@@ -109,11 +109,12 @@ def _timer_update():
     return None
 
 
-def _scenes_named(names):
-    """The scenes the requests named (None: the context's), each once, in order."""
+def _scenes_asked(asked):
+    """The scenes of the requests' session_uids (None: the context's), each once, in order."""
+    by_uid = {scene.session_uid: scene for scene in bpy.data.scenes}
     scenes = []
-    for name in names:
-        scene = bpy.context.scene if name is None else bpy.data.scenes.get(name)
+    for uid in asked:
+        scene = bpy.context.scene if uid is None else by_uid.get(uid)
         if scene is not None and scene not in scenes:
             scenes.append(scene)
     return scenes
@@ -123,9 +124,9 @@ def request_update(scene=None):
     """Schedule one throttled live update of scene (viewport edits, setting changes; None: the context's)."""
     global _requested, _scheduled
     _requested = True
-    name = scene.name if scene is not None else None
-    if name not in _requested_scenes:
-        _requested_scenes.append(name)
+    uid = scene.session_uid if scene is not None else None  # kept by the scene, not its name (a rename)
+    if uid not in _requested_scenes:
+        _requested_scenes.append(uid)
     if _scheduled and bpy.app.timers.is_registered(_timer_update):
         return
     _scheduled = True
@@ -144,3 +145,4 @@ def reset():
     if bpy.app.timers.is_registered(_timer_update):
         bpy.app.timers.unregister(_timer_update)
     _requested = _scheduled = _skipped_for_edit_mode = False
+    _requested_scenes.clear()

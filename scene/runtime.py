@@ -61,7 +61,7 @@ class Runtime:
     set_geometry: dict = field(default_factory=dict)  # first member's name -> (members' keys, SetGeometry)
     reads: dict = field(default_factory=dict)  # glass name -> its last read for planning (scene/views.py)
     previous: dict = field(default_factory=dict)  # atlas image name -> (pixels, {group: view key}[, Exact's state])
-    prerendered: FramesAhead = field(default_factory=FramesAhead)  # (glass name, frame) -> glass_frame.GlassFrame
+    prerendered: FramesAhead = field(default_factory=FramesAhead)  # (atlas image name, frame) -> GlassFrame
     facet_indices: dict = field(default_factory=dict)  # mesh name -> mesh_io.read_facet_index result
     rays: dict = field(default_factory=dict)  # glass name (+ EXACT_FRUSTA) -> core.correction.ReflectionRays
     bvh: dict = field(default_factory=dict)  # atlas image name -> core.ray_scene.RayScene cache

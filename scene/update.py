@@ -1,5 +1,6 @@
 """Updating reflections: every set of the scene for one eye, and frames drawn ahead for batch renders."""
 
+import math
 import os
 
 import bpy
@@ -100,7 +101,7 @@ def ahead_memory_bytes():
         megabytes = float(value)
     except ValueError:
         megabytes = -1.0
-    if not megabytes >= 0.0:
+    if not (megabytes >= 0.0 and math.isfinite(megabytes)):
         print(f"curved_glass: {AHEAD_MEMORY_VARIABLE}={value!r} is not a number of megabytes; "
               f"using {frames_ahead.MEMORY_BYTES // 2**20}")
         return frames_ahead.MEMORY_BYTES

@@ -20,6 +20,7 @@ that scene (in its window's context), not the one the active window shows.
 """
 
 import time
+import traceback
 
 import bpy
 
@@ -74,12 +75,14 @@ def observe(context):
     last = _seen.get(pointer)
     _seen[pointer] = (view, in_camera)
     navigated = last is not None and (last[1] != in_camera or (last[0] != view and not in_camera))
-    if not navigated and pointer != _viewer_regions.get(scene.session_uid):
+    # A viewport navigated while showing another scene, whose window now shows this one, is its viewer too.
+    switched = not navigated and viewer_of(scene) is None and pointer in _viewer_regions.values()
+    if not (navigated or switched) and pointer != _viewer_regions.get(scene.session_uid):
         return False
     viewer = viewer_of(scene)
     state = ViewState(view_matrix=view, window_matrix=_rows(rv3d.window_matrix), width=region.width,
                       height=region.height, perspective=bool(rv3d.is_perspective), in_camera_view=in_camera,
-                      label=_label(context, rv3d) if navigated or viewer is None else viewer.label)
+                      label=_label(context, rv3d) if navigated or switched or viewer is None else viewer.label)
     if viewer is not None and pointer == _viewer_regions.get(scene.session_uid) and state.key == viewer.key:
         return False
     set_viewer(scene, state)
@@ -130,7 +133,12 @@ def _update_scene(uid, viewer, busy):
 
 def _tick():
     busy = render_running() or STATE.rendering_with_reflections or STATE.updating
-    waits = [_update_scene(uid, viewer, busy) for uid, viewer in list(RUNTIME.viewers.items())]
+    waits = []
+    for uid, viewer in list(RUNTIME.viewers.items()):
+        try:
+            waits.append(_update_scene(uid, viewer, busy))
+        except Exception:  # one scene's failure must not stop the timer for the others (a timer that raises is dropped)
+            traceback.print_exc()
     waits = [w for w in waits if w is not None]
     return min(waits) if waits else None
 

@@ -355,3 +355,42 @@ def test_a_scenes_viewer_stays_its_own_when_scenes_swap_names(addon):
     finally:
         RUNTIME.viewers.clear()
         bpy.data.scenes.remove(other)
+
+
+def test_a_viewport_whose_window_switches_scene_is_that_scenes_viewer(addon):
+    """One window, orbited in scene A, then switched to scene B: B takes that viewport as its viewer, as it did
+    when there was one viewer for all scenes; a viewport that was nobody's viewer does not become one unmoved."""
+    from types import SimpleNamespace
+
+    from mathutils import Matrix
+
+    from curved_glass_reflections.scene import viewer
+    from curved_glass_reflections.scene.eye import viewer_of
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, _built = apple_room()
+    other = bpy.data.scenes.new("Other")
+
+    def drawn(scene_shown, pointer, turned):
+        view = Matrix.Rotation(math.radians(turned), 4, "Z") @ Matrix.Translation((0.0, 0.0, -5.0))
+        rv3d = SimpleNamespace(view_matrix=view, window_matrix=Matrix.Identity(4), view_perspective="PERSP",
+                               is_perspective=True)
+        region = SimpleNamespace(as_pointer=lambda: pointer, width=200, height=150)
+        context = SimpleNamespace(region_data=rv3d, region=region, scene=scene_shown, screen=None, area=None,
+                                  space_data=None)
+        return viewer.observe(context)
+
+    viewer.forget()
+    try:
+        drawn(scene, 1, 0.0)  # first seen: no navigation yet
+        assert viewer_of(scene) is None
+        assert drawn(scene, 1, 20.0) and viewer_of(scene) is not None  # orbited
+        drawn(other, 2, 0.0)
+        drawn(other, 2, 0.0)
+        assert viewer_of(other) is None  # another viewport, never navigated
+        drawn(other, 1, 20.0)  # the orbited viewport's window now shows Other
+        assert viewer_of(other) is not None and viewer_of(other).key == viewer_of(scene).key
+    finally:
+        viewer.forget()
+        RUNTIME.viewers.clear()
+        bpy.data.scenes.remove(other)

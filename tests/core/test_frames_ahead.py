@@ -69,3 +69,14 @@ def test_with_no_room_on_disk_nothing_is_kept(tmp_path):
     assert ahead.get("k") is None and not ahead and not os.listdir(ahead.spill_folder)
     ahead.clear()
     assert not os.listdir(tmp_path)
+
+
+def test_a_frame_that_cannot_be_read_back_counts_as_not_drawn_ahead(tmp_path, capsys):
+    ahead = FramesAhead(memory_bytes=0, disk_reserve=0, folder=str(tmp_path))
+    assert ahead.put("k", _frame(4))
+    path, _names = ahead.spilled["k"]
+    with open(path, "r+b") as spilled:
+        spilled.truncate(100)  # cut short under the render
+    assert ahead.get("k") is None
+    assert "could not be read back" in capsys.readouterr().out
+    ahead.clear()
