@@ -21,7 +21,7 @@ from .glass_objects import glass_objects, in_edit_mode
 from .render_state import STATE, render_running
 from .runtime import RUNTIME
 from .update import update_all, upload_prerendered
-from .windows import scene_context
+from .windows import scene_context, scene_of
 
 THROTTLE_SECONDS = 0.1
 
@@ -111,10 +111,9 @@ def _timer_update():
 
 def _scenes_asked(asked):
     """The scenes of the requests' session_uids (None: the context's), each once, in order."""
-    by_uid = {scene.session_uid: scene for scene in bpy.data.scenes}
     scenes = []
     for uid in asked:
-        scene = bpy.context.scene if uid is None else by_uid.get(uid)
+        scene = bpy.context.scene if uid is None else scene_of(uid)
         if scene is not None and scene not in scenes:
             scenes.append(scene)
     return scenes

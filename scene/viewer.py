@@ -30,7 +30,7 @@ from .eye import set_viewer, viewer_of
 from .glass_objects import glass_objects
 from .render_state import STATE, render_running
 from .runtime import RUNTIME
-from .windows import scene_context
+from .windows import scene_context, scene_of
 
 PERIOD_SECONDS = 0.08  # at most 12.5 updates a second while the view moves
 MIN_GAP_SECONDS = 0.01  # the UI gets at least this long between two updates
@@ -102,7 +102,7 @@ def _draw_callback():
 def _update_scene(uid, viewer, busy):
     """One tick for the scene of session_uid uid, whose viewer is viewer; returns seconds to the next, or None:
     settled."""
-    scene = next((s for s in bpy.data.scenes if s.session_uid == uid), None)
+    scene = scene_of(uid)
     if scene is None or not scene.curved_glass.live:
         return None
     settled = viewer.key == _drawn_keys.get(uid)

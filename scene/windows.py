@@ -11,6 +11,11 @@ import contextlib
 import bpy
 
 
+def scene_of(uid):
+    """The scene whose session_uid is uid (how the viewers and Live's requests name scenes), or None: removed."""
+    return next((scene for scene in bpy.data.scenes if scene.session_uid == uid), None)
+
+
 def window_showing(scene):
     """A window showing scene, or None (background mode has none)."""
     manager = bpy.context.window_manager
