@@ -2,9 +2,11 @@
 
 Solid shading colours objects by their material's viewport colour unless its
 colour type is Texture, which shows the glass's active UV map and image: the
-reflection. Live switches the Solid 3D Viewports of the open windows to
-Texture, remembers each one's colour before (Scene.curved_glass.solid_color_backup,
+reflection. Live switches the Solid 3D Viewports of the windows showing its
+scene to Texture, remembers each one's colour before (Scene.curved_glass.solid_color_backup,
 saved with the file), and Clear of the scene's last glass gives them back.
+Another scene's windows are left as they are: with two scenes open, each
+scene's Live and Clear change only its own viewports.
 """
 
 import bpy
@@ -12,11 +14,13 @@ import bpy
 SEPARATOR = ";"
 
 
-def _solid_spaces():
-    """(key, shading) of every Solid 3D Viewport in the open windows."""
+def _solid_spaces(scene):
+    """(key, shading) of every 3D Viewport in the open windows showing scene."""
     found = []
     wm = bpy.context.window_manager
     for window in wm.windows if wm is not None else ():
+        if window.scene != scene:
+            continue
         screen = window.screen
         for index, area in enumerate(screen.areas):
             if area.type != "VIEW_3D":
@@ -35,7 +39,7 @@ def show_in_solid(scene):
     """Switch Solid viewports to Texture colour; returns how many were switched."""
     backup = _backup(scene)
     switched = 0
-    for key, shading in _solid_spaces():
+    for key, shading in _solid_spaces(scene):
         if shading.type == "SOLID" and shading.color_type != "TEXTURE":
             backup.setdefault(key, shading.color_type)
             shading.color_type = "TEXTURE"
@@ -49,7 +53,7 @@ def restore_solid(scene):
     """Give the switched viewports their colour back (those still showing Texture); returns how many."""
     backup = _backup(scene)
     restored = 0
-    for key, shading in _solid_spaces():
+    for key, shading in _solid_spaces(scene):
         if key in backup and shading.color_type == "TEXTURE":
             shading.color_type = backup[key]
             restored += 1

@@ -5,7 +5,8 @@ tests/real_blender/scripts/ui_viewer.py orbits the 3D Viewport of the paper
 room with Live on, then checks: the settled atlas equals the one the scene
 camera draws from the viewport's eye; Render Image with Reflections renders
 the camera's reflection; an orthographic view and a quad view pane are
-followed; Live switched Solid shading to Texture colour and Clear gave it back.
+followed; Live switched Solid shading to Texture colour and Clear gave it back,
+and with two scenes in two windows, only in the windows showing its scene.
 It runs with Flat Panes and again with Exact, whose search then runs for the
 viewport's eye.
 """
@@ -61,6 +62,10 @@ def test_the_glass_follows_the_viewport_and_renders_use_the_camera(installed_add
         assert results["window_a_screen"] in eye, results
     assert results["solid_color_after_live"] == "TEXTURE"
     assert results["solid_color_after_clear"] != "TEXTURE", "Clear gives Solid shading its colour back"
+    # Each scene's Live and Clear change only the Solid viewports of the windows showing it.
+    assert (results["solid_a_after_live_a"], results["solid_b_after_live_a"]) == ("TEXTURE", "MATERIAL"), results
+    assert results["clear_a"] == ["FINISHED"], results
+    assert (results["solid_a_after_clear_a"], results["solid_b_after_clear_a"]) == ("OBJECT", "MATERIAL"), results
     assert results["import_rc"] == 0 and png.is_file()
     if os.environ.get("CGR_UPDATE_DOCS_SCREENSHOT") == "1" and correction == "NONE":
         shutil.copyfile(png, Path(__file__).resolve().parents[2] / "docs" / "images" / "ui_viewer.png")

@@ -372,6 +372,31 @@ def step_screenshot():
     results["import_rc"] = shot.returncode
 
 
+def _largest_view3d(window):
+    return max((a for a in window.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
+
+
+def step_solid_two_scenes():
+    """Live and Clear in A switch only A's Solid viewports to Texture and back; B's window keeps its colour."""
+    window_a, window_b = _window_a(), _window()
+    shading_a = _largest_view3d(window_a).spaces.active.shading
+    shading_b = _largest_view3d(window_b).spaces.active.shading
+    shading_a.type = shading_b.type = "SOLID"
+    shading_a.color_type, shading_b.color_type = "OBJECT", "MATERIAL"
+    scene_a = bpy.data.scenes[state["scene_a"]]
+    scene_a.curved_glass.live = False
+    scene_a.curved_glass.live = True
+    results["solid_a_after_live_a"], results["solid_b_after_live_a"] = shading_a.color_type, shading_b.color_type
+    area = _largest_view3d(window_a)
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    for obj in scene_a.objects:
+        obj.select_set(obj.name == "Glass", view_layer=scene_a.view_layers[0])
+    with bpy.context.temp_override(window=window_a, screen=window_a.screen, area=area, region=region,
+                                   scene=scene_a):
+        results["clear_a"] = sorted(bpy.ops.curved_glass.clear())
+    results["solid_a_after_clear_a"], results["solid_b_after_clear_a"] = shading_a.color_type, shading_b.color_type
+
+
 STEPS = [(step_setup, 1.5), (None, TICK), (step_camera_atlas, TICK), (step_orbit, 0.06), (None, 1.0),
          (step_settled, TICK), (step_wait_viewer_back, TICK), (None, TICK), (step_screenshot, TICK),
          (step_render_image, TICK), (step_wait_render, TICK),
@@ -379,7 +404,7 @@ STEPS = [(step_setup, 1.5), (None, TICK), (step_camera_atlas, TICK), (step_orbit
          (step_quad, TICK), (None, TICK), (step_quad_orbit, TICK), (None, 1.0), (step_quad_check, TICK),
          (step_new_window, 1.0), (step_second_window_orbit, TICK), (None, 1.0), (step_second_window_check, TICK),
          (step_clear, TICK), (step_two_scenes, 1.0), (None, 1.0), (step_two_scenes_orbit_a, TICK), (None, 1.5),
-         (step_two_scenes_check, TICK)]
+         (step_two_scenes_check, TICK), (step_solid_two_scenes, TICK)]
 _index = 0
 
 
