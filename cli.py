@@ -5,10 +5,10 @@ Under the bpy module the same commands run through `main(argv)`.
 
 import bpy
 
+from .cli_commands import main
+
 
 def _cli_handler(argv):
-    from .cli_commands import main
-
     return main(argv)
 
 

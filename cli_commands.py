@@ -11,8 +11,17 @@ import re
 import sys
 import time
 
+import bpy
+
+from . import sample_scenes
 from .core.listing import quoted_names
 from .core.safe_write import write_then_rename
+from .scene import bake, farm
+from .scene.animation_render import render_frames
+from .scene.errors import GlassError
+from .scene.facetize import facetize
+from .scene.glass_objects import glass_objects
+from .scene.update import update_glass
 
 PROG = "curved_glass"
 
@@ -62,8 +71,6 @@ def writable_folder(path):
 
 
 def open_blend(path):
-    import bpy
-
     if not os.path.isfile(path):
         raise CommandError(f"no such file: {path}")
     try:
@@ -81,8 +88,6 @@ def engine_choices(error):
 
 def missing_images():
     """Names of the images the file reads from disk that are not there (they render pink)."""
-    import bpy
-
     return sorted(image.name for image in bpy.data.images
                   if image.source in {"FILE", "SEQUENCE"} and image.packed_file is None and image.filepath
                   and image.users and not os.path.exists(bpy.path.abspath(image.filepath, library=image.library)))
@@ -100,10 +105,6 @@ def _progress(done, total, label):
 
 
 def command_sample(args):
-    import bpy
-
-    from . import sample_scenes
-
     if args.name not in sample_scenes.SCENES:
         raise CommandError(f"unknown sample {args.name!r}; choose from {', '.join(sorted(sample_scenes.SCENES))}")
     out = os.path.abspath(args.out)
@@ -126,19 +127,11 @@ def command_sample(args):
 
 
 def _save_blend(path, relative_remap=True):
-    import bpy
-
     write_then_rename(path, lambda temporary: bpy.ops.wm.save_as_mainfile(
         filepath=temporary, check_existing=False, copy=True, relative_remap=relative_remap))
 
 
 def _facetize_sample(scene, built, facets, resolution):
-    import bpy
-
-    from .scene.errors import GlassError
-    from .scene.facetize import facetize
-    from .scene.update import update_glass
-
     glass = built["glass"]
     glass = glass if isinstance(glass, list) else [glass]
     values = {"facets": facets, "method": "STRIPS", "tolerance": 1.0, "projection": "WINDOW",
@@ -154,11 +147,6 @@ def _facetize_sample(scene, built, facets, resolution):
 
 
 def command_render(args):
-    import bpy
-
-    from .scene.animation_render import render_frames
-    from .scene.glass_objects import glass_objects
-
     out = writable_folder(args.out)
     scene = open_blend(args.file)
     frames = parse_frames(args.frames, scene) if args.frames else scene_frames(scene)
@@ -188,9 +176,6 @@ def command_render(args):
 
 
 def command_bake(args):
-    from .scene import bake
-    from .scene.errors import GlassError
-
     out = writable_folder(args.out)
     scene = open_blend(args.file)
     frames = parse_frames(args.frames, scene) if args.frames else scene_frames(scene)
@@ -215,8 +200,6 @@ def command_bake(args):
 
 
 def command_farm(args):
-    from .scene import farm
-
     scene = open_blend(args.file)
     if args.frames:
         frames = parse_frames(args.frames, scene)
@@ -237,6 +220,7 @@ def command_farm(args):
 
 
 def command_bench(args):
+    # Only here: the benchmark package is large, and no other command needs it.
     from .bench_runner import run_bench
 
     return run_bench(quick=args.quick, out=writable_folder(args.out))

@@ -1,10 +1,11 @@
 import bpy
 from bpy.props import EnumProperty, FloatProperty
 
+from .. import sample_scenes
+from ..sample_scenes import SCENE_DESCRIPTIONS
+
 
 def _sample_items(self, context):
-    from ..sample_scenes import SCENE_DESCRIPTIONS
-
     return [(name, name.replace("_", " ").title(), text) for name, text in SCENE_DESCRIPTIONS.items()]
 
 
@@ -20,8 +21,6 @@ class CURVED_GLASS_OT_add_sample(bpy.types.Operator):
                              default=80.0, min=0.0)
 
     def execute(self, context):
-        from .. import sample_scenes
-
         options = {}
         if self.scene_name == "paper_room":
             options["radius_cm"] = self.radius_cm if self.radius_cm > 0 else float("inf")

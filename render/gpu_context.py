@@ -1,6 +1,7 @@
 """One function that guarantees a GPU context, in the UI and in background mode."""
 
 import bpy
+import gpu
 
 _ready = False
 
@@ -16,8 +17,6 @@ class GPUUnavailable(RuntimeError):
 
 
 def _can_draw():
-    import gpu
-
     try:
         gpu.types.GPUOffScreen(1, 1)
     except Exception:  # SystemError in background mode, others from drivers
@@ -54,8 +53,6 @@ def ensure_gpu():
     if _can_draw():
         _ready = True
         return
-    import gpu
-
     try:
         if hasattr(gpu, "init"):
             gpu.init()
@@ -82,7 +79,5 @@ def gpu_available():
 
 
 def renderer_name():
-    import gpu
-
     ensure_gpu()
     return gpu.platform.renderer_get()
