@@ -59,8 +59,11 @@ def check_editable(obj):
 
 
 def check_clearable(obj):
-    """Raise GlassError where Clear could not take away all it made for obj: glass, or cameras, another file owns."""
+    """Raise GlassError where Clear could not take away all it made for obj alone: glass, or cameras, another
+    file owns, or a mesh it shares with a linked duplicate (the UV map, facets and material Clear takes off the
+    mesh are the other object's too: it would show no reflection)."""
     check_editable(obj)
+    glass_checks.check_own_mesh(obj)
     for item in obj.curved_glass.facet_data:
         cam = item.camera
         if cam is None:

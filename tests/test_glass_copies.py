@@ -111,3 +111,33 @@ def test_a_linked_duplicate_is_refused_until_it_has_a_mesh_of_its_own_then_separ
     assert not any(errors.values()), errors
     assert copy.curved_glass.set_id != glass.curved_glass.set_id and copy.curved_glass.image != glass.curved_glass.image
     assert np.array_equal(_atlas(glass), before)
+
+
+def test_clear_of_a_linked_duplicate_or_its_original_is_refused_and_changes_nothing(addon):
+    """Found by a newcomer run: Clear of an Alt+D copy took the shared mesh's UV map, facets and material, and
+    the original showed no reflection (35.7 against 14.9 dB); Clear of the original moved its cameras to the
+    copy. Either is refused, nothing changed; given its own mesh, the copy clears alone."""
+    bpy, scene, glass, update_all = _setup()
+    from blender_support import select_only
+    from curved_glass_reflections.scene import mesh_io
+
+    select_only(glass)
+    assert bpy.ops.object.duplicate(linked=True) == {"FINISHED"}
+    copy = bpy.context.view_layer.objects.active
+    mesh, cameras, mat = glass.data, _cameras(glass), glass.curved_glass.material
+    parents = {name: bpy.data.objects[name].parent for name in cameras}
+    counts = (len(bpy.data.objects), len(bpy.data.images), len(bpy.data.materials))
+    for target in (copy, glass):
+        select_only(target)
+        with pytest.raises(RuntimeError, match="shares its mesh"):
+            bpy.ops.curved_glass.clear()
+        assert (len(bpy.data.objects), len(bpy.data.images), len(bpy.data.materials)) == counts
+        assert mesh.uv_layers.get(mesh_io.UV_MAP) is not None and mesh.attributes.get(mesh_io.FACET_ATTRIBUTE)
+        assert all(slot.material == mat for slot in glass.material_slots)
+        assert _cameras(glass) == cameras and {n: bpy.data.objects[n].parent for n in cameras} == parents
+        assert len(copy.curved_glass.facet_data) and len(glass.curved_glass.facet_data)
+    copy.data = copy.data.copy()  # Object > Relations > Make Single User > Object & Data
+    select_only(copy)
+    assert bpy.ops.curved_glass.clear() == {"FINISHED"}
+    assert mesh.uv_layers.get(mesh_io.UV_MAP) is not None and _cameras(glass) == cameras
+    assert not update_all(scene, bpy.context.evaluated_depsgraph_get()).get(glass.name)
