@@ -22,8 +22,9 @@ class CURVED_GLASS_OT_clear(bpy.types.Operator):
             self.report({"ERROR"}, "None of the selected objects has reflections to clear")
             return {"CANCELLED"}
         try:
+            clearing = {obj.name for obj in targets}
             for obj in targets:  # all checked before any is cleared: nothing is half done
-                check_clearable(obj)
+                check_clearable(obj, clearing)
         except GlassError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}

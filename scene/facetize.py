@@ -17,6 +17,7 @@ import gpu
 import numpy as np
 
 from ..core import atlas, facets, planning
+from ..core.listing import quoted_names
 from . import cameras, glass_checks, legacy_exact, material, mesh_io, solid_view
 from .glass_copies import separate_copies
 from .errors import GlassError
@@ -58,12 +59,17 @@ def check_editable(obj):
         raise GlassError(f"'{obj.name}' is a library override: make it local first (Object > Relations > Make Local)")
 
 
-def check_clearable(obj):
-    """Raise GlassError where Clear could not take away all it made for obj alone: glass, or cameras, another
-    file owns, or a mesh it shares with a linked duplicate (the UV map, facets and material Clear takes off the
-    mesh are the other object's too: it would show no reflection)."""
+def check_clearable(obj, clearing=()):
+    """Raise GlassError where Clear could not take away all it made for obj: glass, or cameras, another file
+    owns, or a mesh it shares with glass not among clearing (the names cleared with it): the UV map, facets and
+    material Clear takes off the mesh are that glass's too, which would be left showing no reflection."""
     check_editable(obj)
-    glass_checks.check_own_mesh(obj)
+    others = [name for name in glass_checks.sharers(obj) if name not in clearing and is_glass(bpy.data.objects[name])]
+    if others:
+        raise GlassError(f"'{obj.name}' shares its mesh with {quoted_names(others, 3)} (a linked duplicate), "
+                         f"whose reflection Clear would take too: select both to clear them together, or give "
+                         f"'{obj.name}' a mesh of its own first (Object > Relations > Make Single User > "
+                         f"Object & Data)")
     for item in obj.curved_glass.facet_data:
         cam = item.camera
         if cam is None:

@@ -116,7 +116,8 @@ def test_a_linked_duplicate_is_refused_until_it_has_a_mesh_of_its_own_then_separ
 def test_clear_of_a_linked_duplicate_or_its_original_is_refused_and_changes_nothing(addon):
     """Found by a newcomer run: Clear of an Alt+D copy took the shared mesh's UV map, facets and material, and
     the original showed no reflection (35.7 against 14.9 dB); Clear of the original moved its cameras to the
-    copy. Either is refused, nothing changed; given its own mesh, the copy clears alone."""
+    copy. Either alone is refused, nothing changed (both together clear: tests/test_hostile_input.py); given its
+    own mesh, the copy clears alone."""
     bpy, scene, glass, update_all = _setup()
     from blender_support import select_only
     from curved_glass_reflections.scene import mesh_io

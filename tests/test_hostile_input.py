@@ -796,15 +796,19 @@ def _linked_duplicate(env, obj):
 
 
 def _cleared_in_turn(env, order, mesh, original, counts):
-    """Clear each glass of order in turn: their shared mesh must get its own material back, nothing left."""
+    """Clear of the first glass of order alone is refused (it would take the others' reflection), then of all of
+    them together: their shared mesh must get its own material back, nothing left."""
     names = [glass.name for glass in order]
-    for glass in order:
-        env.select(glass)
-        check(env.op("clear").status == "FINISHED", f"clear of {glass.name} was refused")
+    env.select(order[0])
+    refused = env.op("clear")
+    check(refused.status == "CANCELLED" and "select both" in refused.message,
+          f"clear of {names[0]} alone: {refused.status} {refused.message!r}")
+    env.select(*order)
+    check(env.op("clear").status == "FINISHED", f"clear of {' and '.join(names)} was refused")
     check(list(mesh.materials) == [original],
           f"clearing {' then '.join(names)} left {[m.name for m in mesh.materials]}")
     check(env.datablocks() == counts, f"add-on data left after clearing: {env.datablocks()} vs {counts}")
-    return f"cleared {names[0]} first: the original material is back, nothing left"
+    return f"{names[0]} alone refused, both cleared together: the original material is back, nothing left"
 
 
 @case("linked duplicates (Alt+D) facetized alone or together")
