@@ -24,6 +24,7 @@ from .leftovers import leftover_cameras, remove_leftovers
 from .render_state import STATE
 from .runtime import RUNTIME
 from .update import prerender_frames, shows_viewer_eye, update_all, upload_prerendered
+from .windows import scene_context, scene_of
 
 
 @persistent
@@ -201,6 +202,7 @@ def on_load(*_args):
     viewer.forget()
     # Loading a file drops non-persistent timers: pending requests are gone.
     live.reset()
+    _undone_scenes.clear()
     STATE.render_running = False
     STATE.started_frame, STATE.stale_animation = None, ""  # the last file's Ctrl+F12 note is not this one's
     cameras.adopt_legacy()  # a file saved by an earlier version
@@ -224,11 +226,53 @@ def on_undo(*_args):
     forget_glass_scan()  # and find it anew: undo may have facetized or cleared some
     if RUNTIME.batch_cache is not None:
         RUNTIME.batch_cache.clear()
+    # Live redraws what undo changed; with Live off, glass whose reflection undo emptied is redrawn once.
+    _undone_scenes[:] = [scene.session_uid for scene in bpy.data.scenes
+                         if not scene.curved_glass.live and lost_reflections(scene)]
+    if _undone_scenes and not bpy.app.timers.is_registered(redraw_after_undo):
+        bpy.app.timers.register(redraw_after_undo, first_interval=0.0)
+
+
+_undone_scenes = []  # session_uids of the scenes redraw_after_undo redraws
+
+
+def lost_reflections(scene):
+    """The scene's glass whose reflection image undo or redo brought back empty.
+
+    Undo and redo restore an image the add-on draws (generated, not packed) without its pixels: the glass
+    would show black, and a file saved then would keep it so.
+    """
+    return [obj for obj in glass_objects(scene)
+            if (image := obj.curved_glass.image) is not None and image.source == "GENERATED"
+            and image.packed_file is None and not image.has_data]
+
+
+def redraw_after_undo():
+    """Redraw the glass lost_reflections finds in the scenes on_undo noted (a timer: after undo finishes)."""
+    asked, _undone_scenes[:] = list(_undone_scenes), []
+    for scene in filter(None, map(scene_of, asked)):
+        context = scene_context(scene)
+        glass = lost_reflections(scene)
+        if context is None or not glass or STATE.updating:
+            continue
+        STATE.updating = True
+        try:
+            with context:
+                update_all(scene, bpy.context.evaluated_depsgraph_get(), glass)
+        except Exception:  # a timer must never raise into Blender
+            traceback.print_exc()
+        finally:
+            STATE.updating = False
+    return None
 
 
 @persistent
 def on_save(*_args):
-    """A saved file shows the camera's reflection, packed, so it renders the same anywhere."""
+    """A saved file shows the camera's reflection, packed, so it renders the same anywhere, and keeps no camera
+    of deleted glass (in a background script, where timers never run, _remove_leftovers_soon did not)."""
+    for each in bpy.data.scenes:
+        if leftover_cameras(each):
+            remove_leftovers(each)
     scene = bpy.context.scene
     if (scene is not None and not bpy.app.background and live.on_main_thread() and not STATE.updating
             and shows_viewer_eye(scene)):
@@ -284,8 +328,10 @@ def unregister():
         while function in handler_list:
             handler_list.remove(function)
     live.reset()
-    if bpy.app.timers.is_registered(_remove_leftovers_soon):
-        bpy.app.timers.unregister(_remove_leftovers_soon)
+    for timer in (_remove_leftovers_soon, redraw_after_undo):
+        if bpy.app.timers.is_registered(timer):
+            bpy.app.timers.unregister(timer)
+    _undone_scenes.clear()
     _object_counts.clear()
     RUNTIME.reset()
     shaders.release()

@@ -264,6 +264,7 @@ def test_register_unregister_leaves_nothing_behind(addon):
         assert not bpy.app.timers.is_registered(live._timer_update)
         assert not bpy.app.timers.is_registered(viewer._tick)
         assert not bpy.app.timers.is_registered(handlers._remove_leftovers_soon)
+        assert not bpy.app.timers.is_registered(handlers.redraw_after_undo)
         menu_funcs = bpy.types.VIEW3D_MT_object.draw._draw_funcs if hasattr(bpy.types.VIEW3D_MT_object.draw, "_draw_funcs") else []
         assert not [f for f in menu_funcs if f.__module__.startswith("curved_glass_reflections")]
         addon.register()
@@ -293,3 +294,30 @@ def test_undo_restores_the_glass_and_redo_brings_it_back(addon):
     bpy.context.scene.curved_glass.live = True
     bpy.context.scene.frame_set(3)
     assert bpy.ops.curved_glass.update() == {"FINISHED"}
+
+
+def test_undo_with_live_off_redraws_the_reflection_undo_emptied(addon):
+    """Found by a newcomer run: with Live off, undo of Clear brought the glass back with an empty (black)
+    reflection image, and a file saved then rendered so (14.1 against 27.4 dB). The redraw after undo gives
+    the reflection an update draws."""
+    import bpy
+    from blender_support import facetized_room, image_pixels, select_only
+    from curved_glass_reflections.scene import handlers
+    from curved_glass_reflections.scene.update import update_all
+
+    scene, glass = facetized_room(facets=8, resolution=32)
+    scene.curved_glass.live = False
+    update_all(scene, bpy.context.evaluated_depsgraph_get())
+    drawn = image_pixels(glass.curved_glass.image).copy()
+    bpy.ops.ed.undo_push(message="updated")
+    select_only(glass)
+    assert bpy.ops.curved_glass.clear() == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="cleared")
+    assert bpy.ops.ed.undo() == {"FINISHED"}
+    scene, glass = bpy.context.scene, bpy.data.objects["Glass"]  # undo replaced them
+    assert handlers.lost_reflections(scene) == [glass]
+    assert bpy.app.timers.is_registered(handlers.redraw_after_undo)
+    bpy.app.timers.unregister(handlers.redraw_after_undo)
+    handlers.redraw_after_undo()  # as the timer does, once undo has finished
+    assert handlers.lost_reflections(scene) == []
+    assert np.abs(image_pixels(glass.curved_glass.image) - drawn).max() <= 1e-6

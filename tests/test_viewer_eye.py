@@ -333,6 +333,25 @@ def test_cameras_hidden_solid_viewports_shown_and_nothing_left_when_glass_goes(a
     assert built["apple"].name in bpy.data.objects
 
 
+def test_a_file_saved_by_a_background_script_keeps_no_camera_of_deleted_glass(addon, tmp_path):
+    """Found by a newcomer run: glass deleted by a background script (where timers never run) left its hidden
+    cameras in the saved file. The save removes them."""
+    from curved_glass_reflections.scene import handlers
+
+    scene, built = apple_room(resolution=16)
+    bpy.data.objects.remove(built["glass"])
+    bpy.context.view_layer.update()
+    if bpy.app.timers.is_registered(handlers._remove_leftovers_soon):
+        bpy.app.timers.unregister(handlers._remove_leftovers_soon)  # as in a script: the timer never runs
+    assert any("curved_glass_facet" in o.keys() for o in bpy.data.objects)
+    path = str(tmp_path / "deleted.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path, copy=True)
+    assert not any("curved_glass_facet" in o.keys() for o in bpy.data.objects)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    assert not any("curved_glass_facet" in o.keys() for o in bpy.data.objects)
+    assert "Apple" in bpy.data.objects
+
+
 def test_a_scenes_viewer_stays_its_own_when_scenes_swap_names(addon):
     """The viewer is kept by the scene, not its name: swapping two scenes' names gave each the other's viewport
     eye (a newcomer's run: F12 10.9 dB against 32.2)."""
