@@ -54,9 +54,10 @@ SECANT_STEPS = 4
 # height, 1 / width, 1 / height), for the colour's bilinear filter.
 ROW_TEXELS = 7
 DATA_WIDTH = 8
-# The depth stored where a pane sees nothing (the world): far enough that no
-# ray sample ever lies behind it.
-SKY_DEPTH = 1.0e6
+# The depth stored where a pane sees nothing (the world): past every ray sample and every surface in any
+# file's units (a millimetre file's distant eye sees its surfaces millions of units away: 1e6 read them as
+# sky, and every texel was cast). Float32 holds it, its halves and multiples.
+SKY_DEPTH = 1.0e20
 # A colour lookup on a surface leaves out the taps showing the world; below this weight left, the nearest texel.
 MIN_SURFACE_WEIGHT = 0.25
 

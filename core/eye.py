@@ -27,7 +27,14 @@ MAX_DISTANCE_FACTOR = 5000.0
 # (reflection_far), in powers of two: a scene that moves a little keeps its cameras and its panes. Rays
 # that meet nothing end there too, their end points standing for their directions, so it is far past
 # most scenes: twice the Clip End of a new camera and of a 3D Viewport (1,000 m), as they saw before.
+# In metres: a scene whose Unit Scale is not 1 (a millimetre file) sees as far in its own units (min_far).
 MIN_FAR = 2000.0
+
+
+def min_far(unit_scale):
+    """MIN_FAR in the units of a scene whose one unit is unit_scale metres (Blender's Unit Scale)."""
+    scale = float(unit_scale)
+    return MIN_FAR / scale if np.isfinite(scale) and scale > 0.0 else MIN_FAR
 
 
 def reflection_far(mirrored_eyes, low, high, minimum=MIN_FAR):
@@ -65,7 +72,7 @@ class Eye:
         """
         mirrored = [mirror_point(self.location, point, normal) for point, normal in planes
                     if np.isfinite(normal).all() and np.any(normal)]
-        far = max(self.far, reflection_far(mirrored, low, high))
+        far = max(self.far, reflection_far(mirrored, low, high, minimum=self.far))
         return self if far == self.far else replace(self, far=far)
 
     @property
@@ -121,12 +128,12 @@ class ViewState:
         return (self.view_matrix, self.window_matrix, self.width, self.height, self.in_camera_view)
 
 
-def view_eye(state):
-    """The Eye of a viewport's ViewState: its reflection cameras see MIN_FAR, or past a distant eye (reaching)."""
+def view_eye(state, far=MIN_FAR):
+    """The Eye of a viewport's ViewState: its reflection cameras see far (min_far), or past a distant eye
+    (reaching)."""
     view = np.array(state.view_matrix, dtype=np.float64)
     window = np.array(state.window_matrix, dtype=np.float64)
     to_world = rigid_inverse(view)  # a viewport's view matrix is a rotation and a translation
-    far = MIN_FAR
     if state.perspective:
         location, parallel, label = to_world[:3, 3], False, state.label
     else:

@@ -43,6 +43,11 @@ def frame_camera(scene):
     return (max(before, key=lambda m: m.frame) if before else min(markers, key=lambda m: m.frame)).camera
 
 
+def scene_min_far(scene):
+    """How far the scene's reflection cameras see at least, in its own units (core.eye.min_far)."""
+    return core_eye.min_far(scene.unit_settings.scale_length)
+
+
 def camera_eye(scene, depsgraph):
     """The scene camera's Eye (frame_camera); GlassError when there is none to draw for."""
     cam = frame_camera(scene)
@@ -60,7 +65,7 @@ def camera_eye(scene, depsgraph):
     r = scene.render
     projection = np.array(evaluated.calc_matrix_camera(depsgraph, x=width, y=height,
                                                        scale_x=r.pixel_aspect_x, scale_y=r.pixel_aspect_y))
-    far = core_eye.MIN_FAR  # render_glass lets it reach the scene (Eye.reaching)
+    far = scene_min_far(scene)  # render_glass lets it reach the scene (Eye.reaching)
     label = f"Scene camera '{cam.name}'"
     location, parallel = to_world[:3, 3], False
     if kind == "ORTHO":
@@ -103,7 +108,7 @@ def current_eye(scene, depsgraph, for_render=False):
     viewer = None if for_render else viewer_in_use(scene)
     if viewer is None:
         return camera_eye(scene, depsgraph)
-    eye = core_eye.view_eye(viewer)
+    eye = core_eye.view_eye(viewer, scene_min_far(scene))
     if not core_eye.is_finite(eye.location):
         raise GlassError(f"The view of {viewer.label} is not valid")
     return eye

@@ -248,6 +248,32 @@ class CGR_GlassSettings(bpy.types.PropertyGroup):
         return len(self.facet_data) > 0
 
 
+# Coplanar Distance, in metres whatever the scene's Unit Scale: a millimetre file's panels set back by a
+# millimetre or two share cameras as a metre file's do (5 mm read as 0.005 units gave a façade of 12
+# coplanar panels 11 cameras and 4 times the update time, where metres gave it one).
+SHARE_DISTANCE_METRES = 0.005
+MAX_SHARE_DISTANCE_METRES = 1.0
+
+
+def _metres_per_unit(settings):
+    scale = float(settings.id_data.unit_settings.scale_length)
+    return scale if scale > 0.0 and scale == scale and scale != float("inf") else 1.0
+
+
+def _get_share_distance(self):
+    if self.share_distance_set >= 0.0:
+        return self.share_distance_set
+    # A file saved before the setting was kept in share_distance_set holds it under its own name.
+    saved = self.get("share_distance")
+    if isinstance(saved, float) and saved >= 0.0:
+        return saved
+    return SHARE_DISTANCE_METRES / _metres_per_unit(self)
+
+
+def _set_share_distance(self, value):
+    self.share_distance_set = min(max(float(value), 0.0), MAX_SHARE_DISTANCE_METRES / _metres_per_unit(self))
+
+
 class CGR_SceneSettings(bpy.types.PropertyGroup):
     live: BoolProperty(
         name="Live",
@@ -261,8 +287,10 @@ class CGR_SceneSettings(bpy.types.PropertyGroup):
         default=0.5, min=0.0, max=10.0)
     share_distance: FloatProperty(
         name="Coplanar Distance",
-        description="Panes whose planes lie closer than this share one reflection camera",
-        default=0.005, min=0.0, max=1.0, subtype="DISTANCE")
+        description="Panes whose planes lie closer than this share one reflection camera (at most 1 m)",
+        min=0.0, subtype="DISTANCE", get=_get_share_distance, set=_set_share_distance)
+    # What share_distance was set to, in scene units; -1: not set (SHARE_DISTANCE_METRES in the scene's units).
+    share_distance_set: FloatProperty(default=-1.0, options={"HIDDEN"})
     # What an update may skip: Live draws again when it changes (skipped panes are drawn, full detail back).
     use_culling: BoolProperty(
         name="Skip Unseen Panes",

@@ -983,3 +983,56 @@ def test_a_file_saved_with_the_in_material_search_is_brought_up_to_date(addon, t
     assert {g.name for g in bpy.data.node_groups} == groups_before
     assert data_name not in bpy.data.images
     assert "cgr_facet_offset" not in glass
+
+
+def _panel_atlases(unit_scale, orthographic, modes=("NONE", "VERTEX", "PIXEL")):
+    """The convex panel open to the sky, every length / unit_scale (a file in those units), facetized at 8
+    panes: per curvature mode, its atlas and the rays it cast."""
+    bpy = _blender()
+    from blender_support import image_pixels, select_only
+    from curved_glass_reflections.benchmark import curvature_scenes
+    from curved_glass_reflections.scene.runtime import RUNTIME
+    from curved_glass_reflections.scene.update import update_all
+
+    build = curvature_scenes.build_orthographic_panel if orthographic else curvature_scenes.build_convex_panel
+    scene, glass = build(32, 8, (160, 120))
+    for name in ("Ceiling", "Wall Window", "Wall Left"):  # open to the sky: some rays meet nothing
+        bpy.data.objects.remove(bpy.data.objects[name])
+    factor = 1.0 / unit_scale
+    scene.unit_settings.scale_length = unit_scale
+    for obj in scene.objects:
+        if obj.parent is None:
+            obj.location, obj.scale = obj.location * factor, obj.scale * factor
+    cam = scene.camera.data
+    cam.ortho_scale, cam.clip_start, cam.clip_end = (v * factor for v in (cam.ortho_scale, cam.clip_start,
+                                                                         cam.clip_end))
+    bpy.context.view_layer.update()
+    select_only(glass)
+    assert bpy.ops.curved_glass.facetize(facets=8, resolution=64) == {"FINISHED"}
+    found = {}
+    for mode in modes:
+        glass.curved_glass.correction = mode
+        errors = update_all(scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
+        assert not any(errors.values()), errors
+        stats = RUNTIME.stats_for(glass.name).correction_stats
+        found[mode] = (image_pixels(glass.curved_glass.image).copy(), stats.rays if stats is not None else 0)
+    return found
+
+
+@pytest.mark.parametrize("orthographic", [False, True], ids=["perspective", "orthographic"])
+def test_a_millimetre_file_reflects_as_the_same_file_in_metres(addon, orthographic):
+    """Found by a newcomer run: in a millimetre file (Unit Scale 0.001, every length x 1000), Follow Curve's
+    rays that met nothing ended 2 m away (2000 units: MIN_FAR in units, not metres), 25.3 against 22.0 dB; and
+    an orthographic view's Exact read its distant eye's depths (millions of units) as sky, casting every texel
+    (133,056 rays against 34,229). Each curvature now draws the metre file's reflection."""
+    _blender()
+    from curved_glass_reflections.benchmark import imaging
+
+    metres, millimetres = _panel_atlases(1.0, orthographic), _panel_atlases(0.001, orthographic)
+    for mode in ("NONE", "VERTEX", "PIXEL"):
+        (a, rays_m), (b, rays_mm) = metres[mode], millimetres[mode]
+        score = imaging.psnr(b, a, np.ones(a.shape[:2], dtype=bool))
+        print(f"\n{mode}: the millimetre file's atlas against the metre file's {score:.1f} dB, rays cast {rays_mm} "
+              f"against {rays_m}")
+        assert score >= 40.0, mode  # float32 at 1000 times the coordinates: 46.5 dB seen; 23-29 before
+        assert rays_mm <= 1.25 * rays_m + 16, mode

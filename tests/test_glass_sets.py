@@ -127,3 +127,41 @@ def test_a_set_shows_another_sets_tint_as_it_is_now(addon):
     # keeps its default node colour, 0.05, and 0.05 with this world's 0.8); untouched texels differ by 0.
     assert np.abs(twice - before).max() > 1e-3, "A does not show B's glass at all"
     assert np.array_equal(once, twice), "A showed B's old tint after the update that changed it"
+
+
+def _set_back_facade(metres_per_unit):
+    """12 coplanar panels 1.2 x 2.5 m, each set back 0-2 mm (site tolerance), in a file of that Unit Scale,
+    facetized as one set; the reflection cameras made."""
+    import numpy as np
+
+    scene = scene_with_camera(location=(0.0, -6.0 / metres_per_unit, 1.2 / metres_per_unit))
+    scene.unit_settings.scale_length = metres_per_unit
+    rng = np.random.default_rng(1)
+    panels = []
+    for index in range(12):
+        positions, quads = flat_panel(width=1.19 / metres_per_unit, height=2.5 / metres_per_unit, nx=1, ny=1,
+                                      centre=((-6.6 + 1.2 * index) / metres_per_unit,
+                                              rng.uniform(0.0, 0.002) / metres_per_unit, 1.25 / metres_per_unit))
+        panels.append(mesh_object(f"Panel {index}", positions, quads))
+    select_only(*panels)
+    assert bpy.ops.curved_glass.facetize(facets=1, resolution=16) == {"FINISHED"}
+    return scene, len({item.camera.name for obj in panels for item in obj.curved_glass.facet_data})
+
+
+def test_coplanar_distance_is_a_length_whatever_the_unit_scale(addon):
+    """Found by a newcomer run: Coplanar Distance was 0.005 units, so a millimetre file's panels set back a
+    millimetre or two shared no camera (11 cameras and 4 times the update time, against one in metres), and
+    5 mm could not be typed there (the limit was 1 unit). It is now 5 mm (at most 1 m) in any file's units."""
+    scene, metres = _set_back_facade(1.0)
+    assert scene.curved_glass.share_distance == pytest.approx(0.005)
+    scene, millimetres = _set_back_facade(0.001)
+    settings = scene.curved_glass
+    assert settings.share_distance == pytest.approx(5.0)  # 5 mm, in the file's units
+    assert metres == millimetres == 1
+    settings.share_distance = 20.0
+    assert settings.share_distance == pytest.approx(20.0)
+    settings.share_distance = 5000.0
+    assert settings.share_distance == pytest.approx(1000.0)  # at most 1 m
+    settings.share_distance_set = -1.0
+    settings["share_distance"] = 0.01  # as a file saved by an earlier version holds the setting
+    assert settings.share_distance == pytest.approx(0.01)
