@@ -227,6 +227,23 @@ def max_deviation_deg(surface, facet_index):
     return float(np.degrees(np.arccos(np.clip(cos.min(), -1.0, 1.0)))) if use.any() else 0.0
 
 
+# Glass modelled as a closed thin solid (front, back and edges in one mesh, as IFC and Revit export it): strips
+# of the normal's angle put edge faces in a front pane (asked for 8 panes, a newcomer got 5, scoring 21.5 dB
+# where the sheet alone scored 32.0), and the automatic count found none. Clusters keep them apart.
+BOTH_WAYS = ("it is a closed solid (front, back and edges), and strips would mix its sides in one pane: use "
+             "Division: Clusters, or keep one sheet of it (delete the back and edge faces)")
+# A strip of a closed mesh whose faces turn further than this from its plane mixes its sides.
+BOTH_WAYS_DEG = 60.0
+
+
+def is_closed(surface):
+    """Whether every edge of the surface's triangles is shared by exactly two of them (a solid's shell)."""
+    tris = surface.triangles
+    edges = np.sort(np.concatenate((tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]])), axis=1)
+    _unique, counts = np.unique(edges, axis=0, return_counts=True)
+    return bool(len(counts)) and bool((counts == 2).all())
+
+
 def divide(surface, count=0, method="STRIPS", tolerance_deg=1.0, max_facets=MAX_FACETS):
     """Facet index per polygon. count 0 means automatic within the tolerance."""
     if not usable_faces(surface).any():
@@ -235,11 +252,16 @@ def divide(surface, count=0, method="STRIPS", tolerance_deg=1.0, max_facets=MAX_
         raise FacetError(f"facet count must be 0 (automatic) or 1 to {max_facets}, not {count}")
     if method == "STRIPS":
         if count:
-            return divide_strips(surface, count)
+            index = divide_strips(surface, count)
+            if max_deviation_deg(surface, index) > BOTH_WAYS_DEG and is_closed(surface):
+                raise FacetError(BOTH_WAYS)
+            return index
         for trial in range(1, max_facets + 1):
             index = divide_strips(surface, trial)
             if max_deviation_deg(surface, index) <= tolerance_deg:
                 return index
+        if is_closed(surface):
+            raise FacetError(BOTH_WAYS)
         raise FacetError(f"more than {max_facets} facets would be needed for a tolerance of {tolerance_deg}°")
     if method == "CLUSTER":
         if not count:

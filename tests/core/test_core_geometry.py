@@ -364,3 +364,38 @@ def test_camera_view_matrix_is_the_inverse_of_its_placement(kind):
     skewed = camera.matrix_world.copy()
     skewed[:3, 0] *= 2.0  # not a rotation: the rigid inverse is not its inverse
     assert not np.allclose(projection.rigid_inverse(skewed) @ skewed, np.eye(4), atol=1e-6)
+
+
+def thin_solid_surface(radius=5.0, thickness=0.02, segments=40):
+    """A curved panel as a closed thin solid: the front, a back `thickness` behind it, and the edges."""
+    positions, quads = cylinder_panel(radius, chord=5.0, height=2.5, segments=segments, concave=False)
+    n = len(positions)
+    axis_point = np.array((0.0, -radius * np.cos(np.arcsin(2.5 / radius)), 0.0))
+    radial = positions - axis_point
+    radial[:, 2] = 0.0
+    back = positions - thickness * radial / np.linalg.norm(radial, axis=1)[:, None]
+    row = segments + 1
+    rim = [(i, i + 1, n + i + 1, n + i) for i in range(segments)]  # bottom
+    rim += [(row + i + 1, row + i, n + row + i, n + row + i + 1) for i in range(segments)]  # top
+    rim += [(0, n, n + row, row), (segments, row + segments, n + row + segments, n + segments)]  # the sides
+    faces = np.concatenate((quads, quads[:, ::-1] + n, np.array(rim)))
+    tris, face = triangulate(faces)
+    return facets.surface_faces(np.concatenate((positions, back)), tris, face)
+
+
+def test_a_closed_thin_solid_is_refused_by_strips_with_what_to_do():
+    """Glass exported as a thin solid (front, back and edges in one mesh): strips mixed its sides in a pane (8
+    asked, 5 made, 21.5 dB), and the automatic count said more than 256 would be needed. Strips say why and what
+    to do; Clusters cut it, each pane on one side; one sheet of it, or a whole glass tube, is cut as before."""
+    solid = thin_solid_surface()
+    for count in (0, 8):
+        with pytest.raises(facets.FacetError, match="closed solid.*Clusters"):
+            facets.divide(solid, count)
+    index = facets.divide(solid, 0, "CLUSTER", 1.0)
+    assert facets.max_deviation_deg(solid, index) <= 1.0
+    sheet = panel_surface(5.0)
+    assert facets.divide(sheet, 8).max() == 7 and facets.is_closed(solid) and not facets.is_closed(sheet)
+    positions, quads = cylinder_panel(1.0, chord=2.0, segments=64, concave=False)  # half a tube
+    tube_positions = np.concatenate((positions, positions * (-1, -1, 1)))
+    tube = facets.surface_faces(tube_positions, *triangulate(np.concatenate((quads, quads + len(positions)))))
+    assert facets.max_deviation_deg(tube, facets.divide(tube, 16)) < 15.0
