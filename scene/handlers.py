@@ -240,11 +240,12 @@ def lost_reflections(scene):
     """The scene's glass whose reflection image undo or redo brought back empty.
 
     Undo and redo restore an image the add-on draws (generated, not packed) without its pixels: the glass
-    would show black, and a file saved then would keep it so.
+    would show black, and a file saved then would keep it so. Such an image is not dirty (what the add-on
+    draws into it makes it so), and has no data until something draws it (the viewport, as a blank image).
     """
     return [obj for obj in glass_objects(scene)
             if (image := obj.curved_glass.image) is not None and image.source == "GENERATED"
-            and image.packed_file is None and not image.has_data]
+            and image.packed_file is None and not (image.has_data and image.is_dirty)]
 
 
 def redraw_after_undo():

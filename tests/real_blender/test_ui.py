@@ -106,6 +106,12 @@ def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
         status, message = results[key]
         assert status == ["CANCELLED"] and "shares its mesh" in message and "Make Single User" in message, results
     assert results["linked_deleted_update"] == [["FINISHED"], ""], results
+    status, message = results["linked_clear"]  # Clear of one would take the other's panes too
+    assert status == ["CANCELLED"] and "select both" in message, results["linked_clear"]
+    # Live off: Ctrl+Z of Clear brings the glass back with its reflection redrawn (it came back black before).
+    assert not results["undo_live"] and results["undo_clear"] == ["FINISHED"], results
+    assert results["undo"] == ["FINISHED"] and results["undo_image_back"], results
+    assert results["undo_redrawn_max"] is not None and results["undo_redrawn_max"] <= 1e-5, results
     # Glass modelled with its wall: Facetize refuses it, with what to do, and changes nothing; a Subdivision
     # Surface on the glass is said, and nothing once it is removed.
     status, message = results["bay_facetize"]

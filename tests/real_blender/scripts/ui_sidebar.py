@@ -41,6 +41,7 @@ CORRECTION = os.environ.get("CGR_UI_CORRECTION", "")
 ANTI_ALIASING = os.environ.get("CGR_UI_ANTI_ALIASING", "")
 
 results = {"errors": [], "steps": [], "panel_draw_calls": 0, "started": time.time()}
+state = {}  # what one step leaves for a later one
 
 
 # --------------------------------------------------------------------------
@@ -295,6 +296,7 @@ def step_linked_duplicate():
     results["linked_shares_mesh"] = duplicate != glass and duplicate.data == glass.data
     results["linked_update"] = _refusal(bpy.ops.curved_glass.update)
     results["linked_facetize"] = _refusal(bpy.ops.curved_glass.facetize)
+    results["linked_clear"] = _refusal(bpy.ops.curved_glass.clear)  # it would take the glass's panes too
     with _override():
         bpy.ops.object.delete()
     for obj in bpy.context.view_layer.objects:
@@ -331,6 +333,29 @@ def step_duplicate():
         bpy.ops.object.delete()
     results["duplicate_left"] = ([n for n in made if n in bpy.data.images or n in bpy.data.materials]
                                  + [n for n in own_cameras if n in bpy.data.objects])
+    _select_only(glass)
+
+
+def step_undo_clear():
+    """Live off: Clear, then Ctrl+Z. Undo brings the reflection image back empty; it is redrawn after the undo."""
+    glass = bpy.data.objects[GLASS]
+    _select_only(glass)
+    state["before_clear"] = _image_pixels(glass.curved_glass.image).copy()
+    results["undo_live"] = bpy.context.scene.curved_glass.live
+    with _override():
+        bpy.ops.ed.undo_push(message="before Clear")
+        results["undo_clear"] = sorted(bpy.ops.curved_glass.clear("EXEC_DEFAULT", True))  # as a click: an undo step
+        results["undo"] = sorted(bpy.ops.ed.undo())
+
+
+def step_undo_check():
+    import numpy as np
+
+    glass = bpy.data.objects[GLASS]  # undo replaced it
+    image = glass.curved_glass.image
+    results["undo_image_back"] = image is not None
+    results["undo_redrawn_max"] = (float(np.abs(_image_pixels(image) - state["before_clear"]).max())
+                                   if image is not None else None)
     _select_only(glass)
 
 
@@ -497,6 +522,9 @@ STEPS = [
     (step_linked_duplicate, TICK),
     (step_part_of_wall, TICK),
     (step_duplicate, TICK),
+    (step_undo_clear, TICK),
+    (None, TICK),
+    (step_undo_check, TICK),
     (step_curvature, TICK),
     (step_anti_aliasing, TICK),
     (step_display_uv, TICK),
