@@ -239,13 +239,15 @@ _undone_scenes = []  # session_uids of the scenes redraw_after_undo redraws
 def lost_reflections(scene):
     """The scene's glass whose reflection image undo or redo brought back empty.
 
-    Undo and redo restore an image the add-on draws (generated, not packed) without its pixels: the glass
-    would show black, and a file saved then would keep it so. Such an image is not dirty (what the add-on
+    Undo and redo read back an image they restore: one the add-on draws (generated, not packed) comes back
+    without its pixels, and the glass would show black (a file saved then would keep it so); one a save packed
+    comes back as it was saved, older than what was drawn since. Such an image is not dirty (what the add-on
     draws into it makes it so), and has no data until something draws it (the viewport, as a blank image).
     """
     return [obj for obj in glass_objects(scene)
-            if (image := obj.curved_glass.image) is not None and image.source == "GENERATED"
-            and image.packed_file is None and not (image.has_data and image.is_dirty)]
+            if (image := obj.curved_glass.image) is not None and not (image.has_data and image.is_dirty)
+            and ((image.source == "GENERATED" and image.packed_file is None)
+                 or image.name in RUNTIME.drawn_since_packed)]
 
 
 def redraw_after_undo():
@@ -291,7 +293,8 @@ def on_save(*_args):
             try:
                 image.pack()
             except RuntimeError:
-                pass
+                continue
+            RUNTIME.drawn_since_packed.discard(image.name)
 
 
 @persistent

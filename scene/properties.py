@@ -261,17 +261,18 @@ def _metres_per_unit(settings):
 
 
 def _get_share_distance(self):
-    if self.share_distance_set >= 0.0:
-        return self.share_distance_set
     # A file saved before the setting was kept in share_distance_set holds it under its own name.
     saved = self.get("share_distance")
-    if isinstance(saved, float) and saved >= 0.0:
-        return saved
-    return SHARE_DISTANCE_METRES / _metres_per_unit(self)
+    value = (self.share_distance_set if self.share_distance_set >= 0.0
+             else saved if isinstance(saved, float) and saved >= 0.0
+             else SHARE_DISTANCE_METRES / _metres_per_unit(self))
+    return min(value, MAX_SHARE_DISTANCE_METRES / _metres_per_unit(self))  # also after the Unit Scale changed
 
 
 def _set_share_distance(self, value):
-    self.share_distance_set = min(max(float(value), 0.0), MAX_SHARE_DISTANCE_METRES / _metres_per_unit(self))
+    # Reset to Default sets the property's default, -1: the default length in this file's units.
+    value = float(value)
+    self.share_distance_set = -1.0 if value < 0.0 else min(value, MAX_SHARE_DISTANCE_METRES / _metres_per_unit(self))
 
 
 class CGR_SceneSettings(bpy.types.PropertyGroup):
@@ -288,7 +289,7 @@ class CGR_SceneSettings(bpy.types.PropertyGroup):
     share_distance: FloatProperty(
         name="Coplanar Distance",
         description="Panes whose planes lie closer than this share one reflection camera (at most 1 m)",
-        min=0.0, subtype="DISTANCE", get=_get_share_distance, set=_set_share_distance)
+        default=-1.0, min=-1.0, soft_min=0.0, subtype="DISTANCE", get=_get_share_distance, set=_set_share_distance)
     # What share_distance was set to, in scene units; -1: not set (SHARE_DISTANCE_METRES in the scene's units).
     share_distance_set: FloatProperty(default=-1.0, options={"HIDDEN"})
     # What an update may skip: Live draws again when it changes (skipped panes are drawn, full detail back).

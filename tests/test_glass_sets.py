@@ -162,6 +162,14 @@ def test_coplanar_distance_is_a_length_whatever_the_unit_scale(addon):
     assert settings.share_distance == pytest.approx(20.0)
     settings.share_distance = 5000.0
     assert settings.share_distance == pytest.approx(1000.0)  # at most 1 m
+    settings.property_unset("share_distance_set")
+    assert settings.share_distance == pytest.approx(5.0)  # as Reset to Default leaves it (a second newcomer run: 0)
+    settings.share_distance = 800.0
+    scene.unit_settings.scale_length = 1.0  # 800 units are 800 m now: still at most 1 m
+    assert settings.share_distance == pytest.approx(1.0)
+    scene.unit_settings.scale_length = 0.001
+    settings.share_distance = settings.bl_rna.properties["share_distance"].default  # Reset to Default
+    assert settings.share_distance == pytest.approx(5.0)
     settings.share_distance_set = -1.0
     settings["share_distance"] = 0.01  # as a file saved by an earlier version holds the setting
     assert settings.share_distance == pytest.approx(0.01)

@@ -321,3 +321,35 @@ def test_undo_with_live_off_redraws_the_reflection_undo_emptied(addon):
     handlers.redraw_after_undo()  # as the timer does, once undo has finished
     assert handlers.lost_reflections(scene) == []
     assert np.abs(image_pixels(glass.curved_glass.image) - drawn).max() <= 1e-6
+
+
+def test_undo_after_a_save_redraws_what_was_drawn_since(addon, tmp_path):
+    """Found by a second newcomer run: once saved (the reflection packed), Ctrl+Z of Clear brought back the
+    reflection as saved, not as drawn since (a file saved then rendered 20.7 against 27.3 dB)."""
+    import bpy
+    from blender_support import facetized_room, image_pixels, select_only
+    from curved_glass_reflections.scene import handlers
+    from curved_glass_reflections.scene.update import update_all
+
+    scene, glass = facetized_room(facets=8, resolution=32)
+    scene.curved_glass.live = False
+    update_all(scene, bpy.context.evaluated_depsgraph_get())
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "saved.blend"))
+    scene, glass = bpy.context.scene, bpy.data.objects["Glass"]
+    saved = image_pixels(glass.curved_glass.image).copy()
+    bpy.data.objects["Chair"].location.x += 0.3
+    update_all(scene, bpy.context.evaluated_depsgraph_get())
+    drawn = image_pixels(glass.curved_glass.image).copy()
+    assert np.abs(drawn - saved).max() > 0.05  # the chair moved in the reflection
+    bpy.ops.ed.undo_push(message="updated")
+    select_only(glass)
+    assert bpy.ops.curved_glass.clear() == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="cleared")
+    assert bpy.ops.ed.undo() == {"FINISHED"}
+    scene, glass = bpy.context.scene, bpy.data.objects["Glass"]
+    assert handlers.lost_reflections(scene) == [glass]
+    if bpy.app.timers.is_registered(handlers.redraw_after_undo):
+        bpy.app.timers.unregister(handlers.redraw_after_undo)
+    handlers.redraw_after_undo()
+    assert handlers.lost_reflections(scene) == []
+    assert np.abs(image_pixels(glass.curved_glass.image) - drawn).max() <= 1e-6
