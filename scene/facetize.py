@@ -64,12 +64,17 @@ def check_clearable(obj, clearing=()):
     owns, or a mesh it shares with glass not among clearing (the names cleared with it): the UV map, facets and
     material Clear takes off the mesh are that glass's too, which would be left showing no reflection."""
     check_editable(obj)
-    others = [name for name in glass_checks.sharers(obj) if name not in clearing and is_glass(bpy.data.objects[name])]
+    others = [bpy.data.objects[name] for name in glass_checks.sharers(obj) if name not in clearing]
+    others = [other for other in others if is_glass(other)]
     if others:
-        raise GlassError(f"'{obj.name}' shares its mesh with {quoted_names(others, 3)} (a linked duplicate), "
-                         f"whose reflection Clear would take too: select both to clear them together, or give "
-                         f"'{obj.name}' a mesh of its own first (Object > Relations > Make Single User > "
-                         f"Object & Data)")
+        # Glass only in other scenes cannot be selected with it here.
+        elsewhere = sorted({scene.name for other in others for scene in other.users_scene} - {
+            scene.name for scene in obj.users_scene})
+        together = (f"it is in the scene {quoted_names(elsewhere, 3)}, so" if elsewhere
+                    else "select both to clear them together, or")
+        raise GlassError(f"'{obj.name}' shares its mesh with {quoted_names([o.name for o in others], 3)} (a linked "
+                         f"duplicate), whose reflection Clear would take too: {together} give '{obj.name}' a mesh "
+                         f"of its own first (Object > Relations > Make Single User > Object & Data)")
     for item in obj.curved_glass.facet_data:
         cam = item.camera
         if cam is None:

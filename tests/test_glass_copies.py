@@ -142,3 +142,18 @@ def test_clear_of_a_linked_duplicate_or_its_original_is_refused_and_changes_noth
     assert bpy.ops.curved_glass.clear() == {"FINISHED"}
     assert mesh.uv_layers.get(mesh_io.UV_MAP) is not None and _cameras(glass) == cameras
     assert not update_all(scene, bpy.context.evaluated_depsgraph_get()).get(glass.name)
+
+
+def test_clear_of_glass_sharing_its_mesh_with_glass_in_another_scene_says_where_that_is(addon):
+    """A second newcomer run: the copy linked into another scene only, Clear said to select both, which cannot be
+    done there. It names that scene and says to give the glass a mesh of its own."""
+    bpy, scene, glass, update_all = _setup()
+    from blender_support import select_only
+
+    other_scene = bpy.data.scenes.new("Site B")
+    copy = glass.copy()  # a linked duplicate: the same mesh, its settings copied
+    other_scene.collection.objects.link(copy)
+    select_only(glass)
+    with pytest.raises(RuntimeError, match="in the scene 'Site B', so give 'Glass' a mesh of its own"):
+        bpy.ops.curved_glass.clear()
+    assert len(glass.curved_glass.facet_data) and copy.data == glass.data
