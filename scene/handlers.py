@@ -241,13 +241,14 @@ def lost_reflections(scene):
 
     Undo and redo read back an image they restore: one the add-on draws (generated, not packed) comes back
     without its pixels, and the glass would show black (a file saved then would keep it so); one a save packed
-    comes back as it was saved, older than what was drawn since. Such an image is not dirty (what the add-on
-    draws into it makes it so), and has no data until something draws it (the viewport, as a blank image).
+    comes back as an undo step holds it, which may be from an earlier save than the last (a newcomer's run:
+    20.7 against 27.3 dB). Such an image is not dirty (what the add-on draws into it makes it so), and has no
+    data until something draws it (the viewport, as a blank image). After a save (packing makes it clean) the
+    first undo redraws it once, whether or not undo read it back: nothing tells the two apart.
     """
     return [obj for obj in glass_objects(scene)
             if (image := obj.curved_glass.image) is not None and not (image.has_data and image.is_dirty)
-            and ((image.source == "GENERATED" and image.packed_file is None)
-                 or image.name in RUNTIME.drawn_since_packed)]
+            and ((image.source == "GENERATED" and image.packed_file is None) or image.name in RUNTIME.drawn_images)]
 
 
 def redraw_after_undo():
@@ -293,8 +294,7 @@ def on_save(*_args):
             try:
                 image.pack()
             except RuntimeError:
-                continue
-            RUNTIME.drawn_since_packed.discard(image.name)
+                pass
 
 
 @persistent

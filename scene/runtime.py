@@ -70,8 +70,8 @@ class Runtime:
     viewers: dict = field(default_factory=dict)  # scene session_uid -> ViewState of its viewport navigated last
     render_progress: tuple = None  # (frames done, frames) while rendering with reflections
     drawn_eye: dict = field(default_factory=dict)  # atlas image name -> core.eye.Eye.key it shows
-    # Atlas image names drawn since a save last packed them: what undo, reading them back, would lose.
-    drawn_since_packed: set = field(default_factory=set)
+    # Atlas image names drawn in this session: undo, reading one back, gives it pixels older than the last drawn.
+    drawn_images: set = field(default_factory=set)
 
     def caches(self):
         if self.batch_cache is None:
@@ -106,7 +106,7 @@ class Runtime:
         self.facet_indices.clear()
         self.bvh.clear()
         self.drawn_eye.clear()
-        self.drawn_since_packed.clear()
+        self.drawn_images.clear()
         self.viewers.clear()
         for triangles in (self.triangles, self.shaded_triangles):
             if triangles is not None:

@@ -91,7 +91,7 @@ def apply_frame(obj, scene, frame, members=None):
         # Saved with the file: a batch render of it knows the atlas shows a viewport's eye.
         image[EYE_KEY] = frame.eye.source
     RUNTIME.drawn_eye[image.name] = frame.eye.key if frame.eye is not None else None
-    RUNTIME.drawn_since_packed.add(image.name)
+    RUNTIME.drawn_images.add(image.name)
     timings = frame.timings
     timings.upload_ms = (time.perf_counter() - start) * 1000.0
     _write_stats(found, frame, width, height)

@@ -323,9 +323,11 @@ def test_undo_with_live_off_redraws_the_reflection_undo_emptied(addon):
     assert np.abs(image_pixels(glass.curved_glass.image) - drawn).max() <= 1e-6
 
 
-def test_undo_after_a_save_redraws_what_was_drawn_since(addon, tmp_path):
+@pytest.mark.parametrize("saved_again", [False, True], ids=["saved before", "saved before and after"])
+def test_undo_after_a_save_redraws_what_was_drawn_last(addon, tmp_path, saved_again):
     """Found by a second newcomer run: once saved (the reflection packed), Ctrl+Z of Clear brought back the
-    reflection as saved, not as drawn since (a file saved then rendered 20.7 against 27.3 dB)."""
+    reflection as saved, not as drawn since (a file saved then rendered 20.7 against 27.3 dB); and by a third,
+    saved again before Clear, as the first save had it."""
     import bpy
     from blender_support import facetized_room, image_pixels, select_only
     from curved_glass_reflections.scene import handlers
@@ -342,6 +344,9 @@ def test_undo_after_a_save_redraws_what_was_drawn_since(addon, tmp_path):
     drawn = image_pixels(glass.curved_glass.image).copy()
     assert np.abs(drawn - saved).max() > 0.05  # the chair moved in the reflection
     bpy.ops.ed.undo_push(message="updated")
+    if saved_again:  # the undo step holds the first save's pixels (a third newcomer run)
+        bpy.ops.wm.save_mainfile()
+        scene, glass = bpy.context.scene, bpy.data.objects["Glass"]
     select_only(glass)
     assert bpy.ops.curved_glass.clear() == {"FINISHED"}
     bpy.ops.ed.undo_push(message="cleared")
