@@ -31,10 +31,15 @@ MAX_DISTANCE_FACTOR = 5000.0
 MIN_FAR = 2000.0
 
 
+def metres_per_unit(unit_scale):
+    """Blender's Unit Scale as metres per scene unit; 1 where it is not a positive finite number."""
+    scale = float(unit_scale)
+    return scale if np.isfinite(scale) and scale > 0.0 else 1.0
+
+
 def min_far(unit_scale):
     """MIN_FAR in the units of a scene whose one unit is unit_scale metres (Blender's Unit Scale)."""
-    scale = float(unit_scale)
-    return MIN_FAR / scale if np.isfinite(scale) and scale > 0.0 else MIN_FAR
+    return MIN_FAR / metres_per_unit(unit_scale)
 
 
 def reflection_far(mirrored_eyes, low, high, minimum=MIN_FAR):
@@ -72,7 +77,7 @@ class Eye:
         """
         mirrored = [mirror_point(self.location, point, normal) for point, normal in planes
                     if np.isfinite(normal).all() and np.any(normal)]
-        far = max(self.far, reflection_far(mirrored, low, high, minimum=self.far))
+        far = reflection_far(mirrored, low, high, minimum=self.far)  # never less than self.far
         return self if far == self.far else replace(self, far=far)
 
     @property

@@ -14,6 +14,7 @@ from bpy.props import (
 )
 
 from ..core.atlas import MAX_RESOLUTION, MIN_RESOLUTION
+from ..core.eye import metres_per_unit
 from ..core.facets import MAX_FACETS
 from ..core.set_settings import MAX_MARGIN, PARALLEL_MARGIN_SCALE
 from . import live, solid_view
@@ -256,8 +257,7 @@ MAX_SHARE_DISTANCE_METRES = 1.0
 
 
 def _metres_per_unit(settings):
-    scale = float(settings.id_data.unit_settings.scale_length)
-    return scale if scale > 0.0 and scale == scale and scale != float("inf") else 1.0
+    return metres_per_unit(settings.id_data.unit_settings.scale_length)
 
 
 def _get_share_distance(self):

@@ -69,7 +69,6 @@ class Runtime:
     shaded_triangles: object = None  # ray_targets.TriangleCache with surfaces, for Exact's cast rays
     viewers: dict = field(default_factory=dict)  # scene session_uid -> ViewState of its viewport navigated last
     render_progress: tuple = None  # (frames done, frames) while rendering with reflections
-    drawn_eye: dict = field(default_factory=dict)  # atlas image name -> core.eye.Eye.key it shows
     # Atlas image names drawn in this session: undo, reading one back, gives it pixels older than the last drawn.
     drawn_images: set = field(default_factory=set)
 
@@ -105,7 +104,6 @@ class Runtime:
         self.rays.clear()
         self.facet_indices.clear()
         self.bvh.clear()
-        self.drawn_eye.clear()
         self.drawn_images.clear()
         self.viewers.clear()
         for triangles in (self.triangles, self.shaded_triangles):

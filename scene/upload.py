@@ -90,7 +90,6 @@ def apply_frame(obj, scene, frame, members=None):
     if frame.eye is not None and image.get(EYE_KEY) != frame.eye.source:
         # Saved with the file: a batch render of it knows the atlas shows a viewport's eye.
         image[EYE_KEY] = frame.eye.source
-    RUNTIME.drawn_eye[image.name] = frame.eye.key if frame.eye is not None else None
     RUNTIME.drawn_images.add(image.name)
     timings = frame.timings
     timings.upload_ms = (time.perf_counter() - start) * 1000.0
