@@ -270,9 +270,11 @@ def _get_share_distance(self):
 
 
 def _set_share_distance(self, value):
-    # Reset to Default sets the property's default, -1: the default length in this file's units.
+    # Reset to Default sets the property's default, -1: the default length in this file's units. Any other
+    # value below 0 is a typed one, clamped to 0 as Blender clamps a field to its minimum.
     value = float(value)
-    self.share_distance_set = -1.0 if value < 0.0 else min(value, MAX_SHARE_DISTANCE_METRES / _metres_per_unit(self))
+    self.share_distance_set = (-1.0 if value == -1.0
+                               else min(max(value, 0.0), MAX_SHARE_DISTANCE_METRES / _metres_per_unit(self)))
 
 
 class CGR_SceneSettings(bpy.types.PropertyGroup):

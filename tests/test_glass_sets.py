@@ -168,6 +168,8 @@ def test_coplanar_distance_is_a_length_whatever_the_unit_scale(addon):
     scene.unit_settings.scale_length = 1.0  # 800 units are 800 m now: still at most 1 m
     assert settings.share_distance == pytest.approx(1.0)
     scene.unit_settings.scale_length = 0.001
+    settings.share_distance = -3.0  # typed below 0: none, not the default
+    assert settings.share_distance == 0.0
     settings.share_distance = settings.bl_rna.properties["share_distance"].default  # Reset to Default
     assert settings.share_distance == pytest.approx(5.0)
     settings.share_distance_set = -1.0
