@@ -3,20 +3,31 @@
 import os
 
 
-def write_then_rename(path, write):
-    """Call write(temporary_path), then move the result to path; the temporary file never stays behind.
+def with_suffix(path, suffix):
+    """path with suffix before its extension, as Blender names each view's file of a multiview render."""
+    stem, extension = os.path.splitext(path)
+    return f"{stem}{suffix}{extension}"
+
+
+def write_then_rename(path, write, suffixes=("",)):
+    """Call write(temporary_path), then move the result to path; the temporary files never stay behind.
 
     The temporary name keeps the extension (writers pick the format by it)
     and starts with a dot, so it is hidden and matches no frame pattern.
+    suffixes: the files write makes, by what they add to its path (a
+    multiview render's views: "_L", "_R"); each is moved to path with it.
     """
     folder, name = os.path.split(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
     stem, extension = os.path.splitext(name)
     temporary = os.path.join(folder, f".{stem}.partial{extension}")
+    written = [with_suffix(temporary, suffix) for suffix in suffixes]
     try:
         write(temporary)
-        os.replace(temporary, path)
+        for part, suffix in zip(written, suffixes):
+            os.replace(part, with_suffix(path, suffix))
     finally:
-        if os.path.exists(temporary):
-            os.remove(temporary)
+        for part in {temporary, *written}:
+            if os.path.exists(part):
+                os.remove(part)
     return path

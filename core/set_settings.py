@@ -31,6 +31,8 @@ class SetSettings:
     supersampling: int = 1  # samples per pane texel along each axis: the set's Render or Viewport anti-aliasing
     # 8-bit sRGB textures drawn as Cycles filters them (between their encoded values): for a Cycles render.
     cycles_filtering: bool = False
+    # For a render: what its view layer and visibility show (scene/visibility.py), not what the viewport shows.
+    in_render: bool = False
 
     @property
     def pane_scale(self):

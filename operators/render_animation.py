@@ -67,7 +67,7 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
         wm.progress_begin(0, len(frames))
         try:
             written = render_frames(scene, frames, progress=lambda done, total: wm.progress_update(done),
-                                    folder=folder)
+                                    folder=folder, note=self._warn)
         except ERRORS as error:
             self.report({"ERROR"}, f"Render stopped: {error}")
             return {"CANCELLED"}
@@ -79,7 +79,7 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
 
     def _start_modal(self, context, frames, folder=None):
         """One frame per timer tick, so the UI shows progress and Esc can stop between frames."""
-        self._steps = iter_render_frames(context.scene, frames, folder=folder)
+        self._steps = iter_render_frames(context.scene, frames, folder=folder, note=self._warn)
         self._done = 0
         self._total = len(frames)
         self._folder = folder or ""
@@ -89,6 +89,9 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
         wm.modal_handler_add(self)
         self._status(context, f"Rendering with reflections: {frames_phrase(len(frames))} (Esc to cancel)")
         return {"RUNNING_MODAL"}
+
+    def _warn(self, text):
+        self.report({"WARNING"}, text)
 
     @staticmethod
     def _status(context, text):

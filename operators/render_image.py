@@ -12,7 +12,7 @@ from ..render.gpu_context import GPUUnavailable
 from ..scene.errors import GlassError
 from ..scene.glass_objects import glass_objects, in_edit_mode
 from ..scene.render_state import STATE
-from ..scene import viewer
+from ..scene import persistent_data, viewer
 from ..scene.update import update_all
 from . import common
 
@@ -48,6 +48,9 @@ class CURVED_GLASS_OT_render_image(bpy.types.Operator):
             return {"CANCELLED"}
         # The atlas shows the camera's reflection until the render ends: the live paths wait for it.
         STATE.render_running = True
+        if persistent_data.turn_off(scene):  # back on when the render ends (scene/handlers.py)
+            STATE.persistent_data_off = scene.name
+            self.report({"INFO"}, persistent_data.NOTE)
         if context.window is not None and not bpy.app.background:
             bpy.ops.render.render("INVOKE_DEFAULT", write_still=False)
             viewer.redraw_for_viewer()  # once the render has ended

@@ -9,6 +9,7 @@ import bpy
 from ..scene.eye import viewer_in_use
 from ..scene.glass_objects import glass_objects, is_glass
 from ..scene.glass_sets import set_members
+from ..scene.persistent_data import PANEL_NOTE, keeps_stale_reflections
 from ..scene.render_state import STATE
 from ..scene.runtime import RUNTIME
 
@@ -87,6 +88,8 @@ class CURVED_GLASS_PT_main(_GlassTab, bpy.types.Panel):
             _wrapped(layout, "F12 shows this view's reflection: use Render Image with Reflections", icon="INFO")
         if STATE.stale_animation:
             _wrapped(layout, STATE.stale_animation, icon="ERROR")
+        if keeps_stale_reflections(scene):
+            _wrapped(layout, PANEL_NOTE, icon="ERROR")
         progress = RUNTIME.render_progress
         if progress is not None and hasattr(layout, "progress"):
             done, total = progress

@@ -279,8 +279,27 @@ def _world_bounds(obj, matrix):
     return corners @ m[:3, :3].T + m[:3, 3]
 
 
-def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha, glass_looks=None):
-    """Every drawable instance of the evaluated scene, except skipped objects.
+def reflected(inst, visibility=None):
+    """Whether a depsgraph instance shows in reflections, as the viewport shows it or as a render does.
+
+    visibility: the render's scene.visibility.RenderVisibility (None: the viewport's, which the depsgraph
+    already holds but for an emitter or instancer whose own geometry it hides). A render leaves out the
+    instances of an instancer it does not render, and whatever glossy rays do not see.
+    """
+    name = inst.object.name
+    if not inst.is_instance:
+        if visibility is None:
+            return inst.show_self
+        return (name not in visibility.hidden and name not in visibility.own_hidden
+                and name not in visibility.glossy_hidden)
+    if visibility is None:
+        return True
+    parent = inst.parent
+    return name not in visibility.glossy_hidden and (parent is None or parent.name not in visibility.hidden)
+
+
+def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha, glass_looks=None, visibility=None):
+    """Every drawable instance of the evaluated scene that reflections show (reflected), except skipped objects.
 
     glass_alpha maps other glass objects to the opacity they are drawn with,
     glass_looks (when given) to the SurfaceLook they are drawn with instead of their materials'.
@@ -291,7 +310,7 @@ def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha, glass_
         obj = inst.object
         # The name first (an evaluated object has its original's): a wall's thousand panels are skipped at once.
         name = obj.name
-        if name in skip_names or obj.type not in DRAWABLE_TYPES:
+        if name in skip_names or obj.type not in DRAWABLE_TYPES or not reflected(inst, visibility):
             continue
         batches, fingerprint, mesh_name = cache.batches(obj, shader)
         if not batches:

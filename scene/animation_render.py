@@ -12,8 +12,9 @@ import os
 
 import bpy
 
-from ..core.safe_write import write_then_rename
-from . import viewer
+from ..core.safe_write import with_suffix, write_then_rename
+from . import persistent_data, renderers, viewer
+from .errors import GlassError
 from .render_state import STATE
 from .runtime import RUNTIME
 from .update import update_all
@@ -25,28 +26,65 @@ def frame_path(scene, frame, folder=None):
     return os.path.join(folder, os.path.basename(path)) if folder else path
 
 
-def iter_render_frames(scene, frames, write=True, folder=None):
+def view_suffixes(scene):
+    """What each file of a frame adds to its name: one per view where a multiview render writes them apart."""
+    if scene.render.use_multiview and scene.render.image_settings.views_format == "INDIVIDUAL":
+        return tuple(view.file_suffix for view in scene.render.views if view.use) or ("",)
+    return ("",)
+
+
+def save_render(scene, path):
+    """Write the Render Result to path (a file per view where view_suffixes says so), whole or not at all."""
+    image = bpy.data.images["Render Result"]
+    suffixes = view_suffixes(scene)
+
+    def save(temporary):
+        try:
+            image.save_render(temporary, scene=scene)
+        except RuntimeError:
+            # Blender writes each view's file of a multiview render, then says the file without a view was not.
+            if suffixes == ("",) or not all(os.path.exists(with_suffix(temporary, s)) for s in suffixes):
+                raise
+
+    write_then_rename(path, save, suffixes)
+
+
+def say(note):
+    print(f"curved_glass: {note}")
+
+
+def iter_render_frames(scene, frames, write=True, folder=None, note=say):
     """Render frame by frame; yields (done, total, path or None) after each frame.
 
     Closing the iterator early (cancel) or an error stops between frames:
     the frames written so far stay, and the scene's current frame is restored.
+    A set whose reflections cannot be drawn stops the render with its GlassError
+    (its frame would show them stale); note(text) hears each other note once.
     """
     frames = list(frames)
     original = scene.frame_current
     STATE.rendering_with_reflections = True
     RUNTIME.render_progress = (0, len(frames))
+    said = set()
     try:
-        for done, frame in enumerate(frames, start=1):
-            scene.frame_set(frame)  # the live handlers wait: the one update per frame is this
-            update_all(scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
-            path = None
-            if write:
-                path = frame_path(scene, frame, folder)
-                bpy.ops.render.render(write_still=False, scene=scene.name)
-                image = bpy.data.images["Render Result"]
-                write_then_rename(path, lambda temporary: image.save_render(temporary, scene=scene))
-            RUNTIME.render_progress = (done, len(frames))
-            yield done, len(frames), path
+        with persistent_data.off_while_rendering(scene, note):
+            for done, frame in enumerate(frames, start=1):
+                scene.frame_set(frame)  # the live handlers wait: the one update per frame is this
+                results = update_all(scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
+                failed = [error for error in results.values() if error]
+                if failed:
+                    raise GlassError(f"frame {frame}: {failed[0]}")
+                for text in renderers.notes(results):
+                    if text not in said:
+                        said.add(text)
+                        note(text)
+                path = None
+                if write:
+                    path = frame_path(scene, frame, folder)
+                    bpy.ops.render.render(write_still=False, scene=scene.name)
+                    save_render(scene, path)
+                RUNTIME.render_progress = (done, len(frames))
+                yield done, len(frames), path
     finally:
         STATE.rendering_with_reflections = False
         RUNTIME.render_progress = None
@@ -55,10 +93,10 @@ def iter_render_frames(scene, frames, write=True, folder=None):
         viewer.redraw_for_viewer()
 
 
-def render_frames(scene, frames, progress=None, write=True, folder=None):
+def render_frames(scene, frames, progress=None, write=True, folder=None, note=say):
     """Render all frames in one go; returns the written paths. The current frame is restored."""
     written = []
-    for done, total, path in iter_render_frames(scene, frames, write, folder):
+    for done, total, path in iter_render_frames(scene, frames, write, folder, note):
         if path is not None:
             written.append(path)
         if progress is not None:

@@ -16,7 +16,8 @@ from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
 from ..render import scene_batches, shaders
 from . import exact_casts, exact_image, glass_checks, material, pane_changes, ray_targets, renderers
-from .eye import current_eye
+from . import visibility as scene_visibility
+from .eye import current_eye, stereo_note
 from .glass_frame import frame_of
 from .glass_objects import facet_camera_names, glass_objects
 from .glass_sets import read_settings, set_members
@@ -47,17 +48,19 @@ def pane_views(planned, scale):
     return PaneViews(views, planned.width * scale, planned.height * scale, scale)
 
 
-def correction_scene(settings, depsgraph, skip, see_through, cache_name, items=None):
+def correction_scene(settings, depsgraph, skip, see_through, cache_name, items=None, visibility=None):
     """The RayScene for the curvature correction, or None when the set does not follow the curve."""
-    return ray_scene(depsgraph, skip, see_through, cache_name, items=items) if settings.corrected else None
+    return (ray_scene(depsgraph, skip, see_through, cache_name, items=items, visibility=visibility)
+            if settings.corrected else None)
 
 
-def ray_scene(depsgraph, skip, see_through, cache_name, shaded=False, items=None):
+def ray_scene(depsgraph, skip, see_through, cache_name, shaded=False, items=None, visibility=None):
     """The RayScene of what the glass set reflects (skip, see_through: names left out).
 
     shaded: its targets keep their TriangleSurfaces, for shading hits (Exact's cast rays), and what moved
     is cast in world space (Exact keeps casts, which must match fresh ones). items: the DrawItems of this
-    update's walk, when drawn with the GPU: the targets come from them while no mesh changed.
+    update's walk, when drawn with the GPU: the targets come from them while no mesh changed. visibility:
+    a render's scene.visibility.RenderVisibility (None: what the viewport shows).
     """
     if shaded and RUNTIME.shaded_triangles is None:
         RUNTIME.shaded_triangles = ray_targets.TriangleCache(with_surface=True)
@@ -66,7 +69,7 @@ def ray_scene(depsgraph, skip, see_through, cache_name, shaded=False, items=None
     cache = RUNTIME.shaded_triangles if shaded else RUNTIME.triangles
     targets = ray_targets.targets_from_items(items, cache, see_through) if items is not None else None
     if targets is None:
-        targets = ray_targets.collect_ray_targets(depsgraph, cache, skip, see_through)
+        targets = ray_targets.collect_ray_targets(depsgraph, cache, skip, see_through, visibility)
     # One cache per glass set: it remembers what moved since that set's last update.
     return RayScene(targets, RUNTIME.bvh.setdefault(cache_name, {}), world_space=shaded)
 
@@ -101,6 +104,12 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     if exact_shown_flat:
         # Exact's search runs on the GPU: without one the panes are shown flat.
         settings = settings.with_overrides(correction=NONE)
+    render_notes, visibility = [], None
+    if settings.in_render:  # what the render shows: its view layer, and its visibility
+        depsgraph = scene_visibility.render_depsgraph(scene, depsgraph, members)
+        visibility = scene_visibility.render_visibility(scene, scene.render.engine)
+        render_notes = [scene_visibility.rendered_layer_note(scene, depsgraph.view_layer),
+                        scene_visibility.viewport_hidden_note(depsgraph.view_layer, visibility), stereo_note(scene)]
     image = members[0].curved_glass.image
     image_name = image.name if image is not None else members[0].name
     member_names = {m.name for m in members}
@@ -115,14 +124,14 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         # One walk of the depsgraph: what is drawn is also what the rays meet and what bounds the scene.
         cache, pool = RUNTIME.caches()
         shader = shaders.surface_shader()
-        items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others, other_looks)
+        items = scene_batches.collect_draw_items(depsgraph, cache, shader, skip, others, other_looks, visibility)
     # Exact's one ray scene: its frusta grow to the hits of rays from its glass, and its unseen texels are
     # cast into it (neither while the viewer's view moves).
-    exact_scene = (ray_scene(depsgraph, skip, others, image_name, shaded=True, items=items)
+    exact_scene = (ray_scene(depsgraph, skip, others, image_name, shaded=True, items=items, visibility=visibility)
                    if settings.exact and settings.exact_casts and items is not None else None)
     planned = facet_views(members, eye, settings, depsgraph, RUNTIME,
                           exact_scene if exact_scene is not None
-                          else correction_scene(settings, depsgraph, skip, others, image_name, items),
+                          else correction_scene(settings, depsgraph, skip, others, image_name, items, visibility),
                           exact_image.drawn_bounds(items) if items is not None else None)
     # Its cameras see all the set reflects: the viewer's Clip End limits what it sees directly, not its reflections.
     eye = planned.eye
@@ -154,6 +163,8 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
                                            regions=[regions.get(g) for g in draw])
     timings.extra["pane_scale"] = panes.scale
     note_unfollowed(planned, members)  # after draw_atlas, which says this update's note first
+    for note in filter(None, render_notes):
+        renderers.add_note([m.name for m in members], note)
     timings.extra["drawn_in_part"] = sum(1 for _x, _y, w, h in regions.values() if w > 0 and h > 0)
     if regions:  # their tiles' other texels are the last update's
         pane_changes.keep_outside(pixels, previous[0], panes.views, regions)

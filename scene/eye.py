@@ -112,3 +112,11 @@ def current_eye(scene, depsgraph, for_render=False):
     if not core_eye.is_finite(eye.location):
         raise GlassError(f"The view of {viewer.label} is not valid")
     return eye
+
+
+def stereo_note(scene):
+    """What a stereo (multiview) render should know: both its eyes show the camera's one reflection."""
+    if not scene.render.use_multiview:
+        return ""
+    return ("Stereo renders show the reflections drawn for the camera itself in every view: each eye's own "
+            "parallax is not drawn")

@@ -80,7 +80,7 @@ def read_settings(members, scene, for_render=False):
     """The SetSettings of a set for this update: the set's look and the scene's update options.
 
     for_render: the update is for a render (the set's Render anti-aliasing, else its Viewport one; with
-    Cycles, textures filtered as Cycles filters them).
+    Cycles, textures filtered as Cycles filters them; what the render's view layer and visibility show).
     """
     first = members[0].curved_glass
     shared = scene.curved_glass
@@ -89,7 +89,8 @@ def read_settings(members, scene, for_render=False):
                        correction_margin=float(first.correction_margin), draw_mode=first.draw_mode,
                        viewport_shading=first.viewport_shading, culling=bool(shared.use_culling),
                        lod=bool(shared.use_lod), dirty=bool(shared.use_dirty), supersampling=int(anti_aliasing),
-                       cycles_filtering=bool(for_render and scene.render.engine == "CYCLES"))
+                       cycles_filtering=bool(for_render and scene.render.engine == "CYCLES"),
+                       in_render=bool(for_render))
 
 
 def ensure_set_id(objects, settings=None):

@@ -17,7 +17,7 @@ from bpy.app.handlers import persistent
 
 from ..core.render_request import requested_frames
 from ..render import downsample, engine_fallback, exact_pass, exact_surface, gpu_context, shaders
-from . import cameras, changes, live, material, viewer
+from . import cameras, changes, live, material, persistent_data, renderers, viewer
 from .errors import GlassError
 from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, forget_glass_scan, glass_objects, instanced_glass_message
 from .leftovers import leftover_cameras, remove_leftovers
@@ -150,12 +150,17 @@ def on_render_start(scene, *_args):
     try:
         frames = (requested_frames(sys.argv, scene.frame_start, scene.frame_end)
                   or range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1)))
+        if len(frames) > 1 and persistent_data.turn_off(scene):
+            STATE.persistent_data_off = scene.name
+            print(f"curved_glass: {persistent_data.NOTE}")
         started = time.perf_counter()
         done = prerender_frames(scene, frames)
         on_disk = len(RUNTIME.prerendered.spilled)
         print(f"curved_glass: reflections drawn ahead for {done} frame{'s' if done != 1 else ''} of the render "
               f"in {time.perf_counter() - started:.1f} s"
               + (f" ({on_disk} kept on disk in {RUNTIME.prerendered.spill_folder} until it ends)" if on_disk else ""))
+        for note in renderers.notes(obj.name for obj in glass):  # the last frame's: what a render should know
+            print(f"curved_glass: {note}")
     except GlassError as error:
         # Something the user can fix: say what, without a traceback.
         print(f"curved_glass: reflections were not drawn ahead for this render: {error}")
@@ -172,8 +177,10 @@ def on_render_pre(scene, *_args):
     if engine_fallback.in_progress():
         return
     if bpy.app.background:
-        if live.on_main_thread() and not scene.curved_glass.live and RUNTIME.prerendered:
-            upload_prerendered(scene)
+        if live.on_main_thread() and RUNTIME.prerendered:
+            STATE.render_frame = scene.frame_current  # its motion blur's time steps show this frame's too
+            if not scene.curved_glass.live:  # Live uploaded it on the frame change
+                upload_prerendered(scene)
         return
     if (STATE.rendering_with_reflections or STATE.stale_animation or STATE.started_frame is None
             or scene.frame_current == STATE.started_frame):
@@ -188,11 +195,27 @@ def on_render_pre(scene, *_args):
 
 
 @persistent
+def on_render_post(*_args):
+    if not engine_fallback.in_progress():
+        STATE.render_frame = None
+
+
+@persistent
 def on_render_end(*_args):
     if engine_fallback.in_progress():
         return
     STATE.render_running = False
+    STATE.render_frame = None
     RUNTIME.prerendered.clear()
+    restore_persistent_data()
+
+
+def restore_persistent_data():
+    """Persistent Data back on in the scene a render turned it off in (persistent_data)."""
+    scene = bpy.data.scenes.get(STATE.persistent_data_off) if STATE.persistent_data_off else None
+    STATE.persistent_data_off = ""
+    if scene is not None:
+        scene.render.use_persistent_data = True
 
 
 @persistent
@@ -312,6 +335,7 @@ _HANDLERS = (
     (bpy.app.handlers.save_post, on_save_post),
     (bpy.app.handlers.render_init, on_render_start),
     (bpy.app.handlers.render_pre, on_render_pre),
+    (bpy.app.handlers.render_post, on_render_post),
     (bpy.app.handlers.render_complete, on_render_end),
     (bpy.app.handlers.render_cancel, on_render_end),
 )

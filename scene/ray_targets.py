@@ -10,7 +10,7 @@ import numpy as np
 
 from ..core.cast_rays import TriangleSurface
 from ..core.ray_scene import RayTarget, world_bounds
-from ..render.scene_batches import DRAWABLE_TYPES, MeshCache, mesh_arrays
+from ..render.scene_batches import DRAWABLE_TYPES, MeshCache, mesh_arrays, reflected
 
 
 class TriangleCache(MeshCache):
@@ -57,12 +57,12 @@ def _target(cache, boxes, key, mesh_key, triangles, matrix, surface):
     return RayTarget(key, mesh_key, triangles, matrix, placed + repr(mesh_key[1]).encode(), *box, surface=surface)
 
 
-def collect_ray_targets(depsgraph, cache, skip_names, see_through):
-    """RayTargets for every drawable instance, except skipped and see-through objects."""
+def collect_ray_targets(depsgraph, cache, skip_names, see_through, visibility=None):
+    """RayTargets for every drawable instance reflections show (reflected), except skipped and see-through objects."""
     targets, seen, counts, boxes = [], set(), {}, {}
     for inst in depsgraph.object_instances:
         obj = inst.object
-        if obj.type not in DRAWABLE_TYPES:
+        if obj.type not in DRAWABLE_TYPES or not reflected(inst, visibility):
             continue
         original = obj.original if obj.original else obj
         name = original.name

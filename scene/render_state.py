@@ -14,6 +14,8 @@ class RenderState:
     rendering_with_reflections = False  # Render Animation / Render Image with Reflections is running
     started_frame = None  # the frame Blender's last render started at
     stale_animation = ""  # what the last animation render in the UI showed instead of each frame's reflections
+    render_frame = None  # the frame a batch render renders now (between its render_pre and render_post)
+    persistent_data_off = ""  # the scene whose Persistent Data this render turned off, to turn on at its end
 
 
 STATE = RenderState()

@@ -13,6 +13,7 @@ from .eye import CAMERA, current_eye
 from .glass_copies import separate_copies
 from .glass_objects import EYE_KEY, glass_objects
 from .glass_sets import drawing_order, glass_sets, read_settings, set_members
+from .render_state import STATE
 from .runtime import RUNTIME
 from .upload import apply_frame
 
@@ -118,7 +119,7 @@ def prerender_frames(scene, frames):
     frames were drawn; it stops early, with a warning, where the disk too
     runs short.
     """
-    original = scene.frame_current
+    original, subframe = scene.frame_current, scene.frame_subframe
     separate_copies(scene)  # a copied glass draws into an atlas of its own
     ahead = RUNTIME.prerendered
     ahead.clear()
@@ -126,7 +127,8 @@ def prerender_frames(scene, frames):
     done = 0
     try:
         for frame in frames:
-            scene.frame_set(frame)
+            # The current frame at its subframe: a script's still render there shows that moment.
+            scene.frame_set(frame, subframe=subframe if frame == original else 0.0)
             depsgraph = bpy.context.evaluated_depsgraph_get()
             eye = current_eye(scene, depsgraph, for_render=True)
             keys = []
@@ -146,13 +148,18 @@ def prerender_frames(scene, frames):
                   "render longer animations with `--command curved_glass render` or bake them")
             break
     finally:
-        scene.frame_set(original)
+        scene.frame_set(original, subframe=subframe)
     return done
 
 
 def upload_prerendered(scene):
-    """Upload the frames drawn ahead for the current frame (no GPU needed); returns how many sets."""
-    frame = scene.frame_current
+    """Upload the frames drawn ahead for the frame rendered (no GPU needed); returns how many sets.
+
+    While a frame renders, the render's own frame (STATE.render_frame): the time steps of its motion blur
+    change the scene's frame too, and EEVEE showed the last frame's reflection in half of them, a double
+    exposure. Between frames, the current frame.
+    """
+    frame = STATE.render_frame if STATE.render_frame is not None else scene.frame_current
     uploaded = 0
     for members in glass_sets(scene):
         image = members[0].curved_glass.image

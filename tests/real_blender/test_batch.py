@@ -259,6 +259,25 @@ def test_animation_render_with_gpu_ready(batch):
     _animation(batch, "gpu_ready", pre_args=("--python-expr", ENSURE_GPU), drawn_ahead=True)
 
 
+CYCLES_PERSISTENT = ("import bpy; s = bpy.context.scene; s.render.engine = 'CYCLES'; s.cycles.samples = 1; "
+                     "s.cycles.use_denoising = False; s.render.use_persistent_data = True")
+
+
+def test_animation_render_with_persistent_data_shows_each_frames_reflection(batch):
+    """Found by a newcomer run: with Cycles' Persistent Data every frame of `-a` showed the first frame's
+    reflection (22 against 31 dB). The render turns it off while it runs, and says so."""
+    session, root = batch["session"], batch["root"]
+    anim = root / "persistent_anim"
+    proc = _timed(session, "persistent data -a 1-4",
+                  ["-b", batch["scene"], "--python-expr", ENSURE_GPU, "--python-expr", CYCLES_PERSISTENT,
+                   "-o", anim / "f_####", "-s", 1, "-e", 4, "-a"], **GPU)
+    assert proc.returncode == 0, _output(proc)
+    assert "Persistent Data is off for this render" in proc.stdout, _output(proc)
+    x0, y0, x1, y1 = batch["info"]["glass_box"]
+    d = _diff(session, anim / "f_0001.png", anim / "f_0004.png")[y0:y1 + 1, x0:x1 + 1]
+    assert int((d > 0).sum()) >= MIN_CHANGED_PIXELS, "frame 4's glass shows frame 1's reflection"
+
+
 def test_animation_frames_past_the_memory_budget_are_kept_on_disk(batch, sequence):
     """With no memory for frames drawn ahead (CGR_AHEAD_MEMORY_MB=0) every frame goes to disk, and each
     frame of -a shows its own reflection, the CLI's to the pixel: past the 2 GiB budget in memory alone,
