@@ -171,6 +171,8 @@ def command_render(args):
         written = render_frames(scene, frames, progress=lambda d, t: _progress(d, t, "rendered frame"))
     except RuntimeError as error:
         raise CommandError(f"rendering failed: {str(error).strip().splitlines()[-1]}") from None
+    except GlassError as error:
+        raise CommandError(f"rendering stopped: {error}") from None
     print(f"{PROG}: wrote {len(written)} frames to {out} in {time.perf_counter() - start:.1f} s")
     return 0
 
@@ -192,8 +194,8 @@ def command_bake(args):
     if args.save:
         target = os.path.abspath(args.save)
         if args.relative_paths:
-            bake.relative_sequence_paths(os.path.dirname(target))
-        _save_blend(target, relative_remap=not args.relative_paths)
+            bake.relative_sequence_paths()
+        _save_blend(target)
         print(f"{PROG}: saved the baked scene to {target}")
     print(f"{PROG}: baked {len(written)} frames into {out}")
     return 0
@@ -207,7 +209,8 @@ def command_farm(args):
     else:
         first, last = scene.frame_start, scene.frame_end
     request = farm.FarmRequest(engine=args.engine.upper(), first=first, last=last,
-                               chunk_size=args.chunk, folder=os.path.abspath(args.out))
+                               chunk_size=args.chunk, folder=os.path.abspath(args.out),
+                               step=max(scene.frame_step, 1))
     try:
         result = farm.write_farm_job(scene, request)
     except farm.FarmError as error:
@@ -215,6 +218,8 @@ def command_farm(args):
     engine = {"openjd": "an Open Job Description", "flamenco": "a Flamenco"}[args.engine]
     print(f"{PROG}: wrote {engine} job for frames {first}-{last} ({result.render_tasks} render "
           f"tasks) into {result.folder}: {', '.join(result.files)}")
+    for note in result.notes:
+        print(f"{PROG}: note: {note}")
     print(f"{PROG}: next: {result.next_steps}")
     return 0
 

@@ -12,7 +12,7 @@ JOB_TYPE_NAME = "curved-glass-bake-render"
 JOB_FILE = "flamenco_job.json"
 
 
-def job_submission(scene_name, blendfile, first, last, chunk_size, output_folder):
+def job_submission(scene_name, blendfile, first, last, chunk_size, output_folder, step=1):
     """Flamenco paths are absolute: the workers resolve them, not the bundle."""
     return {
         "name": f"Curved Glass: {scene_name} frames {first}-{last}",
@@ -23,6 +23,7 @@ def job_submission(scene_name, blendfile, first, last, chunk_size, output_folder
             "blendfile": blendfile,
             "frames": f"{first}-{last}",
             "chunk_size": chunk_size,
+            "frame_step": step,
             "output_folder": output_folder,
         },
         "metadata": {},

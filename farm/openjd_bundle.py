@@ -23,13 +23,25 @@ RENDER_FOLDER = "render"
 FRAME_PATTERN = "frame_####"
 
 
-def frame_chunks(first, last, size):
-    """[(start, end), ...] covering first..last, each at most size frames."""
+def frame_chunks(first, last, size, step=1):
+    """[(start, end), ...] covering the frames first, first + step, ... up to last, each at most size of them.
+
+    Each chunk starts and ends on a frame of the step, so `-s START -e END -j STEP -a` renders exactly its
+    frames (the scene's Frame Step: the bake bakes no frame between them).
+    """
     if size < 1:
         raise ValueError(f"the chunk size must be at least 1, not {size}")
+    if step < 1:
+        raise ValueError(f"the frame step must be at least 1, not {step}")
     if last < first:
         raise ValueError(f"the frame range {first}-{last} is empty")
-    return [(start, min(start + size - 1, last)) for start in range(first, last + 1, size)]
+    frames = range(first, last + 1, step)
+    return [(frames[i], frames[min(i + size, len(frames)) - 1]) for i in range(0, len(frames), size)]
+
+
+def step_args(step):
+    """Blender's render arguments for a frame step (none for every frame)."""
+    return ["-j", str(step)] if step > 1 else []
 
 
 def scene_file(scene_name):
@@ -47,9 +59,9 @@ def _path_parameter(name, default, object_type, data_flow, description):
             "default": default, "description": description}
 
 
-def job_template(scene_name, first, last, chunk_size):
+def job_template(scene_name, first, last, chunk_size, step=1):
     """The job template as a dict (JSON is a valid Open Job Description template format)."""
-    chunks = frame_chunks(first, last, chunk_size)
+    chunks = frame_chunks(first, last, chunk_size, step)
     blender = "{{Param.BlenderCommand}}"
     return {
         "specificationVersion": SPECIFICATION,
@@ -90,7 +102,8 @@ def job_template(scene_name, first, last, chunk_size):
                     "command": blender,
                     "args": ["-b", "{{Param.BakedSceneFile}}",
                              "-o", "{{Param.RenderFolder}}/" + FRAME_PATTERN, "-F", "PNG",
-                             "-s", "{{Task.Param.ChunkStart}}", "-e", "{{Task.Param.ChunkEnd}}", "-a"],
+                             "-s", "{{Task.Param.ChunkStart}}", "-e", "{{Task.Param.ChunkEnd}}",
+                             *step_args(step), "-a"],
                 }}},
             },
         ],
@@ -103,20 +116,22 @@ def parameter_values(template):
                                 for p in template["parameterDefinitions"]]}
 
 
-def asset_references(scene_name):
+def asset_references(scene_name, outside=()):
+    """The bundle's inputs and outputs; outside: absolute paths of the files the scene reads from elsewhere
+    (textures, libraries), for a farm that uploads a job's inputs (Deadline Cloud's job attachments)."""
     return {"assetReferences": {
-        "inputs": {"filenames": [scene_file(scene_name)], "directories": []},
+        "inputs": {"filenames": [scene_file(scene_name), *outside], "directories": []},
         "outputs": {"directories": [BAKE_FOLDER, RENDER_FOLDER]},
     }}
 
 
-def bundle_documents(scene_name, first, last, chunk_size):
+def bundle_documents(scene_name, first, last, chunk_size, step=1, outside=()):
     """{file name in the bundle: JSON document} for everything but the scene copy."""
-    template = job_template(scene_name, first, last, chunk_size)
+    template = job_template(scene_name, first, last, chunk_size, step)
     return {
         TEMPLATE_FILE: template,
         PARAMETER_VALUES_FILE: parameter_values(template),
-        ASSET_REFERENCES_FILE: asset_references(scene_name),
+        ASSET_REFERENCES_FILE: asset_references(scene_name, outside),
     }
 
 

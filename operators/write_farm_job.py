@@ -27,6 +27,7 @@ class CURVED_GLASS_OT_write_farm_job(bpy.types.Operator):
         request = farm.FarmRequest(
             engine=settings.engine, first=first, last=last,
             chunk_size=settings.chunk_size, folder=bpy.path.abspath(settings.directory),
+            step=max(scene.frame_step, 1),
         )
         try:
             result = farm.write_farm_job(scene, request)
@@ -35,6 +36,8 @@ class CURVED_GLASS_OT_write_farm_job(bpy.types.Operator):
             return {"CANCELLED"}
         settings.last_folder = result.folder
         settings.last_next_steps = result.next_steps
+        for note in result.notes:
+            self.report({"WARNING"}, f"Farm job: {note}")
         self.report({"INFO"}, f"Wrote the farm job into {result.folder}. Next: {result.next_steps}")
         return {"FINISHED"}
 

@@ -105,9 +105,12 @@ def _save_linear_exr(image, path):
 
 
 def check_output(folder):
+    """The output folder, made where it is missing (as the CLI, farm jobs and renders make theirs)."""
     folder = os.path.realpath(folder)
-    if not os.path.isdir(folder):
-        raise BakeError(f"the output folder {folder} does not exist")
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as error:
+        raise BakeError(f"cannot make the output folder {folder}: {error.strerror or error}") from None
     if not os.access(folder, os.W_OK):
         raise BakeError(f"the output folder {folder} is not writable")
     return folder
@@ -196,13 +199,16 @@ def bake_sequence(scene, frames, folder, file_format="OPEN_EXR", progress=None):
     return baked
 
 
-def relative_sequence_paths(blend_folder):
-    """Point every baked sequence at its files relative to blend_folder.
+def relative_sequence_paths():
+    """Point every baked sequence at its files relative to the open .blend.
 
-    For a baked .blend saved there: the bake folder and the .blend can then be
-    moved together (to a farm's shared storage). Save with relative_remap off,
-    or Blender re-bases these paths on the folder of the file that is open.
+    Saved elsewhere with relative_remap, Blender re-bases them on the saved
+    file's folder along with the scene's other relative paths (its textures):
+    the bake folder and the baked .blend can then be moved together (to a
+    farm's shared storage). (Made relative to the saved file's folder and
+    saved without the remap, the textures' paths were left pointing from the
+    wrong folder: a newcomer run's baked .blend lost its textures.)
     """
     for image in bpy.data.images:
         if BAKE_KEY in image.keys():
-            image.filepath = bpy.path.relpath(bpy.path.abspath(image.filepath), start=blend_folder)
+            image.filepath = bpy.path.relpath(bpy.path.abspath(image.filepath))

@@ -15,9 +15,10 @@ import tempfile
 
 import bpy
 
+from ..core.listing import quoted_names
 from ..farm import flamenco_job, openjd_bundle
-from .bake import sanitize
-from .glass_objects import glass_objects
+from .bake import corrected_glass, sanitize
+from .glass_objects import ATLAS_KEY, BAKE_KEY, glass_objects
 
 ENGINES = ("OPENJD", "FLAMENCO")
 
@@ -33,6 +34,7 @@ class FarmRequest:
     last: int
     chunk_size: int
     folder: str  # absolute
+    step: int = 1  # the scene's Frame Step: the frames rendered are first, first + step, ...
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,6 +43,35 @@ class FarmResult:
     files: tuple  # paths relative to folder
     render_tasks: int
     next_steps: str
+    notes: tuple = ()  # what the farm will do otherwise than a render here (job_notes)
+
+
+def outside_files():
+    """Absolute paths of the files the scene reads that are not in it: images not packed, linked libraries.
+
+    The job's copy of the scene reads them where they are: a bundle moved to other storage, or a worker
+    that does not see them there, renders without them (a newcomer run: missing textures, with rc 0).
+    """
+    paths = {bpy.path.abspath(image.filepath) for image in bpy.data.images
+             if image.source in {"FILE", "SEQUENCE", "MOVIE"} and image.packed_file is None and image.filepath
+             and not image.get(ATLAS_KEY) and not image.get(BAKE_KEY)}
+    paths |= {bpy.path.abspath(library.filepath) for library in bpy.data.libraries if library.packed_file is None}
+    return sorted(os.path.normpath(path) for path in paths)
+
+
+def job_notes(scene, outside):
+    """What a farm job of scene renders otherwise than a render here, and why (none: ())."""
+    notes = []
+    flattened = corrected_glass(scene)
+    if flattened:
+        notes.append(f"the farm's bake shows Follow Curve glass as Flat Panes (its baked frames share one UV map): "
+                     f"{quoted_names(flattened, 3)}; set it to Exact, which bakes as it renders here")
+    if outside:
+        notes.append(f"the scene reads {len(outside)} file{'s' if len(outside) != 1 else ''} from outside the job "
+                     f"({quoted_names([os.path.basename(p) for p in outside], 3)}): the workers must find "
+                     "them at the same place, or pack them into the .blend first (File > External Data > Pack "
+                     "Resources)")
+    return tuple(notes)
 
 
 def check_request(scene, request):
@@ -54,6 +85,8 @@ def check_request(scene, request):
         raise FarmError("the scene has no camera to render from")
     if request.chunk_size < 1:
         raise FarmError(f"the chunk size must be at least 1 frame, not {request.chunk_size}")
+    if request.step < 1:
+        raise FarmError(f"the frame step must be at least 1, not {request.step}")
     if request.last < request.first:
         raise FarmError(f"the frame range {request.first}-{request.last} is reversed")
     if request.first < scene.frame_start or request.last > scene.frame_end:
@@ -106,12 +139,13 @@ def _copy_scene(path):
     bpy.ops.wm.save_as_mainfile(filepath=path, check_existing=False, copy=True, relative_remap=True)
 
 
-def _documents(request, scene_name):
+def _documents(request, scene_name, outside):
     if request.engine == "OPENJD":
-        return openjd_bundle.bundle_documents(scene_name, request.first, request.last, request.chunk_size)
+        return openjd_bundle.bundle_documents(scene_name, request.first, request.last, request.chunk_size,
+                                              request.step, outside)
     blendfile = os.path.join(request.folder, openjd_bundle.scene_file(scene_name))
     return {flamenco_job.JOB_FILE: flamenco_job.job_submission(
-        scene_name, blendfile, request.first, request.last, request.chunk_size, request.folder)}
+        scene_name, blendfile, request.first, request.last, request.chunk_size, request.folder, request.step)}
 
 
 def write_farm_job(scene, request):
@@ -120,11 +154,12 @@ def write_farm_job(scene, request):
         request = dataclasses.replace(request, folder=os.path.normpath(request.folder))
     check_request(scene, request)
     scene_name = _scene_name()
+    outside = outside_files()
     staging = _make_staging(request.folder)
     try:
         files = [openjd_bundle.scene_file(scene_name)]
         _copy_scene(os.path.join(staging, files[0]))
-        for name, document in _documents(request, scene_name).items():
+        for name, document in _documents(request, scene_name, outside).items():
             _write_json(os.path.join(staging, name), document)
             files.append(name)
         if request.engine == "FLAMENCO":
@@ -141,5 +176,6 @@ def write_farm_job(scene, request):
         detail = getattr(error, "strerror", None) or str(error).strip().splitlines()[-1]
         raise FarmError(f"writing the farm job into {request.folder} failed: {detail}") from None
     module = openjd_bundle if request.engine == "OPENJD" else flamenco_job
-    chunks = openjd_bundle.frame_chunks(request.first, request.last, request.chunk_size)
-    return FarmResult(request.folder, tuple(files), len(chunks), module.next_steps(request.folder))
+    chunks = openjd_bundle.frame_chunks(request.first, request.last, request.chunk_size, request.step)
+    return FarmResult(request.folder, tuple(files), len(chunks), module.next_steps(request.folder),
+                      job_notes(scene, outside))

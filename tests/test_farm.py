@@ -184,6 +184,87 @@ def test_openjd_bundle_runs_locally_and_matches_one_process(small_scene, tmp_pat
     assert_same_frames(moved / "render", reference, range(first, last + 1))
 
 
+STEPPED = """
+import os, sys
+import bpy
+bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+bpy.context.scene.frame_step = 2
+bpy.ops.wm.save_as_mainfile(filepath=sys.argv[2], copy=True)
+sys.stdout.flush()
+os._exit(0)
+"""
+
+
+def test_openjd_bundle_of_a_stepped_scene_renders_its_frames_only(small_scene, tmp_path):
+    """Found by a newcomer run: with Frame Step 2 the bake baked frames 8, 10, 12 and 14, and the chunks
+    rendered 8-15 (chunk 1: the frames between with no bake, magenta glass) or skipped 12 (chunk 3), rc 0."""
+    openjd = openjd_executable()
+    stepped = tmp_path / "stepped.blend"
+    proc = run([sys.executable, "-c", STEPPED, small_scene["scene"], stepped])
+    assert proc.returncode == 0, _output(proc)
+    bundle = tmp_path / "job"
+    proc = cli("farm", "openjd", stepped, "--frames", "1-6", "--chunk", 2, "--out", bundle)
+    assert proc.returncode == 0, _output(proc)
+    assert "(2 render tasks)" in proc.stdout, proc.stdout
+    env = dict(os.environ, CGR_PYTHON=sys.executable)
+    job = run([openjd, "run", bundle / "template.json", "-p", f"BlenderCommand={BPY_BLENDER}"], timeout=900, env=env,
+              cwd=tmp_path)
+    assert job.returncode == 0, _output(job)
+    frames = [1, 3, 5]
+    assert sorted(os.listdir(bundle / "render")) == [f"frame_{f:04d}.png" for f in frames]
+    reference = tmp_path / "one_process"
+    proc = cli("render", stepped, "--frames", "1-6", "--out", reference)
+    assert proc.returncode == 0, _output(proc)
+    assert_same_frames(bundle / "render", reference, frames)
+
+
+WITH_TEXTURE = """
+import os, sys
+import bpy
+bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+folder = os.path.dirname(sys.argv[2])
+os.makedirs(os.path.join(folder, "textures"), exist_ok=True)
+image = bpy.data.images.new("Stripes", 4, 4)
+image.filepath_raw = os.path.join(folder, "textures", "stripes.png")
+image.file_format = "PNG"
+image.save()
+image.use_fake_user = True
+image.filepath = "//textures/stripes.png"  # relative to the file saved next
+bpy.ops.wm.save_as_mainfile(filepath=sys.argv[2], relative_remap=False)
+sys.stdout.flush()
+os._exit(0)
+"""
+
+FILES_FOUND = """
+import json, os, sys
+import bpy
+bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+print("FOUND " + json.dumps({image.name: os.path.exists(bpy.path.abspath(image.filepath.replace("#", "0") if "#" in
+                             image.filepath else image.filepath))
+                             for image in bpy.data.images
+                             if image.source in {"FILE", "SEQUENCE"} and image.packed_file is None}))
+sys.stdout.flush()
+os._exit(0)
+"""
+
+
+def test_a_baked_scene_saved_in_another_folder_keeps_its_textures(small_scene, tmp_path):
+    """Found by a newcomer run: `bake --save OTHER/baked.blend --relative-paths` left a texture's relative path
+    pointing from the wrong folder, and the baked scene rendered it missing."""
+    project = tmp_path / "proj dir" / "scène 1.blend"
+    project.parent.mkdir()
+    proc = run([sys.executable, "-c", WITH_TEXTURE, small_scene["scene"], project])
+    assert proc.returncode == 0, _output(proc)
+    baked = tmp_path / "deliver" / "deep" / "x" / "baked.blend"
+    proc = cli("bake", project, "--frames", "1-2", "--out", tmp_path / "deliver" / "seq", "--save", baked,
+               "--relative-paths")
+    assert proc.returncode == 0, _output(proc)
+    proc = run([sys.executable, "-c", FILES_FOUND, baked])
+    assert proc.returncode == 0, _output(proc)
+    found = json.loads(proc.stdout.split("FOUND ", 1)[1].splitlines()[0])
+    assert found.get("Stripes") is True and len(found) >= 2 and all(found.values()), found
+
+
 def test_flamenco_job_is_written_with_its_job_type(small_scene, tmp_path):
     out = tmp_path / "flamenco"
     proc = cli("farm", "flamenco", small_scene["scene"], "--frames", "2-3", "--chunk", 1, "--out", out)
@@ -192,7 +273,7 @@ def test_flamenco_job_is_written_with_its_job_type(small_scene, tmp_path):
     job = json.loads((out / "flamenco_job.json").read_text())
     assert job["type"] == "curved-glass-bake-render"
     assert job["settings"] == {"blendfile": str(out / "scene" / "room.blend"), "frames": "2-3", "chunk_size": 1,
-                               "output_folder": str(out)}
+                               "frame_step": 1, "output_folder": str(out)}
     assert (out / "scene" / "room.blend").is_file()
     assert "scripts" in proc.stdout
 
@@ -287,6 +368,39 @@ def test_write_operator_writes_the_job_and_says_what_next(facetized_room, tmp_pa
         template = json.loads((out / "template.json").read_text())
         starts, ends = (p["range"] for p in template["steps"][1]["parameterSpace"]["taskParameterDefinitions"])
         assert list(zip(starts, ends)) == [(1, 2), (3, 3)]
+
+
+def test_write_operator_keeps_to_the_frame_step_and_says_what_the_farm_does_otherwise(facetized_room, tmp_path,
+                                                                                      capsys):
+    """Found by a newcomer run: Write Farm Job said nothing of a texture outside the job (rendered missing once
+    the job moved) or of Follow Curve glass (baked as Flat Panes, 14-17 dB from a render here), and ignored
+    the scene's Frame Step."""
+    scene = facetized_room
+    texture = tmp_path / "textures" / "stripes.png"
+    texture.parent.mkdir()
+    image = bpy.data.images.new("Stripes", 4, 4)
+    image.filepath_raw, image.file_format = str(texture), "PNG"
+    image.save()
+    image.use_fake_user = True
+    glass = next(obj for obj in scene.objects if obj.curved_glass.facet_data)
+    glass.curved_glass.correction = "VERTEX"
+    scene.frame_step = 2
+    out = tmp_path / "farm_job"
+    farm_settings("OPENJD", out)
+    try:
+        assert bpy.ops.curved_glass.write_farm_job() == {"FINISHED"}
+    finally:
+        glass.curved_glass.correction = "NONE"
+        scene.frame_step = 1
+        bpy.data.images.remove(image)
+    said = capsys.readouterr().out
+    assert f"Follow Curve glass as Flat Panes (its baked frames share one UV map): '{glass.name}'" in said, said
+    assert "reads 1 file from outside the job ('stripes.png')" in said, said
+    references = json.loads((out / "asset_references.json").read_text())["assetReferences"]["inputs"]["filenames"]
+    assert references == ["scene/studio.blend", str(texture)], references
+    template = json.loads((out / "template.json").read_text())
+    starts, ends = (p["range"] for p in template["steps"][1]["parameterSpace"]["taskParameterDefinitions"])
+    assert list(zip(starts, ends)) == [(1, 3)], "frames 1 and 3 of 1-3, in one chunk of 2"
 
 
 def test_write_operator_refuses_bad_input(facetized_room, tmp_path):

@@ -34,10 +34,22 @@ def test_frame_chunks_cover_the_range_once(first, last, size, expected):
     assert frames == list(range(first, last + 1))
 
 
+@pytest.mark.parametrize("size,expected", [(1, [(8, 8), (10, 10), (12, 12), (14, 14)]), (3, [(8, 12), (14, 14)])])
+def test_frame_chunks_keep_to_the_frame_step(size, expected):
+    """A newcomer run's Frame Step 2 over 8-15: chunks of the frames 8, 10, 12, 14 alone, each rendered with -j 2."""
+    assert openjd_bundle.frame_chunks(8, 15, size, 2) == expected
+    render = openjd_bundle.job_template("room", 8, 15, size, 2)["steps"][1]
+    args = render["script"]["actions"]["onRun"]["args"]
+    assert args[args.index("-j") + 1] == "2" and args[-1] == "-a"
+    assert "-j" not in openjd_bundle.job_template("room", 8, 15, size)["steps"][1]["script"]["actions"]["onRun"]["args"]
+
+
 @pytest.mark.parametrize("first,last,size,message", [(1, 3, 0, "at least 1"), (4, 3, 1, "empty")])
 def test_frame_chunks_refuse_bad_input(first, last, size, message):
     with pytest.raises(ValueError, match=message):
         openjd_bundle.frame_chunks(first, last, size)
+    with pytest.raises(ValueError, match="frame step must be at least 1"):
+        openjd_bundle.frame_chunks(1, 3, 1, 0)
 
 
 def test_openjd_template_bakes_once_then_renders_chunks_that_depend_on_it():
@@ -98,7 +110,7 @@ def settings(**overrides):
 def test_flamenco_job_type_declares_its_settings():
     job_type = compiled(settings())["job_type"]
     keys = {s["key"]: s for s in job_type["settings"]}
-    assert set(keys) == {"frames", "chunk_size", "output_folder", "blendfile"}
+    assert set(keys) == {"frames", "chunk_size", "frame_step", "output_folder", "blendfile"}
     assert keys["chunk_size"]["type"] == "int32" and keys["output_folder"]["subtype"] == "dir_path"
     assert job_type["label"]
     assert os.path.basename(flamenco_job.JOB_TYPE_SCRIPT).replace("_", "-") == flamenco_job.JOB_TYPE_NAME + ".js"
@@ -141,11 +153,25 @@ def test_flamenco_job_bakes_then_renders_chunks(frames, chunk, expected):
     ({"chunk_size": 1.5}, "chunk_size must be"),
     ({"output_folder": ""}, "output_folder is empty"),
     ({"blendfile": ""}, "blendfile is empty"),
+    ({"frames": "-3-2"}, "starts below frame 0, which the bake cannot take"),
+    ({"frame_step": 0}, "frame_step must be a whole number of at least 1"),
 ])
 def test_flamenco_job_type_refuses_bad_settings(overrides, message):
     proc = compile_job(settings(**overrides))
     assert proc.returncode == 1 and proc.stdout == ""
     assert proc.stderr.startswith("error: ") and message in proc.stderr, proc.stderr
+
+
+def test_flamenco_job_keeps_to_the_frame_step():
+    """A newcomer run's Frame Step 2 over 8-15, chunks of 3: 8-12 and 14, each rendered with -j 2."""
+    renders = compiled(settings(frames="8-15", chunk_size=3, frame_step=2))["tasks"][1:]
+    bounds = []
+    for task in renders:
+        args = task["commands"][0]["parameters"]["args"]
+        assert args[args.index("-j") + 1] == "2" and args[-1] == "-a"
+        bounds.append((int(args[args.index("-s") + 1]), int(args[args.index("-e") + 1])))
+    assert bounds == [(8, 12), (14, 14)] and [t["name"] for t in renders] == ["render-8-12", "render-14"]
+    assert flamenco_job.job_submission("room", BLENDFILE, 8, 15, 3, OUT, 2)["settings"]["frame_step"] == 2
 
 
 def test_the_standin_chunks_like_flamenco():

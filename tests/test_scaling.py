@@ -342,8 +342,10 @@ def test_bake_refuses_bad_input_and_never_leaves_partial_frames(addon, tmp_path,
     scene, glass = baked_room(addon)
     with pytest.raises(bake.BakeError, match="empty"):
         bake.bake_sequence(scene, range(5, 2), str(tmp_path))
-    with pytest.raises(bake.BakeError, match="does not exist"):
-        bake.bake_sequence(scene, range(1, 3), str(tmp_path / "missing"))
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    with pytest.raises(bake.BakeError, match="cannot make the output folder"):
+        bake.bake_sequence(scene, range(1, 3), str(blocker / "missing"))
     locked = tmp_path / "locked"
     locked.mkdir()
     os.chmod(locked, 0o500)
@@ -419,3 +421,13 @@ def test_bake_turns_the_curvature_correction_off_and_says_so(addon, tmp_path):
     assert bpy.ops.curved_glass.bake(directory=str(tmp_path / "done"), frame_start=1, frame_end=2) == {"FINISHED"}
     assert glass.curved_glass.correction == "NONE"
     assert bake.corrected_glass(scene) == []
+
+
+def test_bake_makes_its_output_folder(addon, tmp_path):
+    """Found by a newcomer run: Bake refused a folder that did not exist yet, where the CLI's bake, farm jobs
+    and Render Animation with Reflections make theirs."""
+    from curved_glass_reflections.scene import bake
+
+    scene, _glass = baked_room(addon)
+    made = tmp_path / "new" / "deep"
+    assert len(bake.bake_sequence(scene, range(1, 2), str(made))) == 1 and len(os.listdir(made)) == 1

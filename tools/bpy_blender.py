@@ -17,7 +17,7 @@ import bpy
 import cgr
 
 USAGE = ("usage: bpy_blender.py -b [--command curved_glass ARGS...] | "
-         "-b FILE.blend [-o PATH] [-F FORMAT] [-s N] [-e N] (-a | -f N)")
+         "-b FILE.blend [-o PATH] [-F FORMAT] [-s N] [-e N] [-j N] (-a | -f N)")
 
 
 class UsageError(Exception):
@@ -48,6 +48,8 @@ def render_from_arguments(argv):
             scene.frame_start = int(_value(argv, index, arg))
         elif arg in ("-e", "--frame-end"):
             scene.frame_end = int(_value(argv, index, arg))
+        elif arg in ("-j", "--frame-jump"):
+            scene.frame_step = int(_value(argv, index, arg))
         elif arg in ("-a", "--render-anim"):
             bpy.ops.render.render(animation=True)
             rendered = True

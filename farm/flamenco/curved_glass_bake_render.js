@@ -19,6 +19,10 @@ const JOB_TYPE = {
           description: "Frames to bake and render: one range A-B, or a single frame N" },
         { key: "chunk_size", type: "int32", default: 1, propargs: { min: 1 },
           description: "Frames per render task" },
+        { key: "frame_step", type: "int32", default: 1, propargs: { min: 1 },
+          eval: "C.scene.frame_step",
+          evalInfo: { showLinkButton: true, description: "Scene frame step" },
+          description: "Render every this many frames, from the first (the bake bakes those alone)" },
         { key: "output_folder", type: "string", subtype: "dir_path", required: true,
           description: "Folder on shared storage for the bake (bake/) and the frames (render/)" },
         // Set by the Flamenco add-on when it submits the file.
@@ -36,6 +40,10 @@ function compileJob(job) {
     const chunkSize = settings.chunk_size;
     if (!Number.isInteger(chunkSize) || chunkSize < 1) {
         throw `chunk_size must be a whole number of at least 1, not ${chunkSize}`;
+    }
+    const step = settings.frame_step === undefined ? 1 : settings.frame_step;
+    if (!Number.isInteger(step) || step < 1) {
+        throw `frame_step must be a whole number of at least 1, not ${step}`;
     }
     if (!settings.output_folder) {
         throw "output_folder is empty: choose a folder on the shared storage";
@@ -58,8 +66,8 @@ function compileJob(job) {
     }));
     job.addTask(bakeTask);
 
-    for (const chunk of frameChunker(`${range.first}-${range.last}`, chunkSize)) {
-        const [start, end] = chunkBounds(chunk);
+    for (const [start, end] of steppedChunks(range, step, chunkSize)) {
+        const chunk = start === end ? `${start}` : `${start}-${end}`;
         const task = author.Task(`render-${chunk}`, "blender");
         task.addCommand(author.Command("blender-render", {
             exe: "{blender}",
@@ -67,7 +75,7 @@ function compileJob(job) {
             argsBefore: [],
             blendfile: bakedFile,
             args: ["--render-output", renderPattern, "--render-format", "PNG",
-                   "-s", String(start), "-e", String(end), "-a"],
+                   "-s", String(start), "-e", String(end), ...(step > 1 ? ["-j", String(step)] : []), "-a"],
         }));
         task.addDependency(bakeTask);
         job.addTask(task);
@@ -84,18 +92,25 @@ function parseFrameRange(frames) {
     }
     const first = parseInt(match[1], 10);
     const last = match[2] === undefined ? first : parseInt(match[2], 10);
+    if (first < 0) {
+        throw `frames '${text}' starts below frame 0, which the bake cannot take`;
+    }
     if (last < first) {
         throw `frames '${text}' holds no frames: the first frame is after the last`;
     }
     return { first: first, last: last };
 }
 
-// frameChunker gives "A-B" for a run of frames, "A" for one frame.
-function chunkBounds(chunk) {
-    const match = /^(-?\d+)(?:-(-?\d+))?$/.exec(chunk);
-    if (!match) {
-        throw `unexpected frame chunk '${chunk}'`;
+// [start, end] of each chunk of at most chunkSize frames of first, first + step, ... up to last: each
+// starts and ends on a frame of the step, so `-s start -e end -j step -a` renders exactly its frames.
+function steppedChunks(range, step, chunkSize) {
+    const frames = [];
+    for (let frame = range.first; frame <= range.last; frame += step) {
+        frames.push(frame);
     }
-    const start = parseInt(match[1], 10);
-    return [start, match[2] === undefined ? start : parseInt(match[2], 10)];
+    const chunks = [];
+    for (let i = 0; i < frames.length; i += chunkSize) {
+        chunks.push([frames[i], frames[Math.min(i + chunkSize, frames.length) - 1]]);
+    }
+    return chunks;
 }
