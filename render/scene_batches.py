@@ -214,12 +214,12 @@ class Lighting:
     colors: list
 
 
-def scene_lighting(scene, depsgraph):
-    """Up to four lights, converted to what a diffuse surface receives.
+def scene_lighting(scene, depsgraph, visibility=None):
+    """Up to four lights reflections show (reflected), converted to what a diffuse surface receives.
 
     Point, spot and area power P [W] gives a radiance of albedo * P / (4 pi^2 r^2)
     per unit cosine; a sun of strength S [W/m^2] gives albedo * S / pi; a
-    uniform world colour C gives albedo * C.
+    uniform world colour C gives albedo * C. visibility: a render's (None: the viewport's).
     """
     ambient = (0.0, 0.0, 0.0)
     world = scene.world
@@ -235,7 +235,7 @@ def scene_lighting(scene, depsgraph):
         if len(positions) >= 4:
             break
         obj = inst.object
-        if obj.type != "LIGHT":
+        if obj.type != "LIGHT" or not reflected(inst, visibility):
             continue
         light = obj.data
         m = inst.matrix_world
@@ -295,7 +295,13 @@ def reflected(inst, visibility=None):
     if visibility is None:
         return True
     parent = inst.parent
-    return name not in visibility.glossy_hidden and (parent is None or parent.name not in visibility.hidden)
+    if parent is None:
+        return name not in visibility.glossy_hidden
+    # A collection instance renders its collection as the collection is rendered: not its members disabled
+    # in renders. An instancer hidden from renders or from glossy rays hides its instances from them too.
+    return (name not in visibility.glossy_hidden and parent.name not in visibility.hidden
+            and parent.name not in visibility.glossy_hidden
+            and not (parent.instance_type == "COLLECTION" and name in visibility.instanced_hidden))
 
 
 def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha, glass_looks=None, visibility=None):

@@ -141,7 +141,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         note_unfollowed(planned, members)
         timings.extra["update_ms"] = (time.perf_counter() - started) * 1000.0
         return frame_of(planned, members, image_name, pixels, timings, eye)
-    lighting = scene_batches.scene_lighting(scene, depsgraph)
+    lighting = scene_batches.scene_lighting(scene, depsgraph, visibility)
     background = scene_batches.world_color(scene)
     # Exact in the key: a tile kept from before Exact has no depth in its alpha; and a tile drawn with
     # other anti-aliasing or texture filtering (a render's, then the viewport's) is drawn again.

@@ -148,9 +148,10 @@ def on_render_start(scene, *_args):
         return
     STATE.prerendering = STATE.updating = True
     try:
-        frames = (requested_frames(sys.argv, scene.frame_start, scene.frame_end)
-                  or range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1)))
-        if len(frames) > 1 and persistent_data.turn_off(scene):
+        frames = frames_to_draw_ahead(scene, requested_frames(sys.argv, scene.frame_start, scene.frame_end))
+        # Off for a single frame too: a script's stills are renders of one frame each, and each would show the
+        # first one's reflection (a tester's run: 22 against 31 dB).
+        if persistent_data.turn_off(scene):
             STATE.persistent_data_off = scene.name
             print(f"curved_glass: {persistent_data.NOTE}")
         started = time.perf_counter()
@@ -168,6 +169,18 @@ def on_render_start(scene, *_args):
         traceback.print_exc()
     finally:
         STATE.prerendering = STATE.updating = False
+
+
+def frames_to_draw_ahead(scene, requested):
+    """The frames a render's start draws: the frame it renders where the command line's -f frames render one
+    by one (each -f is a render of its own: drawing every listed frame for each was quadratic), else the
+    requested frames; a render from a script or -a, the scene's range and the frame it stands at (a script's
+    still may lie outside the range)."""
+    current = scene.frame_current
+    if requested:
+        return [current] if current in requested else list(requested)
+    frames = range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1))
+    return list(frames) if current in frames else sorted([*frames, current])
 
 
 @persistent

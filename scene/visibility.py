@@ -23,9 +23,10 @@ from ..render.scene_batches import DRAWABLE_TYPES
 class RenderVisibility:
     """Names of objects whose reflections a render's visibility changes (see render.scene_batches.reflected)."""
 
-    hidden: frozenset = frozenset()  # their own geometry is not rendered (their instances may be)
+    hidden: frozenset = frozenset()  # their own geometry is not rendered, nor what they instance
     glossy_hidden: frozenset = frozenset()  # not seen by glossy rays: neither they nor their instances
     own_hidden: frozenset = frozenset()  # emitters and instancers whose own geometry renders hidden
+    instanced_hidden: frozenset = frozenset()  # members a collection instance does not render
 
 
 def rendered_view_layer(scene, view_layer):
@@ -67,6 +68,23 @@ def _collections_rendered(collection, out):
     return out
 
 
+def _instanced_hidden(scene):
+    """Names of the objects the scene's collection instances hold but do not render.
+
+    A member disabled in renders, or in a collection of the instanced one that is, is not rendered
+    where the collection is instanced (a newcomer run: Cycles left it out, reflections showed it).
+    """
+    out = set()
+    for instancer in scene.objects:
+        collection = instancer.instance_collection if instancer.instance_type == "COLLECTION" else None
+        if collection is None:
+            continue
+        rendered = _collections_rendered(collection, set())
+        out.update(obj.name for obj in collection.all_objects
+                   if obj.hide_render or not any(c.name in rendered for c in obj.users_collection))
+    return out
+
+
 def render_visibility(scene, engine):
     """The RenderVisibility of a render of scene with engine (its render.engine)."""
     rendered_collections = _collections_rendered(scene.collection, set())
@@ -78,13 +96,14 @@ def render_visibility(scene, engine):
             own_hidden.add(obj.name)
         if engine == "CYCLES" and not obj.visible_glossy:
             glossy_hidden.add(obj.name)
-    return RenderVisibility(frozenset(hidden), frozenset(glossy_hidden), frozenset(own_hidden))
+    return RenderVisibility(frozenset(hidden), frozenset(glossy_hidden), frozenset(own_hidden),
+                            frozenset(_instanced_hidden(scene)))
 
 
 def viewport_hidden_note(view_layer, visibility):
     """What to say about drawable objects the render shows that the viewport hides (none: "")."""
     missing = sorted(obj.name for obj in view_layer.objects
-                     if obj.type in DRAWABLE_TYPES and obj.name not in visibility.hidden
+                     if (obj.type in DRAWABLE_TYPES or obj.type == "LIGHT") and obj.name not in visibility.hidden
                      and obj.name not in visibility.glossy_hidden and not obj.visible_get(view_layer=view_layer))
     if not missing:
         return ""

@@ -11,6 +11,8 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from mathutils import Vector  # noqa: E402
+
 from blender_support import facetized_room, image_pixels  # noqa: E402
 
 
@@ -87,6 +89,69 @@ def test_a_render_reflects_what_it_renders_not_what_the_viewport_shows(addon):
     _drawn(scene, True)
     note = RUNTIME.stats_for(glass.name).note
     assert "'Chair' renders but is hidden in the viewport" in note, note
+
+
+def test_a_render_reflects_collection_instances_and_lights_as_it_renders_them(addon):
+    """Found by a tester checking the first fix: a collection instance's member disabled in renders, an
+    instancer hidden from glossy rays, and a light disabled in renders still showed in the render's
+    reflections (24.5, 22.4 and 24.8 dB against 30.9, 31.0 and 28.8)."""
+    scene, glass = _room()
+    chair = bpy.data.objects["Chair"]
+    shown, gone = _shown_and_gone(scene, glass, chair)
+    props = bpy.data.collections.new("Props")  # instanced, not in the scene's own tree
+    for collection in list(chair.users_collection):
+        collection.objects.unlink(chair)
+    props.objects.link(chair)
+    instancer = bpy.data.objects.new("Props Instance", None)
+    instancer.instance_type, instancer.instance_collection = "COLLECTION", props
+    scene.collection.objects.link(instancer)
+    _drawn(scene, True)
+    assert np.array_equal(atlas(glass), shown), "the instanced chair stands where the chair stood"
+    chair.hide_render = True
+    _drawn(scene, True)
+    assert np.array_equal(atlas(glass), gone), "a collection instance does not render a member disabled in renders"
+    chair.hide_render = False
+    instancer.visible_glossy = False
+    _drawn(scene, True)
+    assert np.array_equal(atlas(glass), gone), "an instancer hidden from glossy rays hides its instances"
+    instancer.visible_glossy = True
+    lit = bpy.data.materials.new("Lit")
+    for slot in chair.material_slots:
+        slot.material = lit
+    lamp = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "POINT"))
+    lamp.location = chair.matrix_world.translation + Vector((0.0, -0.5, 1.0))
+    lamp.data.energy = 200.0
+    scene.collection.objects.link(lamp)
+    _drawn(scene, True)
+    lamp_lit = atlas(glass)
+    lamp.data.energy = 0.0
+    _drawn(scene, True)
+    unlit = atlas(glass)
+    assert np.abs(lamp_lit - unlit).max() > 0.02, "the lamp lights the reflected chair"
+    lamp.data.energy = 200.0
+    lamp.hide_render = True
+    _drawn(scene, True)
+    assert np.array_equal(atlas(glass), unlit), "a light disabled in renders lights nothing in them"
+    _drawn(scene, False)
+    viewport_lit = atlas(glass)
+    lamp.data.energy = 0.0
+    _drawn(scene, False)
+    assert np.abs(viewport_lit - atlas(glass)).max() > 0.02, "the viewport shows the lamp, and so does its reflection"
+
+
+def test_a_render_draws_ahead_the_frames_it_renders(addon):
+    """A tester's run: each -f of a list is a render of its own, and each drew the whole list ahead (-f 1..40:
+    19.3 s against 2.35 for -a); a script's still outside the scene's range was not drawn for the render."""
+    from curved_glass_reflections.scene.handlers import frames_to_draw_ahead
+
+    scene, _glass = _room()
+    scene.frame_start, scene.frame_end, scene.frame_step = 1, 5, 1
+    scene.frame_set(3)
+    assert frames_to_draw_ahead(scene, list(range(1, 41))) == [3]
+    assert frames_to_draw_ahead(scene, [2, 4]) == [2, 4], "frames to come, where it does not stand at one"
+    assert frames_to_draw_ahead(scene, None) == [1, 2, 3, 4, 5]
+    scene.frame_set(9)
+    assert frames_to_draw_ahead(scene, None) == [1, 2, 3, 4, 5, 9]
 
 
 def test_a_render_reflects_the_view_layer_it_renders(addon):
@@ -191,10 +256,12 @@ def test_persistent_data_is_off_while_a_batch_render_draws_each_frame(addon, tmp
         assert persistent_data.NOTE in capsys.readouterr().out
         handlers.on_render_end()
         assert scene.render.use_persistent_data, "the render gave Persistent Data back"
-        handlers.sys.argv = ["blender", "-b", "file.blend", "-f", "6"]
+        handlers.sys.argv = ["blender", "-b", "file.blend"]  # a script's still (a tester's run: 22 dB)
+        scene.frame_end = 6
         handlers.on_render_start(scene)
-        assert scene.render.use_persistent_data, "a single frame keeps it: nothing changes in between"
+        assert not scene.render.use_persistent_data, "each still is a render of its own"
         handlers.on_render_end()
+        assert scene.render.use_persistent_data
     finally:
         handlers.sys.argv = sys_argv
     seen = []
