@@ -35,6 +35,13 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
             raise bake.BakeError(f"the frame range {self.frame_start}-{self.frame_end} is reversed")
         return range(self.frame_start, self.frame_end + 1)
 
+    def _folder(self):
+        # An unsaved file's // has no folder to be relative to: it read as the filesystem's root.
+        if self.directory.startswith("//") and not bpy.data.filepath:
+            raise bake.BakeError("the folder is relative to the .blend, which is not saved yet: save it or "
+                                 "choose an absolute folder")
+        return bpy.path.abspath(self.directory)
+
     def invoke(self, context, event):
         self.frame_start, self.frame_end = context.scene.frame_start, context.scene.frame_end
         context.window_manager.fileselect_add(self)
@@ -45,8 +52,7 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
             return self._start_modal(context)
         flattened = bake.corrected_glass(context.scene)
         try:
-            done = bake.bake_sequence(context.scene, self._frames(), bpy.path.abspath(self.directory),
-                                      self.file_format)
+            done = bake.bake_sequence(context.scene, self._frames(), self._folder(), self.file_format)
         except (bake.BakeError, GlassError, GPUUnavailable) as error:
             self.report({"ERROR"}, f"Bake stopped: {error}")
             return {"CANCELLED"}
@@ -62,8 +68,7 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
     def _start_modal(self, context):
         self._flattened = bake.corrected_glass(context.scene)
         try:
-            self._steps = bake.iter_bake(context.scene, self._frames(), bpy.path.abspath(self.directory),
-                                         self.file_format)
+            self._steps = bake.iter_bake(context.scene, self._frames(), self._folder(), self.file_format)
         except bake.BakeError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}

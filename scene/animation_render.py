@@ -27,14 +27,18 @@ def frame_path(scene, frame, folder=None):
 
 
 def view_suffixes(scene):
-    """What each file of a frame adds to its name: one per view where a multiview render writes them apart."""
-    if scene.render.use_multiview and scene.render.image_settings.views_format == "INDIVIDUAL":
-        return tuple(view.file_suffix for view in scene.render.views if view.use) or ("",)
-    return ("",)
+    """What the files of a frame may add to its name: nothing, and in a multiview render each view's suffix.
+
+    Which are written depends on the Blender version and the views' format (a file per view, one stereo
+    file, or one file where a single view is on), so the caller keeps whichever are.
+    """
+    if not scene.render.use_multiview:
+        return ("",)
+    return ("", *(view.file_suffix for view in scene.render.views if view.use))
 
 
 def save_render(scene, path):
-    """Write the Render Result to path (a file per view where view_suffixes says so), whole or not at all."""
+    """Write the Render Result to path (and the views' files a multiview render makes), whole or not at all."""
     image = bpy.data.images["Render Result"]
     suffixes = view_suffixes(scene)
 
@@ -42,8 +46,9 @@ def save_render(scene, path):
         try:
             image.save_render(temporary, scene=scene)
         except RuntimeError:
-            # Blender writes each view's file of a multiview render, then says the file without a view was not.
-            if suffixes == ("",) or not all(os.path.exists(with_suffix(temporary, s)) for s in suffixes):
+            # Blender writes a multiview render's views to files of their own, then says the file without
+            # a view was not saved.
+            if not any(os.path.exists(with_suffix(temporary, s)) for s in suffixes[1:]):
                 raise
 
     write_then_rename(path, save, suffixes)

@@ -8,8 +8,10 @@ files is refused rather than mixed with a new job.
 """
 
 import dataclasses
+import glob
 import json
 import os
+import re
 import shutil
 import tempfile
 
@@ -19,6 +21,7 @@ from ..core.listing import quoted_names
 from ..farm import flamenco_job, openjd_bundle
 from .bake import corrected_glass, sanitize
 from .glass_objects import ATLAS_KEY, BAKE_KEY, glass_objects
+from .glass_sets import glass_sets
 
 ENGINES = ("OPENJD", "FLAMENCO")
 
@@ -46,17 +49,35 @@ class FarmResult:
     notes: tuple = ()  # what the farm will do otherwise than a render here (job_notes)
 
 
-def outside_files():
-    """Absolute paths of the files the scene reads that are not in it: images not packed, linked libraries.
+def _pattern(path, sequences):
+    """A glob for every file a path Blender reads stands for: a UDIM image's tiles, an image sequence's frames."""
+    if "<UDIM>" in path or "<UVTILE>" in path:
+        return path.replace("<UDIM>", "[0-9]" * 4).replace("<UVTILE>", "u*_v*")
+    if path in sequences:
+        folder, name = os.path.split(path)
+        return os.path.join(folder, re.sub(r"\d+(?=\.[^.]*$)", lambda m: "[0-9]" * len(m.group()), name))
+    return None
 
-    The job's copy of the scene reads them where they are: a bundle moved to other storage, or a worker
-    that does not see them there, renders without them (a newcomer run: missing textures, with rc 0).
+
+def outside_files():
+    """(the paths Blender reads from outside the file, every file they stand for), both absolute and sorted.
+
+    Blender's own list (bpy.utils.blend_paths: images not packed, fonts, IES files, libraries, caches),
+    less the add-on's bake; a UDIM image's tiles and an image sequence's frames each count. The job's copy
+    of the scene reads them where they are: a bundle moved to other storage, or a worker that does not see
+    them there, renders without them (a newcomer run: missing textures, with rc 0).
     """
-    paths = {bpy.path.abspath(image.filepath) for image in bpy.data.images
-             if image.source in {"FILE", "SEQUENCE", "MOVIE"} and image.packed_file is None and image.filepath
-             and not image.get(ATLAS_KEY) and not image.get(BAKE_KEY)}
-    paths |= {bpy.path.abspath(library.filepath) for library in bpy.data.libraries if library.packed_file is None}
-    return sorted(os.path.normpath(path) for path in paths)
+    ours = {os.path.normpath(bpy.path.abspath(image.filepath)) for image in bpy.data.images
+            if image.get(ATLAS_KEY) or image.get(BAKE_KEY)}
+    sequences = {os.path.normpath(bpy.path.abspath(image.filepath)) for image in bpy.data.images
+                 if image.source == "SEQUENCE"}
+    paths = sorted({os.path.normpath(path) for path in bpy.utils.blend_paths(absolute=True, packed=False)} - ours)
+    files = set()
+    for path in paths:
+        pattern = _pattern(path, sequences)
+        files.update(glob.glob(glob.escape(os.path.dirname(pattern)) + os.sep + os.path.basename(pattern))
+                     if pattern else [path] if os.path.isfile(path) else [])
+    return paths, sorted(files)
 
 
 def job_notes(scene, outside):
@@ -71,6 +92,11 @@ def job_notes(scene, outside):
                      f"({quoted_names([os.path.basename(p) for p in outside], 3)}): the workers must find "
                      "them at the same place, or pack them into the .blend first (File > External Data > Pack "
                      "Resources)")
+    paper = [m.name for members in glass_sets(scene) if members[0].curved_glass.projection == "PAPER"
+             for m in members]
+    if paper:
+        notes.append(f"Paper-projection glass bakes its mapping for one camera position: "
+                     f"{quoted_names(paper, 3)}; where the camera moves, use the Window projection")
     return tuple(notes)
 
 
@@ -154,12 +180,12 @@ def write_farm_job(scene, request):
         request = dataclasses.replace(request, folder=os.path.normpath(request.folder))
     check_request(scene, request)
     scene_name = _scene_name()
-    outside = outside_files()
+    outside, outside_listed = outside_files()
     staging = _make_staging(request.folder)
     try:
         files = [openjd_bundle.scene_file(scene_name)]
         _copy_scene(os.path.join(staging, files[0]))
-        for name, document in _documents(request, scene_name, outside).items():
+        for name, document in _documents(request, scene_name, outside_listed).items():
             _write_json(os.path.join(staging, name), document)
             files.append(name)
         if request.engine == "FLAMENCO":

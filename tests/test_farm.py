@@ -382,6 +382,15 @@ def test_write_operator_keeps_to_the_frame_step_and_says_what_the_farm_does_othe
     image.filepath_raw, image.file_format = str(texture), "PNG"
     image.save()
     image.use_fake_user = True
+    frames = []  # an image sequence: each frame is a file the job reads (a tester's run: only the first listed)
+    for frame in (1, 2):
+        frame_image = bpy.data.images.new(f"Frame {frame}", 2, 2)
+        frame_image.filepath_raw, frame_image.file_format = str(texture.parent / f"seq_{frame:04d}.png"), "PNG"
+        frame_image.save()
+        frames.append(frame_image.filepath_raw)
+        bpy.data.images.remove(frame_image)
+    sequence = bpy.data.images.load(frames[0])
+    sequence.source, sequence.use_fake_user = "SEQUENCE", True
     glass = next(obj for obj in scene.objects if obj.curved_glass.facet_data)
     glass.curved_glass.correction = "VERTEX"
     scene.frame_step = 2
@@ -393,11 +402,12 @@ def test_write_operator_keeps_to_the_frame_step_and_says_what_the_farm_does_othe
         glass.curved_glass.correction = "NONE"
         scene.frame_step = 1
         bpy.data.images.remove(image)
+        bpy.data.images.remove(sequence)
     said = capsys.readouterr().out
     assert f"Follow Curve glass as Flat Panes (its baked frames share one UV map): '{glass.name}'" in said, said
-    assert "reads 1 file from outside the job ('stripes.png')" in said, said
+    assert "reads 2 files from outside the job ('seq_0001.png', 'stripes.png')" in said, said
     references = json.loads((out / "asset_references.json").read_text())["assetReferences"]["inputs"]["filenames"]
-    assert references == ["scene/studio.blend", str(texture)], references
+    assert references == ["scene/studio.blend", *frames, str(texture)], references
     template = json.loads((out / "template.json").read_text())
     starts, ends = (p["range"] for p in template["steps"][1]["parameterSpace"]["taskParameterDefinitions"])
     assert list(zip(starts, ends)) == [(1, 3)], "frames 1 and 3 of 1-3, in one chunk of 2"

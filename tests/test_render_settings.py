@@ -372,3 +372,11 @@ def test_a_stereo_render_with_reflections_writes_each_view(addon, tmp_path, caps
     assert bpy.ops.curved_glass.render_animation(directory=str(folder)) == {"FINISHED"}
     assert sorted(os.listdir(folder)) == ["f0002_L.png", "f0002_R.png"], sorted(os.listdir(folder))
     assert "Stereo renders show the reflections drawn for the camera itself" in capsys.readouterr().out
+    # A tester's run: one stereo file, and a single view on, failed (the latter with a traceback).
+    for case, views_format, right in (("side_by_side", "STEREO_3D", True), ("one_view", "INDIVIDUAL", False)):
+        scene.render.image_settings.views_format = views_format
+        scene.render.views["right"].use = right
+        folder = tmp_path / case
+        assert bpy.ops.curved_glass.render_animation(directory=str(folder)) == {"FINISHED"}
+        written = sorted(os.listdir(folder))
+        assert len(written) == 1 and written[0].startswith("f0002") and written[0].endswith(".png"), written

@@ -431,3 +431,8 @@ def test_bake_makes_its_output_folder(addon, tmp_path):
     scene, _glass = baked_room(addon)
     made = tmp_path / "new" / "deep"
     assert len(bake.bake_sequence(scene, range(1, 2), str(made))) == 1 and len(os.listdir(made)) == 1
+    # An unsaved file's // folder: refused, not made at the filesystem's root (a tester's reading of the change).
+    assert not bpy.data.filepath
+    with pytest.raises(RuntimeError, match="relative to the .blend, which is not saved yet"):
+        bpy.ops.curved_glass.bake(directory="//cgr_never_made/", frame_start=1, frame_end=1)
+    assert not os.path.exists("/cgr_never_made")
