@@ -36,6 +36,8 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
         return range(self.frame_start, self.frame_end + 1)
 
     def _folder(self):
+        if not self.directory.strip():
+            raise bake.BakeError("choose a folder for the image sequences")
         # An unsaved file's // has no folder to be relative to: it read as the filesystem's root.
         if self.directory.startswith("//") and not bpy.data.filepath:
             raise bake.BakeError("the folder is relative to the .blend, which is not saved yet: save it or "

@@ -301,7 +301,7 @@ def reflected(inst, visibility=None):
     # in renders. An instancer hidden from renders or from glossy rays hides its instances from them too.
     return (name not in visibility.glossy_hidden and parent.name not in visibility.hidden
             and parent.name not in visibility.glossy_hidden
-            and not (parent.instance_type == "COLLECTION" and name in visibility.instanced_hidden))
+            and name not in visibility.instanced_hidden.get(parent.name, ()))
 
 
 def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha, glass_looks=None, visibility=None):

@@ -172,13 +172,15 @@ def on_render_start(scene, *_args):
 
 
 def frames_to_draw_ahead(scene, requested):
-    """The frames a render's start draws: the frame it renders where the command line's -f frames render one
-    by one (each -f is a render of its own: drawing every listed frame for each was quadratic), else the
-    requested frames; a render from a script or -a, the scene's range and the frame it stands at (a script's
-    still may lie outside the range)."""
-    current = scene.frame_current
+    """The frames a render's start draws: the command line's -f frames, else (-a, or a render from a script)
+    the scene's range and the frame it stands at (a script's still may lie outside the range).
+
+    Each -f of a list is a render of its own, and each draws the whole list: when a render starts, the scene
+    still stands at the frame the file was saved at, not at the one it renders (drawing that frame alone
+    gave every frame the saved frame's reflection)."""
     if requested:
-        return [current] if current in requested else list(requested)
+        return list(requested)
+    current = scene.frame_current
     frames = range(scene.frame_start, scene.frame_end + 1, max(scene.frame_step, 1))
     return list(frames) if current in frames else sorted([*frames, current])
 

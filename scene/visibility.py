@@ -11,6 +11,7 @@ hides (its monitor or eye icon) is in no viewport depsgraph, so no reflection
 can show it: the render says so.
 """
 
+import dataclasses
 from dataclasses import dataclass
 
 import bpy
@@ -26,7 +27,7 @@ class RenderVisibility:
     hidden: frozenset = frozenset()  # their own geometry is not rendered, nor what they instance
     glossy_hidden: frozenset = frozenset()  # not seen by glossy rays: neither they nor their instances
     own_hidden: frozenset = frozenset()  # emitters and instancers whose own geometry renders hidden
-    instanced_hidden: frozenset = frozenset()  # members a collection instance does not render
+    instanced_hidden: dict = dataclasses.field(default_factory=dict)  # {instancer: members it does not render}
 
 
 def rendered_view_layer(scene, view_layer):
@@ -69,19 +70,20 @@ def _collections_rendered(collection, out):
 
 
 def _instanced_hidden(scene):
-    """Names of the objects the scene's collection instances hold but do not render.
+    """{instancer: names of the members its collection instance holds but does not render}.
 
     A member disabled in renders, or in a collection of the instanced one that is, is not rendered
-    where the collection is instanced (a newcomer run: Cycles left it out, reflections showed it).
+    where the collection is instanced (a newcomer run: Cycles left it out, reflections showed it); an
+    object in two collections is judged in each instance by that instance's collection.
     """
-    out = set()
+    out = {}
     for instancer in scene.objects:
         collection = instancer.instance_collection if instancer.instance_type == "COLLECTION" else None
         if collection is None:
             continue
         rendered = _collections_rendered(collection, set())
-        out.update(obj.name for obj in collection.all_objects
-                   if obj.hide_render or not any(c.name in rendered for c in obj.users_collection))
+        out[instancer.name] = frozenset(obj.name for obj in collection.all_objects
+                                        if obj.hide_render or not any(c.name in rendered for c in obj.users_collection))
     return out
 
 
@@ -97,7 +99,7 @@ def render_visibility(scene, engine):
         if engine == "CYCLES" and not obj.visible_glossy:
             glossy_hidden.add(obj.name)
     return RenderVisibility(frozenset(hidden), frozenset(glossy_hidden), frozenset(own_hidden),
-                            frozenset(_instanced_hidden(scene)))
+                            _instanced_hidden(scene))
 
 
 def viewport_hidden_note(view_layer, visibility):

@@ -115,6 +115,16 @@ def test_a_render_reflects_collection_instances_and_lights_as_it_renders_them(ad
     _drawn(scene, True)
     assert np.array_equal(atlas(glass), gone), "an instancer hidden from glossy rays hides its instances"
     instancer.visible_glossy = True
+    other, sub = bpy.data.collections.new("Other Props"), bpy.data.collections.new("Not Rendered There")
+    other.children.link(sub)
+    sub.objects.link(chair)  # the chair in a second instanced collection, whose part holding it does not render
+    sub.hide_render = True
+    far = bpy.data.objects.new("Far Instance", None)
+    far.instance_type, far.instance_collection, far.location = "COLLECTION", other, (0.0, 0.0, -1000.0)
+    scene.collection.objects.link(far)
+    _drawn(scene, True)
+    assert np.array_equal(atlas(glass), shown), "the first instance renders the chair (a tester's run: left out)"
+    bpy.data.objects.remove(far)
     lit = bpy.data.materials.new("Lit")
     for slot in chair.material_slots:
         slot.material = lit
@@ -140,15 +150,15 @@ def test_a_render_reflects_collection_instances_and_lights_as_it_renders_them(ad
 
 
 def test_a_render_draws_ahead_the_frames_it_renders(addon):
-    """A tester's run: each -f of a list is a render of its own, and each drew the whole list ahead (-f 1..40:
-    19.3 s against 2.35 for -a); a script's still outside the scene's range was not drawn for the render."""
+    """A tester's run: a script's still outside the scene's range was not drawn for the render. (Each -f of a
+    list draws the whole list: drawing the frame the scene stood at gave every frame the saved frame's.)"""
     from curved_glass_reflections.scene.handlers import frames_to_draw_ahead
 
     scene, _glass = _room()
     scene.frame_start, scene.frame_end, scene.frame_step = 1, 5, 1
     scene.frame_set(3)
-    assert frames_to_draw_ahead(scene, list(range(1, 41))) == [3]
-    assert frames_to_draw_ahead(scene, [2, 4]) == [2, 4], "frames to come, where it does not stand at one"
+    assert frames_to_draw_ahead(scene, [1, 2, 3, 4]) == [1, 2, 3, 4], "the render's start stands at the saved frame"
+    assert frames_to_draw_ahead(scene, [2, 4]) == [2, 4]
     assert frames_to_draw_ahead(scene, None) == [1, 2, 3, 4, 5]
     scene.frame_set(9)
     assert frames_to_draw_ahead(scene, None) == [1, 2, 3, 4, 5, 9]

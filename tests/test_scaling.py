@@ -436,3 +436,5 @@ def test_bake_makes_its_output_folder(addon, tmp_path):
     with pytest.raises(RuntimeError, match="relative to the .blend, which is not saved yet"):
         bpy.ops.curved_glass.bake(directory="//cgr_never_made/", frame_start=1, frame_end=1)
     assert not os.path.exists("/cgr_never_made")
+    with pytest.raises(RuntimeError, match="choose a folder for the image sequences"):
+        bpy.ops.curved_glass.bake(directory="", frame_start=1, frame_end=1)

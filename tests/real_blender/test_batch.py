@@ -259,6 +259,21 @@ def test_animation_render_with_gpu_ready(batch):
     _animation(batch, "gpu_ready", pre_args=("--python-expr", ENSURE_GPU), drawn_ahead=True)
 
 
+def test_a_list_of_frames_renders_each_frames_reflection(batch):
+    """A tester's run: with -f 1 -f 2 ... each -f drew the frame the scene stood at when its render started
+    (the frame the file was saved at, 1), and every frame showed frame 1's reflection, silently."""
+    session, root = batch["session"], batch["root"]
+    listed, anim = root / "listed", root / "listed_anim"
+    proc = _timed(session, "-f 1 -f 4", ["-b", batch["scene"], "--python-expr", ENSURE_GPU,
+                                         "-o", listed / "f_####", "-f", 1, "-f", 4], **GPU)
+    assert proc.returncode == 0, _output(proc)
+    proc = _timed(session, "-a 1-4 (for -f 1 -f 4)", ["-b", batch["scene"], "--python-expr", ENSURE_GPU,
+                                                     "-o", anim / "f_####", "-s", 1, "-e", 4, "-a"], **GPU)
+    assert proc.returncode == 0, _output(proc)
+    for frame in (1, 4):
+        _assert_same_pixels(session, listed / f"f_{frame:04d}.png", anim / f"f_{frame:04d}.png")
+
+
 CYCLES_PERSISTENT = ("import bpy; s = bpy.context.scene; s.render.engine = 'CYCLES'; s.cycles.samples = 1; "
                      "s.cycles.use_denoising = False; s.render.use_persistent_data = True")
 
