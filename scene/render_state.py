@@ -15,6 +15,7 @@ class RenderState:
     started_frame = None  # the frame Blender's last render started at
     stale_animation = ""  # what the last animation render in the UI showed instead of each frame's reflections
     render_frame = None  # the frame a batch render renders now (between its render_pre and render_post)
+    draw_at_render_pre = False  # a -f frame's render draws its frame at its render_pre (scene/handlers.py)
     persistent_data_off = ""  # the scene whose Persistent Data this render turned off, to turn on at its end
 
 

@@ -149,19 +149,18 @@ def test_a_render_reflects_collection_instances_and_lights_as_it_renders_them(ad
     assert np.abs(viewport_lit - atlas(glass)).max() > 0.02, "the viewport shows the lamp, and so does its reflection"
 
 
-def test_a_render_draws_ahead_the_frames_it_renders(addon):
-    """A tester's run: a script's still outside the scene's range was not drawn for the render. (Each -f of a
-    list draws the whole list: drawing the frame the scene stood at gave every frame the saved frame's.)"""
-    from curved_glass_reflections.scene.handlers import frames_to_draw_ahead
+def test_an_animation_render_draws_ahead_its_range_and_the_frame_it_stands_at(addon):
+    """A tester's run: a script's still outside the scene's range was not drawn for the render."""
+    from curved_glass_reflections.scene.render_handlers import frames_to_draw_ahead
 
     scene, _glass = _room()
     scene.frame_start, scene.frame_end, scene.frame_step = 1, 5, 1
     scene.frame_set(3)
-    assert frames_to_draw_ahead(scene, [1, 2, 3, 4]) == [1, 2, 3, 4], "the render's start stands at the saved frame"
-    assert frames_to_draw_ahead(scene, [2, 4]) == [2, 4]
-    assert frames_to_draw_ahead(scene, None) == [1, 2, 3, 4, 5]
+    assert frames_to_draw_ahead(scene) == [1, 2, 3, 4, 5]
     scene.frame_set(9)
-    assert frames_to_draw_ahead(scene, None) == [1, 2, 3, 4, 5, 9]
+    assert frames_to_draw_ahead(scene) == [1, 2, 3, 4, 5, 9]
+    scene.frame_step = 2
+    assert frames_to_draw_ahead(scene) == [1, 3, 5, 9]
 
 
 def test_a_render_reflects_the_view_layer_it_renders(addon):
@@ -252,28 +251,28 @@ def test_persistent_data_is_off_while_a_batch_render_draws_each_frame(addon, tmp
     frame's reflection (22 against 31 dB from frame 2 on). The render's start turns it off where frames are
     drawn ahead, and its end back on (the frames themselves: tests/real_blender/test_batch.py); Render
     Animation with Reflections turns it off while it runs; glass showing a bake is read per frame anyway."""
-    from curved_glass_reflections.scene import handlers, persistent_data
+    from curved_glass_reflections.scene import persistent_data, render_handlers
     from curved_glass_reflections.scene.animation_render import render_frames
 
     scene, glass = _apple_animation(tmp_path)
     scene.render.use_persistent_data = True
     scene.frame_start, scene.frame_end = 6, 7
-    sys_argv = handlers.sys.argv
+    sys_argv = render_handlers.sys.argv
     try:
-        handlers.sys.argv = ["blender", "-b", "file.blend", "-a"]
-        handlers.on_render_start(scene)
+        render_handlers.sys.argv = ["blender", "-b", "file.blend", "-a"]
+        render_handlers.on_render_start(scene)
         assert not scene.render.use_persistent_data
         assert persistent_data.NOTE in capsys.readouterr().out
-        handlers.on_render_end()
+        render_handlers.on_render_end()
         assert scene.render.use_persistent_data, "the render gave Persistent Data back"
-        handlers.sys.argv = ["blender", "-b", "file.blend"]  # a script's still (a tester's run: 22 dB)
+        render_handlers.sys.argv = ["blender", "-b", "file.blend"]  # a script's still (a tester's run: 22 dB)
         scene.frame_end = 6
-        handlers.on_render_start(scene)
+        render_handlers.on_render_start(scene)
         assert not scene.render.use_persistent_data, "each still is a render of its own"
-        handlers.on_render_end()
+        render_handlers.on_render_end()
         assert scene.render.use_persistent_data
     finally:
-        handlers.sys.argv = sys_argv
+        render_handlers.sys.argv = sys_argv
     seen = []
 
     def rendering(rendered, *_args):
@@ -313,7 +312,7 @@ def test_motion_blur_steps_and_subframes_show_their_frames_reflections(addon, tm
     """Found by a newcomer run: EEVEE's motion blur steps change the frame within a frame's render, and half of
     them showed the previous frame's reflection (a double exposure, worse than no blur); a script's still at a
     subframe showed the whole frame's reflection."""
-    from curved_glass_reflections.scene import handlers, update
+    from curved_glass_reflections.scene import render_handlers, update
     from curved_glass_reflections.scene.render_state import STATE
     from curved_glass_reflections.scene.runtime import RUNTIME
 
@@ -328,10 +327,10 @@ def test_motion_blur_steps_and_subframes_show_their_frames_reflections(addon, tm
         assert update.prerender_frames(scene, [6, 7]) == 2
         STATE.render_running = True
         scene.frame_set(7)
-        handlers.on_render_pre(scene)
+        render_handlers.on_render_pre(scene)
         scene.frame_set(6, subframe=0.5)  # a motion blur step of frame 7's render
         assert np.array_equal(atlas(glass), expected[7]), "a time step of frame 7 showed frame 6's reflection"
-        handlers.on_render_post(scene)
+        render_handlers.on_render_post(scene)
         scene.frame_set(6)
         assert np.array_equal(atlas(glass), expected[6]), "the next frame of the render shows its own"
     finally:

@@ -234,7 +234,7 @@ def _animation(batch, name, pre_args=(), drawn_ahead=False):
     proc = _timed(session, f"{name} -f 3", ["-b", batch["scene"], *pre_args, "-o", single / "f_####", "-f", 3], **GPU)
     assert proc.returncode == 0, "`blender -b scene.blend -o ... -f 3` failed:\n" + _output(proc)
     if drawn_ahead:
-        assert "curved_glass: reflections drawn ahead for 1 frame of the render" in proc.stdout, _output(proc)
+        assert "curved_glass: reflections drawn for 1 frame of the render" in proc.stdout, _output(proc)
     _assert_same_pixels(session, anim / "f_0003.png", single / "f_0003.png")
     # Reflections were drawn per frame, not once: the apple moved in the glass.
     _assert_reflection_moves(session, anim / "f_0001.png", anim / "f_0004.png", batch["info"]["glass_box"])
@@ -261,16 +261,19 @@ def test_animation_render_with_gpu_ready(batch):
 
 def test_a_list_of_frames_renders_each_frames_reflection(batch):
     """A tester's run: with -f 1 -f 2 ... each -f drew the frame the scene stood at when its render started
-    (the frame the file was saved at, 1), and every frame showed frame 1's reflection, silently."""
+    (the frame the file was saved at, 1), and every frame showed frame 1's reflection, silently. Each frame of
+    the list draws its own frame once: each drawing the whole list cost the square of its length."""
     session, root = batch["session"], batch["root"]
     listed, anim = root / "listed", root / "listed_anim"
-    proc = _timed(session, "-f 1 -f 4", ["-b", batch["scene"], "--python-expr", ENSURE_GPU,
-                                         "-o", listed / "f_####", "-f", 1, "-f", 4], **GPU)
+    proc = _timed(session, "-f 1,2 -f 4", ["-b", batch["scene"], "--python-expr", ENSURE_GPU,
+                                           "-o", listed / "f_####", "-f", "1,2", "-f", 4], **GPU)
     assert proc.returncode == 0, _output(proc)
-    proc = _timed(session, "-a 1-4 (for -f 1 -f 4)", ["-b", batch["scene"], "--python-expr", ENSURE_GPU,
-                                                     "-o", anim / "f_####", "-s", 1, "-e", 4, "-a"], **GPU)
+    assert proc.stdout.count("curved_glass: reflections drawn for 1 frame of the render") == 3, _output(proc)
+    assert "drawn ahead" not in proc.stdout, _output(proc)
+    proc = _timed(session, "-a 1-4 (for -f 1,2 -f 4)", ["-b", batch["scene"], "--python-expr", ENSURE_GPU,
+                                                       "-o", anim / "f_####", "-s", 1, "-e", 4, "-a"], **GPU)
     assert proc.returncode == 0, _output(proc)
-    for frame in (1, 4):
+    for frame in (1, 2, 4):
         _assert_same_pixels(session, listed / f"f_{frame:04d}.png", anim / f"f_{frame:04d}.png")
 
 
