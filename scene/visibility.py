@@ -69,21 +69,43 @@ def _collections_rendered(collection, out):
     return out
 
 
+def _instanced_members(collection, memo, visiting=frozenset()):
+    """(every object a collection instance of collection holds, those it renders), as sets of names, with
+    the members of the collection instances nested in it.
+
+    A member disabled in renders, or in a collection of the instanced one that is, is not rendered where
+    the collection is instanced (a newcomer run: Cycles left it out, reflections showed it), and neither
+    is what a member so disabled instances. memo: {collection name: result}, shared across a scene.
+    """
+    if collection.name in memo:
+        return memo[collection.name]
+    if collection.name in visiting:  # Blender refuses such cycles; a damaged file is not followed round
+        return set(), set()
+    rendered = _collections_rendered(collection, set())
+    held, shown = set(), set()
+    for obj in collection.all_objects:
+        nested = obj.instance_collection if obj.instance_type == "COLLECTION" else None
+        nested_held, nested_shown = (_instanced_members(nested, memo, visiting | {collection.name})
+                                     if nested is not None else (set(), set()))
+        held |= {obj.name} | nested_held
+        if not obj.hide_render and any(c.name in rendered for c in obj.users_collection):
+            shown |= {obj.name} | nested_shown
+    memo[collection.name] = held, shown
+    return held, shown
+
+
 def _instanced_hidden(scene):
     """{instancer: names of the members its collection instance holds but does not render}.
 
-    A member disabled in renders, or in a collection of the instanced one that is, is not rendered
-    where the collection is instanced (a newcomer run: Cycles left it out, reflections showed it); an
-    object in two collections is judged in each instance by that instance's collection.
+    An object held twice (in two collections of the instanced one, or nested twice) is hidden only where
+    no way to it renders: a render's instances are told apart by their instancer, not their path.
     """
-    out = {}
+    out, memo = {}, {}
     for instancer in scene.objects:
         collection = instancer.instance_collection if instancer.instance_type == "COLLECTION" else None
-        if collection is None:
-            continue
-        rendered = _collections_rendered(collection, set())
-        out[instancer.name] = frozenset(obj.name for obj in collection.all_objects
-                                        if obj.hide_render or not any(c.name in rendered for c in obj.users_collection))
+        if collection is not None:
+            held, shown = _instanced_members(collection, memo)
+            out[instancer.name] = frozenset(held - shown)
     return out
 
 
@@ -104,9 +126,18 @@ def render_visibility(scene, engine):
 
 def viewport_hidden_note(view_layer, visibility):
     """What to say about drawable objects the render shows that the viewport hides (none: "")."""
-    missing = sorted(obj.name for obj in view_layer.objects
-                     if (obj.type in DRAWABLE_TYPES or obj.type == "LIGHT") and obj.name not in visibility.hidden
-                     and obj.name not in visibility.glossy_hidden and not obj.visible_get(view_layer=view_layer))
+    missing = {obj.name for obj in view_layer.objects
+               if (obj.type in DRAWABLE_TYPES or obj.type == "LIGHT") and obj.name not in visibility.hidden
+               and obj.name not in visibility.glossy_hidden and not obj.visible_get(view_layer=view_layer)}
+    memo = {}
+    for instancer in view_layer.objects:  # a collection instance's members hidden by their monitor icon
+        collection = instancer.instance_collection if instancer.instance_type == "COLLECTION" else None
+        if collection is None or instancer.name in visibility.hidden or instancer.name in visibility.glossy_hidden:
+            continue
+        missing |= {name for name in _instanced_members(collection, memo)[1]
+                    if (obj := bpy.data.objects.get(name)) is not None and obj.hide_viewport
+                    and (obj.type in DRAWABLE_TYPES or obj.type == "LIGHT") and name not in visibility.glossy_hidden}
+    missing = sorted(missing)
     if not missing:
         return ""
     return (f"{quoted_names(missing, 3)} render{'s' if len(missing) == 1 else ''} but {'is' if len(missing) == 1 else 'are'} hidden "

@@ -27,6 +27,22 @@ def _drawn(scene, for_render):
     assert not any(results.values()), results
 
 
+def _assert_drawn(scene, glass, for_render, expected, why):
+    """Draw for a render (for_render) or the viewport; the atlas must equal expected."""
+    _drawn(scene, for_render)
+    assert np.array_equal(atlas(glass), expected), why
+
+
+def _assert_render_only_hides(scene, glass, obj, gone, why):
+    """obj disabled in renders: the render's atlas is gone, the viewport's as it was; then enabled again."""
+    _drawn(scene, False)
+    viewport = atlas(glass)
+    obj.hide_render = True
+    _assert_drawn(scene, glass, True, gone, why)
+    _assert_drawn(scene, glass, False, viewport, f"the viewport shows '{obj.name}', and so must its reflection")
+    obj.hide_render = False
+
+
 def _engines():
     return {item.identifier for item in bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items}
 
@@ -58,17 +74,9 @@ def test_a_render_reflects_what_it_renders_not_what_the_viewport_shows(addon):
     scene, glass = _room()
     chair = bpy.data.objects["Chair"]
     shown, gone = _shown_and_gone(scene, glass, chair)
-    _drawn(scene, False)
-    viewport = atlas(glass)
-    chair.hide_render = True
-    _drawn(scene, True)
-    assert np.array_equal(atlas(glass), gone), "the render reflects a chair it does not render"
-    _drawn(scene, False)
-    assert np.array_equal(atlas(glass), viewport), "the viewport shows the chair, and so must its reflection"
-    chair.hide_render = False
+    _assert_render_only_hides(scene, glass, chair, gone, "the render reflects a chair it does not render")
     chair.visible_glossy = False
-    _drawn(scene, True)
-    assert np.array_equal(atlas(glass), gone), "Cycles' glossy rays do not see the chair"
+    _assert_drawn(scene, glass, True, gone, "Cycles' glossy rays do not see the chair")
     scene.render.engine = "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in _engines() else "BLENDER_EEVEE"
     _drawn(scene, True)
     unseen_by_glossy = atlas(glass)
@@ -147,6 +155,35 @@ def test_a_render_reflects_collection_instances_and_lights_as_it_renders_them(ad
     lamp.data.energy = 0.0
     _drawn(scene, False)
     assert np.abs(viewport_lit - atlas(glass)).max() > 0.02, "the viewport shows the lamp, and so does its reflection"
+
+
+def test_a_render_reflects_nested_collection_instances_as_it_renders_them(addon):
+    """Found by a tester: a member disabled in renders inside a collection instance nested in another (an asset
+    placed in a block that is placed in the street) still showed in the render's reflections."""
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, glass = _room()
+    chair = bpy.data.objects["Chair"]
+    shown, gone = _shown_and_gone(scene, glass, chair)
+    props, block = bpy.data.collections.new("Props"), bpy.data.collections.new("Block")
+    for collection in list(chair.users_collection):
+        collection.objects.unlink(chair)
+    props.objects.link(chair)
+    nested = bpy.data.objects.new("Props in Block", None)
+    nested.instance_type, nested.instance_collection = "COLLECTION", props
+    block.objects.link(nested)
+    placed = bpy.data.objects.new("Block Instance", None)
+    placed.instance_type, placed.instance_collection = "COLLECTION", block
+    scene.collection.objects.link(placed)
+    _assert_drawn(scene, glass, True, shown, "the chair, instanced twice over, stands where it stood")
+    _assert_render_only_hides(scene, glass, chair, gone, "a nested instance renders no member disabled in renders")
+    _assert_render_only_hides(scene, glass, nested, gone, "a nested instancer disabled in renders renders nothing")
+    _assert_drawn(scene, glass, True, shown, "shown again")
+    assert "hidden in the viewport" not in RUNTIME.stats_for(glass.name).note
+    chair.hide_viewport = True  # rendered, but in no viewport instance: said
+    _drawn(scene, True)
+    note = RUNTIME.stats_for(glass.name).note
+    assert "'Chair' renders but is hidden in the viewport" in note, note
 
 
 def test_an_animation_render_draws_ahead_its_range_and_the_frame_it_stands_at(addon):
