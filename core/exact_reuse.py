@@ -8,7 +8,7 @@ lookup is clamped into the tile, so every lookup lies in the box of those
 two points, grown by the lookups' reach. The boxes are worked out once per
 texel (ray_boxes); after a change, only the texels whose boxes meet the
 changed texels are searched again (stale). The GPU pass makes the same test
-per texel (render/exact_pass.py, REUSE_MARGIN); these boxes are a little
+per texel (render/exact_shader.py, REUSE_MARGIN); these boxes are a little
 larger, so the texels drawn include every texel that pass would search.
 """
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import compat
 from ..core import atlas, exact, pane_regions, planning
-from . import downsample, shaders
+from . import downsample, shaders, sky_pass
 from .gpu_context import ensure_gpu
 
 
@@ -207,7 +207,7 @@ def draw_items(shader, items, textures, depth_alpha=False):
 
 
 def render_atlas(width, height, views, items, lighting, background, pool, cull_objects=True, with_depth=False,
-                 supersampling=1, cycles_filtering=False, regions=None):
+                 supersampling=1, cycles_filtering=False, regions=None, sky=None):
     """Draw each TileView into its tile; returns (pixels (H, W, 4) float32, timings).
 
     with_depth (the Exact curvature): each texel's alpha holds the view depth
@@ -222,7 +222,8 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     the objects whose bounds lie outside its frustum (they cannot show).
     cycles_filtering: textures filtered as a Cycles render filters them (ImageTextures). regions: per view,
     the (x, y, width, height) of its tile to draw (None: all of it); the rest of its tile is left at the
-    background colour too (scene/pane_changes.py fills it from the last update).
+    background colour too (scene/pane_changes.py fills it from the last update). sky: the world's
+    core.sky.Sky, drawn behind what each view shows (None: the background colour shows there).
     """
     ensure_gpu()
     timings = RenderTimings()
@@ -242,6 +243,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     offscreen = pool.acquire(width * factor, height * factor)
     shader = shaders.surface_shader(cycles_filtering)
     textures = ImageTextures(cycles_filtering)
+    sky_texture = sky_pass.sky_texture(sky) if sky is not None else None
     with offscreen.bind():
         framebuffer = gpu.state.active_framebuffer_get()
         gpu.state.scissor_test_set(sparse)
@@ -253,7 +255,6 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
         # Depth writes are off by default: without them the last face drawn wins.
         gpu.state.depth_mask_set(True)
         gpu.state.face_culling_set("NONE")
-        shader.bind()
         boxes = np.array([item.bounds for item in items]) if items else np.zeros((0, 8, 3))
         centres = boxes.mean(axis=1)
         # Each view draws inside its own tile only, whatever its frustum holds.
@@ -265,6 +266,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             gpu.state.scissor_set(*(factor * v for v in rect))
             cam = view.camera
             view_projection = cam.projection_matrix() @ cam.view_matrix()
+            shader.bind()  # again after the last view's sky
             block = scene_block(view_projection, cam.clip_plane, lighting)  # held while the view draws
             shader.uniform_block("scene", block)
             # Only what the view can see: each draw call costs, even when nothing of it lands.
@@ -275,6 +277,8 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             shown = np.flatnonzero(seen)
             shown = shown[front_to_back(centres[shown], cam.location)]
             draw_items(shader, [items[i] for i in shown], textures, with_depth)
+            if sky_texture is not None:  # behind what was drawn, in the texels nothing covered
+                sky_pass.draw_sky(sky, sky_texture, view_projection, exact.SKY_DEPTH if with_depth else 1.0)
             timings.draw_calls += int(seen.sum())
         gpu.state.scissor_test_set(False)
         gpu.state.viewport_set(0, 0, width * factor, height * factor)

@@ -214,22 +214,16 @@ class Lighting:
     colors: list
 
 
-def scene_lighting(scene, depsgraph, visibility=None):
+def scene_lighting(scene, depsgraph, visibility=None, ambient=None):
     """Up to four lights reflections show (reflected), converted to what a diffuse surface receives.
 
     Point, spot and area power P [W] gives a radiance of albedo * P / (4 pi^2 r^2)
     per unit cosine; a sun of strength S [W/m^2] gives albedo * S / pi; a
-    uniform world colour C gives albedo * C. visibility: a render's (None: the viewport's).
+    uniform world colour C gives albedo * C (ambient: the world's colour, where the caller knows better,
+    as a sky's mean). visibility: a render's (None: the viewport's).
     """
-    ambient = (0.0, 0.0, 0.0)
-    world = scene.world
-    if world is not None:
-        ambient = tuple(world.color)
-        node = _output_world_background(world)
-        if node is not None:
-            color = node.inputs["Color"].default_value
-            strength = node.inputs["Strength"].default_value
-            ambient = tuple(c * strength for c in color[:3])
+    if ambient is None:
+        ambient = world_color(scene)
     positions, colors = [], []
     for inst in depsgraph.object_instances:
         if len(positions) >= 4:
@@ -250,7 +244,8 @@ def scene_lighting(scene, depsgraph, visibility=None):
     return Lighting(ambient, positions, colors)
 
 
-def _output_world_background(world):
+def world_background_node(world):
+    """The Background node the world's output shows, or None."""
     if not compat.uses_nodes(world):
         return None
     for node in world.node_tree.nodes:
@@ -265,7 +260,7 @@ def world_color(scene):
     lighting_world = scene.world
     if lighting_world is None:
         return (0.0, 0.0, 0.0)
-    node = _output_world_background(lighting_world)
+    node = world_background_node(lighting_world)
     if node is not None:
         color = node.inputs["Color"].default_value
         strength = node.inputs["Strength"].default_value

@@ -15,7 +15,7 @@ from ..core import atlas
 from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
 from ..render import scene_batches, shaders
-from . import exact_casts, exact_image, glass_checks, material, pane_changes, ray_targets, renderers
+from . import exact_casts, exact_image, glass_checks, material, pane_changes, ray_targets, renderers, world_sky
 from . import visibility as scene_visibility
 from .eye import current_eye, stereo_note
 from .glass_frame import frame_of
@@ -141,13 +141,16 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         note_unfollowed(planned, members)
         timings.extra["update_ms"] = (time.perf_counter() - started) * 1000.0
         return frame_of(planned, members, image_name, pixels, timings, eye)
-    lighting = scene_batches.scene_lighting(scene, depsgraph, visibility)
-    background = scene_batches.world_color(scene)
+    sky, sky_note = world_sky.read_sky(scene.world)
+    # Where the world shows a sky, what meets nothing, and the light a surface gets from the world, is its mean.
+    background = sky.mean() if sky is not None else scene_batches.world_color(scene)
+    lighting = scene_batches.scene_lighting(scene, depsgraph, visibility, ambient=background)
+    render_notes.append(sky_note)
     # Exact in the key: a tile kept from before Exact has no depth in its alpha; and a tile drawn with
     # other anti-aliasing or texture filtering (a render's, then the viewport's) is drawn again.
     global_key = (tuple(map(tuple, lighting.positions)), tuple(map(tuple, lighting.colors)),
                   tuple(lighting.ambient), tuple(background), settings.exact, settings.supersampling,
-                  settings.cycles_filtering)
+                  settings.cycles_filtering, sky.key if sky is not None else None)
     panes = pane_views(planned, settings.pane_scale)
     previous = RUNTIME.previous.get(image_name)
     if previous is not None and previous[0].shape[:2] != (panes.height, panes.width):
@@ -160,7 +163,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     drawn = [panes.views[g] for g in draw]
     pixels, timings = renderers.draw_atlas(members, settings, scene, panes.width, panes.height, drawn, items,
                                            lighting, background, pool, with_depth=settings.exact,
-                                           regions=[regions.get(g) for g in draw])
+                                           regions=[regions.get(g) for g in draw], sky=sky)
     timings.extra["pane_scale"] = panes.scale
     note_unfollowed(planned, members)  # after draw_atlas, which says this update's note first
     for note in filter(None, render_notes):
@@ -199,7 +202,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         with_state = previous is not None and len(previous) > 2
         earlier, earlier_atlas = (previous[2], previous[0]) if with_state else (None, None)
         pixels, state = exact_image.exact_pixels(planned, panes, pixels, eye, background, pool, timings, draw,
-                                                 earlier, cast, earlier_atlas)
+                                                 earlier, cast, earlier_atlas, sky=sky)
         kept += (state,)
     RUNTIME.previous[image_name] = kept
     timings.extra["update_ms"] = (time.perf_counter() - started) * 1000.0  # planning and the ray casts too

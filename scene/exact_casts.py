@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import cast_rays
+from ..core import sky as core_sky
 from ..core.correction import reflect_rays, segment_bounds
 from ..core.ray_scene import RayHits
 from ..render import hit_colours
@@ -101,7 +102,8 @@ class CastPixels:
         pixels.reshape(height * width, pixels.shape[2])[self.texels, :3] = self.colours
 
 
-def cast_unseen(unseen, surface, eye, background, cast, pool, timings, before, ray_key, guesses, rewritten=None):
+def cast_unseen(unseen, surface, eye, background, cast, pool, timings, before, ray_key, guesses, rewritten=None,
+                sky=None):
     """The colour the reflected rays of the unseen texels (H, W) bool really meet; returns (TexelCasts, CastPixels).
 
     The rays are cast into the scene, their hits drawn as the panes draw
@@ -109,7 +111,7 @@ def cast_unseen(unseen, surface, eye, background, cast, pool, timings, before, r
     texel's earlier cast and colour are kept while they hold (kept_casts,
     the shade key), and only the casts that changed are worked on: the
     rest is carried over as arrays. A ray that meets nothing shows the
-    world's colour; one whose hit cannot be shaded (no surface kept for it)
+    world: the sky along it (sky, a core.sky.Sky), else the background colour; one whose hit cannot be shaded (no surface kept for it)
     shows its guess (guesses: the search's image, (H, W, 4)). rewritten: the
     ascending flat indices of the texels whose pixels were set from the
     search this update (None: every texel's); pixels elsewhere still show
@@ -157,7 +159,9 @@ def cast_unseen(unseen, surface, eye, background, cast, pool, timings, before, r
     hits = _merged_hits(carry, source, ray_scene.cast(origins[fresh], directions[fresh], eye.far), fresh, states)
     shade = fresh if same_shade else np.arange(count)
     colours = _carried(carry.colours, source) if same_shade else np.empty((count, 3), dtype=np.float32)
-    colours[shade] = np.asarray(background[:3], dtype=np.float32)  # a miss shows the world
+    # A miss shows the world.
+    colours[shade] = (core_sky.colours(sky, directions[shade]) if sky is not None
+                      else np.asarray(background[:3], dtype=np.float32))
     lit = shade[hits.hit[shade]]
     normals, uv, which, looks = _hit_looks(ray_scene, hits, cast.items, lit)
     drawn = which >= 0

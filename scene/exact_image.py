@@ -197,7 +197,7 @@ class ExactState:
 
 
 def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, redrawn, earlier=None, cast=None,
-                 earlier_atlas=None):
+                 earlier_atlas=None, sky=None):
     """The set's image under Exact: the search's colour at every texel of the glass; returns (pixels, ExactState).
 
     panes: the scene.draw.PaneViews atlas_pixels holds (the pane images, at their scale). The glass's image
@@ -214,7 +214,7 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
     rays read what changed (render/exact_pass.py). cast: the CastScene the
     rays the search flags unseen are cast into (None: nothing is cast).
     timings.extra["search_ms"] holds the pass's time, with the casts, which
-    counts as drawing.
+    counts as drawing. sky: the world's core.sky.Sky, what rays that meet nothing show (None: background).
     """
     start = time.perf_counter()
     glass_key = tuple(mv.glass.key for mv in planned.members)
@@ -226,7 +226,8 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
     # With no search to build on (an update that failed after taking it), every pane is searched.
     groups = (set(redrawn) if same_glass and earlier.searched is not None
               else {g for g, v in enumerate(planned.views) if v is not None})
-    eye_key = (np.asarray(eye.location, dtype=np.float64).tobytes(), tuple(float(c) for c in background[:3]))
+    eye_key = (np.asarray(eye.location, dtype=np.float64).tobytes(), tuple(float(c) for c in background[:3]),
+               sky.key if sky is not None else None)
     rows, kept_rows = pane_rows(panes, pane_taus(atlas_pixels, panes.views, groups), known_rows)
     reusable = (same_glass and earlier.searched is not None and earlier.eye_key == eye_key
                 and earlier_atlas is not None and earlier_atlas.shape == atlas_pixels.shape)
@@ -241,7 +242,7 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
     if search or not same_glass:
         scissors = None if all(rect == exact_pass.EVERYWHERE for rect in search.values()) else drawn
         out = exact_pass.search_image(atlas_pixels, rows, quads.of(search), surface, eye.location, background,
-                                      pool, search, scissors)
+                                      pool, search, scissors, sky=sky)
         if not same_glass or searched is None:
             pixels, unseen, searched = out.copy(), out[..., 3] < 0.5, out
             pixels[..., 3] = 1.0
@@ -274,7 +275,7 @@ def exact_pixels(planned, panes, atlas_pixels, eye, background, pool, timings, r
         casts, written = exact_casts.cast_unseen(unseen, surface, eye, background, cast, pool, timings, casts,
                                                  (np.asarray(eye.location, dtype=np.float64).tobytes(),
                                                   float(eye.far), key if None not in glass_key else object()),
-                                                 searched, rewritten)  # key: glass read afresh keeps no cast
+                                                 searched, rewritten, sky)  # key: glass read afresh keeps no cast
         if len(written.texels):
             pixels = pixels.copy() if earlier is not None and pixels is earlier.pixels else pixels
             written.write(pixels)

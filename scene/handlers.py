@@ -13,8 +13,8 @@ import traceback
 import bpy
 from bpy.app.handlers import persistent
 
-from ..render import downsample, engine_fallback, exact_pass, exact_surface, gpu_context, shaders
-from . import cameras, changes, live, viewer
+from ..render import downsample, engine_fallback, exact_shader, exact_surface, gpu_context, shaders, sky_pass
+from . import cameras, changes, live, viewer, world_sky
 from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, forget_glass_scan, glass_objects
 from .leftovers import leftover_cameras, remove_leftovers
 from .render_state import STATE
@@ -106,6 +106,7 @@ def on_load(*_args):
     # Caches name objects of the file that was open; a new file starts afresh.
     RUNTIME.reset()
     viewer.forget()
+    world_sky.forget()
     # Loading a file drops non-persistent timers: pending requests are gone.
     live.reset()
     _undone_scenes.clear()
@@ -246,6 +247,7 @@ def unregister():
     _object_counts.clear()
     RUNTIME.reset()
     shaders.release()
-    exact_pass.release()
+    exact_shader.release()
     exact_surface.release()
     downsample.release()
+    sky_pass.release()

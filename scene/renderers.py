@@ -115,7 +115,7 @@ def render_without_gpu(planned, members, image_name, scene, depsgraph, exact_sho
 
 
 def draw_atlas(members, settings, scene, width, height, views, items, lighting, background, pool, with_depth=False,
-               regions=None):
+               regions=None, sky=None):
     """Draw the TileViews with the GPU in the set's draw mode; returns (pixels, timings).
 
     regions: per view, the part of its tile to draw (None: all of it), in the Fast draw mode; the Viewport
@@ -139,6 +139,7 @@ def draw_atlas(members, settings, scene, width, height, views, items, lighting, 
         note = "Viewport draw mode needs an open 3D Viewport (there is none here): drawn with Fast"
     pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool,
                                                   with_depth=with_depth, supersampling=settings.pane_supersampling,
-                                                  cycles_filtering=settings.cycles_filtering, regions=regions)
+                                                  cycles_filtering=settings.cycles_filtering, regions=regions,
+                                                  sky=sky)
     set_note(names, note)
     return pixels, timings

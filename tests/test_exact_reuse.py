@@ -165,11 +165,11 @@ def test_while_the_apple_falls_exact_searches_only_across_it_and_shows_a_fresh_u
     cases.set_update_options(scene, True)
     drawn, real = [], exact_pass.search_image
 
-    def recorded(atlas_pixels, *rest):
+    def recorded(atlas_pixels, *rest, **options):
         scissors = rest[-1] if len(rest) == 8 else None
         height, width = atlas_pixels.shape[:2]
         drawn.append(width * height if scissors is None else sum(w * h for _x, _y, w, h in scissors.values()))
-        return real(atlas_pixels, *rest)
+        return real(atlas_pixels, *rest, **options)
 
     monkeypatch.setattr(exact_image.exact_pass, "search_image", recorded)
     image = glass.curved_glass

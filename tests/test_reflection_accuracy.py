@@ -16,13 +16,9 @@ bpy = pytest.importorskip("bpy")
 from blender_support import (  # noqa: E402
     emission_material,
     fresh_file,
-    glass_mask,
     mesh_object,
-    mirror_material,
+    mirror_comparison,
     psnr,
-    render_linear,
-    select_only,
-    set_materials,
 )
 
 TARGET_DB = 35.0
@@ -39,21 +35,9 @@ def room(addon, radius_cm, segments):
 
 
 def compare(scene, glass, facets, resolution=512, projection="WINDOW"):
-    select_only(glass)
-    settings = glass.curved_glass
-    settings.use_fresnel = False
-    settings.tint = (0.0, 0.0, 0.0)
-    result = bpy.ops.curved_glass.facetize(facets=facets, resolution=resolution, projection=projection)
-    assert result == {"FINISHED"}
-    assert len(settings.facet_data) == facets
-    ours = render_linear(scene)
-    ours_material = glass.material_slots[0].material
-    set_materials(glass, mirror_material())
-    reference = render_linear(scene)
-    set_materials(glass, ours_material)
-    mask = glass_mask(scene, glass)
-    assert mask.sum() > 2000, "the glass must cover a good part of the view"
-    return psnr(ours, reference, mask), ours, reference, mask
+    result = mirror_comparison(scene, glass, facets, resolution, projection=projection)
+    assert len(glass.curved_glass.facet_data) == facets
+    return result
 
 
 def test_paper_room_r80_matches_cycles_mirror(addon):
