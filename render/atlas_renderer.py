@@ -157,11 +157,13 @@ class ImageTextures:
 
 
 def look_uniforms(shader, look, textures, alpha=1.0, depth_alpha=False):
-    """Set the surface shader's uniforms for one render.scene_batches.SurfaceLook (alpha: the item's opacity)."""
+    """Set the surface shader's uniforms for one render.surface_looks.SurfaceLook (alpha: the item's opacity)."""
     rgba = list(look.base_color)
     rgba[3] *= alpha
     shader.uniform_float("base_color", rgba)
-    shader.uniform_float("emission", look.emission)
+    # The emission's fourth value carries the image's turn (render/shaders.py: MAPPED_UV).
+    shader.uniform_float("emission", (*look.emission[:3], look.uv_rotation))
+    shader.uniform_float("uv_map", look.uv_map)
     shader.uniform_float("flags", (1.0 if look.image is not None else 0.0, 1.0 if look.unlit else 0.0,
                                    1.0 if depth_alpha else 0.0, 1.0 if textures.encoded(look.image) else 0.0))
     shader.uniform_sampler("image", textures.get(look.image))

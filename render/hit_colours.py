@@ -25,7 +25,7 @@ CORNERS = np.array(((-0.4, -0.4), (0.8, -0.4), (-0.4, 0.8)))
 def hit_colours(points, normals, uv, which, looks, lighting, pool, cycles_filtering=False):
     """(N, 3) colours of the surfaces at world points (N, 3) with normals and texture coordinates.
 
-    which: (N,) index of each point's look in looks (render.scene_batches.SurfaceLook);
+    which: (N,) index of each point's look in looks (render.surface_looks.SurfaceLook);
     lighting: the scene's render.scene_batches.Lighting; cycles_filtering: textures filtered as a Cycles
     render filters them (atlas_renderer.ImageTextures).
     """

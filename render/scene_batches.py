@@ -13,86 +13,9 @@ import numpy as np
 from gpu_extras.batch import batch_for_shader
 
 from .. import compat
+from .surface_looks import SurfaceLook, surface_look
 
 DRAWABLE_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META", "CURVES"}
-
-
-@dataclass
-class SurfaceLook:
-    base_color: tuple = (0.8, 0.8, 0.8, 1.0)
-    emission: tuple = (0.0, 0.0, 0.0, 0.0)
-    image: object = None
-    unlit: bool = False
-
-
-def _linked_image(socket):
-    if socket is None or not socket.is_linked:
-        return None
-    node = socket.links[0].from_node
-    if node.type == "TEX_IMAGE" and node.image is not None:
-        return node.image
-    return None
-
-
-def _socket(node, *names):
-    for name in names:
-        socket = node.inputs.get(name)
-        if socket is not None:
-            return socket
-    return None
-
-
-def _output_surface_node(material):
-    tree = material.node_tree
-    if tree is None:
-        return None
-    outputs = [n for n in tree.nodes if n.type == "OUTPUT_MATERIAL"]
-    active = [n for n in outputs if n.is_active_output] or outputs
-    if not active:
-        return None
-    surface = active[0].inputs.get("Surface")
-    if surface is None or not surface.is_linked:
-        return None
-    return surface.links[0].from_node
-
-
-def surface_look(material):
-    """The base colour, emission and image texture a material shows."""
-    if material is None:
-        return SurfaceLook()
-    node = _output_surface_node(material) if compat.uses_nodes(material) else None
-    if node is None:
-        return SurfaceLook(base_color=tuple(material.diffuse_color))
-    if node.type == "EMISSION":
-        color = _socket(node, "Color")
-        strength = _socket(node, "Strength")
-        s = strength.default_value if strength is not None else 1.0
-        image = _linked_image(color)
-        # A linked texture replaces the socket's own colour.
-        rgba = (s, s, s, 1.0) if image is not None else tuple(c * s for c in color.default_value[:3]) + (1.0,)
-        return SurfaceLook(base_color=rgba, image=image, unlit=True)
-    if node.type == "BSDF_PRINCIPLED":
-        base = _socket(node, "Base Color")
-        alpha = _socket(node, "Alpha")
-        emission = _socket(node, "Emission Color", "Emission")
-        strength = _socket(node, "Emission Strength")
-        s = strength.default_value if strength is not None else 1.0
-        rgba = tuple(base.default_value[:3]) + (alpha.default_value if alpha is not None else 1.0,)
-        emit = tuple(c * s for c in emission.default_value[:3]) + (0.0,) if emission is not None else (0, 0, 0, 0)
-        image = _linked_image(base)
-        emission_image = _linked_image(emission) if s > 0 else None
-        if image is None and emission_image is not None and max(base.default_value[:3]) == 0:
-            # Emission-only Principled: its texture drives the emission.
-            return SurfaceLook(base_color=(s, s, s, rgba[3]), image=emission_image, unlit=True)
-        if image is not None:
-            rgba = (1.0, 1.0, 1.0, rgba[3])
-        return SurfaceLook(base_color=rgba, emission=emit, image=image)
-    color = _socket(node, "Color", "Base Color")
-    if color is not None and hasattr(color, "default_value") and len(color.default_value) >= 3:
-        image = _linked_image(color)
-        rgba = (1.0, 1.0, 1.0, 1.0) if image is not None else tuple(color.default_value[:3]) + (1.0,)
-        return SurfaceLook(base_color=rgba, image=image)
-    return SurfaceLook(base_color=tuple(material.diffuse_color))
 
 
 def vertex_fingerprint(mesh):

@@ -16,13 +16,24 @@ MAX_LIGHTS = 4
 # Floats in one SceneParams block (std140: everything is vec4-aligned).
 SCENE_FLOATS = 16 + 4 + 4 + 4 * MAX_LIGHTS + 4 * MAX_LIGHTS + 4
 
-VERTEX = """
+# The image's Mapping node (render/surface_looks.py), per vertex as it is affine: uv_map.xy scales,
+# emission.w turns about the origin after, uv_map.zw moves, as Blender's Point mapping does.
+MAPPED_UV = """
+vec2 mapped_uv(vec2 uv)
+{
+  vec2 p = uv * uv_map.xy;
+  float c = cos(emission.w), s = sin(emission.w);
+  return vec2(c * p.x - s * p.y, s * p.x + c * p.y) + uv_map.zw;
+}
+"""
+
+VERTEX = MAPPED_UV + """
 void main()
 {
   vec4 world = model * vec4(pos, 1.0);
   world_pos = world.xyz;
   world_nor = transpose(inverse(mat3(model))) * nor;
-  tex_uv = uv;
+  tex_uv = mapped_uv(uv);
   gl_Position = scene.view_projection * world;
 }
 """
@@ -169,12 +180,12 @@ def mesh_shader_info(interface_name, vertex_source, fragment_source, extra_input
 
 # Each hit drawn at its own pixel (pixel: clip-space corners about it), shaded as the surface at
 # its world position, normal and texture coordinate: the colour a camera would draw there.
-POINT_VERTEX = """
+POINT_VERTEX = MAPPED_UV + """
 void main()
 {
   world_pos = pos;
   world_nor = nor;
-  tex_uv = uv;
+  tex_uv = mapped_uv(uv);
   gl_Position = vec4(pixel, 0.0, 1.0);
 }
 """
@@ -190,6 +201,8 @@ def _surface_info(name, vertex_source, extra_inputs=()):
     info.push_constant("VEC4", "base_color")
     info.push_constant("VEC4", "emission")
     info.push_constant("VEC4", "flags")
+    # With the above, the 128 bytes of push constants every GPU backend has.
+    info.push_constant("VEC4", "uv_map")
     info.sampler(0, "FLOAT_2D", "image")
     return info
 

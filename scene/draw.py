@@ -15,6 +15,7 @@ from ..core import atlas
 from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
 from ..render import scene_batches, shaders
+from ..render.surface_looks import SurfaceLook
 from . import exact_casts, exact_image, glass_checks, material, pane_changes, ray_targets, renderers, world_sky
 from . import visibility as scene_visibility
 from .eye import current_eye, stereo_note
@@ -119,7 +120,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     if not engine:
         # Other glass shows its tint as its settings say now: its material takes them only when its own
         # set is updated, which may come after this one (a tint changed with Live on showed stale here).
-        other_looks = {g.name: scene_batches.SurfaceLook(base_color=material.display_color(g.curved_glass))
+        other_looks = {g.name: SurfaceLook(base_color=material.display_color(g.curved_glass))
                        for g in glass if g.name in others}
         # One walk of the depsgraph: what is drawn is also what the rays meet and what bounds the scene.
         cache, pool = RUNTIME.caches()

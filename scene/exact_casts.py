@@ -46,7 +46,7 @@ def _items_by_target(items):
 def _hit_looks(scene, hits, items, rays):
     """(world normals, texture coordinates, look index (-1: none), looks) of the hits of rays (indices), in order.
 
-    looks: the render.scene_batches.SurfaceLooks the indices name.
+    looks: the render.surface_looks.SurfaceLooks the indices name.
     """
     count = len(rays)
     normals, uv, which, looks = np.zeros((count, 3)), np.zeros((count, 2)), np.full(count, -1), []

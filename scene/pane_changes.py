@@ -21,8 +21,7 @@ FIXED_PARTS = 4
 
 def item_state(item):
     """What an object contributes to a reflection, as comparable values; its world bounds' bytes last."""
-    looks = tuple((tuple(look.base_color), tuple(look.emission), look.image.name if look.image else "", look.unlit)
-                  for look in item.looks)
+    looks = tuple(look.key() for look in item.looks)
     # The bounds follow from the matrix and the mesh: they change no comparison, and give where it was.
     return (item.owner, np.asarray(item.matrix, dtype=np.float64).tobytes(), item.fingerprint, looks, item.alpha,
             np.asarray(item.bounds, dtype=np.float64).tobytes())

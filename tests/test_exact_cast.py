@@ -57,7 +57,8 @@ def test_hit_colours_shade_as_the_pane_shader(addon):
     from curved_glass_reflections.render import hit_colours
     from curved_glass_reflections.render.atlas_renderer import OffscreenPool
     from curved_glass_reflections.render.gpu_context import ensure_gpu
-    from curved_glass_reflections.render.scene_batches import Lighting, SurfaceLook
+    from curved_glass_reflections.render.scene_batches import Lighting
+    from curved_glass_reflections.render.surface_looks import SurfaceLook
 
     ensure_gpu()
     width, height = 8, 4

@@ -53,7 +53,7 @@ def test_a_cycles_render_reads_8_bit_srgb_textures_as_cycles_does(addon, tmp_pat
     """A black texel beside a white one: the hit colours drawn for Cycles match Cycles' own render between them
     (sRGB 0.5 half-way, 0.21 linear), those drawn for the GPU blend linearly (0.5), as EEVEE does."""
     bpy = _blender()
-    from curved_glass_reflections.render import hit_colours, scene_batches
+    from curved_glass_reflections.render import hit_colours, scene_batches, surface_looks
     from curved_glass_reflections.render.gpu_context import ensure_gpu
     from curved_glass_reflections.scene.runtime import RUNTIME
 
@@ -68,7 +68,7 @@ def test_a_cycles_render_reads_8_bit_srgb_textures_as_cycles_does(addon, tmp_pat
     points = np.zeros((int(between.sum()), 3), dtype=np.float32)
     normals = np.tile(np.float32((0.0, 0.0, 1.0)), (len(points), 1))
     uv = np.column_stack((u[between], np.full(len(points), 0.5))).astype(np.float32)
-    looks = [scene_batches.SurfaceLook(base_color=(1.0, 1.0, 1.0, 1.0), image=image, unlit=True)]
+    looks = [surface_looks.SurfaceLook(base_color=(1.0, 1.0, 1.0, 1.0), image=image, unlit=True)]
     lighting = scene_batches.Lighting((0.0, 0.0, 0.0), [], [])
     _cache, pool = RUNTIME.caches()
     drawn = {flag: hit_colours.hit_colours(points, normals, uv, np.zeros(len(points), dtype=np.int64), looks,

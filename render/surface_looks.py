@@ -1,0 +1,194 @@
+"""What a material looks like in reflections: a colour, an emission and an image, read from its nodes.
+
+An image is followed back from the colour socket through the nodes a
+textured material commonly puts between them: Reroutes, and Mix nodes that
+tint it by a constant colour (Multiply) or pick it (Mix at a factor of 0
+or 1); the constant tint multiplies the drawn colour. The Image Texture's
+own Mapping node (Point: scale, a turn about Z, location) moves its
+texture coordinates as it does in a render.
+"""
+
+import math
+from dataclasses import dataclass
+
+from .. import compat
+
+# (scale x, scale y, location x, location y): the texture coordinates as the mesh holds them.
+IDENTITY_UV = (1.0, 1.0, 0.0, 0.0)
+# How many nodes back a colour is followed, so that a looped or huge tree cannot hold a redraw up.
+MAX_DEPTH = 16
+
+
+@dataclass
+class SurfaceLook:
+    base_color: tuple = (0.8, 0.8, 0.8, 1.0)
+    emission: tuple = (0.0, 0.0, 0.0, 0.0)
+    image: object = None
+    unlit: bool = False
+    uv_map: tuple = IDENTITY_UV  # the image's Mapping: texture coordinate = turn(uv * scale) + location
+    uv_rotation: float = 0.0  # radians about Z, applied after the scale
+
+    def key(self):
+        """Comparable values of everything the look draws with."""
+        return (tuple(self.base_color), tuple(self.emission), self.image.name_full if self.image else "",
+                self.unlit, tuple(self.uv_map), self.uv_rotation)
+
+
+@dataclass
+class ImageSource:
+    """An image a colour socket shows, times a constant tint, through the image's mapping."""
+    image: object
+    tint: tuple = (1.0, 1.0, 1.0)
+    uv_map: tuple = IDENTITY_UV
+    uv_rotation: float = 0.0
+
+
+def _from_node(socket):
+    """The node whose output feeds socket, or None (unlinked, or its link muted or invalid)."""
+    if socket is None or not socket.is_linked:
+        return None
+    link = socket.links[0]
+    if not link.is_valid or getattr(link, "is_muted", False):
+        return None
+    return link.from_node
+
+
+def _through_reroutes(socket, depth=0):
+    node = _from_node(socket)
+    while node is not None and node.type == "REROUTE" and depth < MAX_DEPTH:
+        node, depth = _from_node(node.inputs[0]), depth + 1
+    return node, depth
+
+
+def _image_mapping(image_node):
+    """(uv_map, uv_rotation) of the Mapping node before an Image Texture; the identity where there is none.
+
+    Only what maps texture coordinates within their plane is followed: a Point mapping with unlinked
+    values and no turn about X or Y (which would mix in the coordinates' zero depth).
+    """
+    node, _depth = _through_reroutes(image_node.inputs.get("Vector"))
+    if node is None or node.type != "MAPPING" or node.vector_type != "POINT":
+        return IDENTITY_UV, 0.0
+    location, rotation, scale = (node.inputs.get(name) for name in ("Location", "Rotation", "Scale"))
+    if any(socket is None or socket.is_linked for socket in (location, rotation, scale)):
+        return IDENTITY_UV, 0.0
+    rx, ry, rz = rotation.default_value
+    if abs(rx) > 1e-6 or abs(ry) > 1e-6:
+        return IDENTITY_UV, 0.0
+    sx, sy, _sz = scale.default_value
+    lx, ly, _lz = location.default_value
+    return (float(sx), float(sy), float(lx), float(ly)), float(math.remainder(rz, 2.0 * math.pi))
+
+
+def _mix_parts(node):
+    """(factor socket, A socket, B socket, blend) of a Mix node mixing colours, or None."""
+    if node.type == "MIX":
+        if node.data_type != "RGBA":
+            return None
+        factor, a, b = [socket for socket in node.inputs if socket.enabled][:3]
+        return factor, a, b, node.blend_type
+    if node.type == "MIX_RGB":
+        return node.inputs["Fac"], node.inputs["Color1"], node.inputs["Color2"], node.blend_type
+    return None
+
+
+def _tinted(source, rgb):
+    return ImageSource(source.image, tuple(t * c for t, c in zip(source.tint, rgb)), source.uv_map, source.uv_rotation)
+
+
+def image_source(socket, depth=0):
+    """The ImageSource a colour socket shows, or None where it shows no single image under a constant tint."""
+    node, depth = _through_reroutes(socket, depth)
+    if node is None or depth >= MAX_DEPTH:
+        return None
+    if node.type == "TEX_IMAGE":
+        if node.image is None or getattr(node, "projection", "FLAT") != "FLAT":
+            return None
+        return ImageSource(node.image, (1.0, 1.0, 1.0), *_image_mapping(node))
+    parts = _mix_parts(node)
+    if parts is None:
+        return None
+    factor_socket, a, b, blend = parts
+    if factor_socket.is_linked:
+        return None
+    f = min(max(float(factor_socket.default_value), 0.0), 1.0)
+    a_source = image_source(a, depth + 1) if a.is_linked else None
+    b_source = image_source(b, depth + 1) if b.is_linked else None
+    if blend == "MIX":
+        picked, other = (a, a_source) if f == 0.0 else (b, b_source) if f == 1.0 else (None, None)
+        return other if picked is not None and picked.is_linked else None
+    if blend != "MULTIPLY" or (a_source is None) == (b_source is None):
+        return None
+    # Blender's Multiply: A * (1 - f + f * B), a constant tint of whichever input holds the image.
+    if a_source is not None and not b.is_linked:
+        return _tinted(a_source, [1.0 - f + f * c for c in b.default_value[:3]])
+    if b_source is not None and not a.is_linked and f == 1.0:
+        return _tinted(b_source, a.default_value[:3])
+    return None
+
+
+def _socket(node, *names):
+    for name in names:
+        socket = node.inputs.get(name)
+        if socket is not None:
+            return socket
+    return None
+
+
+def _output_surface_node(material):
+    tree = material.node_tree
+    if tree is None:
+        return None
+    outputs = [n for n in tree.nodes if n.type == "OUTPUT_MATERIAL"]
+    active = [n for n in outputs if n.is_active_output] or outputs
+    if not active:
+        return None
+    node, _depth = _through_reroutes(active[0].inputs.get("Surface"))
+    return node
+
+
+def _textured(source, scale, alpha, **look):
+    """A SurfaceLook drawing source's image times scale (a strength, or 1) and its tint."""
+    return SurfaceLook(base_color=tuple(scale * t for t in source.tint) + (alpha,), image=source.image,
+                       uv_map=source.uv_map, uv_rotation=source.uv_rotation, **look)
+
+
+def surface_look(material):
+    """The base colour, emission and image texture a material shows."""
+    if material is None:
+        return SurfaceLook()
+    node = _output_surface_node(material) if compat.uses_nodes(material) else None
+    if node is None:
+        return SurfaceLook(base_color=tuple(material.diffuse_color))
+    if node.type == "EMISSION":
+        color = _socket(node, "Color")
+        strength = _socket(node, "Strength")
+        s = strength.default_value if strength is not None else 1.0
+        source = image_source(color)
+        # A linked texture replaces the socket's own colour.
+        if source is not None:
+            return _textured(source, s, 1.0, unlit=True)
+        return SurfaceLook(base_color=tuple(c * s for c in color.default_value[:3]) + (1.0,), unlit=True)
+    if node.type == "BSDF_PRINCIPLED":
+        base = _socket(node, "Base Color")
+        alpha_socket = _socket(node, "Alpha")
+        emission = _socket(node, "Emission Color", "Emission")
+        strength = _socket(node, "Emission Strength")
+        s = strength.default_value if strength is not None else 1.0
+        alpha = alpha_socket.default_value if alpha_socket is not None else 1.0
+        emit = tuple(c * s for c in emission.default_value[:3]) + (0.0,) if emission is not None else (0, 0, 0, 0)
+        source = image_source(base)
+        emission_source = image_source(emission) if s > 0 else None
+        if source is None and emission_source is not None and max(base.default_value[:3]) == 0:
+            # Emission-only Principled: its texture drives the emission.
+            return _textured(emission_source, s, alpha, unlit=True)
+        if source is not None:
+            return _textured(source, 1.0, alpha, emission=emit)
+        return SurfaceLook(base_color=tuple(base.default_value[:3]) + (alpha,), emission=emit)
+    color = _socket(node, "Color", "Base Color")
+    if color is not None and hasattr(color, "default_value") and len(color.default_value) >= 3:
+        source = image_source(color)
+        if source is not None:
+            return _textured(source, 1.0, 1.0)
+        return SurfaceLook(base_color=tuple(color.default_value[:3]) + (1.0,))
+    return SurfaceLook(base_color=tuple(material.diffuse_color))

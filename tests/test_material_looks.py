@@ -1,0 +1,158 @@
+"""Textured materials as users build them: the image behind Reroutes and a tinting Mix, through its Mapping.
+
+Found by a look at how textured materials are usually built: a brick or
+wood texture is tiled with a Mapping node and often tinted by a Mix
+(Multiply) before the Base Color or Emission, with Reroutes between. The
+reflection followed the colour socket only to an Image Texture linked
+straight to it, at the mesh's own texture coordinates: anything between
+gave the socket's unlinked colour, and a Mapping was ignored.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from blender_support import mesh_object, mirror_comparison, psnr, render_linear, scene_with_camera  # noqa: E402
+from surfaces import cylinder_panel, flat_panel  # noqa: E402
+
+TARGET_DB = 35.0
+
+
+def _pattern_image(size=64):
+    """A smooth tiling pattern: every texture coordinate within a tile has its own colour."""
+    t = (np.arange(size) + 0.5) / size
+    uu, vv = np.meshgrid(t, t)
+    pixels = np.stack([0.5 + 0.4 * np.sin(2 * np.pi * uu), 0.5 + 0.4 * np.sin(2 * np.pi * vv),
+                       0.5 + 0.4 * np.cos(2 * np.pi * (uu + vv)), np.ones_like(uu)], axis=-1)
+    image = bpy.data.images.new("Pattern", size, size, float_buffer=True)
+    image.pixels.foreach_set(pixels.astype(np.float32).ravel())
+    image.pack()
+    return image
+
+
+def _textured_material(shader="ShaderNodeEmission", mix="ShaderNodeMix"):
+    """Colour <- Mix (Multiply by a tint, factor 0.8) <- Reroute <- Image Texture <- Mapping <- UV.
+
+    Returns (material, nodes by role)."""
+    from curved_glass_reflections import compat
+
+    material = bpy.data.materials.new("Textured")
+    compat.enable_nodes(material)  # use_nodes is deprecated from Blender 5.0, where every material has nodes
+    nodes, links = material.node_tree.nodes, material.node_tree.links
+    for node in list(nodes):
+        if node.type != "OUTPUT_MATERIAL":
+            nodes.remove(node)
+    output = next(n for n in nodes if n.type == "OUTPUT_MATERIAL")
+    surface = nodes.new(shader)
+    links.new(surface.outputs[0], output.inputs["Surface"])
+    mixer = nodes.new(mix)
+    if mix == "ShaderNodeMix":
+        mixer.data_type = "RGBA"
+        factor, a, b = [s for s in mixer.inputs if s.enabled][:3]
+        out = next(s for s in mixer.outputs if s.enabled)
+    else:
+        factor, a, b, out = mixer.inputs["Fac"], mixer.inputs["Color1"], mixer.inputs["Color2"], mixer.outputs[0]
+    mixer.blend_type = "MULTIPLY"
+    factor.default_value = 0.8
+    b.default_value = (1.0, 0.6, 0.3, 1.0)
+    reroute = nodes.new("NodeReroute")
+    image = nodes.new("ShaderNodeTexImage")
+    image.image = _pattern_image()
+    mapping = nodes.new("ShaderNodeMapping")
+    mapping.inputs["Scale"].default_value = (3.0, 2.0, 1.0)
+    mapping.inputs["Rotation"].default_value = (0.0, 0.0, math.radians(30.0))
+    mapping.inputs["Location"].default_value = (0.1, 0.25, 0.0)
+    coordinates = nodes.new("ShaderNodeTexCoord")
+    links.new(coordinates.outputs["UV"], mapping.inputs["Vector"])
+    links.new(mapping.outputs["Vector"], image.inputs["Vector"])
+    links.new(image.outputs["Color"], reroute.inputs[0])
+    links.new(reroute.outputs[0], a)
+    colour = surface.inputs["Color"] if shader == "ShaderNodeEmission" else surface.inputs["Base Color"]
+    links.new(out, colour)
+    return material, {"mix_factor": factor, "tint": b, "mapping": mapping, "surface": surface}
+
+
+def _uv_wall(material, width=24.0, height=16.0, centre=(2.0, -6.0, 4.0)):
+    """A wall behind the camera facing it, its texture coordinates 0..1 across it."""
+    positions, quads = flat_panel(width=width, height=height, nx=1, ny=1, centre=centre, normal=(0, 1, 0))
+    wall = mesh_object("Wall", positions, quads, material=material)
+    mesh = wall.data
+    layer = mesh.uv_layers.new(name="UVMap")
+    corners = np.array([tuple(mesh.vertices[loop.vertex_index].co) for loop in mesh.loops])
+    uv = np.column_stack(((corners[:, 0] - corners[:, 0].min()) / np.ptp(corners[:, 0]),
+                          (corners[:, 2] - corners[:, 2].min()) / np.ptp(corners[:, 2])))
+    layer.data.foreach_set("uv", uv.astype(np.float32).ravel())
+    return wall
+
+
+def test_the_look_follows_reroutes_a_tinting_mix_and_the_mapping():
+    from curved_glass_reflections.render.surface_looks import IDENTITY_UV, surface_look
+
+    for shader in ("ShaderNodeEmission", "ShaderNodeBsdfPrincipled"):
+        material, nodes = _textured_material(shader)
+        look = surface_look(material)
+        assert look.image is not None and look.image.name.startswith("Pattern"), shader
+        # Multiply at factor 0.8: A * (0.2 + 0.8 * B).
+        np.testing.assert_allclose(look.base_color[:3], [0.2 + 0.8 * c for c in (1.0, 0.6, 0.3)], atol=1e-6)
+        np.testing.assert_allclose(look.uv_map, (3.0, 2.0, 0.1, 0.25), atol=1e-6)
+        assert look.uv_rotation == pytest.approx(math.radians(30.0), abs=1e-6)
+        assert look.unlit == (shader == "ShaderNodeEmission")
+        # What the reflection cannot show as one image times a constant is not guessed at.
+        nodes["mix_factor"].default_value = 0.5
+        nodes["mapping"].inputs["Rotation"].default_value = (0.3, 0.0, 0.0)
+        look = surface_look(material)
+        assert look.uv_map == IDENTITY_UV and look.uv_rotation == 0.0
+        links = material.node_tree.links
+        links.new(material.node_tree.nodes.new("ShaderNodeValue").outputs[0], nodes["mix_factor"])
+        assert surface_look(material).image is None
+
+
+def test_a_legacy_mix_rgb_node_tints_the_image_too():
+    from curved_glass_reflections.render.surface_looks import surface_look
+
+    try:
+        material, _nodes = _textured_material(mix="ShaderNodeMixRGB")
+    except RuntimeError:
+        pytest.skip("this Blender makes no MixRGB nodes")
+    look = surface_look(material)
+    assert look.image is not None
+    np.testing.assert_allclose(look.base_color[:3], [0.2 + 0.8 * c for c in (1.0, 0.6, 0.3)], atol=1e-6)
+
+
+def test_a_flat_pane_reflects_a_mapped_and_tinted_texture_as_cycles_does(addon):
+    from curved_glass_reflections.scene.update import update_all
+
+    scene = scene_with_camera((0.0, -3.0, 0.3))
+    scene.render.resolution_x, scene.render.resolution_y = 160, 120
+    material, nodes = _textured_material()
+    _uv_wall(material)
+    positions, quads = flat_panel(width=2.4, height=1.8, nx=1, ny=1, centre=(0.0, 0.0, 0.3), normal=(0.2, -1.0, 0.3))
+    glass = mesh_object("Glass", positions, quads)
+    value, _ours, reference, mask = mirror_comparison(scene, glass, 1, 256)
+    print(f"\nPSNR flat pane, a mapped and tinted texture: {value:.1f} dB over {mask.sum()} px")
+    assert value >= TARGET_DB
+    # The reflection follows the tint and the mapping as they change: the old reference is far off the new one.
+    nodes["tint"].default_value = (0.3, 0.9, 0.6, 1.0)
+    nodes["mapping"].inputs["Rotation"].default_value[2] += math.radians(50.0)
+    nodes["mapping"].inputs["Scale"].default_value[0] = 1.5
+    update_all(scene, bpy.context.evaluated_depsgraph_get(), for_render=True)
+    changed = render_linear(scene)
+    assert psnr(changed, reference, mask) < value - 10, "the reflection did not follow the material"
+
+
+def test_exact_curved_glass_reflects_a_mapped_and_tinted_texture_as_cycles_does(addon):
+    scene = scene_with_camera((0.0, -3.0, 0.3))
+    scene.render.resolution_x, scene.render.resolution_y = 160, 120
+    material, _nodes = _textured_material()
+    _uv_wall(material, width=40.0, height=24.0, centre=(0.0, -6.0, 2.0))
+    positions, quads = cylinder_panel(1.2, chord=2.0, height=1.6, segments=48, axis=(0, 0, 1),
+                                      centre=(0.0, 0.0, 0.3), concave=False)
+    glass = mesh_object("Glass", positions @ np.diag((1.0, -1.0, 1.0)), quads[:, ::-1])
+    for polygon in glass.data.polygons:
+        polygon.use_smooth = True
+    value, *_ = mirror_comparison(scene, glass, 8, 256, correction="PIXEL")
+    print(f"\nPSNR Exact convex panel, a mapped and tinted texture, 8 facets: {value:.1f} dB")
+    assert value >= TARGET_DB
