@@ -156,7 +156,8 @@ def plan_group_view(facet, members, tile, eye, settings, points=None, sight=None
             cam = projection.facet_camera(settings.projection, eye.location, facet, drawn.raster(), eye.far)
     except projection.DegenerateView:
         return GroupView(None, False, "edge-on")
-    return GroupView(atlas.TileView(drawn, cam), seen or not settings.culling, "" if seen else reason, widened)
+    visible = seen or not settings.culling
+    return GroupView(atlas.TileView(drawn, cam), visible, "" if visible else reason, widened)
 
 
 # At this many texels per screen pixel or more, the glass's image is sampled at its nearest

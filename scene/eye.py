@@ -10,6 +10,7 @@ Scene.curved_glass.eye decides, once per update (current_eye):
 Renders always use the scene camera (for_render), whatever the viewport did.
 """
 
+import mathutils
 import numpy as np
 
 from ..core import eye as core_eye
@@ -58,9 +59,13 @@ def camera_eye(scene, depsgraph):
     if kind == "PANO":
         raise GlassError(f"The scene camera '{cam.name}' is panoramic: reflections need a perspective "
                          "or orthographic camera")
+    # Blender renders from the camera's matrix without its scale (a model imported under a root scaled
+    # 0.01 scales its camera too): scaled, the view would put the whole scene past its clipping.
     to_world = np.array(evaluated.matrix_world, dtype=np.float64)
-    if not np.isfinite(to_world).all():
-        raise GlassError(f"The scene camera '{cam.name}' has an invalid position")
+    axes = np.linalg.norm(to_world[:3, :3], axis=0)
+    if not (np.isfinite(to_world).all() and (axes > 1e-12).all()):
+        raise GlassError(f"The scene camera '{cam.name}' has an invalid position or a zero scale")
+    to_world[:3, :3] /= axes
     width, height = _render_size(scene)
     r = scene.render
     projection = np.array(evaluated.calc_matrix_camera(depsgraph, x=width, y=height,
@@ -73,7 +78,7 @@ def camera_eye(scene, depsgraph):
         far, parallel = max(far, distance * 2.0), True
         label += ", orthographic (drawn for a distant eye)"
     # mathutils' inverse: LAPACK's costs up to milliseconds for one 4x4 matrix on a busy machine.
-    view = np.array(evaluated.matrix_world.inverted_safe(), dtype=np.float64)
+    view = np.array(mathutils.Matrix(to_world.tolist()).inverted_safe(), dtype=np.float64)
     return core_eye.Eye(location=np.array(location), view_projection=projection @ view,
                         screen=(width, height), far=far, source=CAMERA, label=label, parallel=parallel)
 
