@@ -65,6 +65,8 @@ class CURVED_GLASS_OT_facetize(bpy.types.Operator):
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         objects, set_plan = result.objects, result.set_plan
+        for note in result.notes:
+            self.report({"WARNING"}, note)
         message = (f"{len(objects)} object(s), {set_plan.facet_count} panes, "
                    f"{len(set_plan.group_facets)} reflection camera(s)")
         try:

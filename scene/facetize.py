@@ -321,6 +321,19 @@ def clear_glass(obj, scene=None):
 class FacetizeResult:
     objects: list  # the set's glass, in set order
     set_plan: SetPlan
+    notes: list  # what the user should know of the panes made (fewer_panes_note)
+
+
+def fewer_panes_note(obj, plan, asked):
+    """Why obj got fewer panes than asked, or "": a pane is made of whole faces (a curved panel modelled
+    as one n-gon gets one pane, whatever was asked)."""
+    made, faces = len(plan.facets), len(obj.data.polygons)
+    if not asked or made >= asked:
+        return ""
+    why = f"it has only {faces} face{'s' if faces != 1 else ''}" if faces < asked else "its faces are too wide"
+    return (f"'{obj.name}' has {made} of the {asked} panes asked: a pane is made of whole faces, and {why}. "
+            "Subdivide it or triangulate it (Face > Triangulate Faces) for more panes; Exact follows the "
+            "curve within each pane")
 
 
 def facetize(targets, scene, depsgraph, values, share_angle, share_distance):
@@ -352,4 +365,5 @@ def facetize(targets, scene, depsgraph, values, share_angle, share_distance):
         raise
     except Exception as error:
         raise GlassError(f"Facetize failed, nothing was changed: {error}") from error
-    return FacetizeResult(targets, set_plan)
+    notes = [note for obj, plan in zip(targets, plans) if (note := fewer_panes_note(obj, plan, values["facets"]))]
+    return FacetizeResult(targets, set_plan, notes)

@@ -159,6 +159,26 @@ def assert_cancelled_unchanged(capfd, expect, **props):
 BAD_INPUT_LOG = []
 
 
+def test_glass_with_fewer_faces_than_panes_asked_says_why(addon, capfd):
+    """A curved panel modelled as one n-gon (as some CAD exports make it) gets one pane, whatever was asked
+    (helper 23: 8 asked, 1 made, and the report said only "1 panes"); the warning says why and what to do."""
+    scene, glass = glass_scene()
+    positions = np.array([tuple(v.co) for v in glass.data.vertices])
+    rim = [p for p in range(len(positions)) if positions[p][2] < 0.0]
+    top = [p for p in range(len(positions)) if positions[p][2] >= 0.0]
+    ngon = mesh_object("One Face", positions, [rim + top[::-1]])
+    select_only(ngon)
+    capfd.readouterr()
+    assert bpy.ops.curved_glass.facetize(facets=8, resolution=32) == {"FINISHED"}
+    out = report_of(capfd)
+    assert "'One Face' has 1 of the 8 panes asked" in out and "Triangulate" in out, out
+    # Glass of many faces gets what it asked for, and no such warning.
+    select_only(glass)
+    assert bpy.ops.curved_glass.facetize(facets=8, resolution=32) == {"FINISHED"}
+    assert len(glass.curved_glass.facet_data) == 8
+    assert "panes asked" not in report_of(capfd)
+
+
 def test_bad_input_is_refused_clearly(addon, capfd, tmp_path):
     scene, glass = glass_scene()
     select_only()
