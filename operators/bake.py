@@ -1,6 +1,7 @@
 import bpy
 from bpy.props import EnumProperty, IntProperty, StringProperty
 
+from .. import compat
 from ..render.gpu_context import GPUUnavailable
 from ..scene import bake
 from ..scene.errors import GlassError
@@ -14,7 +15,8 @@ class CURVED_GLASS_OT_bake(bpy.types.Operator):
     bl_label = "Bake Reflections"
     bl_options = {"REGISTER"}
 
-    directory: StringProperty(name="Folder", subtype="DIR_PATH", description="Where the image sequences go")
+    directory: StringProperty(name="Folder", subtype="DIR_PATH", options=compat.blend_relative_path_options(),
+                              description="Where the image sequences go")
     frame_start: IntProperty(name="Start", default=1)
     frame_end: IntProperty(name="End", default=250)
     file_format: EnumProperty(

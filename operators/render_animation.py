@@ -3,6 +3,7 @@ import os
 import bpy
 from bpy.props import StringProperty
 
+from .. import compat
 from ..render.gpu_context import GPUUnavailable
 from ..scene.animation_render import frames_phrase, iter_render_frames, render_frames
 from ..scene.errors import GlassError
@@ -19,7 +20,7 @@ class CURVED_GLASS_OT_render_animation(bpy.types.Operator):
     bl_label = "Render Animation with Reflections"
     bl_options = {"REGISTER"}
 
-    directory: StringProperty(name="Folder", subtype="DIR_PATH",
+    directory: StringProperty(name="Folder", subtype="DIR_PATH", options=compat.blend_relative_path_options(),
                               description="Where the frames go; empty: the scene's Output path")
     filter_folder: bpy.props.BoolProperty(default=True, options={"HIDDEN", "SKIP_SAVE"})
 

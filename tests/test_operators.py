@@ -378,3 +378,14 @@ def test_undo_after_a_save_redraws_what_was_drawn_last(addon, tmp_path, saved_ag
     handlers.redraw_after_undo()
     assert handlers.lost_reflections(scene) == []
     assert np.abs(image_pixels(glass.curved_glass.image) - drawn).max() <= 1e-6
+
+
+def test_folder_properties_take_blend_relative_paths(addon):
+    """Bake's, Render Animation's and the farm job's folders may start with '//' (Blender 4.5 and later warn
+    about such a value, as the suite's Bake test showed, unless the property says it supports it)."""
+    if "is_path_supports_blend_relative" not in bpy.types.Property.bl_rna.properties:
+        pytest.skip("this Blender has no such option (4.2), and no warning")
+    folders = [bpy.ops.curved_glass.bake.get_rna_type().properties["directory"],
+               bpy.ops.curved_glass.render_animation.get_rna_type().properties["directory"],
+               bpy.context.scene.curved_glass_farm.bl_rna.properties["directory"]]
+    assert all(folder.is_path_supports_blend_relative for folder in folders)
