@@ -115,12 +115,17 @@ void main()
 #ifdef FULL_RESOLUTION
     /* A hit has no footprint: bilinear at full resolution (llvmpipe's sampler blurred lookups near
        texel centres even with textureLod). */
-    base *= bilinear_texel(tex_uv, flags.w > 0.5);
+    vec4 texel = bilinear_texel(tex_uv, flags.w > 0.5);
 #elif defined(CYCLES_FILTERING)
-    base *= flags.w > 0.5 ? cycles_texel(tex_uv) : texture(image, tex_uv);
+    vec4 texel = flags.w > 0.5 ? cycles_texel(tex_uv) : texture(image, tex_uv);
 #else
-    base *= texture(image, tex_uv);
+    vec4 texel = texture(image, tex_uv);
 #endif
+    /* flags.x 2: the image's alpha cuts the surface out (a cut-out tree or person), clipped at a half. */
+    if (flags.x > 1.5 && texel.a < 0.5) {
+      discard;
+    }
+    base *= texel;
   }
   vec3 color = emission.rgb;
   if (flags.y > 0.5) {

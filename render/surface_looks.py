@@ -27,11 +27,12 @@ class SurfaceLook:
     unlit: bool = False
     uv_map: tuple = IDENTITY_UV  # the image's Mapping: texture coordinate = turn(uv * scale) + location
     uv_rotation: float = 0.0  # radians about Z, applied after the scale
+    cutout: bool = False  # the image's alpha cuts the surface out where it is under a half (alpha clipping)
 
     def key(self):
         """Comparable values of everything the look draws with."""
         return (tuple(self.base_color), tuple(self.emission), self.image.name_full if self.image else "",
-                self.unlit, tuple(self.uv_map), self.uv_rotation)
+                self.unlit, tuple(self.uv_map), self.uv_rotation, self.cutout)
 
 
 @dataclass
@@ -43,21 +44,34 @@ class ImageSource:
     uv_rotation: float = 0.0
 
 
-def _from_node(socket):
-    """The node whose output feeds socket, or None (unlinked, or its link muted or invalid)."""
+def _from_output(socket):
+    """The output socket that feeds socket, or None (unlinked, or its link muted or invalid)."""
     if socket is None or not socket.is_linked:
         return None
     link = socket.links[0]
     if not link.is_valid or getattr(link, "is_muted", False):
         return None
-    return link.from_node
+    return link.from_socket
+
+
+def _output_through_reroutes(socket, depth=0):
+    """(the output socket feeding socket past any Reroutes, or None; how many nodes back that is)."""
+    output = _from_output(socket)
+    while output is not None and output.node.type == "REROUTE" and depth < MAX_DEPTH:
+        output, depth = _from_output(output.node.inputs[0]), depth + 1
+    return output, depth
 
 
 def _through_reroutes(socket, depth=0):
-    node = _from_node(socket)
-    while node is not None and node.type == "REROUTE" and depth < MAX_DEPTH:
-        node, depth = _from_node(node.inputs[0]), depth + 1
-    return node, depth
+    output, depth = _output_through_reroutes(socket, depth)
+    return (output.node if output is not None else None), depth
+
+
+def _alpha_of(socket, image):
+    """Whether socket takes image's own alpha (an Image Texture's Alpha output of that image)."""
+    output, _depth = _output_through_reroutes(socket)
+    return (output is not None and output.node.type == "TEX_IMAGE" and output.name == "Alpha"
+            and image is not None and output.node.image == image)
 
 
 def _image_mapping(image_node):
@@ -160,6 +174,32 @@ def surface_look(material):
     node = _output_surface_node(material) if compat.uses_nodes(material) else None
     if node is None:
         return SurfaceLook(base_color=tuple(material.diffuse_color))
+    return _node_look(node, material)
+
+
+def _mixed_look(node, material, depth):
+    """A Mix Shader's look: a cut-out where it mixes Transparent in by an image's own alpha (as a cut-out
+    plane of a tree or a person is built), else the shader its factor leans to."""
+    factor, first, second = node.inputs[0], node.inputs[1], node.inputs[2]
+    shaders = [_through_reroutes(socket)[0] for socket in (first, second)]
+    if depth >= MAX_DEPTH or any(shader is None for shader in shaders):
+        return SurfaceLook(base_color=tuple(material.diffuse_color))
+    transparent = [shader.type == "BSDF_TRANSPARENT" for shader in shaders]
+    if transparent[0] != transparent[1]:
+        # Translucency is not drawn: the surface shows its other shader, cut out where the factor takes
+        # the image's alpha towards it.
+        opaque = 1 if transparent[0] else 0
+        look = _node_look(shaders[opaque], material, depth + 1)
+        look.cutout = look.cutout or (opaque == 1 and _alpha_of(factor, look.image))
+        return look
+    pick = 1 if not factor.is_linked and factor.default_value >= 0.5 else 0
+    return _node_look(shaders[pick], material, depth + 1)
+
+
+def _node_look(node, material, depth=0):
+    """The look of the shader node a material's output shows."""
+    if node.type == "MIX_SHADER":
+        return _mixed_look(node, material, depth)
     if node.type == "EMISSION":
         color = _socket(node, "Color")
         strength = _socket(node, "Strength")
@@ -181,9 +221,10 @@ def surface_look(material):
         emission_source = image_source(emission) if s > 0 else None
         if source is None and emission_source is not None and max(base.default_value[:3]) == 0:
             # Emission-only Principled: its texture drives the emission.
-            return _textured(emission_source, s, alpha, unlit=True)
+            return _textured(emission_source, s, alpha, unlit=True,
+                             cutout=_alpha_of(alpha_socket, emission_source.image))
         if source is not None:
-            return _textured(source, 1.0, alpha, emission=emit)
+            return _textured(source, 1.0, alpha, emission=emit, cutout=_alpha_of(alpha_socket, source.image))
         return SurfaceLook(base_color=tuple(base.default_value[:3]) + (alpha,), emission=emit)
     color = _socket(node, "Color", "Base Color")
     if color is not None and hasattr(color, "default_value") and len(color.default_value) >= 3:

@@ -14,11 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import cast_rays
+from ..core import cast_rays, cutout
 from ..core import sky as core_sky
 from ..core.correction import reflect_rays, segment_bounds
 from ..core.ray_scene import RayHits
 from ..render import hit_colours
+from .image_alpha import image_alpha
+
+# The cut-outs one cast ray passes through at most (a row of trees): past them it stops at what it meets.
+MAX_CUTOUT_LAYERS = 4
 
 
 @dataclass
@@ -64,6 +68,29 @@ def _hit_looks(scene, hits, items, rays):
         which[mine] = len(looks) + np.minimum(slots, len(item.looks) - 1)
         looks.extend(item.looks)
     return normals, uv, which, looks
+
+
+def _past_cutouts(scene, items, directions, hits, far):
+    """hits, each ray that met a cut-out where its image cuts it away cast on from there (as the panes do not
+    draw it there). directions: (R, 3) of hits' rays."""
+    if not any(look.cutout and look.image is not None for item in items for look in item.looks):
+        return hits
+    for _layer in range(MAX_CUTOUT_LAYERS):
+        rays = np.flatnonzero(hits.hit)
+        _normals, uv, which, looks = _hit_looks(scene, hits, items, rays)
+        through = np.zeros(len(rays), dtype=bool)
+        for index, look in enumerate(looks):
+            mine = which == index
+            if look.cutout and look.image is not None and mine.any():
+                through[mine] = cutout.cut_away(image_alpha(look.image), uv[mine], look.uv_map, look.uv_rotation)
+        rays = rays[through]
+        if not len(rays):
+            break
+        onwards = scene.cast(hits.points[rays], directions[rays], far)
+        hits.distance[rays] = np.where(onwards.hit, hits.distance[rays] + onwards.distance, far)
+        for name in ("points", "hit", "target", "triangle"):
+            getattr(hits, name)[rays] = getattr(onwards, name)
+    return hits
 
 
 def _carried(values, source):
@@ -156,7 +183,9 @@ def cast_unseen(unseen, surface, eye, background, cast, pool, timings, before, r
                              cast_ms=(time.perf_counter() - start) * 1000.0)
         return dataclasses.replace(before, states=states), CastPixels(np.zeros(0, dtype=np.int64),
                                                                       np.zeros((0, 3), dtype=np.float32))
-    hits = _merged_hits(carry, source, ray_scene.cast(origins[fresh], directions[fresh], eye.far), fresh, states)
+    fresh_hits = _past_cutouts(ray_scene, cast.items, directions[fresh],
+                               ray_scene.cast(origins[fresh], directions[fresh], eye.far), eye.far)
+    hits = _merged_hits(carry, source, fresh_hits, fresh, states)
     shade = fresh if same_shade else np.arange(count)
     colours = _carried(carry.colours, source) if same_shade else np.empty((count, 3), dtype=np.float32)
     # A miss shows the world.

@@ -14,7 +14,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from ..render import downsample, engine_fallback, exact_shader, exact_surface, gpu_context, shaders, sky_pass
-from . import cameras, changes, live, viewer, world_sky
+from . import cameras, changes, image_alpha, live, viewer, world_sky
 from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, forget_glass_scan, glass_objects
 from .leftovers import leftover_cameras, remove_leftovers
 from .render_state import STATE
@@ -107,6 +107,7 @@ def on_load(*_args):
     RUNTIME.reset()
     viewer.forget()
     world_sky.forget()
+    image_alpha.forget()
     # Loading a file drops non-persistent timers: pending requests are gone.
     live.reset()
     _undone_scenes.clear()

@@ -15,10 +15,19 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from blender_support import mesh_object, mirror_comparison, psnr, render_linear, scene_with_camera  # noqa: E402
+from blender_support import (  # noqa: E402
+    emission_material,
+    mesh_object,
+    mirror_comparison,
+    psnr,
+    render_linear,
+    scene_with_camera,
+)
 from surfaces import cylinder_panel, flat_panel  # noqa: E402
 
 TARGET_DB = 35.0
+# A cut-out's edge is clipped at half its alpha, where Cycles blends: its texels across the edge score lower.
+CUTOUT_DB = 32.0
 
 
 def _pattern_image(size=64):
@@ -156,3 +165,70 @@ def test_exact_curved_glass_reflects_a_mapped_and_tinted_texture_as_cycles_does(
     value, *_ = mirror_comparison(scene, glass, 8, 256, correction="PIXEL")
     print(f"\nPSNR Exact convex panel, a mapped and tinted texture, 8 facets: {value:.1f} dB")
     assert value >= TARGET_DB
+
+
+def _cutout_material(mix_shader):
+    """A cut-out (a tree or a person on a plane): an image's colour, its alpha cutting it out, black where cut.
+
+    mix_shader: Transparent and Emission mixed by the alpha (Blender's older Images as Planes); else a
+    Principled BSDF emitting the colour with the alpha in its Alpha (its newer one)."""
+    from curved_glass_reflections import compat
+
+    size = 64
+    t = (np.arange(size) + 0.5) / size
+    uu, vv = np.meshgrid(t, t)
+    inside = ((uu - 0.5) ** 2 + (vv - 0.5) ** 2 < 0.16).astype(np.float32)
+    pixels = np.stack([0.9 * inside, 0.6 * vv * inside, 0.2 * inside, inside], axis=-1)
+    image = bpy.data.images.new("Cutout", size, size, alpha=True, float_buffer=True)
+    image.pixels.foreach_set(pixels.astype(np.float32).ravel())
+    image.pack()
+    material = bpy.data.materials.new("Cutout")
+    compat.enable_nodes(material)
+    nodes, links = material.node_tree.nodes, material.node_tree.links
+    texture = nodes.new("ShaderNodeTexImage")
+    texture.image = image
+    principled = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
+    if not mix_shader:
+        principled.inputs["Base Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+        principled.inputs["Emission Strength"].default_value = 1.0
+        links.new(texture.outputs["Color"], principled.inputs["Emission Color"])
+        links.new(texture.outputs["Alpha"], principled.inputs["Alpha"])
+        return material
+    nodes.remove(principled)
+    output = next(n for n in nodes if n.type == "OUTPUT_MATERIAL")
+    emission, transparent = nodes.new("ShaderNodeEmission"), nodes.new("ShaderNodeBsdfTransparent")
+    mix = nodes.new("ShaderNodeMixShader")
+    links.new(texture.outputs["Color"], emission.inputs["Color"])
+    links.new(texture.outputs["Alpha"], mix.inputs["Fac"])
+    links.new(transparent.outputs[0], mix.inputs[1])
+    links.new(emission.outputs[0], mix.inputs[2])
+    links.new(mix.outputs[0], output.inputs["Surface"])
+    return material
+
+
+@pytest.mark.parametrize("mix_shader", [False, True], ids=["principled alpha", "mix shader"])
+@pytest.mark.parametrize("correction", ["NONE", "PIXEL"])
+def test_a_cut_out_plane_is_reflected_cut_out_as_cycles_does(addon, mix_shader, correction):
+    """Found by a look at architectural scenes' cut-out trees and people: the plane was reflected whole,
+    its cut-away part black (10.6 dB against Cycles' mirror, flat pane, Principled; 3.4 with a Mix Shader,
+    which was not followed at all: the material's viewport colour, unlit). Exact's cast rays pass through
+    the cut-away part too (22.3 dB when they stopped at it)."""
+    scene = scene_with_camera((0.0, -3.0, 0.3))
+    scene.render.resolution_x, scene.render.resolution_y = 160, 120
+    backdrop, backdrop_quads = flat_panel(width=40.0, height=24.0, nx=1, ny=1, centre=(0.0, -9.0, 2.0),
+                                          normal=(0, 1, 0))
+    mesh_object("Backdrop", backdrop, backdrop_quads, material=emission_material("Backdrop", (0.1, 0.4, 0.8)))
+    _uv_wall(_cutout_material(mix_shader), width=10.0, height=8.0, centre=(2.5, -6.0, 4.0))
+    if correction == "NONE":
+        positions, quads = flat_panel(width=2.4, height=1.8, nx=1, ny=1, centre=(0.0, 0.0, 0.3),
+                                      normal=(0.2, -1.0, 0.3))
+    else:
+        positions, quads = cylinder_panel(1.2, chord=2.0, height=1.6, segments=48, axis=(0, 0, 1),
+                                          centre=(0.0, 0.0, 0.3), concave=False)
+        positions, quads = positions @ np.diag((1.0, -1.0, 1.0)), quads[:, ::-1]
+    glass = mesh_object("Glass", positions, quads)
+    for polygon in glass.data.polygons:
+        polygon.use_smooth = True
+    value, *_ = mirror_comparison(scene, glass, 1 if correction == "NONE" else 8, 256, correction=correction)
+    print(f"\nPSNR a cut-out plane, {'mix shader' if mix_shader else 'Principled alpha'}, {correction}: {value:.1f} dB")
+    assert value >= CUTOUT_DB
