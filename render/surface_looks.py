@@ -28,6 +28,7 @@ class SurfaceLook:
     uv_map: tuple = IDENTITY_UV  # the image's Mapping: texture coordinate = turn(uv * scale) + location
     uv_rotation: float = 0.0  # radians about Z, applied after the scale
     cutout: bool = False  # the image's alpha cuts the surface out where it is under a half (alpha clipping)
+    unfollowed: str = ""  # the material and the node its colour comes from, where that was not followed
 
     def key(self):
         """Comparable values of everything the look draws with."""
@@ -196,6 +197,15 @@ def _mixed_look(node, material, depth):
     return _node_look(shaders[pick], material, depth + 1)
 
 
+def _unfollowed(material, *sockets):
+    """"'material' (node)" of the first linked socket, whose colour the look shows as the socket's own."""
+    for socket in sockets:
+        node, _depth = _through_reroutes(socket)
+        if node is not None:
+            return f"'{material.name}' ({node.bl_label})"
+    return ""
+
+
 def _node_look(node, material, depth=0):
     """The look of the shader node a material's output shows."""
     if node.type == "MIX_SHADER":
@@ -208,7 +218,8 @@ def _node_look(node, material, depth=0):
         # A linked texture replaces the socket's own colour.
         if source is not None:
             return _textured(source, s, 1.0, unlit=True)
-        return SurfaceLook(base_color=tuple(c * s for c in color.default_value[:3]) + (1.0,), unlit=True)
+        return SurfaceLook(base_color=tuple(c * s for c in color.default_value[:3]) + (1.0,), unlit=True,
+                           unfollowed=_unfollowed(material, color))
     if node.type == "BSDF_PRINCIPLED":
         base = _socket(node, "Base Color")
         alpha_socket = _socket(node, "Alpha")
@@ -225,11 +236,23 @@ def _node_look(node, material, depth=0):
                              cutout=_alpha_of(alpha_socket, emission_source.image))
         if source is not None:
             return _textured(source, 1.0, alpha, emission=emit, cutout=_alpha_of(alpha_socket, source.image))
-        return SurfaceLook(base_color=tuple(base.default_value[:3]) + (alpha,), emission=emit)
+        return SurfaceLook(base_color=tuple(base.default_value[:3]) + (alpha,), emission=emit,
+                           unfollowed=_unfollowed(material, base, emission if s > 0 else None))
     color = _socket(node, "Color", "Base Color")
     if color is not None and hasattr(color, "default_value") and len(color.default_value) >= 3:
         source = image_source(color)
         if source is not None:
             return _textured(source, 1.0, 1.0)
-        return SurfaceLook(base_color=tuple(color.default_value[:3]) + (1.0,))
+        return SurfaceLook(base_color=tuple(color.default_value[:3]) + (1.0,), unfollowed=_unfollowed(material, color))
     return SurfaceLook(base_color=tuple(material.diffuse_color))
+
+
+def unfollowed_note(looks, shown=3):
+    """What to tell of the looks (SurfaceLooks) drawn in their socket's own colour, or ""."""
+    names = sorted({look.unfollowed for look in looks if look.unfollowed})
+    if not names:
+        return ""
+    listed = ", ".join(names[:shown]) + (f" and {len(names) - shown} more" if len(names) > shown else "")
+    return (f"Reflections show {len(names)} material{'s' if len(names) != 1 else ''} in a flat colour, as their "
+            f"colour comes from nodes they cannot draw: {listed}; bake such colours to an image texture to "
+            "reflect them")

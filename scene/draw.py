@@ -14,8 +14,7 @@ from typing import NamedTuple
 from ..core import atlas
 from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
-from ..render import scene_batches, shaders
-from ..render.surface_looks import SurfaceLook
+from ..render import scene_batches, shaders, surface_looks
 from . import exact_casts, exact_image, glass_checks, material, pane_changes, ray_targets, renderers, world_sky
 from . import visibility as scene_visibility
 from .eye import current_eye, stereo_note
@@ -120,7 +119,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     if not engine:
         # Other glass shows its tint as its settings say now: its material takes them only when its own
         # set is updated, which may come after this one (a tint changed with Live on showed stale here).
-        other_looks = {g.name: SurfaceLook(base_color=material.display_color(g.curved_glass))
+        other_looks = {g.name: surface_looks.SurfaceLook(base_color=material.display_color(g.curved_glass))
                        for g in glass if g.name in others}
         # One walk of the depsgraph: what is drawn is also what the rays meet and what bounds the scene.
         cache, pool = RUNTIME.caches()
@@ -147,6 +146,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     background = sky.mean() if sky is not None else scene_batches.world_color(scene)
     lighting = scene_batches.scene_lighting(scene, depsgraph, visibility, ambient=background)
     render_notes.append(sky_note)
+    render_notes.append(surface_looks.unfollowed_note(look for item in items for look in item.looks))
     # Exact in the key: a tile kept from before Exact has no depth in its alpha; and a tile drawn with
     # other anti-aliasing or texture filtering (a render's, then the viewport's) is drawn again.
     global_key = (tuple(map(tuple, lighting.positions)), tuple(map(tuple, lighting.colors)),

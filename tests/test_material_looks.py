@@ -22,6 +22,7 @@ from blender_support import (  # noqa: E402
     psnr,
     render_linear,
     scene_with_camera,
+    select_only,
 )
 from surfaces import cylinder_panel, flat_panel  # noqa: E402
 
@@ -232,3 +233,27 @@ def test_a_cut_out_plane_is_reflected_cut_out_as_cycles_does(addon, mix_shader, 
     value, *_ = mirror_comparison(scene, glass, 1 if correction == "NONE" else 8, 256, correction=correction)
     print(f"\nPSNR a cut-out plane, {'mix shader' if mix_shader else 'Principled alpha'}, {correction}: {value:.1f} dB")
     assert value >= CUTOUT_DB
+
+
+def test_colours_from_nodes_the_reflections_cannot_draw_are_said(addon):
+    """A procedural texture (a Brick Texture on a wall) cannot be drawn by the panes: the wall is reflected in
+    its socket's colour, and the glass's note says which materials are, where nothing said so before."""
+    from curved_glass_reflections import compat
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene_with_camera((0.0, -3.0, 0.3))
+    textured, _nodes = _textured_material()
+    _uv_wall(textured)
+    bricks = bpy.data.materials.new("Bricks")
+    compat.enable_nodes(bricks)
+    principled = next(n for n in bricks.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    brick_texture = bricks.node_tree.nodes.new("ShaderNodeTexBrick")
+    bricks.node_tree.links.new(brick_texture.outputs["Color"], principled.inputs["Base Color"])
+    _uv_wall(bricks, width=4.0, height=3.0, centre=(0.0, -5.0, 1.0))
+    positions, quads = flat_panel(width=2.4, height=1.8, nx=1, ny=1, centre=(0.0, 0.0, 0.3), normal=(0.2, -1.0, 0.3))
+    glass = mesh_object("Glass", positions, quads)
+    select_only(glass)
+    assert bpy.ops.curved_glass.facetize(facets=1, resolution=64) == {"FINISHED"}
+    note = RUNTIME.stats_for(glass.name).note
+    assert "1 material in a flat colour" in note and "'Bricks' (Brick Texture)" in note, note
+    assert "Textured" not in note
