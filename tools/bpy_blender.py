@@ -8,6 +8,11 @@ real Blender runs unchanged on a machine that has only the bpy module (the
 tests, a worker without a Blender install). tools/bpy-blender is the
 executable to give a job as its Blender command. Only these options are
 understood; anything else is refused, never ignored.
+
+A render here (-a, -f) is a farm worker's without the add-on: glass that
+shows a bake renders its frames, but live glass shows its reflection as the
+file saved it on every frame. Render live glass with `cgr.py render` or
+a Blender that has the extension installed.
 """
 
 import os
