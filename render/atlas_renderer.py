@@ -109,10 +109,12 @@ def scene_block(view_projection, clip_plane, lighting):
     data[16:20] = clip_plane
     data[20:23] = lighting.ambient[:3]
     n = shaders.MAX_LIGHTS
-    for i, (p, c) in enumerate(zip(lighting.positions[:n], lighting.colors[:n])):
+    spots = lighting.spots or [shaders.NOT_A_SPOT] * len(lighting.positions)
+    for i, (p, c, spot) in enumerate(zip(lighting.positions[:n], lighting.colors[:n], spots)):
         data[24 + 4 * i : 28 + 4 * i] = p
         data[24 + 4 * n + 4 * i : 28 + 4 * n + 4 * i] = c
-    data[24 + 8 * n] = min(len(lighting.positions), n)
+        data[24 + 8 * n + 4 * i : 28 + 8 * n + 4 * i] = spot
+    data[24 + 12 * n] = min(len(lighting.positions), n)
     return gpu.types.GPUUniformBuf(data.tobytes())
 
 

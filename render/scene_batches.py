@@ -6,13 +6,14 @@ moves objects reuses every batch.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mathutils
 import numpy as np
 from gpu_extras.batch import batch_for_shader
 
 from .. import compat
+from . import shaders
 from .surface_looks import SurfaceLook, surface_look
 
 DRAWABLE_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META", "CURVES"}
@@ -134,37 +135,53 @@ class DrawItem:
 class Lighting:
     ambient: tuple
     positions: list
-    colors: list
+    colors: list  # w: a spot's edge softness
+    spots: list = field(default_factory=list)  # per light: shaders.NOT_A_SPOT, or a spot's way and cos half angle
+    left_out: int = 0  # lights past shaders.MAX_LIGHTS, the weakest, not drawn
+
+
+def _spot(light, matrix):
+    """(light_spot, softness) of a spot light as Cycles shapes its cone: smoothstep((cos - cos half) * softness)."""
+    if light.type != "SPOT":
+        return shaders.NOT_A_SPOT, 0.0
+    way = (matrix.to_3x3() @ mathutils.Vector((0, 0, -1))).normalized()
+    cos_half = math.cos(0.5 * light.spot_size)
+    blend = max(float(light.spot_blend), 0.0)
+    softness = 1.0 / max((1.0 - cos_half) * blend, 1e-6)
+    return (*way, cos_half), softness
 
 
 def scene_lighting(scene, depsgraph, visibility=None, ambient=None):
-    """Up to four lights reflections show (reflected), converted to what a diffuse surface receives.
+    """The lights reflections show (reflected), up to shaders.MAX_LIGHTS of the strongest (suns first), converted
+    to what a diffuse surface receives.
 
     Point, spot and area power P [W] gives a radiance of albedo * P / (4 pi^2 r^2)
-    per unit cosine; a sun of strength S [W/m^2] gives albedo * S / pi; a
-    uniform world colour C gives albedo * C (ambient: the world's colour, where the caller knows better,
-    as a sky's mean). visibility: a render's (None: the viewport's).
+    per unit cosine (a spot within its cone, as Cycles softens its edge); a sun of strength S [W/m^2] gives
+    albedo * S / pi; a uniform world colour C gives albedo * C (ambient: the world's colour, where the caller
+    knows better, as a sky's mean). visibility: a render's (None: the viewport's).
     """
     if ambient is None:
         ambient = world_color(scene)
-    positions, colors = [], []
+    found = []
     for inst in depsgraph.object_instances:
-        if len(positions) >= 4:
-            break
         obj = inst.object
         if obj.type != "LIGHT" or not reflected(inst, visibility):
             continue
         light = obj.data
         m = inst.matrix_world
+        spot, softness = _spot(light, m)
         if light.type == "SUN":
             direction = (m.to_3x3() @ mathutils.Vector((0, 0, 1))).normalized()
-            positions.append((*direction, 0.0))
-            scale = light.energy / math.pi
+            position, scale = (*direction, 0.0), light.energy / math.pi
         else:
-            positions.append((*m.translation, 1.0))
-            scale = light.energy / (4.0 * math.pi * math.pi)
-        colors.append(tuple(c * scale for c in light.color) + (0.0,))
-    return Lighting(ambient, positions, colors)
+            position, scale = (*m.translation, 1.0), light.energy / (4.0 * math.pi * math.pi)
+        color = tuple(c * scale for c in light.color)
+        found.append((light.type == "SUN", max(color), position, color + (softness,), spot))
+    # Suns, then the most powerful: an interior's many lamps beyond the shader's count are its weakest.
+    found.sort(key=lambda f: (not f[0], -f[1]))
+    kept = found[:shaders.MAX_LIGHTS]
+    return Lighting(ambient, [f[2] for f in kept], [f[3] for f in kept], [f[4] for f in kept],
+                    len(found) - len(kept))
 
 
 def world_background_node(world):

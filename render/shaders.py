@@ -2,19 +2,24 @@
 
 import gpu
 
-SCENE_STRUCT = """
-struct SceneParams {
+# The lights drawn at most (render/scene_batches.py keeps the strongest): each costs every fragment a loop step.
+MAX_LIGHTS = 16
+# light_color.w: a spot's edge softness (Cycles' spot_smooth); light_spot: the way a spot points and the
+# cosine of its half angle (-2: not a spot).
+SCENE_STRUCT = f"""
+struct SceneParams {{
   mat4 view_projection;
   vec4 clip_plane;
   vec4 ambient;
-  vec4 light_position[4];
-  vec4 light_color[4];
+  vec4 light_position[{MAX_LIGHTS}];
+  vec4 light_color[{MAX_LIGHTS}];
+  vec4 light_spot[{MAX_LIGHTS}];
   vec4 counts;
-};
+}};
 """
-MAX_LIGHTS = 4
+NOT_A_SPOT = (0.0, 0.0, -1.0, -2.0)
 # Floats in one SceneParams block (std140: everything is vec4-aligned).
-SCENE_FLOATS = 16 + 4 + 4 + 4 * MAX_LIGHTS + 4 * MAX_LIGHTS + 4
+SCENE_FLOATS = 16 + 4 + 4 + 3 * 4 * MAX_LIGHTS + 4
 
 # The image's Mapping node (render/surface_looks.py), per vertex as it is affine: uv_map.xy scales,
 # emission.w turns about the origin after, uv_map.zw moves, as Blender's Point mapping does.
@@ -143,6 +148,12 @@ void main()
         float r2 = max(dot(d, d), 1e-8);
         l = d * inversesqrt(r2);
         falloff = 1.0 / r2;
+        vec4 spot = scene.light_spot[i];
+        if (spot.w > -1.5) {
+          /* Cycles' spot: smoothstep((cos angle - cos half angle) * smooth), the power that of a point. */
+          float t = clamp((dot(-l, spot.xyz) - spot.w) * scene.light_color[i].w, 0.0, 1.0);
+          falloff *= t * t * (3.0 - 2.0 * t);
+        }
       }
       else {
         l = normalize(light.xyz);

@@ -147,9 +147,14 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     lighting = scene_batches.scene_lighting(scene, depsgraph, visibility, ambient=background)
     render_notes.append(sky_note)
     render_notes.append(surface_looks.unfollowed_note(look for item in items for look in item.looks))
+    if lighting.left_out:
+        render_notes.append(f"Reflections are lit by the {len(lighting.positions)} strongest of the scene's "
+                            f"{len(lighting.positions) + lighting.left_out} lights: the weakest "
+                            f"{lighting.left_out} are left out")
     # Exact in the key: a tile kept from before Exact has no depth in its alpha; and a tile drawn with
     # other anti-aliasing or texture filtering (a render's, then the viewport's) is drawn again.
     global_key = (tuple(map(tuple, lighting.positions)), tuple(map(tuple, lighting.colors)),
+                  tuple(map(tuple, lighting.spots)),
                   tuple(lighting.ambient), tuple(background), settings.exact, settings.supersampling,
                   settings.cycles_filtering, sky.key if sky is not None else None)
     panes = pane_views(planned, settings.pane_scale)
