@@ -140,11 +140,18 @@ class Lighting:
     left_out: int = 0  # lights past shaders.MAX_LIGHTS, the weakest, not drawn
 
 
+# An area light of power P emits from one side as a Lambertian surface does: P cos / pi along each way, four
+# times a point light's P / (4 pi) along its axis (the best fit to Cycles of 3, 4 and 5: 29.4 dB, 256 samples).
+AREA_FACTOR = 4.0
+
+
 def _spot(light, matrix):
     """(light_spot, softness) of a spot light as Cycles shapes its cone: smoothstep((cos - cos half) * softness)."""
+    way = (matrix.to_3x3() @ mathutils.Vector((0, 0, -1))).normalized()
+    if light.type == "AREA":
+        return (*way, shaders.AREA_W), 0.0
     if light.type != "SPOT":
         return shaders.NOT_A_SPOT, 0.0
-    way = (matrix.to_3x3() @ mathutils.Vector((0, 0, -1))).normalized()
     cos_half = math.cos(0.5 * light.spot_size)
     blend = max(float(light.spot_blend), 0.0)
     softness = 1.0 / max((1.0 - cos_half) * blend, 1e-6)
@@ -156,7 +163,8 @@ def scene_lighting(scene, depsgraph, visibility=None, ambient=None):
     to what a diffuse surface receives.
 
     Point, spot and area power P [W] gives a radiance of albedo * P / (4 pi^2 r^2)
-    per unit cosine (a spot within its cone, as Cycles softens its edge); a sun of strength S [W/m^2] gives
+    per unit cosine (a spot within its cone, as Cycles softens its edge; an area light AREA_FACTOR times it
+    times the cosine from its axis, on its front only); a sun of strength S [W/m^2] gives
     albedo * S / pi; a uniform world colour C gives albedo * C (ambient: the world's colour, where the caller
     knows better, as a sky's mean). visibility: a render's (None: the viewport's).
     """
@@ -175,6 +183,8 @@ def scene_lighting(scene, depsgraph, visibility=None, ambient=None):
             position, scale = (*direction, 0.0), light.energy / math.pi
         else:
             position, scale = (*m.translation, 1.0), light.energy / (4.0 * math.pi * math.pi)
+            if light.type == "AREA":
+                scale *= AREA_FACTOR
         color = tuple(c * scale for c in light.color)
         found.append((light.type == "SUN", max(color), position, color + (softness,), spot))
     # Suns, then the most powerful: an interior's many lamps beyond the shader's count are its weakest.

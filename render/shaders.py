@@ -5,7 +5,7 @@ import gpu
 # The lights drawn at most (render/scene_batches.py keeps the strongest): each costs every fragment a loop step.
 MAX_LIGHTS = 16
 # light_color.w: a spot's edge softness (Cycles' spot_smooth); light_spot: the way a spot points and the
-# cosine of its half angle (-2: not a spot).
+# cosine of its half angle, or the way an area light faces and AREA_W (NOT_A_SPOT: neither).
 SCENE_STRUCT = f"""
 struct SceneParams {{
   mat4 view_projection;
@@ -18,6 +18,7 @@ struct SceneParams {{
 }};
 """
 NOT_A_SPOT = (0.0, 0.0, -1.0, -2.0)
+AREA_W = -3.0  # light_spot.w of an area light, its xyz the way it faces
 # Floats in one SceneParams block (std140: everything is vec4-aligned).
 SCENE_FLOATS = 16 + 4 + 4 + 3 * 4 * MAX_LIGHTS + 4
 
@@ -153,6 +154,10 @@ void main()
           /* Cycles' spot: smoothstep((cos angle - cos half angle) * smooth), the power that of a point. */
           float t = clamp((dot(-l, spot.xyz) - spot.w) * scene.light_color[i].w, 0.0, 1.0);
           falloff *= t * t * (3.0 - 2.0 * t);
+        }
+        else if (spot.w < -2.5) {
+          /* An area light: one side only, brightest along its axis (a Lambertian emitter). */
+          falloff *= max(dot(-l, spot.xyz), 0.0);
         }
       }
       else {

@@ -73,9 +73,9 @@ def facetized_room(name="Glass", facets=8, resolution=32):
     return bpy.context.scene, built["glass"]
 
 
-def mirror_comparison(scene, glass, facets, resolution=512, correction=None, **facetize_options):
+def mirror_comparison(scene, glass, facets, resolution=512, correction=None, samples=16, **facetize_options):
     """Facetize glass (Fresnel off, no tint: the bare reflection) and render it against Cycles' perfect mirror
-    on the same faces; returns (PSNR over the glass, ours, reference, mask)."""
+    on the same faces (samples: Cycles' samples for both); returns (PSNR over the glass, ours, reference, mask)."""
     select_only(glass)
     settings = glass.curved_glass
     settings.use_fresnel = False
@@ -83,10 +83,10 @@ def mirror_comparison(scene, glass, facets, resolution=512, correction=None, **f
     if correction is not None:
         settings.correction = correction
     assert bpy.ops.curved_glass.facetize(facets=facets, resolution=resolution, **facetize_options) == {"FINISHED"}
-    ours = render_linear(scene)
+    ours = render_linear(scene, samples)
     material = glass.material_slots[0].material
     set_materials(glass, mirror_material())
-    reference = render_linear(scene)
+    reference = render_linear(scene, samples)
     set_materials(glass, material)
     mask = glass_mask(scene, glass)
     assert mask.sum() > 2000, "the glass must cover a good part of the view"

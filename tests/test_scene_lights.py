@@ -3,9 +3,11 @@
 Found by a look at architectural interiors: the panes drew the first four
 lights the depsgraph listed and no more, so a room of eight lamps was
 reflected lit by any four (11.0 dB against Cycles' mirror; 30.7 with four
-lamps in all), and a spot lit all around it as a point does (10.2 dB). Up to
+lamps in all), a spot lit all around it as a point does (10.2 dB), and an
+area light as a point, on both sides (12.1 dB, tilted). Up to
 shaders.MAX_LIGHTS of the strongest are drawn now, spots within their cone as
-Cycles softens its edge, and the glass's note says when some are left out.
+Cycles softens its edge, area lights on their front as Lambertian
+emitters, and the glass's note says when some are left out.
 """
 
 import math
@@ -19,6 +21,7 @@ from blender_support import mesh_object, mirror_comparison, scene_with_camera, s
 from surfaces import flat_panel  # noqa: E402
 
 TARGET_DB = 28.0  # the panes light surfaces without shadows or bounced light, as Cycles' diffuse walls have
+AREA_TARGET_DB = 24.0  # and Cycles' render of small area lights stays noisy at 128 samples (29.4 dB at 256)
 
 
 def _matte(name, rgb):
@@ -56,12 +59,19 @@ def _room(count, kind, seed=2):
     return scene, mesh_object("Glass", positions, quads)
 
 
-@pytest.mark.parametrize("count,kind", [(8, "POINT"), (4, "SPOT")])
+@pytest.mark.parametrize("count,kind", [(8, "POINT"), (4, "SPOT"), (4, "AREA")])
 def test_a_room_of_lamps_is_reflected_as_cycles_lights_it(addon, count, kind):
     scene, glass = _room(count, kind)
-    value, *_ = mirror_comparison(scene, glass, 1, 256)
+    samples = 16
+    if kind == "AREA":
+        # Tilted, so that the wall sees them from aside; Cycles needs more samples for small area lights.
+        for lamp in (o for o in scene.objects if o.type == "LIGHT"):
+            lamp.data.size = 0.3
+            lamp.rotation_euler = (math.radians(-30.0), 0.0, 0.0)
+        samples = 128
+    value, *_ = mirror_comparison(scene, glass, 1, 256, samples=samples)
     print(f"\nPSNR a wall lit by {count} {kind.lower()} lights: {value:.1f} dB")
-    assert value >= TARGET_DB
+    assert value >= (AREA_TARGET_DB if kind == "AREA" else TARGET_DB)
 
 
 def test_lights_past_the_shaders_count_are_the_weakest_and_said(addon):
