@@ -113,11 +113,13 @@ def _tinted(source, rgb):
 
 def image_source(socket, depth=0):
     """The ImageSource a colour socket shows, or None where it shows no single image under a constant tint."""
-    node, depth = _through_reroutes(socket, depth)
-    if node is None or depth >= MAX_DEPTH:
+    output, depth = _output_through_reroutes(socket, depth)
+    if output is None or depth >= MAX_DEPTH:
         return None
+    node = output.node
     if node.type == "TEX_IMAGE":
-        if node.image is None or getattr(node, "projection", "FLAT") != "FLAT":
+        # Its Color: an image's alpha fed to a colour is a grey the panes do not draw.
+        if node.image is None or getattr(node, "projection", "FLAT") != "FLAT" or output.name != "Color":
             return None
         return ImageSource(node.image, (1.0, 1.0, 1.0), *_image_mapping(node))
     parts = _mix_parts(node)

@@ -118,6 +118,12 @@ def test_the_look_follows_reroutes_a_tinting_mix_and_the_mapping():
         links = material.node_tree.links
         links.new(material.node_tree.nodes.new("ShaderNodeValue").outputs[0], nodes["mix_factor"])
         assert surface_look(material).image is None
+    # An image's alpha fed to a colour is not its colour.
+    material, nodes = _textured_material()
+    tree = material.node_tree
+    image, reroute = (next(n for n in tree.nodes if n.type == kind) for kind in ("TEX_IMAGE", "REROUTE"))
+    tree.links.new(image.outputs["Alpha"], reroute.inputs[0])
+    assert surface_look(material).image is None
 
 
 def test_a_legacy_mix_rgb_node_tints_the_image_too():
