@@ -11,12 +11,12 @@ import numpy as np
 CUT_BELOW = 0.5
 
 
-def mapped_uv(uv, uv_map, rotation):
+def mapped_uv(uv, uv_transform, rotation):
     """Texture coordinates (N, 2) through an image's Mapping, as the shader's mapped_uv: turn(uv * scale) + location."""
-    scaled = np.asarray(uv, dtype=np.float64) * np.asarray(uv_map[:2], dtype=np.float64)
+    scaled = np.asarray(uv, dtype=np.float64) * np.asarray(uv_transform[:2], dtype=np.float64)
     c, s = np.cos(rotation), np.sin(rotation)
     turned = np.column_stack((c * scaled[:, 0] - s * scaled[:, 1], s * scaled[:, 0] + c * scaled[:, 1]))
-    return turned + np.asarray(uv_map[2:4], dtype=np.float64)
+    return turned + np.asarray(uv_transform[2:4], dtype=np.float64)
 
 
 def bilinear_repeat(grid, uv):
@@ -34,8 +34,8 @@ def bilinear_repeat(grid, uv):
     return top * (1.0 - fy) + bottom * fy
 
 
-def cut_away(alpha, uv, uv_map, rotation):
+def cut_away(alpha, uv, uv_transform, rotation):
     """(N,) bool: whether the cut-out whose image has this alpha (H, W) is cut away at texture coordinates uv."""
     if not len(uv):
         return np.zeros(0, dtype=bool)
-    return bilinear_repeat(alpha, mapped_uv(uv, uv_map, rotation)) < CUT_BELOW
+    return bilinear_repeat(alpha, mapped_uv(uv, uv_transform, rotation)) < CUT_BELOW

@@ -35,7 +35,7 @@ class CURVED_GLASS_OT_update(bpy.types.Operator):
         results = {}
         wm.progress_begin(0, max(1, len(glass_sets(scene))))
         try:
-            for done, _total, finished in iter_update_all(scene, context.evaluated_depsgraph_get()):
+            for done, _total, finished in iter_update_all(scene, context.evaluated_depsgraph_get(), fresh_images=True):
                 results.update(finished)
                 wm.progress_update(done)
         except GPUUnavailable as error:

@@ -165,7 +165,7 @@ def look_uniforms(shader, look, textures, alpha=1.0, depth_alpha=False):
     shader.uniform_float("base_color", rgba)
     # The emission's fourth value carries the image's turn (render/shaders.py: MAPPED_UV).
     shader.uniform_float("emission", (*look.emission[:3], look.uv_rotation))
-    shader.uniform_float("uv_map", look.uv_map)
+    shader.uniform_float("uv_transform", look.uv_transform)
     textured = 0.0 if look.image is None else 2.0 if look.cutout else 1.0
     shader.uniform_float("flags", (textured, 1.0 if look.unlit else 0.0,
                                    1.0 if depth_alpha else 0.0, 1.0 if textures.encoded(look.image) else 0.0))

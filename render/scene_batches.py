@@ -158,6 +158,11 @@ def _spot(light, matrix):
     return (*way, cos_half), softness
 
 
+def _is_portal(light):
+    cycles = getattr(light, "cycles", None)
+    return bool(getattr(cycles, "is_portal", False) or getattr(light, "is_portal", False))
+
+
 def scene_lighting(scene, depsgraph, visibility=None, ambient=None):
     """The lights reflections show (reflected), up to shaders.MAX_LIGHTS of the strongest (suns first), converted
     to what a diffuse surface receives.
@@ -176,6 +181,8 @@ def scene_lighting(scene, depsgraph, visibility=None, ambient=None):
         if obj.type != "LIGHT" or not reflected(inst, visibility):
             continue
         light = obj.data
+        if light.type == "AREA" and _is_portal(light):
+            continue  # a portal guides Cycles' sampling of the world and emits nothing
         m = inst.matrix_world
         spot, softness = _spot(light, m)
         if light.type == "SUN":
@@ -186,9 +193,10 @@ def scene_lighting(scene, depsgraph, visibility=None, ambient=None):
             if light.type == "AREA":
                 scale *= AREA_FACTOR
         color = tuple(c * scale for c in light.color)
-        found.append((light.type == "SUN", max(color), position, color + (softness,), spot))
-    # Suns, then the most powerful: an interior's many lamps beyond the shader's count are its weakest.
-    found.sort(key=lambda f: (not f[0], -f[1]))
+        found.append((light.type == "SUN", max(color), position, color + (softness,), spot, obj.name))
+    # Suns, then the most powerful: an interior's many lamps beyond the shader's count are its weakest. The
+    # name settles ties, so that the lights kept do not change with the depsgraph's order.
+    found.sort(key=lambda f: (not f[0], -f[1], f[5]))
     kept = found[:shaders.MAX_LIGHTS]
     return Lighting(ambient, [f[2] for f in kept], [f[3] for f in kept], [f[4] for f in kept],
                     len(found) - len(kept))

@@ -2,6 +2,8 @@
 
 import gpu
 
+from ..core import cutout
+
 # The lights drawn at most (render/scene_batches.py keeps the strongest): each costs every fragment a loop step.
 MAX_LIGHTS = 16
 # light_color.w: a spot's edge softness (Cycles' spot_smooth); light_spot: the way a spot points and the
@@ -22,14 +24,14 @@ AREA_W = -3.0  # light_spot.w of an area light, its xyz the way it faces
 # Floats in one SceneParams block (std140: everything is vec4-aligned).
 SCENE_FLOATS = 16 + 4 + 4 + 3 * 4 * MAX_LIGHTS + 4
 
-# The image's Mapping node (render/surface_looks.py), per vertex as it is affine: uv_map.xy scales,
-# emission.w turns about the origin after, uv_map.zw moves, as Blender's Point mapping does.
+# The image's Mapping node (render/surface_looks.py), per vertex as it is affine: uv_transform.xy scales,
+# emission.w turns about the origin after, uv_transform.zw moves, as Blender's Point mapping does.
 MAPPED_UV = """
 vec2 mapped_uv(vec2 uv)
 {
-  vec2 p = uv * uv_map.xy;
+  vec2 p = uv * uv_transform.xy;
   float c = cos(emission.w), s = sin(emission.w);
-  return vec2(c * p.x - s * p.y, s * p.x + c * p.y) + uv_map.zw;
+  return vec2(c * p.x - s * p.y, s * p.x + c * p.y) + uv_transform.zw;
 }
 """
 
@@ -127,8 +129,9 @@ void main()
 #else
     vec4 texel = texture(image, tex_uv);
 #endif
-    /* flags.x 2: the image's alpha cuts the surface out (a cut-out tree or person), clipped at a half. */
-    if (flags.x > 1.5 && texel.a < 0.5) {
+    /* flags.x 2: the image's alpha cuts the surface out (a cut-out tree or person), clipped as
+       core.cutout clips Exact's cast rays (CUT_BELOW). */
+    if (flags.x > 1.5 && texel.a < CUT_BELOW) {
       discard;
     }
     base *= texel;
@@ -216,6 +219,7 @@ _point_shader = None
 
 def _surface_info(name, vertex_source, extra_inputs=()):
     info = mesh_shader_info(name, vertex_source, FRAGMENT, extra_inputs)
+    info.define("CUT_BELOW", repr(float(cutout.CUT_BELOW)))
     info.typedef_source(SCENE_STRUCT)
     info.uniform_buf(0, "SceneParams", "scene")
     info.push_constant("MAT4", "model")
@@ -223,7 +227,7 @@ def _surface_info(name, vertex_source, extra_inputs=()):
     info.push_constant("VEC4", "emission")
     info.push_constant("VEC4", "flags")
     # With the above, the 128 bytes of push constants every GPU backend has.
-    info.push_constant("VEC4", "uv_map")
+    info.push_constant("VEC4", "uv_transform")
     info.sampler(0, "FLOAT_2D", "image")
     return info
 

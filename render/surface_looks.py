@@ -25,7 +25,7 @@ class SurfaceLook:
     emission: tuple = (0.0, 0.0, 0.0, 0.0)
     image: object = None
     unlit: bool = False
-    uv_map: tuple = IDENTITY_UV  # the image's Mapping: texture coordinate = turn(uv * scale) + location
+    uv_transform: tuple = IDENTITY_UV  # the image's Mapping: texture coordinate = turn(uv * scale) + location
     uv_rotation: float = 0.0  # radians about Z, applied after the scale
     cutout: bool = False  # the image's alpha cuts the surface out where it is under a half (alpha clipping)
     unfollowed: str = ""  # the material and the node its colour comes from, where that was not followed
@@ -33,7 +33,7 @@ class SurfaceLook:
     def key(self):
         """Comparable values of everything the look draws with."""
         return (tuple(self.base_color), tuple(self.emission), self.image.name_full if self.image else "",
-                self.unlit, tuple(self.uv_map), self.uv_rotation, self.cutout)
+                self.unlit, tuple(self.uv_transform), self.uv_rotation, self.cutout)
 
 
 @dataclass
@@ -41,7 +41,7 @@ class ImageSource:
     """An image a colour socket shows, times a constant tint, through the image's mapping."""
     image: object
     tint: tuple = (1.0, 1.0, 1.0)
-    uv_map: tuple = IDENTITY_UV
+    uv_transform: tuple = IDENTITY_UV
     uv_rotation: float = 0.0
 
 
@@ -55,11 +55,20 @@ def _from_output(socket):
     return link.from_socket
 
 
+def _passed_through(output):
+    """The input a Reroute or a muted node passes to output (Blender's internal link), or None."""
+    node = output.node
+    if node.type == "REROUTE":
+        return node.inputs[0]
+    return next((link.from_socket for link in node.internal_links if link.to_socket == output), None)
+
+
 def _output_through_reroutes(socket, depth=0):
-    """(the output socket feeding socket past any Reroutes, or None; how many nodes back that is)."""
+    """(the output socket feeding socket past any Reroutes and muted nodes, or None; how many nodes back)."""
     output = _from_output(socket)
-    while output is not None and output.node.type == "REROUTE" and depth < MAX_DEPTH:
-        output, depth = _from_output(output.node.inputs[0]), depth + 1
+    while output is not None and (output.node.type == "REROUTE" or output.node.mute) and depth < MAX_DEPTH:
+        passed = _passed_through(output)
+        output, depth = (_from_output(passed) if passed is not None else None), depth + 1
     return output, depth
 
 
@@ -75,21 +84,38 @@ def _alpha_of(socket, image):
             and image is not None and output.node.image == image)
 
 
-def _image_mapping(image_node):
-    """(uv_map, uv_rotation) of the Mapping node before an Image Texture; the identity where there is none.
+def _is_uv(output):
+    """Whether output gives the mesh's texture coordinates (a Texture Coordinate's UV, a UV Map node's)."""
+    return output.node.type == "UVMAP" or (output.node.type == "TEX_COORD" and output.name == "UV")
 
-    Only what maps texture coordinates within their plane is followed: a Point mapping with unlinked
-    values and no turn about X or Y (which would mix in the coordinates' zero depth).
+
+def _image_mapping(image_node):
+    """(uv_transform, uv_rotation) of an Image Texture's coordinates, or None where they are not the mesh's
+    texture coordinates through at most a Mapping node.
+
+    Unlinked, an Image Texture reads the texture coordinates as they are. Of a Mapping, only what maps them
+    within their plane is followed: Point, with unlinked values and no turn about X or Y (which would mix in
+    the coordinates' zero depth).
     """
-    node, _depth = _through_reroutes(image_node.inputs.get("Vector"))
-    if node is None or node.type != "MAPPING" or node.vector_type != "POINT":
+    vector = image_node.inputs.get("Vector")
+    if vector is None or not vector.is_linked:
         return IDENTITY_UV, 0.0
+    output, _depth = _output_through_reroutes(vector)
+    if output is None:
+        return None
+    if _is_uv(output):
+        return IDENTITY_UV, 0.0
+    node = output.node
+    if node.type != "MAPPING" or node.vector_type != "POINT":
+        return None
+    source, _depth = _output_through_reroutes(node.inputs.get("Vector"))
     location, rotation, scale = (node.inputs.get(name) for name in ("Location", "Rotation", "Scale"))
-    if any(socket is None or socket.is_linked for socket in (location, rotation, scale)):
-        return IDENTITY_UV, 0.0
+    if source is None or not _is_uv(source) or any(socket is None or socket.is_linked
+                                                   for socket in (location, rotation, scale)):
+        return None
     rx, ry, rz = rotation.default_value
     if abs(rx) > 1e-6 or abs(ry) > 1e-6:
-        return IDENTITY_UV, 0.0
+        return None
     sx, sy, _sz = scale.default_value
     lx, ly, _lz = location.default_value
     return (float(sx), float(sy), float(lx), float(ly)), float(math.remainder(rz, 2.0 * math.pi))
@@ -108,7 +134,7 @@ def _mix_parts(node):
 
 
 def _tinted(source, rgb):
-    return ImageSource(source.image, tuple(t * c for t, c in zip(source.tint, rgb)), source.uv_map, source.uv_rotation)
+    return ImageSource(source.image, tuple(t * c for t, c in zip(source.tint, rgb)), source.uv_transform, source.uv_rotation)
 
 
 def image_source(socket, depth=0):
@@ -121,7 +147,8 @@ def image_source(socket, depth=0):
         # Its Color: an image's alpha fed to a colour is a grey the panes do not draw.
         if node.image is None or getattr(node, "projection", "FLAT") != "FLAT" or output.name != "Color":
             return None
-        return ImageSource(node.image, (1.0, 1.0, 1.0), *_image_mapping(node))
+        mapping = _image_mapping(node)
+        return ImageSource(node.image, (1.0, 1.0, 1.0), *mapping) if mapping is not None else None
     parts = _mix_parts(node)
     if parts is None:
         return None
@@ -129,12 +156,15 @@ def image_source(socket, depth=0):
     if factor_socket.is_linked:
         return None
     f = min(max(float(factor_socket.default_value), 0.0), 1.0)
-    a_source = image_source(a, depth + 1) if a.is_linked else None
-    b_source = image_source(b, depth + 1) if b.is_linked else None
     if blend == "MIX":
-        picked, other = (a, a_source) if f == 0.0 else (b, b_source) if f == 1.0 else (None, None)
-        return other if picked is not None and picked.is_linked else None
-    if blend != "MULTIPLY" or (a_source is None) == (b_source is None):
+        # Only the input picked is followed: a chain of mixes is walked once, not down both sides.
+        picked = a if f == 0.0 else b if f == 1.0 else None
+        return image_source(picked, depth + 1) if picked is not None and picked.is_linked else None
+    if blend != "MULTIPLY":
+        return None
+    a_source = image_source(a, depth + 1) if a.is_linked else None
+    b_source = image_source(b, depth + 1) if b.is_linked and a_source is None else None
+    if (a_source is None) == (b_source is None):
         return None
     # Blender's Multiply: A * (1 - f + f * B), a constant tint of whichever input holds the image.
     if a_source is not None and not b.is_linked:
@@ -167,7 +197,7 @@ def _output_surface_node(material):
 def _textured(source, scale, alpha, **look):
     """A SurfaceLook drawing source's image times scale (a strength, or 1) and its tint."""
     return SurfaceLook(base_color=tuple(scale * t for t in source.tint) + (alpha,), image=source.image,
-                       uv_map=source.uv_map, uv_rotation=source.uv_rotation, **look)
+                       uv_transform=source.uv_transform, uv_rotation=source.uv_rotation, **look)
 
 
 def surface_look(material):
@@ -241,7 +271,8 @@ def _node_look(node, material, depth=0):
         return SurfaceLook(base_color=tuple(base.default_value[:3]) + (alpha,), emission=emit,
                            unfollowed=_unfollowed(material, base, emission if s > 0 else None))
     color = _socket(node, "Color", "Base Color")
-    if color is not None and hasattr(color, "default_value") and len(color.default_value) >= 3:
+    # A group's "Color" may be any kind of socket: only a colour's value is a colour.
+    if color is not None and color.type == "RGBA":
         source = image_source(color)
         if source is not None:
             return _textured(source, 1.0, 1.0)

@@ -21,7 +21,7 @@ from ..core.ray_scene import RayHits
 from ..render import hit_colours
 from .image_alpha import image_alpha
 
-# The cut-outs one cast ray passes through at most (a row of trees): past them it stops at what it meets.
+# The cut-outs one cast ray passes through at most (a row of trees): one cut away past them shows the world.
 MAX_CUTOUT_LAYERS = 4
 
 
@@ -75,22 +75,33 @@ def _past_cutouts(scene, items, directions, hits, far):
     draw it there). directions: (R, 3) of hits' rays."""
     if not any(look.cutout and look.image is not None for item in items for look in item.looks):
         return hits
-    for _layer in range(MAX_CUTOUT_LAYERS):
-        rays = np.flatnonzero(hits.hit)
+    rays = np.flatnonzero(hits.hit)  # the rays whose last hit is to be looked at
+    for layer in range(MAX_CUTOUT_LAYERS + 1):
         _normals, uv, which, looks = _hit_looks(scene, hits, items, rays)
         through = np.zeros(len(rays), dtype=bool)
         for index, look in enumerate(looks):
             mine = which == index
             if look.cutout and look.image is not None and mine.any():
-                through[mine] = cutout.cut_away(image_alpha(look.image), uv[mine], look.uv_map, look.uv_rotation)
+                through[mine] = cutout.cut_away(image_alpha(look.image), uv[mine], look.uv_transform,
+                                                look.uv_rotation)
         rays = rays[through]
         if not len(rays):
+            break
+        if layer == MAX_CUTOUT_LAYERS:
+            hits.hit[rays], hits.target[rays], hits.triangle[rays], hits.distance[rays] = False, -1, -1, far
             break
         onwards = scene.cast(hits.points[rays], directions[rays], far)
         hits.distance[rays] = np.where(onwards.hit, hits.distance[rays] + onwards.distance, far)
         for name in ("points", "hit", "target", "triangle"):
             getattr(hits, name)[rays] = getattr(onwards, name)
+        rays = rays[onwards.hit]
     return hits
+
+
+def _unclipped(looks):
+    """The looks with no cut-out clipping: a hit past _past_cutouts is on what a cut-out draws, which the
+    shader's own lookup (in single precision) might still clip near the edge, showing the clear colour."""
+    return [dataclasses.replace(look, cutout=False) if look.cutout else look for look in looks]
 
 
 def _carried(values, source):
@@ -195,7 +206,7 @@ def cast_unseen(unseen, surface, eye, background, cast, pool, timings, before, r
     normals, uv, which, looks = _hit_looks(ray_scene, hits, cast.items, lit)
     drawn = which >= 0
     colours[lit[drawn]] = hit_colours.hit_colours(hits.points[lit[drawn]], normals[drawn], uv[drawn], which[drawn],
-                                                  looks, cast.lighting, pool, cast.cycles_filtering)
+                                                  _unclipped(looks), cast.lighting, pool, cast.cycles_filtering)
     colours[lit[~drawn]] = np.nan  # a hit with no surface to shade: the search's guess shows, whatever it is then
     write = np.union1d(rewrite, shade)
     shown = colours[write]

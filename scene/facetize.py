@@ -324,11 +324,11 @@ class FacetizeResult:
     notes: list  # what the user should know of the panes made (fewer_panes_note)
 
 
-def fewer_panes_note(obj, plan, asked):
+def fewer_panes_note(obj, plan, asked, method):
     """Why obj got fewer panes than asked, or "": a pane is made of whole faces (a curved panel modelled
-    as one n-gon gets one pane, whatever was asked)."""
+    as one n-gon gets one pane, whatever was asked). Clusters make at most the count asked, by design."""
     made, faces = len(plan.facets), len(obj.data.polygons)
-    if not asked or made >= asked:
+    if not asked or made >= asked or (method != "STRIPS" and faces >= asked):
         return ""
     why = f"it has only {faces} face{'s' if faces != 1 else ''}" if faces < asked else "its faces are too wide"
     return (f"'{obj.name}' has {made} of the {asked} panes asked: a pane is made of whole faces, and {why}. "
@@ -365,5 +365,6 @@ def facetize(targets, scene, depsgraph, values, share_angle, share_distance):
         raise
     except Exception as error:
         raise GlassError(f"Facetize failed, nothing was changed: {error}") from error
-    notes = [note for obj, plan in zip(targets, plans) if (note := fewer_panes_note(obj, plan, values["facets"]))]
+    notes = [note for obj, plan in zip(targets, plans)
+             if (note := fewer_panes_note(obj, plan, values["facets"], values["method"]))]
     return FacetizeResult(targets, set_plan, notes)

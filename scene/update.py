@@ -7,6 +7,7 @@ import bpy
 
 from ..core import frames_ahead
 
+from . import image_alpha
 from .draw import render_glass
 from .errors import GlassError
 from .eye import CAMERA, current_eye
@@ -41,7 +42,7 @@ def _report_error(members, error):
     return {m.name: str(error) for m in members}
 
 
-def iter_update_all(scene, depsgraph, scene_glass=None, for_render=False, **overrides):
+def iter_update_all(scene, depsgraph, scene_glass=None, for_render=False, fresh_images=False, **overrides):
     """Update each enabled glass set; yields (done, total, {name: error or None}) after each.
 
     The eye is worked out once for all sets (scene/eye.py): the scene camera's
@@ -49,7 +50,10 @@ def iter_update_all(scene, depsgraph, scene_glass=None, for_render=False, **over
     During a batch animation render the frames were drawn ahead of time (see
     prerender_frames): they are only uploaded here, which needs no GPU.
     scene_glass: glass_objects(scene), where the caller has it already.
+    fresh_images (and for_render): images are read afresh, as a render reads them (scene/image_alpha.py).
     """
+    if for_render or fresh_images:
+        image_alpha.forget()
     frame = scene.frame_current
     # Scanned once for all sets: a façade has thousands of objects.
     glass = glass_objects(scene) if scene_glass is None else scene_glass

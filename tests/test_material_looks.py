@@ -107,14 +107,15 @@ def test_the_look_follows_reroutes_a_tinting_mix_and_the_mapping():
         assert look.image is not None and look.image.name.startswith("Pattern"), shader
         # Multiply at factor 0.8: A * (0.2 + 0.8 * B).
         np.testing.assert_allclose(look.base_color[:3], [0.2 + 0.8 * c for c in (1.0, 0.6, 0.3)], atol=1e-6)
-        np.testing.assert_allclose(look.uv_map, (3.0, 2.0, 0.1, 0.25), atol=1e-6)
+        np.testing.assert_allclose(look.uv_transform, (3.0, 2.0, 0.1, 0.25), atol=1e-6)
         assert look.uv_rotation == pytest.approx(math.radians(30.0), abs=1e-6)
         assert look.unlit == (shader == "ShaderNodeEmission")
-        # What the reflection cannot show as one image times a constant is not guessed at.
-        nodes["mix_factor"].default_value = 0.5
+        # What the reflection cannot show as one image times a constant, at its coordinates, is not guessed
+        # at: it is drawn in the socket's colour, and said.
         nodes["mapping"].inputs["Rotation"].default_value = (0.3, 0.0, 0.0)
         look = surface_look(material)
-        assert look.uv_map == IDENTITY_UV and look.uv_rotation == 0.0
+        assert look.image is None and look.uv_transform == IDENTITY_UV and "'Textured" in look.unfollowed
+        nodes["mapping"].inputs["Rotation"].default_value = (0.0, 0.0, 0.0)
         links = material.node_tree.links
         links.new(material.node_tree.nodes.new("ShaderNodeValue").outputs[0], nodes["mix_factor"])
         assert surface_look(material).image is None
@@ -124,6 +125,83 @@ def test_the_look_follows_reroutes_a_tinting_mix_and_the_mapping():
     image, reroute = (next(n for n in tree.nodes if n.type == kind) for kind in ("TEX_IMAGE", "REROUTE"))
     tree.links.new(image.outputs["Alpha"], reroute.inputs[0])
     assert surface_look(material).image is None
+
+
+def test_the_look_follows_what_blender_evaluates_and_no_more():
+    from curved_glass_reflections.render.surface_looks import surface_look
+
+    material, nodes = _textured_material()
+    tree = material.node_tree
+    mixer = next(n for n in tree.nodes if n.type == "MIX")
+    assert surface_look(material).image is not None
+    # A muted Mix passes its first colour through, untinted.
+    mixer.mute = True
+    look = surface_look(material)
+    assert look.image is not None and np.allclose(look.base_color[:3], 1.0)
+    mixer.mute = False
+    # Mix (not Multiply) picks an input at a factor of 0 or 1, and blends two between.
+    mixer.blend_type = "MIX"
+    nodes["mix_factor"].default_value = 0.0
+    assert surface_look(material).image is not None
+    nodes["mix_factor"].default_value = 1.0
+    assert surface_look(material).image is None  # B, the tint, is no image
+    nodes["mix_factor"].default_value = 0.5
+    assert surface_look(material).image is None
+    # Multiply of a constant by the image at a factor under 1 is no tint of the image.
+    mixer.blend_type = "MULTIPLY"
+    a, b = [socket for socket in mixer.inputs if socket.enabled][1:3]
+    tree.links.new(a.links[0].from_socket, b)
+    tree.links.remove(a.links[0])
+    assert surface_look(material).image is None
+    nodes["mix_factor"].default_value = 1.0
+    assert surface_look(material).image is not None
+    # Coordinates other than the mesh's own: Generated into the Mapping, or straight into the image.
+    coordinates = next(n for n in tree.nodes if n.type == "TEX_COORD")
+    tree.links.new(coordinates.outputs["Generated"], nodes["mapping"].inputs["Vector"])
+    look = surface_look(material)
+    assert look.image is None and "(Mix)" in look.unfollowed
+    image = next(n for n in tree.nodes if n.type == "TEX_IMAGE")
+    tree.links.new(coordinates.outputs["Generated"], image.inputs["Vector"])
+    assert surface_look(material).image is None
+    tree.links.new(coordinates.outputs["UV"], image.inputs["Vector"])
+    assert surface_look(material).image is not None
+
+
+def test_a_cut_out_is_read_from_the_principled_base_colour_too():
+    from curved_glass_reflections import compat
+    from curved_glass_reflections.render.surface_looks import surface_look
+
+    material = bpy.data.materials.new("Leaves")
+    compat.enable_nodes(material)
+    principled = next(n for n in material.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    texture = material.node_tree.nodes.new("ShaderNodeTexImage")
+    texture.image = _pattern_image()
+    material.node_tree.links.new(texture.outputs["Color"], principled.inputs["Base Color"])
+    assert not surface_look(material).cutout
+    material.node_tree.links.new(texture.outputs["Alpha"], principled.inputs["Alpha"])
+    look = surface_look(material)
+    assert look.cutout and look.image == texture.image and not look.unlit
+
+
+def test_exact_reads_a_cut_outs_alpha_again_once_its_pixels_change(addon):
+    from curved_glass_reflections.scene.image_alpha import image_alpha
+
+    scene_with_camera()
+    material = _cutout_material(mix_shader=False)
+    _uv_wall(material, width=2.0, height=2.0, centre=(0.0, 2.0, 0.0))
+    image = next(n for n in material.node_tree.nodes if n.type == "TEX_IMAGE").image
+    assert image_alpha(image).max() == 1.0
+    width, height = image.size
+    image.pack()  # as saved: not dirty
+    assert not image.is_dirty and image_alpha(image).max() == 1.0
+    image.pixels.foreach_set(np.zeros(width * height * 4, dtype=np.float32))
+    assert image_alpha(image).max() == 0.0, "the alpha read before the pixels changed was kept"
+    # Edited again, still dirty: seen at the next Update (or render), which reads images afresh.
+    image.pixels.foreach_set(np.ones(width * height * 4, dtype=np.float32))
+    from curved_glass_reflections.scene.update import iter_update_all
+
+    list(iter_update_all(bpy.context.scene, bpy.context.evaluated_depsgraph_get(), fresh_images=True))
+    assert image_alpha(image).max() == 1.0
 
 
 def test_a_legacy_mix_rgb_node_tints_the_image_too():
@@ -226,6 +304,8 @@ def test_a_cut_out_plane_is_reflected_cut_out_as_cycles_does(addon, mix_shader, 
                                           normal=(0, 1, 0))
     mesh_object("Backdrop", backdrop, backdrop_quads, material=emission_material("Backdrop", (0.1, 0.4, 0.8)))
     _uv_wall(_cutout_material(mix_shader), width=10.0, height=8.0, centre=(2.5, -6.0, 4.0))
+    # A second in front, over part of it: Exact's cast rays pass through both.
+    _uv_wall(_cutout_material(mix_shader), width=6.0, height=5.0, centre=(0.5, -5.0, 2.5))
     if correction == "NONE":
         positions, quads = flat_panel(width=2.4, height=1.8, nx=1, ny=1, centre=(0.0, 0.0, 0.3),
                                       normal=(0.2, -1.0, 0.3))

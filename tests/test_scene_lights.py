@@ -83,6 +83,9 @@ def test_lights_past_the_shaders_count_are_the_weakest_and_said(addon):
     weak = [bpy.data.objects[f"Lamp {i}"] for i in range(extra)]
     for lamp in weak:
         lamp.data.energy = 1.0
+    portal = bpy.data.objects.new("Portal", bpy.data.lights.new("Portal", "AREA"))
+    portal.data.cycles.is_portal, portal.data.energy = True, 1e6  # guides Cycles' sampling, emits nothing
+    scene.collection.objects.link(portal)
     sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
     sun.data.energy = 0.5
     scene.collection.objects.link(sun)
@@ -90,6 +93,7 @@ def test_lights_past_the_shaders_count_are_the_weakest_and_said(addon):
     assert len(lighting.positions) == shaders.MAX_LIGHTS and lighting.left_out == extra + 1
     assert lighting.positions[0][3] == 0.0, "a sun first, however weak"
     kept = {tuple(np.round(p[:3], 4)) for p in lighting.positions}
+    assert max(max(c[:3]) for c in lighting.colors) < 1e3, "the portal is no light"
     assert not any(tuple(np.round(tuple(lamp.location), 4)) in kept for lamp in weak)
     select_only(glass)
     assert bpy.ops.curved_glass.facetize(facets=1, resolution=64) == {"FINISHED"}
