@@ -42,8 +42,10 @@ def _sky_image(width=256, height=128):
 
 
 def _sky_world(scene, rotation_z=math.radians(40.0), strength=1.5):
+    from curved_glass_reflections import compat
+
     world = bpy.data.worlds.new("HDRI")
-    world.use_nodes = True
+    compat.enable_nodes(world)  # use_nodes is deprecated from Blender 5.0, where every world has nodes
     nodes, links = world.node_tree.nodes, world.node_tree.links
     background = next(n for n in nodes if n.type == "BACKGROUND")
     background.inputs["Strength"].default_value = strength
