@@ -264,6 +264,17 @@ def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha, glass_
     glass_looks (when given) to the SurfaceLook they are drawn with instead of their materials'.
     """
     glass_looks = glass_looks or {}
+    # Each material's look, read once per call: reading one walks its nodes (about 25 us), and the objects
+    # of a scene (a row of chairs, a thousand instances) share a few materials.
+    looks_of = {}
+
+    def look_of(material):
+        key = material.name_full if material is not None else None
+        look = looks_of.get(key)
+        if look is None:
+            look = looks_of[key] = surface_look(material)
+        return look
+
     items = []
     for inst in depsgraph.object_instances:
         obj = inst.object
@@ -275,7 +286,7 @@ def collect_draw_items(depsgraph, cache, shader, skip_names, glass_alpha, glass_
         if not batches:
             continue
         looks = ([glass_looks[name]] if name in glass_looks
-                 else [surface_look(slot.material) for slot in obj.material_slots] or [SurfaceLook()])
+                 else [look_of(slot.material) for slot in obj.material_slots] or [SurfaceLook()])
         matrix = inst.matrix_world.copy()
         items.append(DrawItem(batches, matrix, looks, glass_alpha.get(name, 1.0), name,
                               _world_bounds(obj, matrix), fingerprint, mesh_name))

@@ -134,7 +134,8 @@ def _mix_parts(node):
 
 
 def _tinted(source, rgb):
-    return ImageSource(source.image, tuple(t * c for t, c in zip(source.tint, rgb)), source.uv_transform, source.uv_rotation)
+    return ImageSource(source.image, tuple(t * c for t, c in zip(source.tint, rgb)), source.uv_transform,
+                       source.uv_rotation)
 
 
 def image_source(socket, depth=0):
@@ -276,7 +277,8 @@ def _node_look(node, material, depth=0):
         source = image_source(color)
         if source is not None:
             return _textured(source, 1.0, 1.0)
-        return SurfaceLook(base_color=tuple(color.default_value[:3]) + (1.0,), unfollowed=_unfollowed(material, color))
+        return SurfaceLook(base_color=tuple(color.default_value[:3]) + (1.0,),
+                           unfollowed=_unfollowed(material, color))
     return SurfaceLook(base_color=tuple(material.diffuse_color))
 
 
