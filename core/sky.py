@@ -23,11 +23,12 @@ REDUCED_WIDTH = 512
 class Sky:
     """An equirectangular world texture: texture direction = transform[:3, :3] @ d + transform[:3, 3]."""
 
-    image_name: str  # the bpy image the GPU draws from
+    image_name: str  # the bpy image the GPU draws from (None: it draws texels)
     transform: np.ndarray  # (4, 4) float64, from a world direction to the texture's vector (the Mapping node)
     strength: float  # the Background node's strength
     pixels: np.ndarray  # (h, w, 3) float32 linear radiance, reduced (REDUCED_WIDTH), bottom row first
     key: tuple  # differs whenever what the sky shows does
+    texels: np.ndarray = None  # (h, w, 4) float32, bottom row first: a baked world's full image, for the GPU
 
     def mean(self):
         """The sky's mean radiance over the sphere, times its strength: a diffuse surface's light from it."""

@@ -49,6 +49,7 @@ void main()
 
 _shader = None
 _quad = None
+_baked = None  # (sky key, GPU texture) of the last baked sky drawn
 
 
 def sky_shader():
@@ -77,8 +78,20 @@ def sky_uniform(sky, alpha, width):
     return [float(v) for v in m.T.ravel()]  # column-major
 
 
+def _baked_texture(sky):
+    """A GPU texture of a baked sky's texels, made once per bake (the last one kept)."""
+    global _baked
+    if _baked is None or _baked[0] != sky.key:
+        height, width = sky.texels.shape[:2]
+        data = gpu.types.Buffer("FLOAT", width * height * 4, np.ascontiguousarray(sky.texels).ravel())
+        _baked = (sky.key, gpu.types.GPUTexture((width, height), format="RGBA32F", data=data))
+    return _baked[1]
+
+
 def sky_texture(sky):
     """The GPU texture of the sky's image (None where Blender cannot give one)."""
+    if sky.texels is not None:
+        return _baked_texture(sky)
     image = bpy.data.images.get(sky.image_name)
     if image is None:
         return None
@@ -105,5 +118,5 @@ def draw_sky(sky, texture, view_projection, alpha):
 
 
 def release():
-    global _shader, _quad
-    _shader = _quad = None
+    global _shader, _quad, _baked
+    _shader = _quad = _baked = None

@@ -141,7 +141,7 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         note_unfollowed(planned, members)
         timings.extra["update_ms"] = (time.perf_counter() - started) * 1000.0
         return frame_of(planned, members, image_name, pixels, timings, eye)
-    sky, sky_note = world_sky.read_sky(scene.world)
+    sky, sky_note = world_sky.read_sky(scene.world, scene.frame_current_final)
     # Where the world shows a sky, what meets nothing, and the light a surface gets from the world, is its mean.
     background = sky.mean() if sky is not None else scene_batches.world_color(scene)
     lighting = scene_batches.scene_lighting(scene, depsgraph, visibility, ambient=background)

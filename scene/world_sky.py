@@ -3,10 +3,10 @@
 A world whose Background colour is linked to an Environment Texture (an
 HDRI, the usual sky of an architectural scene) is reflected as that texture,
 through its Mapping node (its rotation turns the sky), times the Background's
-strength. Other linked colours (a Sky Texture, a gradient) cannot be drawn
-by the panes: they are reflected as the socket's own colour, and that is
-said. The image's pixels are read once per image (a reduced copy for the
-CPU's rays and the light the sky gives), not at every update.
+strength. Anything else the world shows (a Sky Texture, a gradient, a Mix
+of backgrounds) is baked by Cycles (scene/world_bake.py). The image's
+pixels are read once per image (a reduced copy for the CPU's rays and the
+light the sky gives), not at every update.
 """
 
 import math
@@ -14,8 +14,10 @@ import math
 import mathutils
 import numpy as np
 
+from .. import compat
 from ..core import sky as core_sky
 from ..render.scene_batches import world_background_node
+from . import world_bake
 
 _reduced = {}  # image key -> reduced (h, w, 3) pixels
 
@@ -74,35 +76,60 @@ def _mapping_transform(vector_socket):
     return transform
 
 
-def read_sky(world):
-    """(core.sky.Sky or None, note): the world's Environment Texture, or why its linked colour is not drawn."""
-    background = world_background_node(world) if world is not None else None
-    if background is None or not background.inputs["Color"].is_linked:
-        return None, ""
+def _shown_node(world):
+    """The node the world's output shows, in words, or None where the output is not linked."""
+    for node in world.node_tree.nodes:
+        if node.type == "OUTPUT_WORLD" and node.inputs["Surface"].is_linked:
+            return node.inputs["Surface"].links[0].from_node
+    return None
+
+
+def _environment(background):
+    """(core.sky.Sky, "") for a Background showing an equirectangular image through at most one Mapping node
+    at a constant strength, or (None, what the world shows, in words) where it must be baked."""
     node = background.inputs["Color"].links[0].from_node
-    shown_as = "reflected as the Background's own colour"
-    if node.type != "TEX_ENVIRONMENT":
-        return None, f"The world's {node.bl_label} is not drawn into reflections: {shown_as}"
+    if node.type != "TEX_ENVIRONMENT" or background.inputs["Strength"].is_linked:
+        return None, node.bl_label
     image = node.image
-    if image is None or node.projection != "EQUIRECTANGULAR":
-        why = "has no image" if image is None else "is a mirror ball"
-        return None, f"The world's Environment Texture {why}: {shown_as}"
     transform = _mapping_transform(node.inputs["Vector"])
-    if transform is None:
-        return None, (f"The world's Environment Texture reads a vector other than the view direction through one "
-                      f"Mapping node: {shown_as}")
+    if image is None or node.projection != "EQUIRECTANGULAR" or transform is None:
+        return None, "Environment Texture"
     pixels = _reduced_pixels(image)
     if pixels is None:
-        return None, f"The world's image '{image.name}' holds no pixels: {shown_as}"
-    note = ("The world's Background strength is linked: reflected at its own value"
-            if background.inputs["Strength"].is_linked else "")
+        return None, "Environment Texture"
     strength = float(background.inputs["Strength"].default_value)
     if not math.isfinite(strength):
         strength = 0.0
     key = (_image_key(image), transform.tobytes(), strength, node.interpolation)
-    return core_sky.Sky(image.name_full, transform, strength, pixels, key), note
+    return core_sky.Sky(image.name_full, transform, strength, pixels, key), ""
+
+
+def read_sky(world, frame):
+    """(core.sky.Sky or None, note): what the world shows reflections, at frame.
+
+    None where it is one colour (world_color's). An HDRI behind the
+    Background, through at most one Mapping node, is drawn from its own
+    image; anything else the output shows (a Sky Texture, a gradient, a Mix
+    Shader, a Light Path trick) is baked (scene/world_bake.py).
+    """
+    if world is None or not compat.uses_nodes(world):
+        return None, ""
+    background = world_background_node(world)
+    if background is not None and not any(background.inputs[n].is_linked for n in ("Color", "Strength")):
+        return None, ""
+    if background is not None and background.inputs["Color"].is_linked:
+        sky, what = _environment(background)
+        if sky is not None:
+            return sky, ""
+    else:
+        shown = _shown_node(world)
+        if shown is None:
+            return None, ""
+        what = shown.bl_label if background is None else "Background strength"
+    return world_bake.baked_sky(world, frame, what)
 
 
 def forget():
-    """Drop the reduced copy (a new file)."""
+    """Drop the reduced copy and the bakes (a new file)."""
     _reduced.clear()
+    world_bake.forget()

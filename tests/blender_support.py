@@ -3,6 +3,7 @@
 
 
 import bpy
+import numpy as np
 
 
 def fresh_file():
@@ -91,3 +92,16 @@ def mirror_comparison(scene, glass, facets, resolution=512, correction=None, sam
     mask = glass_mask(scene, glass)
     assert mask.sum() > 2000, "the glass must cover a good part of the view"
     return psnr(ours, reference, mask), ours, reference, mask
+
+
+def gradient_sky_image(name="Test Sky", width=256, height=128):
+    """A smooth, packed equirectangular sky no two directions of which share a colour."""
+    u = (np.arange(width) + 0.5) / width
+    v = (np.arange(height) + 0.5) / height
+    uu, vv = np.meshgrid(u, v)
+    pixels = np.stack([0.2 + 0.6 * (0.5 + 0.5 * np.sin(2 * np.pi * uu)), 0.1 + 0.8 * vv,
+                       0.3 + 0.5 * (0.5 + 0.5 * np.cos(2 * np.pi * uu)), np.ones_like(uu)], axis=-1)
+    image = bpy.data.images.new(name, width, height, float_buffer=True)
+    image.pixels.foreach_set(pixels.astype(np.float32).ravel())
+    image.pack()
+    return image

@@ -16,6 +16,7 @@ bpy = pytest.importorskip("bpy")
 
 from blender_support import (  # noqa: E402
     emission_material,
+    gradient_sky_image,
     mesh_object,
     mirror_comparison,
     psnr,
@@ -28,19 +29,6 @@ from surfaces import cylinder_panel, flat_panel  # noqa: E402
 TARGET_DB = 35.0
 
 
-def _sky_image(width=256, height=128):
-    """A smooth equirectangular sky no two directions of which share a colour."""
-    u = (np.arange(width) + 0.5) / width
-    v = (np.arange(height) + 0.5) / height
-    uu, vv = np.meshgrid(u, v)
-    pixels = np.stack([0.2 + 0.6 * (0.5 + 0.5 * np.sin(2 * np.pi * uu)), 0.1 + 0.8 * vv,
-                       0.3 + 0.5 * (0.5 + 0.5 * np.cos(2 * np.pi * uu)), np.ones_like(uu)], axis=-1)
-    image = bpy.data.images.new("Test Sky", width, height, float_buffer=True)
-    image.pixels.foreach_set(pixels.astype(np.float32).ravel())
-    image.pack()
-    return image
-
-
 def _sky_world(scene, rotation_z=math.radians(40.0), strength=1.5):
     from curved_glass_reflections import compat
 
@@ -50,7 +38,7 @@ def _sky_world(scene, rotation_z=math.radians(40.0), strength=1.5):
     background = next(n for n in nodes if n.type == "BACKGROUND")
     background.inputs["Strength"].default_value = strength
     environment = nodes.new("ShaderNodeTexEnvironment")
-    environment.image = _sky_image()
+    environment.image = gradient_sky_image()
     mapping = nodes.new("ShaderNodeMapping")
     mapping.inputs["Rotation"].default_value = (0.0, 0.0, rotation_z)
     coordinates = nodes.new("ShaderNodeTexCoord")
@@ -109,7 +97,7 @@ def test_exact_curved_glass_reflects_the_hdri_sky_as_cycles_does(addon):
     assert value >= TARGET_DB
 
 
-def test_a_sky_the_panes_cannot_draw_is_said(addon):
+def test_an_hdri_is_drawn_from_its_image_and_a_sky_texture_is_baked(addon):
     from curved_glass_reflections.scene.runtime import RUNTIME
     from curved_glass_reflections.scene.update import update_all
 
@@ -124,4 +112,4 @@ def test_a_sky_the_panes_cannot_draw_is_said(addon):
     links.new(nodes.new("ShaderNodeTexSky").outputs["Color"], background.inputs["Color"])
     update_all(scene, bpy.context.evaluated_depsgraph_get())
     note = RUNTIME.stats_for(glass.name).note
-    assert "The world's Sky Texture is not drawn into reflections" in note, note
+    assert "The world's Sky Texture is reflected from a 1024 x 512 bake by Cycles" in note, note
