@@ -378,6 +378,12 @@ WRITES_ALLOWED = {
     ("scene/farm.py", "os.rmdir"): "the farm job folder the user chose, when it is empty, before the rename",
     ("scene/farm.py", "os.replace"): "the staging folder renamed to the farm job folder the user chose",
     ("scene/farm.py", "shutil.rmtree"): "the farm job's own staging folder, when writing failed",
+    ("scene/world_bake.py", "bpy.data.libraries.write"): "the world to bake, a .blend in a "
+                                                         "tempfile.TemporaryDirectory() removed after the bake",
+    ("scene/world_bake_worker.py", "bpy.ops.render.render(write_still)"): "the world's bake, an EXR in the "
+                                                                          "tempfile.TemporaryDirectory() its caller "
+                                                                          "made",
+    ("scene/world_bake_worker.py", "np.save"): "that bake's pixels, into the same temporary folder (no pickles)",
     ("benchmark/runner.py", "os.makedirs"): "the --out folder of `curved_glass bench`",
     ("benchmark/runner.py", "open"): "results.json and results.md in the --out folder of `curved_glass bench`",
     ("benchmark/imaging.py", ".save"): "PNG strips in the --out folder of `curved_glass bench`",
@@ -387,6 +393,13 @@ WRITES_ALLOWED = {
     ("benchmark/features.py", "shutil.rmtree"): "removes the tempfile.mkdtemp() folder the bake benchmark baked "
                                                 "into (through scene/bake.py)",
 }
+# Every file that starts a process, and what it starts.
+PROCESSES_ALLOWED = {
+    "scene/world_bake.py": "this Blender (its binary, or under the bpy module its Python) running "
+                           "scene/world_bake_worker.py on a temporary copy of the world",
+}
+OS_PROCESSES = {"system", "popen", "execv", "execve", "execl", "execlp", "execvp", "spawnv", "spawnl", "posix_spawn",
+                "fork", "startfile"}
 OS_WRITES = {"makedirs", "mkdir", "replace", "rename", "renames", "remove", "unlink", "rmdir", "removedirs",
              "symlink", "link", "truncate", "chmod", "write"}
 METHOD_WRITES = {"save_render", "save", "save_as", "write_text", "write_bytes", "tofile", "write_png"}
@@ -421,6 +434,8 @@ def _write_site(call):
             k.arg == "write_still" and not (isinstance(k.value, ast.Constant) and not k.value.value)
             for k in call.keywords):
         return name + "(write_still)"
+    if head == "bpy.data.libraries" and last == "write":
+        return name
     if head in ("np", "numpy") and last in ("save", "savez", "savetxt"):
         return name
     if last in METHOD_WRITES and head not in ("bpy.ops", "self"):
@@ -449,10 +464,14 @@ def test_security_no_network_no_eval_writes_only_where_asked():
             for name in names:
                 if name.split(".")[0] in NETWORK_MODULES:
                     problems.append(f"{rel}:{node.lineno} imports {name}")
+                if name.split(".")[0] in ("subprocess", "multiprocessing") and rel not in PROCESSES_ALLOWED:
+                    problems.append(f"{rel}:{node.lineno} imports {name}, and is not in PROCESSES_ALLOWED")
             if isinstance(node, ast.Call):
                 name = _dotted(node.func)
                 if name in ("eval", "exec", "compile", "__import__", "getattr.__builtins__"):
                     problems.append(f"{rel}:{node.lineno} calls {name}()")
+                if name.startswith("os.") and name[3:] in OS_PROCESSES:
+                    problems.append(f"{rel}:{node.lineno} starts a process with {name}()")
                 site = _write_site(node)
                 if site is not None:
                     writes.setdefault((rel, site), []).append(node.lineno)
