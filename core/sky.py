@@ -34,6 +34,64 @@ class Sky:
         """The sky's mean radiance over the sphere, times its strength: a diffuse surface's light from it."""
         return tuple(float(c) for c in mean_radiance(self.pixels) * self.strength)
 
+    def irradiance(self):
+        """(9, 3) irradiance_coefficients of the sky, times its strength, worked out once per sky."""
+        if self.key not in _irradiance:
+            _irradiance.clear()  # one sky at a time
+            _irradiance[self.key] = irradiance_coefficients(self.pixels, self.transform) * self.strength
+        return _irradiance[self.key]
+
+
+_irradiance = {}  # sky key -> (9, 3) coefficients
+
+# Real spherical harmonics to order 2 (Ramamoorthi and Hanrahan, "An efficient representation for
+# irradiance environment maps", 2001): Y(d) for unit directions d, in the order render/shaders.py reads.
+SH_CONSTANTS = np.array((0.282095, 0.488603, 0.488603, 0.488603, 1.092548, 1.092548, 0.315392, 1.092548,
+                         0.546274))
+# The clamped cosine's factors per band (pi, 2 pi / 3, pi / 4), over pi: coefficients that give a white
+# Lambertian surface's outgoing radiance, as a uniform world's colour does.
+SH_COSINE = np.array((1.0, 2.0 / 3.0, 2.0 / 3.0, 2.0 / 3.0, 0.25, 0.25, 0.25, 0.25, 0.25))
+
+
+def sh_basis(d):
+    """(N, 9) the order-2 real spherical harmonics at unit directions d (N, 3)."""
+    x, y, z = d[:, 0], d[:, 1], d[:, 2]
+    terms = np.stack([np.ones_like(x), y, z, x, x * y, y * z, 3.0 * z * z - 1.0, x * z, x * x - y * y], axis=1)
+    return terms * SH_CONSTANTS
+
+
+def irradiance_coefficients(pixels, transform):
+    """(9, 3): what a white Lambertian surface facing n shows under the equirectangular sky pixels (h, w, 3)
+    (sh_basis(n) @ them), the sky's light over the hemisphere about n, its sun included.
+
+    transform: the sky's (4, 4), from a world direction to the texture's (Sky.transform). Nine numbers per
+    channel hold a diffuse surface's light to within a few per cent for any sky; the sky's mean alone lit
+    a sunlit street as if half of it were the dark ground below the horizon.
+    """
+    h, w = pixels.shape[:2]
+    u = (np.arange(w) + 0.5) / w
+    v = (np.arange(h) + 0.5) / h
+    # texture_uv's inverse: u = 0.5 - atan2(t.y, t.x) / 2 pi, v = 0.5 + elevation / pi.
+    azimuth = (0.5 - u) * 2.0 * np.pi
+    elevation = (v - 0.5) * np.pi
+    t = np.stack(np.broadcast_arrays(np.cos(elevation)[:, None] * np.cos(azimuth)[None, :],
+                                     np.cos(elevation)[:, None] * np.sin(azimuth)[None, :],
+                                     np.sin(elevation)[:, None]), axis=-1).reshape(-1, 3)
+    rotation = np.asarray(transform, dtype=np.float64)[:3, :3]
+    d = np.linalg.solve(rotation, (t - transform[:3, 3]).T).T if np.linalg.det(rotation) else t
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+    solid_angle = np.repeat(np.cos(elevation) * (np.pi / h) * (2.0 * np.pi / w), w)
+    radiance = pixels[..., :3].reshape(-1, 3).astype(np.float64)
+    projected = sh_basis(d).T @ (radiance * solid_angle[:, None])
+    return projected * SH_COSINE[:, None]
+
+
+def uniform_coefficients(colour):
+    """(9, 3) irradiance_coefficients of a uniform world of colour (3,): its first band alone."""
+    coefficients = np.zeros((9, 3))
+    coefficients[0] = np.asarray(colour[:3], dtype=np.float64) / SH_CONSTANTS[0]
+    return coefficients
+
 
 def texture_uv(directions, transform):
     """(N, 2) texture coordinates of world directions (N, 3) through transform (4, 4)."""

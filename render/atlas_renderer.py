@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import compat
 from ..core import atlas, exact, pane_regions, planning
+from ..core import sky as core_sky
 from . import downsample, shaders, sky_pass
 from .gpu_context import ensure_gpu
 
@@ -102,7 +103,10 @@ def _white_texture():
     return _white
 
 
-def scene_block(view_projection, clip_plane, lighting):
+def scene_block(view_projection, clip_plane, lighting, eye=(0.0, 0.0, 0.0), sky=None, sky_texture=None):
+    """The surface shader's SceneParams: eye, the pane camera's (what metals reflect is seen from there);
+    sky, the world's core.sky.Sky (None: a uniform world, lighting.ambient), its GPU texture sky_texture
+    (None: metals show the sky's light, not its image)."""
     data = np.zeros(shaders.SCENE_FLOATS, dtype=np.float32)
     # std140 mat4 is column-major.
     data[0:16] = np.asarray(view_projection, dtype=np.float32).T.ravel()
@@ -115,7 +119,27 @@ def scene_block(view_projection, clip_plane, lighting):
         data[24 + 4 * n + 4 * i : 28 + 4 * n + 4 * i] = c
         data[24 + 8 * n + 4 * i : 28 + 8 * n + 4 * i] = spot
     data[24 + 12 * n] = min(len(lighting.positions), n)
+    if sky is not None and sky_texture is not None:
+        data[shaders.SCENE_SKY:shaders.SCENE_SKY + 16] = sky_pass.sky_uniform(sky, 0.0, sky_texture.width)
+    data[shaders.SCENE_EYE:shaders.SCENE_EYE + 3] = eye
+    light = sky.irradiance() if sky is not None else core_sky.uniform_coefficients(lighting.ambient)
+    data[shaders.SCENE_WORLD_LIGHT:shaders.SCENE_WORLD_LIGHT + 36].reshape(9, 4)[:, :3] = light
     return gpu.types.GPUUniformBuf(data.tobytes())
+
+
+def sky_sampler(shader, sky_texture):
+    """Bind the world's sky for the surface shader's metals (a white texel, unread, where there is none)."""
+    shader.uniform_sampler("sky", sky_texture if sky_texture is not None else _white_texture())
+
+
+def look_model(matrix, look):
+    """The model uniform for a look: matrix (a mathutils.Matrix, affine), its last row (metallic, roughness,
+    0, 1) for a metal (render/shaders.py: AFFINE_MODEL)."""
+    if look.metallic <= 0.0:
+        return matrix
+    model = matrix.copy()
+    model[3][0], model[3][1] = look.metallic, look.roughness
+    return model
 
 
 class ImageTextures:
@@ -199,10 +223,13 @@ def draw_items(shader, items, textures, depth_alpha=False):
             if depth_alpha:
                 gpu.state.color_mask_set(True, True, True, False)
         for item in group:
+            metal = any(look.metallic > 0.0 for look in item.looks)
             shader.uniform_float("model", item.matrix)
             for slot, batch in item.batches:
-                look_uniforms(shader, item.looks[min(slot, len(item.looks) - 1)], textures, item.alpha,
-                              depth_alpha and not blended)
+                look = item.looks[min(slot, len(item.looks) - 1)]
+                if metal:
+                    shader.uniform_float("model", look_model(item.matrix, look))
+                look_uniforms(shader, look, textures, item.alpha, depth_alpha and not blended)
                 batch.draw(shader)
         if blended:
             gpu.state.blend_set("NONE")
@@ -246,7 +273,8 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     if not passes:
         return _filled(width, height, clear_colour), _finished(timings, start, with_depth)
     offscreen = pool.acquire(width * factor, height * factor)
-    shader = shaders.surface_shader(cycles_filtering)
+    metals = any(look.metallic > 0.0 for item in items for look in item.looks)
+    shader = shaders.surface_shader(cycles_filtering, metals)
     textures = ImageTextures(cycles_filtering)
     sky_texture = sky_pass.sky_texture(sky) if sky is not None else None
     with offscreen.bind():
@@ -272,8 +300,10 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             cam = view.camera
             view_projection = cam.projection_matrix() @ cam.view_matrix()
             shader.bind()  # again after the last view's sky
-            block = scene_block(view_projection, cam.clip_plane, lighting)  # held while the view draws
+            block = scene_block(view_projection, cam.clip_plane, lighting, cam.location, sky,
+                                sky_texture)  # held while the view draws
             shader.uniform_block("scene", block)
+            sky_sampler(shader, sky_texture)
             # Only what the view can see: each draw call costs, even when nothing of it lands.
             seen = (planning.boxes_in_frustum(planning.frustum_planes(cam), boxes) if cull_objects
                     else np.ones(len(items), dtype=bool))

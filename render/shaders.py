@@ -17,12 +17,20 @@ struct SceneParams {{
   vec4 light_color[{MAX_LIGHTS}];
   vec4 light_spot[{MAX_LIGHTS}];
   vec4 counts;
+  mat4 sky_transform;
+  vec4 eye;
+  vec4 world_light[9];
 }};
 """
 NOT_A_SPOT = (0.0, 0.0, -1.0, -2.0)
 AREA_W = -3.0  # light_spot.w of an area light, its xyz the way it faces
 # Floats in one SceneParams block (std140: everything is vec4-aligned).
-SCENE_FLOATS = 16 + 4 + 4 + 3 * 4 * MAX_LIGHTS + 4
+SCENE_FLOATS = 16 + 4 + 4 + 3 * 4 * MAX_LIGHTS + 4 + 16 + 4 + 9 * 4
+# Where the sky's transform (render/sky_pass.py: sky_uniform), the pane camera's eye and the world's light
+# (core.sky.irradiance_coefficients, one per vec4) start in the block.
+SCENE_SKY = SCENE_FLOATS - 56
+SCENE_EYE = SCENE_FLOATS - 40
+SCENE_WORLD_LIGHT = SCENE_FLOATS - 36
 
 # The image's Mapping node (render/surface_looks.py), per vertex as it is affine: uv_transform.xy scales,
 # emission.w turns about the origin after, uv_transform.zw moves, as Blender's Point mapping does.
@@ -35,18 +43,75 @@ vec2 mapped_uv(vec2 uv)
 }
 """
 
-VERTEX = MAPPED_UV + """
+# The model matrix is affine: its last row carries the surface's metallic and roughness instead
+# (render/atlas_renderer.py: look_model), put back to (0, 0, 0, 1) for the transform.
+AFFINE_MODEL = """
+mat4 affine_model()
+{
+  mat4 m = model;
+  m[0][3] = 0.0;
+  m[1][3] = 0.0;
+  m[2][3] = 0.0;
+  m[3][3] = 1.0;
+  return m;
+}
+"""
+
+VERTEX = MAPPED_UV + AFFINE_MODEL + """
 void main()
 {
-  vec4 world = model * vec4(pos, 1.0);
+  mat4 affine = affine_model();
+  vec4 world = affine * vec4(pos, 1.0);
   world_pos = world.xyz;
-  world_nor = transpose(inverse(mat3(model))) * nor;
+  world_nor = transpose(inverse(mat3(affine))) * nor;
   tex_uv = mapped_uv(uv);
   gl_Position = scene.view_projection * world;
 }
 """
 
 FRAGMENT = """
+/* The world's light on a diffuse surface facing n: core.sky.irradiance_coefficients at n (a uniform
+   world's colour in the first alone), never below nothing (a bright sun's coefficients ring). */
+vec3 world_light(vec3 n)
+{
+  vec4 sh = vec4(0.282095, 0.488603, 1.092548, 0.315392);
+  vec3 e = scene.world_light[0].rgb * sh.x;
+  e += (scene.world_light[1].rgb * n.y + scene.world_light[2].rgb * n.z + scene.world_light[3].rgb * n.x) * sh.y;
+  e += (scene.world_light[4].rgb * (n.x * n.y) + scene.world_light[5].rgb * (n.y * n.z) +
+        scene.world_light[7].rgb * (n.x * n.z)) * sh.z;
+  e += scene.world_light[6].rgb * ((3.0 * n.z * n.z - 1.0) * sh.w);
+  e += scene.world_light[8].rgb * ((n.x * n.x - n.y * n.y) * 0.546274);
+  return max(e, vec3(0.0));
+}
+
+/* What the world shows along r: the sky (scene.sky_transform as render/sky_pass.py's sky_transform: its
+   last row (strength, 0, image width, 0), strength 0 where the world is one colour). A rough
+   surface reads a coarser level of the sky, about its lobe's width (alpha = roughness squared), and
+   towards the sky's light on the hemisphere about r as the lobe spreads over it. */
+vec3 reflected_world(vec3 r, float roughness)
+{
+  float strength = scene.sky_transform[0][3];
+  if (strength <= 0.0) {
+    return world_light(r);
+  }
+  vec3 t = mat3(scene.sky_transform) * r + scene.sky_transform[3].xyz;
+  float u = 0.5 - atan(t.y, t.x) / 6.28318530718;
+  float v = 0.5 + atan(t.z, length(t.xy)) / 3.14159265359;
+  float alpha = roughness * roughness;
+  float lod = log2(max(alpha * scene.sky_transform[2][3] / 3.14159265359, 1.0));
+  vec3 sharp = textureLod(sky, vec2(u, v), lod).rgb * strength;
+  return mix(sharp, world_light(r), smoothstep(0.5, 1.0, roughness));
+}
+
+vec3 view_direction()
+{
+#ifdef HIT_RAYS
+  return normalize(hit_ray);
+#else
+  return normalize(world_pos - scene.eye.xyz);
+#endif
+}
+
 vec3 srgb_encoded(vec3 c)
 {
   c = max(c, vec3(0.0));
@@ -142,7 +207,11 @@ void main()
   }
   else {
     vec3 n = normalize(world_nor);
-    vec3 irradiance = scene.ambient.rgb;
+    /* The side seen: thin walls and leaves are two-sided, as in a renderer, and the world lights the
+       side its light falls on. */
+    vec3 d = view_direction();
+    vec3 facing = dot(n, d) > 0.0 ? -n : n;
+    vec3 irradiance = world_light(facing);
     for (int i = 0; i < int(scene.counts.x); i++) {
       vec4 light = scene.light_position[i];
       vec3 l;
@@ -170,6 +239,15 @@ void main()
       irradiance += scene.light_color[i].rgb * falloff * abs(dot(n, l));
     }
     color += base.rgb * irradiance;
+    /* A metal (model's last row: metallic, roughness) shows the world in its mirror direction, times its
+       colour, instead of diffuse light: the sky a metal cladding reflects. Other objects, and the lights'
+       highlights, are not reflected in it (no second bounce). */
+#ifdef METALS
+    float metallic = model[0][3];
+    if (metallic > 0.0) {
+      color = mix(color, emission.rgb + base.rgb * reflected_world(reflect(d, facing), model[1][3]), metallic);
+    }
+#endif
   }
   /* flags.z: the alpha holds the view depth instead (the Exact search's depth): 1 / w is the clip w. */
   frag_color = vec4(color, flags.z > 0.5 ? 1.0 / gl_FragCoord.w : base.a);
@@ -179,11 +257,11 @@ void main()
 _shaders = {}
 
 
-def mesh_shader_info(interface_name, vertex_source, fragment_source, extra_inputs=()):
+def mesh_shader_info(interface_name, vertex_source, fragment_source, extra_inputs=(), extra_outputs=()):
     """Create-info of a shader over (pos, nor, uv) batches passing world_pos, world_nor and tex_uv on.
 
-    extra_inputs: more (type, name) vertex inputs. The caller adds its
-    uniforms, then compiles it with gpu.shader.create_from_info.
+    extra_inputs: more (type, name) vertex inputs; extra_outputs: more (type, name) smooth vertex outputs.
+    The caller adds its uniforms, then compiles it with gpu.shader.create_from_info.
     """
     info = gpu.types.GPUShaderCreateInfo()
     info.vertex_in(0, "VEC3", "pos")
@@ -195,6 +273,8 @@ def mesh_shader_info(interface_name, vertex_source, fragment_source, extra_input
     interface.smooth("VEC3", "world_pos")
     interface.smooth("VEC3", "world_nor")
     interface.smooth("VEC2", "tex_uv")
+    for kind, name in extra_outputs:
+        interface.smooth(kind, name)
     info.vertex_out(interface)
     info.fragment_out(0, "VEC4", "frag_color")
     info.vertex_source(vertex_source)
@@ -209,6 +289,7 @@ void main()
 {
   world_pos = pos;
   world_nor = nor;
+  hit_ray = ray;
   tex_uv = mapped_uv(uv);
   gl_Position = vec4(pixel, 0.0, 1.0);
 }
@@ -217,8 +298,8 @@ void main()
 _point_shader = None
 
 
-def _surface_info(name, vertex_source, extra_inputs=()):
-    info = mesh_shader_info(name, vertex_source, FRAGMENT, extra_inputs)
+def _surface_info(name, vertex_source, extra_inputs=(), extra_outputs=()):
+    info = mesh_shader_info(name, vertex_source, FRAGMENT, extra_inputs, extra_outputs)
     info.define("CUT_BELOW", repr(float(cutout.CUT_BELOW)))
     info.typedef_source(SCENE_STRUCT)
     info.uniform_buf(0, "SceneParams", "scene")
@@ -229,37 +310,45 @@ def _surface_info(name, vertex_source, extra_inputs=()):
     # With the above, the 128 bytes of push constants every GPU backend has.
     info.push_constant("VEC4", "uv_transform")
     info.sampler(0, "FLOAT_2D", "image")
+    info.sampler(1, "FLOAT_2D", "sky")
     return info
 
 
-def surface_shader(cycles_filtering=False):
-    """The lit/unlit, textured/plain surface shader, built once per session for each kind of filtering.
+def surface_shader(cycles_filtering=False, metals=False):
+    """The lit/unlit, textured/plain surface shader, built once per session for each variant.
 
     cycles_filtering: 8-bit sRGB images filtered as a Cycles render filters them (flags.w says which); its
     own variant, as llvmpipe pays for a branch's code even where no fragment takes it: the falling apple's
     pane drawing (R = 80 cm, 16 panes) took 44 ms with the Cycles filtering in the one shader, 30 ms with the
-    single lookup between encoded values it had before, and 19-25 ms with neither.
+    single lookup between encoded values it had before, and 19-25 ms with neither. metals: it draws metals
+    as metals (the sky in their mirror direction), for views that show one; the paper room's four panes
+    took 3.8 ms white without it and 6-7 with it in the one shader (tools/pane_texture_cost.py).
     """
-    shader = _shaders.get(cycles_filtering)
+    shader = _shaders.get((cycles_filtering, metals))
     if shader is None:
         info = _surface_info("cgr_surface_interface", VERTEX)
         if cycles_filtering:
             info.define("CYCLES_FILTERING")
-        shader = _shaders[cycles_filtering] = gpu.shader.create_from_info(info)
+        if metals:
+            info.define("METALS")
+        shader = _shaders[(cycles_filtering, metals)] = gpu.shader.create_from_info(info)
     return shader
 
 
 def surface_shader_built():
-    """Whether both variants of the surface shader are built in this session."""
-    return all(cycles_filtering in _shaders for cycles_filtering in (False, True))
+    """Whether both filtering variants of the surface shader are built in this session."""
+    return all((cycles_filtering, False) in _shaders for cycles_filtering in (False, True))
 
 
 def point_shader():
     """The surface shader's fragment over hits placed at given pixels (render/hit_colours.py), built once."""
     global _point_shader
     if _point_shader is None:
-        info = _surface_info("cgr_point_interface", POINT_VERTEX, (("VEC2", "pixel"),))
+        info = _surface_info("cgr_point_interface", POINT_VERTEX, (("VEC2", "pixel"), ("VEC3", "ray")),
+                             (("VEC3", "hit_ray"),))
         info.define("FULL_RESOLUTION")
+        info.define("HIT_RAYS")  # a hit's view direction is its ray's, not from a pane camera's eye
+        info.define("METALS")  # hits are few: one variant serves them all
         _point_shader = gpu.shader.create_from_info(info)
     return _point_shader
 

@@ -17,6 +17,8 @@ from .. import compat
 IDENTITY_UV = (1.0, 1.0, 0.0, 0.0)
 # How many nodes back a colour is followed, so that a looped or huge tree cannot hold a redraw up.
 MAX_DEPTH = 16
+# Shader nodes that are all mirror-like reflection: drawn as metals (SurfaceLook.metallic 1).
+METAL_NODES = {"BSDF_GLOSSY", "BSDF_ANISOTROPIC", "BSDF_METALLIC"}
 
 
 @dataclass
@@ -28,12 +30,14 @@ class SurfaceLook:
     uv_transform: tuple = IDENTITY_UV  # the image's Mapping: texture coordinate = turn(uv * scale) + location
     uv_rotation: float = 0.0  # radians about Z, applied after the scale
     cutout: bool = False  # the image's alpha cuts the surface out where it is under a half (alpha clipping)
+    metallic: float = 0.0  # 1: a metal, which shows the world in its mirror direction times its colour
+    roughness: float = 0.5  # a metal's: the wider its lobe, the coarser the sky it shows
     unfollowed: str = ""  # the material and the node its colour comes from, where that was not followed
 
     def key(self):
         """Comparable values of everything the look draws with."""
         return (tuple(self.base_color), tuple(self.emission), self.image.name_full if self.image else "",
-                self.unlit, tuple(self.uv_transform), self.uv_rotation, self.cutout)
+                self.unlit, tuple(self.uv_transform), self.uv_rotation, self.cutout, self.metallic, self.roughness)
 
 
 @dataclass
@@ -239,6 +243,15 @@ def _unfollowed(material, *sockets):
     return ""
 
 
+def _finish(node, metallic):
+    """A shader node's metallic and roughness (their own values where linked: a map is not followed)."""
+    roughness = _socket(node, "Roughness")
+    value = float(roughness.default_value) if roughness is not None else 0.5
+    metallic = float(metallic) if math.isfinite(metallic) else 0.0
+    return {"metallic": min(max(metallic, 0.0), 1.0),
+            "roughness": min(max(value, 0.0), 1.0) if math.isfinite(value) else 0.5}
+
+
 def _node_look(node, material, depth=0):
     """The look of the shader node a material's output shows."""
     if node.type == "MIX_SHADER":
@@ -262,23 +275,26 @@ def _node_look(node, material, depth=0):
         alpha = alpha_socket.default_value if alpha_socket is not None else 1.0
         emit = tuple(c * s for c in emission.default_value[:3]) + (0.0,) if emission is not None else (0, 0, 0, 0)
         source = image_source(base)
+        finish = _finish(node, _socket(node, "Metallic").default_value)
         emission_source = image_source(emission) if s > 0 else None
         if source is None and emission_source is not None and max(base.default_value[:3]) == 0:
             # Emission-only Principled: its texture drives the emission.
             return _textured(emission_source, s, alpha, unlit=True,
                              cutout=_alpha_of(alpha_socket, emission_source.image))
         if source is not None:
-            return _textured(source, 1.0, alpha, emission=emit, cutout=_alpha_of(alpha_socket, source.image))
+            return _textured(source, 1.0, alpha, emission=emit, cutout=_alpha_of(alpha_socket, source.image),
+                             **finish)
         return SurfaceLook(base_color=tuple(base.default_value[:3]) + (alpha,), emission=emit,
-                           unfollowed=_unfollowed(material, base, emission if s > 0 else None))
+                           unfollowed=_unfollowed(material, base, emission if s > 0 else None), **finish)
     color = _socket(node, "Color", "Base Color")
+    finish = _finish(node, 1.0) if node.type in METAL_NODES else {}
     # A group's "Color" may be any kind of socket: only a colour's value is a colour.
     if color is not None and color.type == "RGBA":
         source = image_source(color)
         if source is not None:
-            return _textured(source, 1.0, 1.0)
+            return _textured(source, 1.0, 1.0, **finish)
         return SurfaceLook(base_color=tuple(color.default_value[:3]) + (1.0,),
-                           unfollowed=_unfollowed(material, color))
+                           unfollowed=_unfollowed(material, color), **finish)
     return SurfaceLook(base_color=tuple(material.diffuse_color))
 
 

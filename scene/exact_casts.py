@@ -206,7 +206,8 @@ def cast_unseen(unseen, surface, eye, background, cast, pool, timings, before, r
     normals, uv, which, looks = _hit_looks(ray_scene, hits, cast.items, lit)
     drawn = which >= 0
     colours[lit[drawn]] = hit_colours.hit_colours(hits.points[lit[drawn]], normals[drawn], uv[drawn], which[drawn],
-                                                  _unclipped(looks), cast.lighting, pool, cast.cycles_filtering)
+                                                  _unclipped(looks), cast.lighting, pool, cast.cycles_filtering,
+                                                  directions[lit[drawn]], sky)
     colours[lit[~drawn]] = np.nan  # a hit with no surface to shade: the search's guess shows, whatever it is then
     write = np.union1d(rewrite, shade)
     shown = colours[write]

@@ -6,7 +6,9 @@ from curved_glass_reflections.core import sky as core_sky
 
 
 def _sky(pixels, transform=None, strength=1.0):
-    return core_sky.Sky("Sky", np.eye(4) if transform is None else transform, strength, pixels, ())
+    transform = np.eye(4) if transform is None else transform
+    # The key differs whenever what the sky shows does, as world_sky's keys do.
+    return core_sky.Sky("Sky", transform, strength, pixels, (transform.tobytes(), strength, pixels.tobytes()))
 
 
 def test_directions_map_as_blender_maps_them():
@@ -49,3 +51,52 @@ def test_the_reduced_copy_averages_whole_blocks():
     small = core_sky.reduced(pixels, width=4)
     assert small.shape == (2, 4, 3)
     assert np.allclose(small[0, 0], pixels[:2, :2, :3].mean(axis=(0, 1)))
+
+
+def _directions(h, w):
+    """Unit directions of an (h, w) equirectangular image's pixel centres, and their solid angles."""
+    u, v = (np.arange(w) + 0.5) / w, (np.arange(h) + 0.5) / h
+    azimuth, elevation = (0.5 - u) * 2.0 * np.pi, (v - 0.5) * np.pi
+    d = np.stack(np.broadcast_arrays(np.cos(elevation)[:, None] * np.cos(azimuth), np.cos(elevation)[:, None]
+                                     * np.sin(azimuth), np.sin(elevation)[:, None]), axis=-1).reshape(-1, 3)
+    return d, np.repeat(np.cos(elevation) * (np.pi / h) * (2.0 * np.pi / w), w)
+
+
+def _lambert(sky, normal, h=128, w=256):
+    """A white Lambertian surface's radiance under sky, facing normal, by summing over directions."""
+    d, solid_angle = _directions(h, w)
+    return (core_sky.colours(sky, d) * (np.maximum(d @ normal, 0.0) * solid_angle)[:, None]).sum(axis=0) / np.pi
+
+
+def test_a_uniform_world_lights_every_side_with_its_colour():
+    coefficients = core_sky.irradiance_coefficients(np.full((64, 128, 3), 0.7), np.eye(4))
+    normals = np.array([(0, 0, 1.0), (1.0, 0, 0), (0.3, -0.5, 0.8)])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    assert np.allclose(core_sky.sh_basis(normals) @ coefficients, 0.7, atol=1e-3)
+    assert np.allclose(core_sky.sh_basis(normals) @ core_sky.uniform_coefficients((0.7, 0.7, 0.7)), 0.7)
+
+
+def test_a_sky_over_the_horizon_lights_the_ground_and_not_the_ceiling():
+    pixels = np.zeros((64, 128, 3))
+    pixels[32:] = 1.0  # the upper half, bottom row first
+    up_side_down = core_sky.sh_basis(np.array([(0, 0, 1.0), (1.0, 0, 0), (0, 0, -1.0)])) @ (
+        core_sky.irradiance_coefficients(pixels, np.eye(4)))
+    # Facing up: the whole hemisphere (1); on its side: half of it; facing down: none. The mean said 0.5.
+    assert np.allclose(up_side_down[:, 0], (1.0, 0.5, 0.0), atol=0.01)
+    assert np.isclose(core_sky.mean_radiance(pixels)[0], 0.5, atol=0.01)
+
+
+def test_nine_coefficients_light_a_surface_as_the_whole_sky_does():
+    rng = np.random.default_rng(7)
+    pixels = (rng.random((64, 128, 3)) ** 4).astype(np.float32)
+    pixels[40:44, 20:23] = 60.0  # a sun
+    turn = np.eye(4)
+    turn[:3, :3] = ((0, -1, 0), (1, 0, 0), (0, 0, 1))
+    for transform in (np.eye(4), turn):
+        sky = _sky(pixels, transform, strength=1.5)
+        for normal in np.array([(0.2, -0.3, 0.93), (-0.8, 0.1, 0.3), (0.0, 0.6, -0.8)]):
+            normal = normal / np.linalg.norm(normal)
+            exact = _lambert(sky, normal)
+            nine = core_sky.sh_basis(normal[None]) @ sky.irradiance()
+            # Order 2 holds a clamped cosine to within a few per cent of the sky's light, a sun's included.
+            assert np.allclose(nine[0], exact, rtol=0.12, atol=0.02 * exact.max()), (transform[0], normal)
