@@ -11,6 +11,8 @@ data here: the GlassFrame goes to scene/upload.py.
 import time
 from typing import NamedTuple
 
+import bpy
+
 from ..core import atlas
 from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
@@ -21,6 +23,7 @@ from .eye import current_eye, stereo_note
 from .glass_frame import frame_of
 from .glass_objects import facet_camera_names, glass_objects
 from .glass_sets import read_settings, set_members
+from .render_state import STATE, render_running
 from .runtime import RUNTIME
 from .views import facet_views
 
@@ -141,7 +144,9 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
         note_unfollowed(planned, members)
         timings.extra["update_ms"] = (time.perf_counter() - started) * 1000.0
         return frame_of(planned, members, image_name, pixels, timings, eye)
-    sky, sky_note = world_sky.read_sky(scene.world, scene.frame_current_final)
+    # Live in the UI does not wait for the world's bake (seconds): it draws the last one until the new one lands.
+    interactive = STATE.updating and not settings.in_render and not bpy.app.background and not render_running()
+    sky, sky_note = world_sky.read_sky(scene.world, scene.frame_current_final, wait=not interactive)
     # Where the world shows a sky, what meets nothing, and the light a surface gets from the world, is its mean.
     background = sky.mean() if sky is not None else scene_batches.world_color(scene)
     lighting = scene_batches.scene_lighting(scene, depsgraph, visibility, ambient=background)

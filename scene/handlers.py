@@ -14,7 +14,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from ..render import downsample, engine_fallback, exact_shader, exact_surface, gpu_context, shaders, sky_pass
-from . import cameras, changes, image_alpha, live, viewer, world_sky
+from . import cameras, changes, image_alpha, live, viewer, world_bake, world_sky
 from .glass_objects import ATLAS_KEY, FACET_CAMERA_KEY, forget_glass_scan, glass_objects
 from .leftovers import leftover_cameras, remove_leftovers
 from .render_state import STATE
@@ -226,15 +226,27 @@ _HANDLERS = (
 )
 
 
+def _after_world_bake():
+    """A world baked in the background: Live redraws what reflects it."""
+    for scene in bpy.data.scenes:
+        if scene.curved_glass.live and glass_objects(scene):
+            live.request_update(scene)
+
+
 def register():
     for handler_list, function in _HANDLERS:
         if function not in handler_list:
             handler_list.append(function)
+    if _after_world_bake not in world_bake.LISTENERS:
+        world_bake.LISTENERS.append(_after_world_bake)
     changes.register()  # after the others: its handler goes first
     viewer.register()
 
 
 def unregister():
+    while _after_world_bake in world_bake.LISTENERS:
+        world_bake.LISTENERS.remove(_after_world_bake)
+    world_sky.forget()  # ends a bake still running
     viewer.unregister()
     changes.unregister()
     for handler_list, function in _HANDLERS:

@@ -10,11 +10,14 @@ as an HDRI is (core.sky.Sky). A bake is kept per state of the world's
 nodes: a still sky is baked once; an animated one at each frame it changes.
 """
 
+import atexit
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
+import traceback
 from collections import OrderedDict
 
 import bpy
@@ -28,7 +31,12 @@ BAKE_SAMPLES = 4  # a sky is smooth: the samples only anti-alias the sun's disc
 TIMEOUT_S = 120.0
 KEEP = 4  # bakes kept: a sky flipped between a few states (undo, a keyed change) is not baked again
 
+POLL_SECONDS = 0.2  # how often Live looks for a bake running in the background
+
 _bakes = OrderedDict()  # world key -> (Sky or None, note)
+_latest = {}  # world name -> its last good (Sky, note): what Live shows while a newer bake runs
+_job = None  # the BakeJob running in the background, if any
+LISTENERS = []  # called once a background bake is kept (scene/handlers.py: Live redraws)
 _NODE_BASE = None
 
 
@@ -97,54 +105,144 @@ def _last_line(text):
     return (tagged or lines or ["no output"])[-1][:200]
 
 
-def bake(world, frame, width=BAKE_WIDTH, samples=BAKE_SAMPLES):
-    """(height, width, 4) float32 pixels of world as a mirror's rays see it, bottom row first.
+class BakeJob:
+    """One bake in its own process: the world written to a temporary folder, the worker started on it."""
 
-    Raises RuntimeError with the worker's last line when the bake fails.
-    """
-    height = width // 2
-    with tempfile.TemporaryDirectory(prefix="cgr_world_") as folder:
-        source = os.path.join(folder, "world.blend")
-        target = os.path.join(folder, "world.npy")
-        bpy.data.libraries.write(source, {world}, path_remap="ABSOLUTE", compress=False)
+    def __init__(self, key, world, frame, what, width=BAKE_WIDTH, samples=BAKE_SAMPLES):
+        self.key, self.world_name, self.what = key, world.name_full, what
+        self.shape = (width // 2, width, 4)
+        self.folder = tempfile.mkdtemp(prefix="cgr_world_")
+        self.target = os.path.join(self.folder, "world.npy")
+        self.log_path = os.path.join(self.folder, "log.txt")
+        self.started = time.perf_counter()
         try:
-            done = subprocess.run(_command([source, world.name, repr(float(frame)), target, str(width),
-                                            str(height), str(samples)]),
-                                  capture_output=True, text=True, timeout=TIMEOUT_S, stdin=subprocess.DEVNULL)
-        except (OSError, subprocess.TimeoutExpired) as error:
-            raise RuntimeError(str(error).splitlines()[0][:200]) from error
-        if done.returncode != 0 or not os.path.exists(target):
-            raise RuntimeError(_last_line(done.stderr + "\n" + done.stdout))
-        pixels = np.load(target)
-    if pixels.shape != (height, width, 4):
-        raise RuntimeError(f"the bake wrote {pixels.shape}, not ({height}, {width}, 4)")
-    return np.nan_to_num(pixels, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
+            source = os.path.join(self.folder, "world.blend")
+            bpy.data.libraries.write(source, {world}, path_remap="ABSOLUTE", compress=False)
+            with open(self.log_path, "w") as log:
+                self.process = subprocess.Popen(
+                    _command([source, world.name, repr(float(frame)), self.target, str(width), str(width // 2),
+                              str(samples)]), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        except (OSError, RuntimeError, ValueError) as error:
+            self.stop()
+            raise RuntimeError(str(error).splitlines()[0][:200] if str(error) else type(error).__name__) from error
+
+    def running(self):
+        return self.process.poll() is None and time.perf_counter() - self.started < TIMEOUT_S
+
+    def seconds(self):
+        return time.perf_counter() - self.started
+
+    def finish(self):
+        """(height, width, 4) float32 pixels, bottom row first, once the worker ends (waiting for it); the
+        process and its folder are gone after. RuntimeError with the worker's last line where it failed."""
+        try:
+            try:
+                self.process.wait(timeout=max(TIMEOUT_S - self.seconds(), 0.0))
+            except subprocess.TimeoutExpired as error:
+                raise RuntimeError(f"no bake after {TIMEOUT_S:.0f} s") from error
+            if self.process.returncode != 0 or not os.path.exists(self.target):
+                with open(self.log_path, errors="replace") as log:
+                    raise RuntimeError(_last_line(log.read()))
+            pixels = np.load(self.target)
+        finally:
+            self.stop()
+        if pixels.shape != self.shape:
+            raise RuntimeError(f"the bake wrote {pixels.shape}, not {self.shape}")
+        return np.nan_to_num(pixels, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
+
+    def stop(self):
+        """End the process if it still runs, and remove its folder."""
+        process = getattr(self, "process", None)
+        if process is not None and process.poll() is None:
+            process.kill()
+            process.wait()
+        shutil.rmtree(self.folder, ignore_errors=True)
 
 
-def baked_sky(world, frame, what):
-    """(core.sky.Sky or None, note): world baked (what: the node the world shows, in words), or why not."""
-    key = world_key(world, frame)
-    if key in _bakes:
-        _bakes.move_to_end(key)
-        return _bakes[key]
-    started = time.perf_counter()
-    try:
-        texels = bake(world, frame)
-    except RuntimeError as error:
-        result = (None, f"The world's {what} could not be baked for reflections ({error}): reflected as the "
-                        f"Background's own colour")
-    else:
-        seconds = time.perf_counter() - started
-        transform = np.eye(4)
-        sky = core_sky.Sky(None, transform, 1.0, core_sky.reduced(texels), ("baked",) + key, texels)
-        result = (sky, f"The world's {what} is reflected from a {texels.shape[1]} x {texels.shape[0]} bake by "
-                       f"Cycles, made again when the world changes ({seconds:.1f} s)")
+def _failed(what, error):
+    return (None, f"The world's {what} could not be baked for reflections ({error}): reflected as the "
+                  f"Background's own colour")
+
+
+def _keep(key, result):
     _bakes[key] = result
     while len(_bakes) > KEEP:
         _bakes.popitem(last=False)
     return result
 
 
+def _finished(job):
+    """Keep what the job baked under its key: (Sky or None, note)."""
+    try:
+        texels = job.finish()
+    except RuntimeError as error:
+        return _keep(job.key, _failed(job.what, error))
+    sky = core_sky.Sky(None, np.eye(4), 1.0, core_sky.reduced(texels), ("baked",) + job.key, texels)
+    result = (sky, f"The world's {job.what} is reflected from a {texels.shape[1]} x {texels.shape[0]} bake by "
+                   f"Cycles, made again when the world changes ({job.seconds():.1f} s)")
+    _latest[job.world_name] = result
+    return _keep(job.key, result)
+
+
+def _watch():
+    """A timer: once the running bake ends, keep its result and tell the listeners (Live redraws)."""
+    global _job
+    if _job is None:
+        return None
+    if _job.running():
+        return POLL_SECONDS
+    job, _job = _job, None
+    _finished(job)
+    for listener in list(LISTENERS):
+        try:
+            listener()
+        except Exception:  # a timer must never raise into Blender
+            traceback.print_exc()
+    return None
+
+
+def baked_sky(world, frame, what, wait=True):
+    """(core.sky.Sky or None, note): world baked (what: the node the world shows, in words), or why not.
+
+    wait False (Live in the UI): a bake not made yet runs in the background, the last bake of the world
+    (or None) is returned meanwhile, and LISTENERS are called once it is kept; a newer state of the world
+    replaces a bake still running, so a dragged slider is baked where it stops.
+    """
+    global _job
+    key = world_key(world, frame)
+    if key in _bakes:
+        _bakes.move_to_end(key)
+        return _bakes[key]
+    if _job is not None and _job.key != key:
+        _job.stop()
+        _job = None
+    if _job is None:
+        try:
+            _job = BakeJob(key, world, frame, what)
+        except RuntimeError as error:
+            return _keep(key, _failed(what, error))
+    if wait:
+        job, _job = _job, None
+        return _finished(job)
+    if not bpy.app.timers.is_registered(_watch):
+        bpy.app.timers.register(_watch, first_interval=POLL_SECONDS)
+    last = _latest.get(world.name_full)
+    shown = "the world's last bake" if last is not None else "the Background's own colour"
+    return (last[0] if last is not None else None,
+            f"The world's {what} is being baked for reflections ({_job.seconds():.1f} s so far): they show "
+            f"{shown} meanwhile")
+
+
 def forget():
-    """Drop the bakes (a new file)."""
+    """Drop the bakes and end one still running (a new file, unregister)."""
+    global _job
+    if _job is not None:
+        _job.stop()
+        _job = None
+    if bpy.app.timers.is_registered(_watch):
+        bpy.app.timers.unregister(_watch)
     _bakes.clear()
+    _latest.clear()
+
+
+atexit.register(forget)  # a bake still running when Blender quits leaves no process or folder behind

@@ -104,13 +104,14 @@ def _environment(background):
     return core_sky.Sky(image.name_full, transform, strength, pixels, key), ""
 
 
-def read_sky(world, frame):
+def read_sky(world, frame, wait=True):
     """(core.sky.Sky or None, note): what the world shows reflections, at frame.
 
     None where it is one colour (world_color's). An HDRI behind the
     Background, through at most one Mapping node, is drawn from its own
     image; anything else the output shows (a Sky Texture, a gradient, a Mix
-    Shader, a Light Path trick) is baked (scene/world_bake.py).
+    Shader, a Light Path trick) is baked (scene/world_bake.py), in the
+    background where not wait (world_bake.baked_sky).
     """
     if world is None or not compat.uses_nodes(world):
         return None, ""
@@ -126,7 +127,7 @@ def read_sky(world, frame):
         if shown is None:
             return None, ""
         what = shown.bl_label if background is None else "Background strength"
-    return world_bake.baked_sky(world, frame, what)
+    return world_bake.baked_sky(world, frame, what, wait)
 
 
 def forget():

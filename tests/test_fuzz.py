@@ -378,10 +378,12 @@ WRITES_ALLOWED = {
     ("scene/farm.py", "os.rmdir"): "the farm job folder the user chose, when it is empty, before the rename",
     ("scene/farm.py", "os.replace"): "the staging folder renamed to the farm job folder the user chose",
     ("scene/farm.py", "shutil.rmtree"): "the farm job's own staging folder, when writing failed",
-    ("scene/world_bake.py", "bpy.data.libraries.write"): "the world to bake, a .blend in a "
-                                                         "tempfile.TemporaryDirectory() removed after the bake",
+    ("scene/world_bake.py", "bpy.data.libraries.write"): "the world to bake, a .blend in a tempfile.mkdtemp() "
+                                                         "folder removed after the bake",
+    ("scene/world_bake.py", "open"): "the bake's log, in that folder",
+    ("scene/world_bake.py", "shutil.rmtree"): "that folder, once the bake is read or stopped",
     ("scene/world_bake_worker.py", "bpy.ops.render.render(write_still)"): "the world's bake, an EXR in the "
-                                                                          "tempfile.TemporaryDirectory() its caller "
+                                                                          "tempfile.mkdtemp() folder its caller "
                                                                           "made",
     ("scene/world_bake_worker.py", "np.save"): "that bake's pixels, into the same temporary folder (no pickles)",
     ("benchmark/runner.py", "os.makedirs"): "the --out folder of `curved_glass bench`",

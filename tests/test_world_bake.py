@@ -91,13 +91,13 @@ def bakes(monkeypatch):
 
     world_bake.forget()
     made = []
-    real = world_bake.bake
 
-    def counted(world, frame, *args, **kwargs):
-        made.append(world.name)
-        return real(world, frame, *args, **kwargs)
+    class Counted(world_bake.BakeJob):
+        def __init__(self, key, world, *args, **kwargs):
+            made.append(world.name)
+            super().__init__(key, world, *args, **kwargs)
 
-    monkeypatch.setattr(world_bake, "bake", counted)
+    monkeypatch.setattr(world_bake, "BakeJob", Counted)
     return made
 
 
