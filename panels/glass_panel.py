@@ -159,9 +159,11 @@ class CURVED_GLASS_PT_look(_GlassTab, bpy.types.Panel):
             sub.prop(settings, "viewport_anti_aliasing")
         if settings.draw_mode == "VIEWPORT":
             col.prop(settings, "viewport_shading")
-            stats = RUNTIME.stats.get(obj.name)
-            if stats is not None and stats.note:
-                _wrapped(self.layout, stats.note, icon="INFO")
+        # How the last update drew (a world being baked, lights or materials left out): open by default,
+        # where the Stats below are not.
+        stats = RUNTIME.stats.get(obj.name)
+        if stats is not None and stats.note:
+            _wrapped(self.layout, stats.note, icon="INFO")
 
 
 class CURVED_GLASS_PT_stats(_GlassTab, bpy.types.Panel):
