@@ -179,7 +179,8 @@ class ViewDrawer:
             gpu.state.depth_mask_set(True)
             gpu.state.face_culling_set("NONE")
             surface.bind()
-            block = atlas_renderer.scene_block(self.view_projection, self.camera.clip_plane, self.lighting)
+            block = atlas_renderer.scene_block(self.view_projection, self.camera.clip_plane, self.lighting,
+                                               self.camera.location)
             surface.uniform_block("scene", block)
             atlas_renderer.draw_items(surface, self.items, textures)
             shader = self.shader

@@ -52,7 +52,7 @@ def pane_times(width, height, views, items, lighting, textures, exact):
             seen = np.flatnonzero(planning.boxes_in_frustum(planning.frustum_planes(camera), boxes))
             seen = seen[atlas_renderer.front_to_back(boxes.mean(axis=1)[seen], camera.location)]
             block = atlas_renderer.scene_block(camera.projection_matrix() @ camera.view_matrix(),
-                                               camera.clip_plane, lighting)
+                                               camera.clip_plane, lighting, camera.location)
             best = float("inf")
             for _draw in range(DRAWS):
                 framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)
