@@ -60,28 +60,32 @@ def sh_basis(d):
     return terms * SH_CONSTANTS
 
 
+def equirectangular_directions(h, w):
+    """(h * w, 3) unit directions of an (h, w) equirectangular image's pixel centres (bottom row first), as
+    texture_uv maps them, and (h * w,) the solid angle each pixel covers."""
+    u = (np.arange(w) + 0.5) / w
+    v = (np.arange(h) + 0.5) / h
+    azimuth = (0.5 - u) * 2.0 * np.pi  # texture_uv's inverse
+    elevation = (v - 0.5) * np.pi
+    d = np.stack(np.broadcast_arrays(np.cos(elevation)[:, None] * np.cos(azimuth)[None, :],
+                                     np.cos(elevation)[:, None] * np.sin(azimuth)[None, :],
+                                     np.sin(elevation)[:, None]), axis=-1).reshape(-1, 3)
+    return d, np.repeat(np.cos(elevation) * (np.pi / h) * (2.0 * np.pi / w), w)
+
+
 def irradiance_coefficients(pixels, transform):
     """(9, 3): what a white Lambertian surface facing n shows under the equirectangular sky pixels (h, w, 3)
     (sh_basis(n) @ them), the sky's light over the hemisphere about n, its sun included.
 
-    transform: the sky's (4, 4), from a world direction to the texture's (Sky.transform). Nine numbers per
-    channel hold a diffuse surface's light to within a few per cent for any sky; the sky's mean alone lit
-    a sunlit street as if half of it were the dark ground below the horizon.
+    transform: the sky's (4, 4), from a world direction to the texture's vector (Sky.transform). The sky is
+    read along world directions, one per pixel, as colours reads it, whatever the transform (a Mapping's
+    location or scale moves texels off their directions). Nine numbers per channel hold a diffuse
+    surface's light to within a few per cent for any sky; the sky's mean alone lit a sunlit street as if
+    half of it were the dark ground below the horizon.
     """
     h, w = pixels.shape[:2]
-    u = (np.arange(w) + 0.5) / w
-    v = (np.arange(h) + 0.5) / h
-    # texture_uv's inverse: u = 0.5 - atan2(t.y, t.x) / 2 pi, v = 0.5 + elevation / pi.
-    azimuth = (0.5 - u) * 2.0 * np.pi
-    elevation = (v - 0.5) * np.pi
-    t = np.stack(np.broadcast_arrays(np.cos(elevation)[:, None] * np.cos(azimuth)[None, :],
-                                     np.cos(elevation)[:, None] * np.sin(azimuth)[None, :],
-                                     np.sin(elevation)[:, None]), axis=-1).reshape(-1, 3)
-    rotation = np.asarray(transform, dtype=np.float64)[:3, :3]
-    d = np.linalg.solve(rotation, (t - transform[:3, 3]).T).T if np.linalg.det(rotation) else t
-    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
-    solid_angle = np.repeat(np.cos(elevation) * (np.pi / h) * (2.0 * np.pi / w), w)
-    radiance = pixels[..., :3].reshape(-1, 3).astype(np.float64)
+    d, solid_angle = equirectangular_directions(h, w)
+    radiance = colours(Sky(None, np.asarray(transform, dtype=np.float64), 1.0, pixels, ()), d).astype(np.float64)
     projected = sh_basis(d).T @ (radiance * solid_angle[:, None])
     return projected * SH_COSINE[:, None]
 

@@ -273,8 +273,7 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
     if not passes:
         return _filled(width, height, clear_colour), _finished(timings, start, with_depth)
     offscreen = pool.acquire(width * factor, height * factor)
-    metals = any(look.metallic > 0.0 for item in items for look in item.looks)
-    shader = shaders.surface_shader(cycles_filtering, metals)
+    metal = np.array([any(look.metallic > 0.0 for look in item.looks) for item in items], dtype=bool)
     textures = ImageTextures(cycles_filtering)
     sky_texture = sky_pass.sky_texture(sky) if sky is not None else None
     with offscreen.bind():
@@ -299,11 +298,6 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
             gpu.state.scissor_set(*(factor * v for v in rect))
             cam = view.camera
             view_projection = cam.projection_matrix() @ cam.view_matrix()
-            shader.bind()  # again after the last view's sky
-            block = scene_block(view_projection, cam.clip_plane, lighting, cam.location, sky,
-                                sky_texture)  # held while the view draws
-            shader.uniform_block("scene", block)
-            sky_sampler(shader, sky_texture)
             # Only what the view can see: each draw call costs, even when nothing of it lands.
             seen = (planning.boxes_in_frustum(planning.frustum_planes(cam), boxes) if cull_objects
                     else np.ones(len(items), dtype=bool))
@@ -311,6 +305,13 @@ def render_atlas(width, height, views, items, lighting, background, pool, cull_o
                 seen[seen] = pane_regions.meeting(view_projection, view.tile, boxes[seen], rect)  # what lands there
             shown = np.flatnonzero(seen)
             shown = shown[front_to_back(centres[shown], cam.location)]
+            # The metals' variant only where the view shows one: it costs every fragment.
+            shader = shaders.surface_shader(cycles_filtering, bool(metal[shown].any()))
+            shader.bind()  # again after the last view's sky
+            block = scene_block(view_projection, cam.clip_plane, lighting, cam.location, sky,
+                                sky_texture)  # held while the view draws
+            shader.uniform_block("scene", block)
+            sky_sampler(shader, sky_texture)
             draw_items(shader, [items[i] for i in shown], textures, with_depth)
             if sky_texture is not None:  # behind what was drawn, in the texels nothing covered
                 sky_pass.draw_sky(sky, sky_texture, view_projection, exact.SKY_DEPTH if with_depth else 1.0)

@@ -11,6 +11,7 @@ nodes: a still sky is baked once; an animated one at each frame it changes.
 """
 
 import atexit
+import math
 import os
 import shutil
 import subprocess
@@ -32,9 +33,11 @@ TIMEOUT_S = 120.0
 KEEP = 4  # bakes kept: a sky flipped between a few states (undo, a keyed change) is not baked again
 
 POLL_SECONDS = 0.2  # how often Live looks for a bake running in the background
+RETRY_S = 30.0  # a failed bake (a busy or full machine) is tried again after this, not at every update
 
 _bakes = OrderedDict()  # world key -> (Sky or None, note)
 _latest = {}  # world name -> its last good (Sky, note): what Live shows while a newer bake runs
+_failed_at = {}  # world key -> when its bake failed (time.monotonic)
 _job = None  # the BakeJob running in the background, if any
 LISTENERS = []  # called once a background bake is kept (scene/handlers.py: Live redraws)
 _NODE_BASE = None
@@ -47,22 +50,39 @@ def _node_base():
     return _NODE_BASE
 
 
-def _value(value):
-    """A hashable stand-in for an RNA value: numbers and strings as they are, arrays as tuples, IDs by state."""
-    if value is None or isinstance(value, (bool, int, float, str)):
+STRUCT_DEPTH = 4  # how deep a node's structs are read (a Color Ramp's elements, a curve's points)
+
+
+def _value(value, depth=0):
+    """A hashable stand-in for an RNA value: numbers and strings as they are (a NaN as a word: it equals no
+    other, and the key would never be found again), arrays as tuples, IDs by state, structs by their
+    properties (a Color Ramp, a curve mapping, a texture node's colour mapping)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else repr(value)
+    if value is None or isinstance(value, (bool, int, str)):
         return value
     if isinstance(value, bpy.types.Image):
         return ("image", value.name_full, value.filepath_raw, tuple(value.size), value.is_dirty, value.source)
     if isinstance(value, bpy.types.ID):
         return ("id", value.name_full)
+    if isinstance(value, bpy.types.bpy_struct):
+        return _struct(value, depth + 1)
     try:
-        return tuple(_value(v) for v in value)
+        return tuple(_value(v, depth + 1) for v in value)
     except TypeError:
-        return type(value).__name__  # a struct (a node's texture mapping): its identity does not matter
+        return type(value).__name__
+
+
+def _struct(struct, depth):
+    if depth > STRUCT_DEPTH:
+        return type(struct).__name__
+    return tuple((p.identifier, _value(getattr(struct, p.identifier, None), depth))
+                 for p in struct.bl_rna.properties if p.identifier != "rna_type")
 
 
 def _tree_key(tree, seen):
-    """The state of a node tree and the groups it uses: every node's settings, inputs and links."""
+    """The state of a node tree and the groups it uses: every node's settings, inputs, outputs (a Value or
+    RGB node keeps its value there) and links."""
     if tree is None or tree.name_full in seen:
         return None
     seen.add(tree.name_full)
@@ -71,24 +91,38 @@ def _tree_key(tree, seen):
     for node in tree.nodes:
         settings = tuple((p.identifier, _value(getattr(node, p.identifier, None)))
                          for p in node.bl_rna.properties if p.identifier not in base and p.type != "COLLECTION")
-        inputs = tuple((s.identifier, s.is_linked, _value(getattr(s, "default_value", None))) for s in node.inputs)
+        sockets = tuple((s.identifier, s.is_linked, _value(getattr(s, "default_value", None)))
+                        for s in (*node.inputs, *node.outputs))
         group = _tree_key(node.node_tree, seen) if node.type == "GROUP" else None
-        nodes.append((node.name, node.bl_idname, node.mute, settings, inputs, group))
+        nodes.append((node.name, node.bl_idname, node.mute, settings, sockets, group))
     links = tuple((link.from_node.name, link.from_socket.identifier, link.to_node.name, link.to_socket.identifier,
                    link.is_muted) for link in tree.links)
     return tuple(nodes), links
 
 
+def _trees(tree, found):
+    """tree and the node groups it uses, each once."""
+    if tree is not None and tree not in found:
+        found.append(tree)
+        for node in tree.nodes:
+            if node.type == "GROUP":
+                _trees(node.node_tree, found)
+    return found
+
+
 def _animated(world):
-    holders = [world, world.node_tree]
-    return any(h is not None and h.animation_data is not None
-               and (h.animation_data.action is not None or len(h.animation_data.drivers)) for h in holders)
+    """Whether the world's nodes (or their groups) are keyed or driven: the bake is then the frame's."""
+    return any(tree.animation_data is not None
+               and (tree.animation_data.action is not None or len(tree.animation_data.drivers))
+               for tree in _trees(world.node_tree, []))
 
 
 def world_key(world, frame):
-    """What the bake of world depends on (frame only where the world or its nodes are animated)."""
+    """What the bake of world depends on: its nodes' state, and the frame where they are animated (their
+    values are read from the file's data, which a render's frame may not have written back)."""
+    visibility = getattr(world, "cycles_visibility", None)
     return (world.name_full, bpy.app.version, _tree_key(world.node_tree, set()),
-            float(frame) if _animated(world) else None)
+            _value(visibility) if visibility is not None else None, float(frame) if _animated(world) else None)
 
 
 def _command(arguments):
@@ -105,6 +139,24 @@ def _last_line(text):
     return (tagged or lines or ["no output"])[-1][:200]
 
 
+def _write_world(world, path):
+    """Write world to the .blend at path; returns the name the worker finds it under.
+
+    A world linked from a library would be written as a link to it: a local copy is written instead,
+    then removed.
+    """
+    if world.library is None:
+        bpy.data.libraries.write(path, {world}, path_remap="ABSOLUTE", compress=False)
+        return world.name
+    copy = world.copy()
+    try:
+        name = copy.name
+        bpy.data.libraries.write(path, {copy}, path_remap="ABSOLUTE", compress=False)
+    finally:
+        bpy.data.worlds.remove(copy)
+    return name
+
+
 class BakeJob:
     """One bake in its own process: the world written to a temporary folder, the worker started on it."""
 
@@ -117,12 +169,15 @@ class BakeJob:
         self.started = time.perf_counter()
         try:
             source = os.path.join(self.folder, "world.blend")
-            bpy.data.libraries.write(source, {world}, path_remap="ABSOLUTE", compress=False)
+            name = _write_world(world, source)
+            # The worker's Blender keeps its own temporary folder in this one: it ends without removing it.
+            env = {**os.environ, "TMPDIR": self.folder, "TEMP": self.folder, "TMP": self.folder}
             with open(self.log_path, "w") as log:
                 self.process = subprocess.Popen(
-                    _command([source, world.name, repr(float(frame)), self.target, str(width), str(width // 2),
-                              str(samples)]), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        except (OSError, RuntimeError, ValueError) as error:
+                    _command([source, name, repr(float(frame)), self.target, str(width), str(width // 2),
+                              str(samples)]), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                    env=env, creationflags=getattr(subprocess, "CREATE_NO_WINDOW", 0))
+        except (OSError, RuntimeError, ValueError, ReferenceError) as error:
             self.stop()
             raise RuntimeError(str(error).splitlines()[0][:200] if str(error) else type(error).__name__) from error
 
@@ -144,6 +199,8 @@ class BakeJob:
                 with open(self.log_path, errors="replace") as log:
                     raise RuntimeError(_last_line(log.read()))
             pixels = np.load(self.target)
+        except (OSError, ValueError) as error:  # the log or the pixels unreadable
+            raise RuntimeError(str(error).splitlines()[0][:200] if str(error) else type(error).__name__) from error
         finally:
             self.stop()
         if pixels.shape != self.shape:
@@ -159,7 +216,8 @@ class BakeJob:
         shutil.rmtree(self.folder, ignore_errors=True)
 
 
-def _failed(what, error):
+def _failed(key, what, error):
+    _failed_at[key] = time.monotonic()
     return (None, f"The world's {what} could not be baked for reflections ({error}): reflected as the "
                   f"Background's own colour")
 
@@ -176,7 +234,7 @@ def _finished(job):
     try:
         texels = job.finish()
     except RuntimeError as error:
-        return _keep(job.key, _failed(job.what, error))
+        return _keep(job.key, _failed(job.key, job.what, error))
     sky = core_sky.Sky(None, np.eye(4), 1.0, core_sky.reduced(texels), ("baked",) + job.key, texels)
     result = (sky, f"The world's {job.what} is reflected from a {texels.shape[1]} x {texels.shape[0]} bake by "
                    f"Cycles, made again when the world changes ({job.seconds():.1f} s)")
@@ -210,7 +268,7 @@ def baked_sky(world, frame, what, wait=True):
     """
     global _job
     key = world_key(world, frame)
-    if key in _bakes:
+    if key in _bakes and (_bakes[key][0] is not None or time.monotonic() - _failed_at.get(key, 0.0) < RETRY_S):
         _bakes.move_to_end(key)
         return _bakes[key]
     if _job is not None and _job.key != key:
@@ -220,7 +278,7 @@ def baked_sky(world, frame, what, wait=True):
         try:
             _job = BakeJob(key, world, frame, what)
         except RuntimeError as error:
-            return _keep(key, _failed(what, error))
+            return _keep(key, _failed(key, what, error))
     if wait:
         job, _job = _job, None
         return _finished(job)
@@ -243,6 +301,7 @@ def forget():
         bpy.app.timers.unregister(_watch)
     _bakes.clear()
     _latest.clear()
+    _failed_at.clear()
 
 
 atexit.register(forget)  # a bake still running when Blender quits leaves no process or folder behind

@@ -51,7 +51,8 @@ def as_mirror_ray(tree, done):
                 continue
             value = tree.nodes.new("ShaderNodeValue")
             value.outputs[0].default_value = MIRROR_RAY.get(output.name, 0.0)
-            for to_socket in [link.to_socket for link in output.links]:
+            # A muted link reads as no link at all, as Cycles reads it: left as it is.
+            for to_socket in [link.to_socket for link in output.links if not link.is_muted]:
                 tree.links.new(value.outputs[0], to_socket)  # replaces the input's link
 
 

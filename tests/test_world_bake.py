@@ -203,3 +203,80 @@ def test_a_failed_bake_is_said_and_reflects_the_background_colour(addon, monkeyp
     assert "The world's Sky Texture could not be baked for reflections (no Cycles here)" in note, note
     after = _data_counts()
     assert after["worlds"] == before["worlds"] and after["scenes"] == before["scenes"]
+
+
+def test_the_bake_follows_every_edit_of_the_world_and_a_nan_keeps_its_key(addon):
+    """Helper 28: a Color Ramp, an RGB or Value node and a NaN left the key as it was, or made a new one each
+    update (a NaN equals nothing): a stale bake shown, or a bake without end."""
+    from curved_glass_reflections.scene import world_bake
+
+    scene = _scene()
+    world, nodes, links = _world(scene, "Gradient")
+    background = next(n for n in nodes if n.type == "BACKGROUND")
+    ramp = nodes.new("ShaderNodeValToRGB")
+    links.new(nodes.new("ShaderNodeTexGradient").outputs["Fac"], ramp.inputs["Fac"])
+    links.new(ramp.outputs["Color"], background.inputs["Color"])
+    rgb, value = nodes.new("ShaderNodeRGB"), nodes.new("ShaderNodeValue")
+    links.new(value.outputs[0], background.inputs["Strength"])
+    edits = [lambda: setattr(ramp.color_ramp.elements[1], "color", (0.2, 0.4, 0.9, 1.0)),
+             lambda: setattr(ramp.color_ramp.elements[0], "position", 0.3),
+             lambda: setattr(rgb.outputs[0], "default_value", (0.9, 0.1, 0.1, 1.0)),
+             lambda: setattr(value.outputs[0], "default_value", 2.5)]
+    for edit in edits:
+        before = world_bake.world_key(world, 1.0)
+        edit()
+        assert world_bake.world_key(world, 1.0) != before
+    background.inputs["Strength"].default_value = float("nan")
+    assert world_bake.world_key(world, 1.0) == world_bake.world_key(world, 1.0)
+
+
+def test_a_world_linked_from_a_library_is_baked(addon, bakes, tmp_path):
+    from curved_glass_reflections.scene import world_bake
+
+    scene = _scene()
+    world, _sky = _sky_world(scene)
+    library = str(tmp_path / "sky_library.blend")
+    bpy.data.libraries.write(library, {world})
+    scene.world = None
+    bpy.data.worlds.remove(world)
+    with bpy.data.libraries.load(library, link=True) as (_source, linked):
+        linked.worlds = ["Sky"]
+    world = linked.worlds[0]
+    assert world.library is not None
+    scene.world = world
+    worlds = len(bpy.data.worlds)
+    sky, note = world_bake.baked_sky(world, 1.0, "Sky Texture")
+    assert sky is not None, note
+    assert float(sky.texels[..., :3].max()) > 0.01
+    assert len(bpy.data.worlds) == worlds, "the local copy written for the bake was left behind"
+
+
+def test_a_bake_leaves_no_folder_behind_and_a_failed_one_is_tried_again(addon, bakes, monkeypatch, tmp_path):
+    """Helper 28: the worker's Blender left its own blender_* folder in the temporary folder at every bake."""
+    import os
+    import sys
+    import tempfile
+
+    from curved_glass_reflections.scene import world_bake
+
+    private = tmp_path / "tmp"
+    private.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(private))  # where the bakes' folders go, away from others'
+    monkeypatch.setenv("TMPDIR", str(private))  # and where the worker's Blender would put its own
+    scene = _scene()
+    world, _sky = _sky_world(scene)
+    # A bake replaced while it runs is stopped: its process and folder go.
+    world_bake.BakeJob(("stopped",), world, 1.0, "Sky Texture").stop()
+    real = world_bake._command
+    failing = [sys.executable, "-c", "import sys; print('CGR_BAKE_ERROR: busy', file=sys.stderr); sys.exit(1)"]
+    monkeypatch.setattr(world_bake, "_command", lambda arguments: failing)
+    sky, note = world_bake.baked_sky(world, 1.0, "Sky Texture")
+    assert sky is None and "(busy)" in note
+    monkeypatch.setattr(world_bake, "_command", real)
+    assert world_bake.baked_sky(world, 1.0, "Sky Texture")[0] is None, "a failure is kept a while"
+    key = world_bake.world_key(world, 1.0)
+    world_bake._failed_at[key] -= world_bake.RETRY_S + 1.0
+    sky, note = world_bake.baked_sky(world, 1.0, "Sky Texture")
+    assert sky is not None, note
+    own = os.path.basename(os.path.normpath(bpy.app.tempdir))  # this Blender's own, made on a new file here
+    assert [name for name in os.listdir(private) if name != own] == [], f"left behind: {os.listdir(private)}"

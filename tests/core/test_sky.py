@@ -53,18 +53,9 @@ def test_the_reduced_copy_averages_whole_blocks():
     assert np.allclose(small[0, 0], pixels[:2, :2, :3].mean(axis=(0, 1)))
 
 
-def _directions(h, w):
-    """Unit directions of an (h, w) equirectangular image's pixel centres, and their solid angles."""
-    u, v = (np.arange(w) + 0.5) / w, (np.arange(h) + 0.5) / h
-    azimuth, elevation = (0.5 - u) * 2.0 * np.pi, (v - 0.5) * np.pi
-    d = np.stack(np.broadcast_arrays(np.cos(elevation)[:, None] * np.cos(azimuth), np.cos(elevation)[:, None]
-                                     * np.sin(azimuth), np.sin(elevation)[:, None]), axis=-1).reshape(-1, 3)
-    return d, np.repeat(np.cos(elevation) * (np.pi / h) * (2.0 * np.pi / w), w)
-
-
 def _lambert(sky, normal, h=128, w=256):
     """A white Lambertian surface's radiance under sky, facing normal, by summing over directions."""
-    d, solid_angle = _directions(h, w)
+    d, solid_angle = core_sky.equirectangular_directions(h, w)
     return (core_sky.colours(sky, d) * (np.maximum(d @ normal, 0.0) * solid_angle)[:, None]).sum(axis=0) / np.pi
 
 
@@ -92,7 +83,11 @@ def test_nine_coefficients_light_a_surface_as_the_whole_sky_does():
     pixels[40:44, 20:23] = 60.0  # a sun
     turn = np.eye(4)
     turn[:3, :3] = ((0, -1, 0), (1, 0, 0), (0, 0, 1))
-    for transform in (np.eye(4), turn):
+    # A Mapping's location and a squashed scale move the texels off their directions (helper 28: the light
+    # from above came out 0.40 where the sky gives 1.0).
+    moved, squashed = np.eye(4), np.diag((1.0, 1.0, 2.0, 1.0))
+    moved[:3, 3] = (0.0, 0.0, 0.5)
+    for transform in (np.eye(4), turn, moved, squashed):
         sky = _sky(pixels, transform, strength=1.5)
         for normal in np.array([(0.2, -0.3, 0.93), (-0.8, 0.1, 0.3), (0.0, 0.6, -0.8)]):
             normal = normal / np.linalg.norm(normal)
