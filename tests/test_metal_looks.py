@@ -39,8 +39,10 @@ def _hdri_world(scene):
 
 
 def _metal(name, kind, colour, roughness):
+    from curved_glass_reflections import compat
+
     material = bpy.data.materials.new(name)
-    material.use_nodes = True
+    compat.enable_nodes(material)  # use_nodes is deprecated from Blender 5.0
     nodes = material.node_tree.nodes
     nodes.clear()
     output = nodes.new("ShaderNodeOutputMaterial")
