@@ -77,7 +77,7 @@ def _mapping_transform(vector_socket):
 
 
 def _shown_node(world):
-    """The node the world's output shows, in words, or None where the output is not linked."""
+    """The node the world's output shows, or None where the output is not linked."""
     for node in world.node_tree.nodes:
         if node.type == "OUTPUT_WORLD" and node.inputs["Surface"].is_linked:
             return node.inputs["Surface"].links[0].from_node
