@@ -195,6 +195,8 @@ class BakeJob:
                 self.process.wait(timeout=max(TIMEOUT_S - self.seconds(), 0.0))
             except subprocess.TimeoutExpired as error:
                 raise RuntimeError(f"no bake after {TIMEOUT_S:.0f} s") from error
+            if self.process.returncode < 0:  # killed: out of memory, or by hand
+                raise RuntimeError(f"its Blender process was stopped by signal {-self.process.returncode}")
             if self.process.returncode != 0 or not os.path.exists(self.target):
                 with open(self.log_path, errors="replace") as log:
                     raise RuntimeError(_last_line(log.read()))
@@ -250,7 +252,14 @@ def _watch():
     if _job.running():
         return POLL_SECONDS
     job, _job = _job, None
-    _finished(job)
+    if _finished(job)[0] is None and not bpy.app.timers.is_registered(_tell_listeners):
+        # Failed (a busy machine, a killed process): Live asks again once the failure may be tried again.
+        bpy.app.timers.register(_tell_listeners, first_interval=RETRY_S + POLL_SECONDS)
+    _tell_listeners()
+    return None
+
+
+def _tell_listeners():
     for listener in list(LISTENERS):
         try:
             listener()
@@ -271,7 +280,8 @@ def baked_sky(world, frame, what, wait=True):
     if key in _bakes and (_bakes[key][0] is not None or time.monotonic() - _failed_at.get(key, 0.0) < RETRY_S):
         _bakes.move_to_end(key)
         return _bakes[key]
-    if _job is not None and _job.key != key:
+    stopped = _job is not None and _job.key != key
+    if stopped:
         _job.stop()
         _job = None
     if _job is None:
@@ -281,14 +291,19 @@ def baked_sky(world, frame, what, wait=True):
             return _keep(key, _failed(key, what, error))
     if wait:
         job, _job = _job, None
-        return _finished(job)
+        result = _finished(job)
+        if stopped:
+            # Another world's (or state's) bake was stopped for this one: Live asks again for what it shows
+            # (helper 29: a second scene's bake stopped by an Update of the first stayed unbaked). Not where
+            # Live itself replaces a bake: two scenes' Live would stop each other's without end.
+            _tell_listeners()
+        return result
     if not bpy.app.timers.is_registered(_watch):
         bpy.app.timers.register(_watch, first_interval=POLL_SECONDS)
     last = _latest.get(world.name_full)
     shown = "the world's last bake" if last is not None else "the Background's own colour"
     return (last[0] if last is not None else None,
-            f"The world's {what} is being baked for reflections ({_job.seconds():.1f} s so far): they show "
-            f"{shown} meanwhile")
+            f"The world's {what} is being baked for reflections: they show {shown} meanwhile")
 
 
 def forget():
@@ -297,8 +312,9 @@ def forget():
     if _job is not None:
         _job.stop()
         _job = None
-    if bpy.app.timers.is_registered(_watch):
-        bpy.app.timers.unregister(_watch)
+    for timer in (_watch, _tell_listeners):
+        if bpy.app.timers.is_registered(timer):
+            bpy.app.timers.unregister(timer)
     _bakes.clear()
     _latest.clear()
     _failed_at.clear()

@@ -280,3 +280,34 @@ def test_a_bake_leaves_no_folder_behind_and_a_failed_one_is_tried_again(addon, b
     assert sky is not None, note
     own = os.path.basename(os.path.normpath(bpy.app.tempdir))  # this Blender's own, made on a new file here
     assert [name for name in os.listdir(private) if name != own] == [], f"left behind: {os.listdir(private)}"
+
+
+def test_a_bake_stopped_for_another_world_is_asked_for_again(addon, bakes, monkeypatch):
+    """Helper 29: an Update in one scene stopped the other scene's bake running for Live, and nothing asked for it
+    again: that glass stayed on its old sky."""
+    from curved_glass_reflections.scene import world_bake
+
+    scene = _scene()
+    first, _sky = _sky_world(scene)
+    second, second_sky = _sky_world(scene)
+    second_sky.sun_elevation = math.radians(50.0)
+    asked = []
+    monkeypatch.setattr(world_bake, "LISTENERS", [lambda: asked.append(True)])
+    shown, note = world_bake.baked_sky(second, 1.0, "Sky Texture", wait=False)
+    assert shown is None and "is being baked for reflections" in note
+    assert world_bake._job is not None
+    sky, _note = world_bake.baked_sky(first, 1.0, "Sky Texture", wait=True)
+    assert sky is not None and world_bake._job is None
+    assert asked == [True], "Live was not asked to draw the second world again"
+    assert world_bake.baked_sky(second, 1.0, "Sky Texture", wait=True)[0] is not None
+
+
+def test_a_killed_bake_says_so(addon, bakes):
+    from curved_glass_reflections.scene import world_bake
+
+    scene = _scene()
+    world, _sky = _sky_world(scene)
+    job = world_bake.BakeJob(("killed",), world, 1.0, "Sky Texture")
+    job.process.kill()
+    with pytest.raises(RuntimeError, match="stopped by signal 9"):
+        job.finish()
