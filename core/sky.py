@@ -34,15 +34,26 @@ class Sky:
         """The sky's mean radiance over the sphere, times its strength: a diffuse surface's light from it."""
         return tuple(float(c) for c in mean_radiance(self.pixels) * self.strength)
 
-    def irradiance(self):
-        """(9, 3) irradiance_coefficients of the sky, times its strength, worked out once per sky."""
-        if self.key not in _irradiance:
-            _irradiance.clear()  # one sky at a time
-            _irradiance[self.key] = irradiance_coefficients(self.pixels, self.transform) * self.strength
-        return _irradiance[self.key]
+    def light(self):
+        """(coefficients (9, 3), sun): the light the sky gives a diffuse surface, times its strength, worked
+        out once per sky: its sun (split_sun: (direction (3,), irradiance (3,)) or None) apart, the rest as
+        irradiance_coefficients."""
+        if self.key not in _light:
+            _light.clear()  # one sky at a time
+            d, solid_angle = equirectangular_directions(*self.pixels.shape[:2])
+            radiance = colours(self, d).astype(np.float64)
+            sun, rest = split_sun(d, solid_angle, radiance)
+            _light[self.key] = (project_irradiance(d, solid_angle, rest), sun)
+        return _light[self.key]
 
 
-_irradiance = {}  # sky key -> (9, 3) coefficients
+_light = {}  # sky key -> Sky.light()
+
+# A sun: the sky's brightest direction, this many times its median, taken with what lies within
+# SUN_RADIUS_DEGREES of it (wider than any sky model's disc spread by a bake's pixel filter).
+SUN_CONTRAST = 50.0
+SUN_RADIUS_DEGREES = 3.0
+LUMINANCE = np.array((0.2126, 0.7152, 0.0722))
 
 # Real spherical harmonics to order 2 (Ramamoorthi and Hanrahan, "An efficient representation for
 # irradiance environment maps", 2001): Y(d) for unit directions d, in the order render/shaders.py reads.
@@ -73,21 +84,59 @@ def equirectangular_directions(h, w):
     return d, np.repeat(np.cos(elevation) * (np.pi / h) * (2.0 * np.pi / w), w)
 
 
-def irradiance_coefficients(pixels, transform):
-    """(9, 3): what a white Lambertian surface facing n shows under the equirectangular sky pixels (h, w, 3)
-    (sh_basis(n) @ them), the sky's light over the hemisphere about n, its sun included.
+def project_irradiance(d, solid_angle, radiance):
+    """(9, 3): what a white Lambertian surface facing n shows under radiance (N, 3) arriving along unit
+    directions d (N, 3) of solid_angle (N,) each: sh_basis(n) @ them, the light over the hemisphere about n.
 
-    transform: the sky's (4, 4), from a world direction to the texture's vector (Sky.transform). The sky is
-    read along world directions, one per pixel, as colours reads it, whatever the transform (a Mapping's
-    location or scale moves texels off their directions). Nine numbers per channel hold a diffuse
-    surface's light to within a few per cent for any sky; the sky's mean alone lit a sunlit street as if
-    half of it were the dark ground below the horizon.
+    Nine numbers per channel hold a diffuse surface's light to within a few per cent for a sky without a
+    sun (split_sun takes it out: a sun's light is a clamped cosine, which they ring about); the sky's mean
+    alone lit a sunlit street as if half of it were the dark ground below the horizon.
     """
-    h, w = pixels.shape[:2]
-    d, solid_angle = equirectangular_directions(h, w)
-    radiance = colours(Sky(None, np.asarray(transform, dtype=np.float64), 1.0, pixels, ()), d).astype(np.float64)
     projected = sh_basis(d).T @ (radiance * solid_angle[:, None])
     return projected * SH_COSINE[:, None]
+
+
+def irradiance_coefficients(pixels, transform):
+    """project_irradiance of the equirectangular sky pixels (h, w, 3) through transform (Sky.transform), read
+    along world directions, one per pixel, as colours reads them (a Mapping's location or scale moves
+    texels off their directions)."""
+    d, solid_angle = equirectangular_directions(*pixels.shape[:2])
+    radiance = colours(Sky(None, np.asarray(transform, dtype=np.float64), 1.0, pixels, ()), d).astype(np.float64)
+    return project_irradiance(d, solid_angle, radiance)
+
+
+def split_sun(d, solid_angle, radiance):
+    """(sun, rest): a sky's sun as a distant light, and the sky's radiance (N, 3) without it.
+
+    sun: (unit direction towards it, irradiance (3,) it gives a surface facing it) or None where no
+    direction stands out (SUN_CONTRAST). Taken as what its cap holds above the sky around it (the median of
+    a ring twice as wide), which is left in the rest.
+    """
+    luminance = radiance @ LUMINANCE
+    peak = int(np.argmax(luminance))
+    if not luminance[peak] > SUN_CONTRAST * max(float(np.median(luminance)), 1e-6):
+        return None, radiance
+    cosine = d @ d[peak]
+    cap = cosine > np.cos(np.radians(SUN_RADIUS_DEGREES))
+    ring = (cosine > np.cos(np.radians(2.0 * SUN_RADIUS_DEGREES))) & ~cap
+    around = np.median(radiance[ring], axis=0) if ring.any() else np.zeros(3)
+    excess = np.maximum(radiance[cap] - around, 0.0)
+    weights = excess * solid_angle[cap, None]
+    toward = (d[cap] * weights.sum(axis=1)[:, None]).sum(axis=0)
+    rest = radiance.copy()
+    rest[cap] = np.minimum(radiance[cap], around)
+    return (toward / max(np.linalg.norm(toward), 1e-12), weights.sum(axis=0)), rest
+
+
+def diffuse_light(light, normals):
+    """(N, 3) what white Lambertian surfaces facing normals (N, 3) show under a Sky.light(): its
+    coefficients, and its sun as a distant light (irradiance / pi per unit cosine), as the shader lights."""
+    coefficients, sun = light
+    shown = np.maximum(sh_basis(normals) @ coefficients, 0.0)
+    if sun is not None:
+        direction, irradiance = sun
+        shown = shown + np.maximum(normals @ direction, 0.0)[:, None] * irradiance / np.pi
+    return shown
 
 
 def uniform_coefficients(colour):

@@ -122,7 +122,8 @@ def scene_block(view_projection, clip_plane, lighting, eye=(0.0, 0.0, 0.0), sky=
     if sky is not None and sky_texture is not None:
         data[shaders.SCENE_SKY:shaders.SCENE_SKY + 16] = sky_pass.sky_uniform(sky, 0.0, sky_texture.width)
     data[shaders.SCENE_EYE:shaders.SCENE_EYE + 3] = eye
-    light = sky.irradiance() if sky is not None else core_sky.uniform_coefficients(lighting.ambient)
+    # The sky's sun, where it has one, is among the lighting's suns (draw.py): the coefficients hold the rest.
+    light = sky.light()[0] if sky is not None else core_sky.uniform_coefficients(lighting.ambient)
     data[shaders.SCENE_WORLD_LIGHT:shaders.SCENE_WORLD_LIGHT + 36].reshape(9, 4)[:, :3] = light
     return gpu.types.GPUUniformBuf(data.tobytes())
 

@@ -163,7 +163,7 @@ def _is_portal(light):
     return bool(getattr(cycles, "is_portal", False) or getattr(light, "is_portal", False))
 
 
-def scene_lighting(scene, depsgraph, visibility=None, ambient=None):
+def scene_lighting(scene, depsgraph, visibility=None, ambient=None, world_sun=None):
     """The lights reflections show (reflected), up to shaders.MAX_LIGHTS of the strongest (suns first), converted
     to what a diffuse surface receives.
 
@@ -171,7 +171,8 @@ def scene_lighting(scene, depsgraph, visibility=None, ambient=None):
     per unit cosine (a spot within its cone, as Cycles softens its edge; an area light AREA_FACTOR times it
     times the cosine from its axis, on its front only); a sun of strength S [W/m^2] gives
     albedo * S / pi; a uniform world colour C gives albedo * C (ambient: the world's colour, where the caller
-    knows better, as a sky's mean). visibility: a render's (None: the viewport's).
+    knows better, as a sky's mean). visibility: a render's (None: the viewport's). world_sun: the world's
+    own sun (core.sky.split_sun's (direction, irradiance E): albedo * E / pi), drawn as a sun lamp is.
     """
     if ambient is None:
         ambient = world_color(scene)
@@ -194,6 +195,10 @@ def scene_lighting(scene, depsgraph, visibility=None, ambient=None):
                 scale *= AREA_FACTOR
         color = tuple(c * scale for c in light.color)
         found.append((light.type == "SUN", max(color), position, color + (softness,), spot, obj.name))
+    if world_sun is not None:
+        direction, irradiance = world_sun
+        found.append((True, float(max(irradiance)) / math.pi, (*map(float, direction), 0.0),
+                      tuple(float(c) / math.pi for c in irradiance) + (0.0,), shaders.NOT_A_SPOT, ""))
     # Suns, then the most powerful: an interior's many lamps beyond the shader's count are its weakest. The
     # name settles ties, so that the lights kept do not change with the depsgraph's order.
     found.sort(key=lambda f: (not f[0], -f[1], f[5]))

@@ -235,8 +235,8 @@ void main()
       else {
         l = normalize(light.xyz);
       }
-      /* Two-sided, as thin walls and leaves are in a renderer. */
-      irradiance += scene.light_color[i].rgb * falloff * abs(dot(n, l));
+      /* On the side seen only (a plane lit from behind is dark in front, as in a renderer). */
+      irradiance += scene.light_color[i].rgb * falloff * max(dot(facing, l), 0.0);
     }
     color += base.rgb * irradiance;
     /* A metal (model's last row: metallic, roughness) shows the world in its mirror direction, times its

@@ -149,7 +149,8 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     sky, sky_note = world_sky.read_sky(scene.world, scene.frame_current_final, wait=not interactive)
     # Where the world shows a sky, what meets nothing, and the light a surface gets from the world, is its mean.
     background = sky.mean() if sky is not None else scene_batches.world_color(scene)
-    lighting = scene_batches.scene_lighting(scene, depsgraph, visibility, ambient=background)
+    lighting = scene_batches.scene_lighting(scene, depsgraph, visibility, ambient=background,
+                                            world_sun=sky.light()[1] if sky is not None else None)
     render_notes.append(sky_note)
     render_notes.append(surface_looks.unfollowed_note(look for item in items for look in item.looks))
     if lighting.left_out:

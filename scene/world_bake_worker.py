@@ -32,6 +32,12 @@ MIRROR_RAY = {
     "Transparent Depth": 0.0, "Transmission Depth": 0.0,
 }
 
+# A sun (as core.sky.split_sun finds one): the brightest texel, this many times the sky's median; its
+# texels within SUN_BORDER are rendered again at SUN_SAMPLES.
+SUN_CONTRAST = 50.0
+SUN_BORDER = 8
+SUN_SAMPLES = 64
+
 # The camera's turn that makes the panorama's pixel (u, v) the Environment Texture's (u, v) for its direction.
 PANORAMA_ROTATION = (math.pi / 2.0, 0.0, -math.pi / 2.0)
 
@@ -88,6 +94,42 @@ def set_up(scene, world, frame, width, height, samples):
     scene.camera = obj
 
 
+def rendered(scene, path):
+    """Render scene to the EXR at path; its pixels (height, width, 4), bottom row first."""
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    image = bpy.data.images.load(path)
+    width, height = image.size
+    pixels = np.empty(width * height * 4, dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    bpy.data.images.remove(image)
+    return pixels.reshape(height, width, 4)
+
+
+def sharpened_sun(scene, pixels, folder):
+    """pixels with the sun's few texels rendered again at SUN_SAMPLES, where the sky has a sun.
+
+    A sky model's sun covers a few texels: the bake's samples land on it a dozen times, and its light came
+    out a third short at 4 samples (within 1 % from 16 on). The rest of the sky is smooth.
+    """
+    luminance = pixels[..., :3] @ np.array((0.2126, 0.7152, 0.0722), dtype=np.float32)
+    y, x = np.unravel_index(int(np.argmax(luminance)), luminance.shape)
+    if not luminance[y, x] > SUN_CONTRAST * max(float(np.median(luminance)), 1e-6):
+        return pixels
+    height, width = luminance.shape
+    render = scene.render
+    x0, x1 = max(x - SUN_BORDER, 0), min(x + SUN_BORDER + 1, width)
+    y0, y1 = max(y - SUN_BORDER, 0), min(y + SUN_BORDER + 1, height)
+    render.use_border, render.use_crop_to_border = True, False
+    render.border_min_x, render.border_max_x = x0 / width, x1 / width
+    render.border_min_y, render.border_max_y = y0 / height, y1 / height
+    scene.cycles.samples = SUN_SAMPLES
+    sun = rendered(scene, os.path.join(folder, "sun.exr"))
+    # Inside the border's whole texels only: Cycles rounds its edges to texels.
+    pixels[y0 + 1:y1 - 1, x0 + 1:x1 - 1] = sun[y0 + 1:y1 - 1, x0 + 1:x1 - 1]
+    return pixels
+
+
 def main(argv):
     source, name, frame, target, width, height, samples = argv
     width, height, samples = int(width), int(height), int(samples)
@@ -101,12 +143,8 @@ def main(argv):
     scene = bpy.context.scene
     set_up(scene, world, float(frame), width, height, samples)
     folder = os.path.dirname(target) or tempfile.gettempdir()
-    scene.render.filepath = os.path.join(folder, "world.exr")
-    bpy.ops.render.render(write_still=True)
-    image = bpy.data.images.load(scene.render.filepath)
-    pixels = np.empty(width * height * 4, dtype=np.float32)
-    image.pixels.foreach_get(pixels)
-    np.save(target, pixels.reshape(height, width, 4))
+    pixels = sharpened_sun(scene, rendered(scene, os.path.join(folder, "world.exr")), folder)
+    np.save(target, pixels)
 
 
 if __name__ == "__main__":

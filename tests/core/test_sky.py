@@ -79,19 +79,37 @@ def test_a_sky_over_the_horizon_lights_the_ground_and_not_the_ceiling():
 
 def test_nine_coefficients_light_a_surface_as_the_whole_sky_does():
     rng = np.random.default_rng(7)
-    pixels = (rng.random((64, 128, 3)) ** 4).astype(np.float32)
-    pixels[40:44, 20:23] = 60.0  # a sun
+    cloudy = (rng.random((64, 128, 3)) ** 4).astype(np.float32)
+    sunny = cloudy.copy()
+    sunny[41, 21] = 900.0  # a sun, one texel as a sky model's is
     turn = np.eye(4)
     turn[:3, :3] = ((0, -1, 0), (1, 0, 0), (0, 0, 1))
     # A Mapping's location and a squashed scale move the texels off their directions (helper 28: the light
-    # from above came out 0.40 where the sky gives 1.0).
+    # from above came out 0.40 where the sky gives 1.0). They squeeze a one-texel sun's solid angle too,
+    # which no resampling keeps: those are tried on the cloudy sky.
     moved, squashed = np.eye(4), np.diag((1.0, 1.0, 2.0, 1.0))
     moved[:3, 3] = (0.0, 0.0, 0.5)
-    for transform in (np.eye(4), turn, moved, squashed):
+    for pixels, transform in ((sunny, np.eye(4)), (sunny, turn), (cloudy, moved), (cloudy, squashed)):
         sky = _sky(pixels, transform, strength=1.5)
         for normal in np.array([(0.2, -0.3, 0.93), (-0.8, 0.1, 0.3), (0.0, 0.6, -0.8)]):
             normal = normal / np.linalg.norm(normal)
             exact = _lambert(sky, normal)
-            nine = core_sky.sh_basis(normal[None]) @ sky.irradiance()
-            # Order 2 holds a clamped cosine to within a few per cent of the sky's light, a sun's included.
-            assert np.allclose(nine[0], exact, rtol=0.12, atol=0.02 * exact.max()), (transform[0], normal)
+            shown = core_sky.diffuse_light(sky.light(), normal[None])[0]
+            # The sun as a distant light, the rest in nine numbers: within a few per cent of the sky's light.
+            assert np.allclose(shown, exact, rtol=0.05, atol=0.01 * exact.max()), (transform[0], normal, shown, exact)
+
+
+def test_a_sun_is_told_apart_from_its_sky():
+    """A Sky Texture's sun is a clamped cosine of a thousand times the sky's light: nine numbers ring about it
+    (a wall facing away from a low sun got 1.33 for Cycles' 0.61), so it is drawn as a distant light."""
+    d, solid_angle = core_sky.equirectangular_directions(128, 256)
+    radiance = np.full((len(d), 3), 0.3)
+    toward = np.array([0.3, 0.9, 0.3]) / np.linalg.norm((0.3, 0.9, 0.3))
+    disc = d @ toward > np.cos(np.radians(0.8))
+    radiance[disc] += 5000.0
+    sun, rest = core_sky.split_sun(d, solid_angle, radiance)
+    direction, irradiance = sun
+    assert np.degrees(np.arccos(np.clip(direction @ toward, -1, 1))) < 1.0  # within a texel (1.4 degrees)
+    assert np.allclose(irradiance, 5000.0 * solid_angle[disc].sum(), rtol=1e-6)
+    assert np.allclose(rest, 0.3)
+    assert core_sky.split_sun(d, solid_angle, np.full((len(d), 3), 0.3))[0] is None
