@@ -53,7 +53,8 @@ def test_the_ray_scene_names_the_triangle_each_ray_hits():
 
 
 def test_hit_colours_shade_as_the_pane_shader(addon):
-    """Lit, textured, emissive and unlit looks, a point light and a sun: the colours the fragment's formula gives."""
+    """Lit, textured, emissive and unlit looks, a point light and a sun: the colours the fragment's formula gives,
+    each lit on the side its ray sees."""
     from curved_glass_reflections.render import hit_colours
     from curved_glass_reflections.render.atlas_renderer import OffscreenPool
     from curved_glass_reflections.render.gpu_context import ensure_gpu
@@ -81,18 +82,20 @@ def test_hit_colours_shade_as_the_pane_shader(addon):
     light_at, light_colour = np.array((0.5, 1.0, 2.0)), np.array((2.0, 1.5, 1.0))
     sun, sun_colour = np.array((0.0, 0.6, 0.8)), np.array((0.3, 0.3, 0.4))
     lighting = Lighting((0.1, 0.12, 0.15), [(*light_at, 1.0), (*sun, 0.0)], [(*light_colour, 0.0), (*sun_colour, 0.0)])
+    rays = rng.normal(size=(count, 3))  # the ways the hits were met along: the side each ray sees is lit
     pool = OffscreenPool()
     try:
-        got = hit_colours.hit_colours(points, normals, uv, which, looks, lighting, pool)
+        got = hit_colours.hit_colours(points, normals, uv, which, looks, lighting, pool, rays=rays)
     finally:
         pool.release()
         bpy.data.images.remove(image)
     n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    n[np.einsum("ij,ij->i", n, rays) > 0.0] *= -1.0  # the side seen
     towards = light_at - points
     r2 = np.einsum("ij,ij->i", towards, towards)
-    irradiance = (np.array((0.1, 0.12, 0.15)) + light_colour * (np.abs(np.einsum("ij,ij->i", n, towards))
+    irradiance = (np.array((0.1, 0.12, 0.15)) + light_colour * (np.maximum(np.einsum("ij,ij->i", n, towards), 0.0)
                                                                 / np.sqrt(r2) / r2)[:, None]
-                  + sun_colour * np.abs(n @ sun)[:, None])
+                  + sun_colour * np.maximum(n @ sun, 0.0)[:, None])
     base = np.array([looks[k].base_color[:3] for k in which])
     base[which == 1] *= texels[y[which == 1], x[which == 1], :3]
     expected = np.where((which == 2)[:, None], base, base * irradiance)
