@@ -28,6 +28,9 @@ from .correction import plane_coordinates
 # Sample points per pane along each axis: mesh edges longer than a pane's extent over this many are
 # sampled along their length, so glass meshed as one row of quads is sampled inside too.
 SAMPLES_PER_PANE = 8
+# Finely meshed glass keeps one sample per cell of a grid this many cells along each axis of its pane: a ray
+# per corner cost Exact's update more as the mesh grew denser (every corner cast and fitted each update).
+CELLS_PER_PANE = 2 * SAMPLES_PER_PANE
 
 
 def fitted_facet(facet, virtual_eye, points, margin, inner, full, include_pane=False):
@@ -66,9 +69,42 @@ def sample_points(positions, normals, triangles, loop_groups, group_facets, per_
     groups' Facets (None: no glass). Every corner, and along each triangle
     edge longer than a pane's extent / per_pane, points spaced so (normals
     interpolated as smooth shading does; per_pane None: SAMPLES_PER_PANE).
+    Where more than one point falls in a cell of a CELLS_PER_PANE grid over
+    its pane, the one farthest from the pane's centre stands for the cell
+    (a pane's rays reach farthest from its rim).
     Returns (points, normals, groups).
     """
-    per_pane = SAMPLES_PER_PANE if per_pane is None else per_pane
+    points, point_normals, groups = _dense_samples(positions, normals, triangles, loop_groups, group_facets,
+                                                   SAMPLES_PER_PANE if per_pane is None else per_pane)
+    kept = _one_per_cell(points, groups, group_facets, CELLS_PER_PANE)
+    return points[kept], point_normals[kept], groups[kept]
+
+
+def _one_per_cell(points, groups, group_facets, cells):
+    """Indices of points, in their order, keeping the farthest from its pane's centre in each grid cell.
+
+    Points of no group (-1) are left out: no frustum is fitted to them.
+    """
+    mine = np.flatnonzero(groups >= 0)
+    points, groups = points[mine], groups[mine]
+    centres = np.zeros((len(group_facets), 3))
+    axes = np.zeros((len(group_facets), 2, 3))
+    half = np.ones((len(group_facets), 2))
+    for g, facet in enumerate(group_facets):
+        if facet is not None:
+            centres[g] = facet.centre
+            axes[g] = (facet.axis_u, facet.axis_v)
+            half[g] = np.maximum(np.asarray(facet.half_size, dtype=np.float64), 1e-12)
+    uv = np.einsum("pk,pak->pa", points - centres[groups], axes[groups]) / half[groups]  # -1..1 across the pane
+    cell = np.clip(np.floor((uv + 1.0) * 0.5 * cells), 0, cells - 1).astype(np.int64)
+    key = (groups * cells + cell[:, 0]) * cells + cell[:, 1]
+    order = np.lexsort((-np.einsum("pa,pa->p", uv, uv), key))  # by cell, farthest first
+    first = order[np.r_[True, key[order][1:] != key[order][:-1]]] if len(order) else order
+    return mine[np.sort(first)]
+
+
+def _dense_samples(positions, normals, triangles, loop_groups, group_facets, per_pane):
+    """Every corner, and points along the triangle edges longer than a pane's extent / per_pane."""
     positions = np.asarray(positions, dtype=np.float64)
     normals = np.asarray(normals, dtype=np.float64)
     loop_groups = np.asarray(loop_groups, dtype=np.int64)

@@ -82,7 +82,27 @@ def test_glass_meshed_as_one_row_is_sampled_inside_each_pane():
     # Normals as smooth shading interpolates them along each edge.
     np.testing.assert_allclose(point_normals[:, 0], points[:, 0])
     assert (point_groups == 0).all()
-    # Meshed finely already: the corners alone.
+    # Meshed finely already: the corners alone, each vertex once (its four triangles' corners are one cell's).
     fine = _strip(8, 8)
     points, _n, _g = pane_fit.sample_points(*fine, np.zeros(len(fine[0]), dtype=np.int64), [facet])
-    assert len(points) == len(fine[0])
+    assert len(np.unique(np.round(points, 9), axis=0)) == len(points) == 9 * 9
+
+
+def test_densely_meshed_glass_keeps_one_sample_per_cell_with_the_rim():
+    """Glass meshed finer than the grid casts no more rays than a grid's cells, and its pane's rim stays."""
+    facet, _ = _pane()
+    cells = pane_fit.CELLS_PER_PANE
+    dense = _strip(4 * cells, 4 * cells)
+    points, normals, groups = pane_fit.sample_points(*dense, np.zeros(len(dense[0]), dtype=np.int64), [facet])
+    assert len(points) <= cells * cells < len(np.unique(dense[0], axis=0)) // 10
+    # Each cell once.
+    u = np.floor((points[:, 0] / 0.1 + 1.0) * 0.5 * cells).clip(0, cells - 1)
+    v = np.floor((points[:, 2] / 1.0 + 1.0) * 0.5 * cells).clip(0, cells - 1)
+    assert len(np.unique(u * cells + v)) == len(points) == cells * cells
+    # The four corners of the pane are kept: its rays reach farthest from its rim.
+    for corner in ((-0.1, -1.0), (0.1, -1.0), (0.1, 1.0), (-0.1, 1.0)):
+        assert np.isclose(points[:, [0, 2]], corner).all(axis=1).any(), corner
+    np.testing.assert_allclose(normals[:, 0], points[:, 0])  # each point keeps its own normal
+    # Corners of no group are left out.
+    ungrouped = np.full(len(dense[0]), -1, dtype=np.int64)
+    assert len(pane_fit.sample_points(*dense, ungrouped, [facet])[0]) == 0
