@@ -126,6 +126,7 @@ def _measure(bench, build, facets, reference, mask):
             viewport, viewport_ms, _s = _first_update_scored(bench, scene, glass, correction, reference, mask,
                                                              for_render=False)
             entry[key].update(viewport_accuracy=viewport, viewport_first_update_ms=round(viewport_ms, 3))
+    _second_round(scene, glass, m.feature_frames, entry)
     entry["gain_db"] = round(entry["corrected"]["accuracy"]["psnr_db"] - entry["flat"]["accuracy"]["psnr_db"], 3)
     entry["added_ms_per_update"] = round(entry["corrected"]["update_ms_median"] - entry["flat"]["update_ms_median"], 3)
     exact, flat = entry["exact"], entry["flat"]
@@ -135,6 +136,31 @@ def _measure(bench, build, facets, reference, mask):
                                                  3)
     entry["exact_render_ratio"] = round(exact["render_seconds"] / max(flat["render_seconds"], 1e-9), 3)
     return entry
+
+
+def _second_round(scene, glass, frames, entry):
+    """Exact's and Flat Panes' update times again, in the other order; each keeps its lower median.
+
+    The machine's other loads come and go over seconds: with one stretch of each mode, Flat Panes first,
+    the same Flat Panes case took 15.2 ms in one quick bench and 33.3 ms in the next (the convex panel at 8
+    facets; only Exact's code differed). The rounds of each are in entry[key]["update_ms_rounds"] and
+    ["update_ms_defaults_rounds"].
+    """
+    for correction, key in (("PIXEL", "exact"), ("NONE", "flat")):
+        numbers = entry[key]
+        glass.curved_glass.correction = correction
+        for full, name in ((True, "update_ms_median"), (False, "update_ms_defaults")):
+            cases.set_update_options(scene, full)
+            scene.frame_set(1)
+            update_glass(glass, scene, bpy.context.evaluated_depsgraph_get())  # as the first round's start
+            parts = {}
+            again = round(_timed_frames(scene, glass, frames, parts if full else None)[0], 3)
+            numbers[name.replace("_median", "") + "_rounds"] = [numbers[name], again]
+            if again < numbers[name]:
+                numbers[name] = again
+                if full:
+                    numbers["update_parts"] = parts
+        cases.set_update_options(scene, True)
 
 
 def _one_row(bench, build, facets, reference, mask):

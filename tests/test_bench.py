@@ -106,6 +106,14 @@ def test_smoke_results_are_sane(smoke):
             assert exact_parts["search_ms"] > 0 and flat_parts["search_ms"] == 0
             assert exact_parts["draw_calls"] >= 1 and flat_parts["draw_calls"] >= 1
             assert 0 < exact_parts["panes_ms"] < entry["exact"]["update_ms_median"] * 1.5
+            # Timed in two rounds, the second in the other order: each mode keeps its lower median.
+            for mode in (entry["exact"], entry["flat"]):
+                for name, rounds in (("update_ms_median", "update_ms_rounds"),
+                                     ("update_ms_defaults", "update_ms_defaults_rounds")):
+                    assert len(mode[rounds]) == 2 and all(v > 0 for v in mode[rounds])
+                    assert mode[name] == min(mode[rounds])
+            assert entry["exact_update_ratio"] == pytest.approx(
+                entry["exact"]["update_ms_median"] / entry["flat"]["update_ms_median"], abs=2e-3)
     update_target = next(t for t in results["targets"] if t["name"].startswith("Exact update <= 1.3x Flat Panes ("))
     assert "objects drawn" in update_target["note"] and "the search" in update_target["note"]
     render_target = next(t for t in results["targets"] if t["name"].startswith("Cycles render with Exact"))
