@@ -70,37 +70,49 @@ def sample_points(positions, normals, triangles, loop_groups, group_facets, per_
     edge longer than a pane's extent / per_pane, points spaced so (normals
     interpolated as smooth shading does; per_pane None: SAMPLES_PER_PANE).
     Where more than one point falls in a cell of a CELLS_PER_PANE grid over
-    its pane, the one farthest from the pane's centre stands for the cell
-    (a pane's rays reach farthest from its rim).
+    its pane, two stand for the cell: the one farthest from the pane's
+    centre (a smooth pane's rays reach farthest from its rim) and the one
+    whose normal leans most off the pane's (a bevel or crease inside it).
     Returns (points, normals, groups).
     """
     points, point_normals, groups = _dense_samples(positions, normals, triangles, loop_groups, group_facets,
                                                    SAMPLES_PER_PANE if per_pane is None else per_pane)
-    kept = _one_per_cell(points, groups, group_facets, CELLS_PER_PANE)
+    kept = _few_per_cell(points, point_normals, groups, group_facets, CELLS_PER_PANE)
     return points[kept], point_normals[kept], groups[kept]
 
 
-def _one_per_cell(points, groups, group_facets, cells):
-    """Indices of points, in their order, keeping the farthest from its pane's centre in each grid cell.
+def _few_per_cell(points, normals, groups, group_facets, cells):
+    """Indices of points, in their order: in each grid cell of its pane, the farthest from the pane's centre
+    and the one whose normal leans most off the pane's (one index where they are the same point).
 
     Points of no group (-1) are left out: no frustum is fitted to them.
     """
     mine = np.flatnonzero(groups >= 0)
-    points, groups = points[mine], groups[mine]
+    points, normals, groups = points[mine], normals[mine], groups[mine]
     centres = np.zeros((len(group_facets), 3))
-    axes = np.zeros((len(group_facets), 2, 3))
+    frames = np.zeros((len(group_facets), 3, 3))  # axis u, axis v, normal
     half = np.ones((len(group_facets), 2))
     for g, facet in enumerate(group_facets):
         if facet is not None:
             centres[g] = facet.centre
-            axes[g] = (facet.axis_u, facet.axis_v)
+            frames[g] = (facet.axis_u, facet.axis_v, facet.normal)
             half[g] = np.maximum(np.asarray(facet.half_size, dtype=np.float64), 1e-12)
-    uv = np.einsum("pk,pak->pa", points - centres[groups], axes[groups]) / half[groups]  # -1..1 across the pane
+    local = np.einsum("pk,pak->pa", points - centres[groups], frames[groups][:, :2])
+    uv = local / half[groups]  # -1..1 across the pane
     cell = np.clip(np.floor((uv + 1.0) * 0.5 * cells), 0, cells - 1).astype(np.int64)
     key = (groups * cells + cell[:, 0]) * cells + cell[:, 1]
-    order = np.lexsort((-np.einsum("pa,pa->p", uv, uv), key))  # by cell, farthest first
-    first = order[np.r_[True, key[order][1:] != key[order][:-1]]] if len(order) else order
-    return mine[np.sort(first)]
+    along = np.einsum("pk,pk->p", normals, frames[groups][:, 2])
+    lean = 1.0 - along * along / np.maximum(np.einsum("pk,pk->p", normals, normals), 1e-30)
+    kept = [_first_per_key(key, -np.einsum("pa,pa->p", uv, uv)), _first_per_key(key, -lean)]
+    return mine[np.unique(np.concatenate(kept))]
+
+
+def _first_per_key(key, rank):
+    """The index of the lowest rank within each key."""
+    if not len(key):
+        return np.zeros(0, dtype=np.int64)
+    order = np.lexsort((rank, key))
+    return order[np.r_[True, key[order][1:] != key[order][:-1]]]
 
 
 def _dense_samples(positions, normals, triangles, loop_groups, group_facets, per_pane):

@@ -88,17 +88,18 @@ def test_glass_meshed_as_one_row_is_sampled_inside_each_pane():
     assert len(np.unique(np.round(points, 9), axis=0)) == len(points) == 9 * 9
 
 
-def test_densely_meshed_glass_keeps_one_sample_per_cell_with_the_rim():
-    """Glass meshed finer than the grid casts no more rays than a grid's cells, and its pane's rim stays."""
+def test_densely_meshed_glass_keeps_a_few_samples_per_cell_with_the_rim():
+    """Glass meshed finer than the grid casts no more than two rays a cell, and its pane's rim stays."""
     facet, _ = _pane()
     cells = pane_fit.CELLS_PER_PANE
     dense = _strip(4 * cells, 4 * cells)
     points, normals, groups = pane_fit.sample_points(*dense, np.zeros(len(dense[0]), dtype=np.int64), [facet])
-    assert len(points) <= cells * cells < len(np.unique(dense[0], axis=0)) // 10
-    # Each cell once.
+    assert len(points) <= 2 * cells * cells < len(np.unique(dense[0], axis=0)) // 5
+    # Every cell, none more than twice.
     u = np.floor((points[:, 0] / 0.1 + 1.0) * 0.5 * cells).clip(0, cells - 1)
     v = np.floor((points[:, 2] / 1.0 + 1.0) * 0.5 * cells).clip(0, cells - 1)
-    assert len(np.unique(u * cells + v)) == len(points) == cells * cells
+    _cells, counts = np.unique(u * cells + v, return_counts=True)
+    assert len(_cells) == cells * cells and counts.max() <= 2
     # The four corners of the pane are kept: its rays reach farthest from its rim.
     for corner in ((-0.1, -1.0), (0.1, -1.0), (0.1, 1.0), (-0.1, 1.0)):
         assert np.isclose(points[:, [0, 2]], corner).all(axis=1).any(), corner
@@ -106,3 +107,21 @@ def test_densely_meshed_glass_keeps_one_sample_per_cell_with_the_rim():
     # Corners of no group are left out.
     ungrouped = np.full(len(dense[0]), -1, dtype=np.int64)
     assert len(pane_fit.sample_points(*dense, ungrouped, [facet])[0]) == 0
+
+
+def test_a_bevel_inside_a_cell_keeps_its_leaning_normal():
+    """A narrow bevel (normals leaning hard) away from the cells' rims is sampled: its rays reach farthest."""
+    facet, _ = _pane()
+    cells = pane_fit.CELLS_PER_PANE
+    positions, normals, triangles = _strip(4 * cells, 4 * cells)
+    normals = np.tile([0.0, -1.0, 0.0], (len(positions), 1))  # flat glass...
+    # ...with one leaning line of vertices in the middle of a column of cells (4 mesh columns a cell).
+    bevel = np.isclose(positions[:, 0], -0.1 + (4 * (cells // 2 - 1) + 2) * 0.2 / (4 * cells))
+    assert bevel.any()
+    normals[bevel] = (0.0, -1.0, 0.8)
+    points, kept_normals, _g = pane_fit.sample_points(positions, normals, triangles,
+                                                      np.zeros(len(positions), dtype=np.int64), [facet])
+    leaning = np.isclose(kept_normals[:, 2], 0.8)
+    # Each cell the line crosses keeps a point of it.
+    v = np.floor((points[leaning, 2] + 1.0) * 0.5 * cells).clip(0, cells - 1)
+    assert len(np.unique(v)) == cells
