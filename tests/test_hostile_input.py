@@ -59,7 +59,7 @@ class Env:
         self.tmp = pathlib.Path(tmp)
 
     def fresh(self, camera=True):
-        """An empty file with a perspective camera at (0.3, -1, 1.6) looking +Y, a box and a lamp behind it."""
+        """An empty file with a perspective camera at (0.3, -1, 1.6) looking +Y, a box behind it and a lamp over it."""
         bpy = self.bpy
         bpy.ops.wm.read_factory_settings(use_empty=True)
         scene = bpy.context.scene
@@ -80,7 +80,8 @@ class Env:
         scene.world.color = (0.2, 0.3, 0.5)
         lamp = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "POINT"))
         lamp.data.energy = 500
-        lamp.location = (0, -2.5, 2.5)
+        # In front of the box's face the glass sees, so that face is lit (a face lit from behind is dark).
+        lamp.location = (0, -1.5, 2.5)
         scene.collection.objects.link(lamp)
         return scene
 

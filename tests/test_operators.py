@@ -33,7 +33,8 @@ def glass_scene(radius=1.0, segments=24, location=(0, 2, 1.5)):
     scene.world.color = (0.2, 0.3, 0.5)
     light = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "POINT"))
     light.data.energy = 500
-    light.location = (0, -2.5, 2.5)
+    # In front of the box's face the glass sees, so that face is lit (a face lit from behind is dark).
+    light.location = (0, -1.5, 2.5)
     scene.collection.objects.link(light)
     return scene, glass
 
