@@ -1,5 +1,9 @@
 """Differences between the supported Blender versions, in one place."""
 
+import os
+import shutil
+import sys
+
 import bpy
 
 VERSION = bpy.app.version
@@ -93,3 +97,20 @@ def blend_relative_path_options():
     """
     supported = "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties
     return {"PATH_SUPPORTS_BLEND_RELATIVE"} if supported else set()
+
+
+def end_process(code):
+    """End this Blender process with exit status code, without the interpreter's shutdown.
+
+    bpy 4.2 and 4.5 can hang or crash in that shutdown once any class was
+    registered (Blender's bug). What Blender's own exit does that shows
+    outside is done first: the output flushed, and the session's temporary
+    folder (bpy.app.tempdir, a blender_* folder Blender made for this
+    process) removed; without that every run left one behind.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    session = os.path.normpath(bpy.app.tempdir) if bpy.app.tempdir else ""
+    if os.path.basename(session).startswith("blender_"):  # never a temporary folder the user chose
+        shutil.rmtree(session, ignore_errors=True)
+    os._exit(code)

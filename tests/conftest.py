@@ -7,6 +7,7 @@ clone is called, so a link with the add-on's id is made in a temporary folder.
 import hashlib
 import os
 import pathlib
+import shutil
 import sys
 import tempfile
 
@@ -24,6 +25,14 @@ if not _link.exists():
         pass
 if str(_link_dir) not in sys.path:
     sys.path.insert(0, str(_link_dir))
+
+# What the run's processes put in the temporary folder goes in one of its own, removed when the run
+# passes: processes that end with os._exit skip their clean-up (Blender's blender_* session folders,
+# the real tier's atexit removal), and 642 such folders had piled up. Kept, and named, when it fails.
+RUN_TMP = tempfile.mkdtemp(prefix="cgr-tests-")
+for _name in ("TMPDIR", "TEMP", "TMP"):
+    os.environ[_name] = RUN_TMP
+tempfile.tempdir = RUN_TMP
 
 
 def have_bpy():
@@ -60,6 +69,10 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_unconfigure(config):
+    if _exit_status["code"] == 0 and os.environ.get("CGR_KEEP_REAL_BLENDER_TMP") != "1":
+        shutil.rmtree(RUN_TMP, ignore_errors=True)
+    else:
+        print(f"\nthe run's temporary files are in {RUN_TMP}", file=sys.stderr)
     if have_bpy() and "bpy" in sys.modules:
         sys.stdout.flush()
         sys.stderr.flush()

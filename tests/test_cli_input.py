@@ -77,3 +77,23 @@ def test_a_missing_texture_gets_a_note(addon, tmp_path, capsys):
     assert cli_commands.missing_images() == ["Wall Texture"]
     cli_commands.note_missing_images("colleague.blend")
     assert "'Wall Texture'" in capsys.readouterr().out
+
+
+def test_the_command_line_leaves_nothing_in_the_temporary_folder(tmp_path):
+    """A bpy process ends with os._exit (bpy can hang in its shutdown), past Blender's own clean-up: the
+    command line removes Blender's session folder itself, on a refused command as on any other."""
+    import os
+    import pathlib
+    import subprocess
+    import sys
+
+    cli = pathlib.Path(__file__).resolve().parents[1] / "tools" / "cgr.py"
+    private = tmp_path / "tmp"
+    private.mkdir()
+    env = {**os.environ, "TMPDIR": str(private), "TEMP": str(private), "TMP": str(private)}
+    done = subprocess.run([sys.executable, str(cli), "render", str(tmp_path / "missing.blend"), "--frames", "1",
+                           "--out", str(tmp_path / "frames")], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode != 0, done.stdout + done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    left = sorted(p.name for p in private.iterdir() if not p.name.startswith("cgr-cli-"))  # the import link stays
+    assert left == [], left

@@ -103,6 +103,4 @@ if __name__ == "__main__":
     if hasattr(bpy.types.Scene, "curved_glass"):
         sys.modules["curved_glass_reflections"].unregister()
     # The bpy module can deadlock in its static destructors at exit (see cgr.py).
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    cgr.end_process(code)

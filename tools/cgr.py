@@ -28,10 +28,19 @@ def import_addon():
             link.symlink_to(ROOT, target_is_directory=True)
         except FileExistsError:
             pass  # another process made it first
-    sys.path.insert(0, str(link_dir))
+    if str(link_dir) not in sys.path:
+        sys.path.insert(0, str(link_dir))
     import curved_glass_reflections
 
     return curved_glass_reflections
+
+
+def end_process(code):
+    """End this bpy process with exit status code, as the add-on's compat.end_process does."""
+    import_addon()
+    from curved_glass_reflections import compat
+
+    compat.end_process(code)
 
 
 if __name__ == "__main__":
@@ -50,7 +59,4 @@ if __name__ == "__main__":
     # add-on classes still registered.
     if hasattr(bpy.types.Scene, "curved_glass"):
         addon.unregister()
-    # The bpy module can deadlock in its static destructors at exit.
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    end_process(code)  # the bpy module can deadlock in its static destructors at exit

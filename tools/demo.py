@@ -14,7 +14,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cgr import import_addon  # noqa: E402
+from cgr import end_process, import_addon  # noqa: E402
 
 
 def contact_sheet(paths, out_path, columns=6):
@@ -136,6 +136,4 @@ def main(argv):
 if __name__ == "__main__":
     code = main(sys.argv[1:])
     # The bpy module can deadlock in its static destructors at exit.
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    end_process(code)

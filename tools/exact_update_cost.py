@@ -2,7 +2,8 @@
 
 Usage: [CASE=convex|facade|80] python tools/exact_update_cost.py (CGR_LINK: a folder with a link named
 curved_glass_reflections to this checkout). The machine is shared: alternating rounds and keeping each
-mode's best median takes the other loads out as far as that goes. Ends with os._exit.
+mode's best median takes the other loads out as far as that goes. Ends with compat.end_process (bpy can
+hang in its shutdown), status 1 where it failed.
 """
 import os
 import sys
@@ -13,6 +14,7 @@ import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
 import curved_glass_reflections as cgr  # noqa: E402
+from curved_glass_reflections import compat  # noqa: E402
 
 cgr.register()
 from curved_glass_reflections.benchmark import cases, curvature_scenes  # noqa: E402
@@ -42,9 +44,10 @@ try:
     print(f"{case}: update ms (best median of 3 rounds): " + ", ".join(f"{m} {v:.1f}" for m, v in best.items())
           + f"; Exact / Flat Panes {best['PIXEL'] / best['NONE']:.2f}x, Follow Curve / Flat Panes "
           f"{best['VERTEX'] / best['NONE']:.2f}x", flush=True)
+    code = 0
 except Exception:
     import traceback
 
     traceback.print_exc()
-sys.stdout.flush()
-os._exit(0)
+    code = 1
+compat.end_process(code)

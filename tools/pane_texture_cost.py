@@ -9,7 +9,7 @@ images' GPU textures (older versions cannot), to show its share.
 
 Usage: [FACETS=4] [ANISO=off] LP_NUM_THREADS=0 python tools/pane_texture_cost.py (CGR_LINK: a folder with a
 link named curved_glass_reflections to this checkout; LP_NUM_THREADS=0 has llvmpipe draw in the calling
-thread, so the times are the drawing's own). Ends with os._exit.
+thread, so the times are the drawing's own). Ends with compat.end_process (bpy can hang in its shutdown).
 """
 import os
 import sys
@@ -21,6 +21,7 @@ import gpu  # noqa: E402
 import numpy as np  # noqa: E402
 
 import curved_glass_reflections as cgr  # noqa: E402
+from curved_glass_reflections import compat  # noqa: E402
 
 cgr.register()
 from curved_glass_reflections.benchmark import cases, curvature_scenes  # noqa: E402
@@ -112,7 +113,5 @@ try:
 except Exception:
     import traceback
     traceback.print_exc()
-    sys.stdout.flush()
-    os._exit(1)
-sys.stdout.flush()
-os._exit(0)
+    compat.end_process(1)
+compat.end_process(0)

@@ -12,7 +12,6 @@ A crash ends the process with the signal's status.
 
 import argparse
 import json
-import os
 import pathlib
 import sys
 import tempfile
@@ -23,7 +22,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from cgr import import_addon  # noqa: E402
+from cgr import end_process, import_addon  # noqa: E402
 
 CHECKPOINTS = (1000, 5000, 10000)
 
@@ -127,10 +126,8 @@ def main(argv=None):
             json.dump({"seed": args.seed, "steps": fuzzer.step_index, "wall_s": round(wall, 1), "code": code,
                        "failure": failure, "samples": samples, "growth_mb_per_1k": growth,
                        "summary": fuzzer.summary()}, out, indent=1)
-    sys.stdout.flush()
-    sys.stderr.flush()
-    # The bpy module can hang in its exit handlers; there is nothing left to clean up.
-    os._exit(code)
+    # The bpy module can hang in its exit handlers.
+    end_process(code)
 
 
 if __name__ == "__main__":
