@@ -33,6 +33,8 @@ from pathlib import Path
 
 import pytest
 
+from process_report import report
+
 np = pytest.importorskip("numpy")
 
 SCRIPTS = Path(__file__).resolve().parent / "scripts"
@@ -51,10 +53,6 @@ BOX_MARGIN = 2
 GPU = {"xvfb": True}  # see the module docstring
 
 TIMINGS: dict[str, float] = {}
-
-
-def _output(proc) -> str:
-    return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
 
 
 def _timed(session, name, args, timeout=240, **kwargs):
@@ -122,7 +120,7 @@ def batch(installed_addon, tmp_path_factory):
     without --facetize plus scripts/facetize_sample.py when the CLI flag
     fails (test_sample_facetize_cli reports that)."""
     session = installed_addon
-    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
+    assert session.install.returncode == 0, "the extension did not install:\n" + report(session.install)
     root = tmp_path_factory.mktemp("batch", numbered=True)
     facetized = root / "S.blend"
     cli = _timed(session, "sample --facetize",
@@ -133,15 +131,15 @@ def batch(installed_addon, tmp_path_factory):
         plain = root / "plain.blend"
         proc = session.run(["-b", "--command", "curved_glass", "sample", "paper_room", "--out", plain],
                            timeout=120)
-        assert proc.returncode == 0, "even the plain sample failed:\n" + _output(proc)
+        assert proc.returncode == 0, "even the plain sample failed:\n" + report(proc)
         fallback = _timed(session, "facetize (fallback)",
                           ["-b", plain, "--python-exit-code", "1", "--python", SCRIPTS / "facetize_sample.py",
                            "--", facetized, FACETS, RESOLUTION], timeout=120, **GPU)
-        assert fallback.returncode == 0 and facetized.is_file(), "facetizing the sample failed:\n" + _output(fallback)
+        assert fallback.returncode == 0 and facetized.is_file(), "facetizing the sample failed:\n" + report(fallback)
     prep = _timed(session, "prepare", ["-b", facetized, "--python-exit-code", "1",
                                        "--python", SCRIPTS / "prepare_batch_scene.py", "--", root],
                   timeout=120, **GPU)  # frame_set with live updates on draws
-    assert prep.returncode == 0, _output(prep)
+    assert prep.returncode == 0, report(prep)
     info = json.loads((root / "scene.json").read_text())
     assert info["live"] is True, f"the sample with --facetize should have live updates on: {info}"
     assert info["facets"] == FACETS, info
@@ -163,9 +161,9 @@ def sequence(batch):
 
 def test_sample_facetize_cli(batch):
     cli = batch["cli"]
-    assert cli.returncode == 0, "`curved_glass sample paper_room --facetize` failed:\n" + _output(cli)
-    assert "curved_glass: wrote paper_room to" in cli.stdout, _output(cli)
-    assert "Traceback" not in cli.stderr, _output(cli)
+    assert cli.returncode == 0, "`curved_glass sample paper_room --facetize` failed:\n" + report(cli)
+    assert "curved_glass: wrote paper_room to" in cli.stdout, report(cli)
+    assert "Traceback" not in cli.stderr, report(cli)
 
 
 # --------------------------------------------------------------------------
@@ -175,8 +173,8 @@ def test_sample_facetize_cli(batch):
 def test_cli_render_sequence(batch, sequence):
     session = batch["session"]
     proc, out = sequence
-    assert proc.returncode == 0, _output(proc)
-    assert f"wrote {len(SEQUENCE)} frames to {out}" in proc.stdout, _output(proc)
+    assert proc.returncode == 0, report(proc)
+    assert f"wrote {len(SEQUENCE)} frames to {out}" in proc.stdout, report(proc)
     frames = sorted(p.name for p in out.iterdir())
     assert frames == [f"frame_{n:04d}.png" for n in SEQUENCE], frames
     width, height = batch["info"]["resolution"]
@@ -196,9 +194,9 @@ def test_without_updates_frames_do_not_change(batch, sequence):
     session, out = batch["session"], batch["root"] / "static"
     proc = _timed(session, "static -f 1,12",
                   ["-b", batch["static"], "-o", out / "f_####", "-f", "1,12"], timeout=120, **GPU)
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     assert "curved_glass: Live is off: every frame of this render shows the reflections as last drawn" in proc.stdout, \
-        _output(proc)
+        report(proc)
     _assert_same_pixels(session, out / "f_0001.png", out / "f_0012.png")
     if sequence[0].returncode == 0:
         _assert_same_pixels(session, out / "f_0001.png", sequence[1] / "frame_0001.png")
@@ -206,11 +204,11 @@ def test_without_updates_frames_do_not_change(batch, sequence):
 
 def test_cli_single_frame_matches_sequence(batch, sequence):
     session, out = batch["session"], batch["root"] / "single"
-    assert sequence[0].returncode == 0, "the sequence did not render:\n" + _output(sequence[0])
+    assert sequence[0].returncode == 0, "the sequence did not render:\n" + report(sequence[0])
     proc = _timed(session, "render --frames 1",
                   ["-b", "--command", "curved_glass", "render", batch["scene"], "--frames", "1",
                    "--out", out, "--engine", "BLENDER_WORKBENCH"], **GPU)
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     assert sorted(p.name for p in out.iterdir()) == ["frame_0001.png"]
     _assert_same_pixels(session, out / "frame_0001.png", sequence[1] / "frame_0001.png")
 
@@ -226,15 +224,15 @@ def _animation(batch, name, pre_args=(), drawn_ahead=False):
     anim, single = root / f"{name}_anim", root / f"{name}_single"
     proc = _timed(session, f"{name} -a 1-4",
                   ["-b", batch["scene"], *pre_args, "-o", anim / "f_####", "-s", 1, "-e", 4, "-a"], **GPU)
-    assert proc.returncode == 0, "`blender -b scene.blend -o ... -s 1 -e 4 -a` failed:\n" + _output(proc)
+    assert proc.returncode == 0, "`blender -b scene.blend -o ... -s 1 -e 4 -a` failed:\n" + report(proc)
     frames = sorted(p.name for p in anim.iterdir()) if anim.is_dir() else []
     assert frames == [f"f_{n:04d}.png" for n in range(1, 5)], frames
     if drawn_ahead:
-        assert "curved_glass: reflections drawn ahead for 4 frames of the render" in proc.stdout, _output(proc)
+        assert "curved_glass: reflections drawn ahead for 4 frames of the render" in proc.stdout, report(proc)
     proc = _timed(session, f"{name} -f 3", ["-b", batch["scene"], *pre_args, "-o", single / "f_####", "-f", 3], **GPU)
-    assert proc.returncode == 0, "`blender -b scene.blend -o ... -f 3` failed:\n" + _output(proc)
+    assert proc.returncode == 0, "`blender -b scene.blend -o ... -f 3` failed:\n" + report(proc)
     if drawn_ahead:
-        assert "curved_glass: reflections drawn for 1 frame of the render" in proc.stdout, _output(proc)
+        assert "curved_glass: reflections drawn for 1 frame of the render" in proc.stdout, report(proc)
     _assert_same_pixels(session, anim / "f_0003.png", single / "f_0003.png")
     # Reflections were drawn per frame, not once: the apple moved in the glass.
     _assert_reflection_moves(session, anim / "f_0001.png", anim / "f_0004.png", batch["info"]["glass_box"])
@@ -267,12 +265,12 @@ def test_a_list_of_frames_renders_each_frames_reflection(batch):
     listed, anim = root / "listed", root / "listed_anim"
     proc = _timed(session, "-f 1,2 -f 4", ["-b", batch["scene"], "--python-expr", ENSURE_GPU,
                                            "-o", listed / "f_####", "-f", "1,2", "-f", 4], **GPU)
-    assert proc.returncode == 0, _output(proc)
-    assert proc.stdout.count("curved_glass: reflections drawn for 1 frame of the render") == 3, _output(proc)
-    assert "drawn ahead" not in proc.stdout, _output(proc)
+    assert proc.returncode == 0, report(proc)
+    assert proc.stdout.count("curved_glass: reflections drawn for 1 frame of the render") == 3, report(proc)
+    assert "drawn ahead" not in proc.stdout, report(proc)
     proc = _timed(session, "-a 1-4 (for -f 1,2 -f 4)", ["-b", batch["scene"], "--python-expr", ENSURE_GPU,
                                                        "-o", anim / "f_####", "-s", 1, "-e", 4, "-a"], **GPU)
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     for frame in (1, 2, 4):
         _assert_same_pixels(session, listed / f"f_{frame:04d}.png", anim / f"f_{frame:04d}.png")
 
@@ -289,8 +287,8 @@ def test_animation_render_with_persistent_data_shows_each_frames_reflection(batc
     proc = _timed(session, "persistent data -a 1-4",
                   ["-b", batch["scene"], "--python-expr", ENSURE_GPU, "--python-expr", CYCLES_PERSISTENT,
                    "-o", anim / "f_####", "-s", 1, "-e", 4, "-a"], **GPU)
-    assert proc.returncode == 0, _output(proc)
-    assert "Persistent Data is off for this render" in proc.stdout, _output(proc)
+    assert proc.returncode == 0, report(proc)
+    assert "Persistent Data is off for this render" in proc.stdout, report(proc)
     x0, y0, x1, y1 = batch["info"]["glass_box"]
     d = _diff(session, anim / "f_0001.png", anim / "f_0004.png")[y0:y1 + 1, x0:x1 + 1]
     assert int((d > 0).sum()) >= MIN_CHANGED_PIXELS, "frame 4's glass shows frame 1's reflection"
@@ -306,12 +304,12 @@ def test_animation_frames_past_the_memory_budget_are_kept_on_disk(batch, sequenc
     proc = _timed(session, "on disk -a 1-4",
                   ["-b", batch["scene"], "--python-expr", ENSURE_GPU, "-o", anim / "f_####", "-s", 1, "-e", 4, "-a"],
                   env={"CGR_AHEAD_MEMORY_MB": "0", "TMPDIR": str(spill)}, **GPU)
-    assert proc.returncode == 0, _output(proc)
-    assert "curved_glass: reflections drawn ahead for 4 frames of the render" in proc.stdout, _output(proc)
-    assert "(4 kept on disk in " in proc.stdout, _output(proc)
+    assert proc.returncode == 0, report(proc)
+    assert "curved_glass: reflections drawn ahead for 4 frames of the render" in proc.stdout, report(proc)
+    assert "(4 kept on disk in " in proc.stdout, report(proc)
     left = [p.name for p in spill.iterdir() if p.name.startswith("curved_glass_ahead_")]  # Blender's own stays
     assert left == [], f"the frames kept on disk were left behind: {left}"
-    assert sequence[0].returncode == 0, _output(sequence[0])
+    assert sequence[0].returncode == 0, report(sequence[0])
     for frame in range(1, 5):
         _assert_same_pixels(session, anim / f"f_{frame:04d}.png", sequence[1] / f"frame_{frame:04d}.png")
 
@@ -330,10 +328,10 @@ def test_an_add_on_enabled_by_a_script_after_the_file_loads_renders_without_cras
     proc = _timed(session, "late register -f 1",
                   ["--factory-startup", "-b", batch["scene"], "--python-expr", register,
                    "-o", root / "late" / "f_####", "-f", 1], **GPU)
-    assert proc.returncode == 0, _output(proc)
-    assert (root / "late" / "f_0001.png").is_file(), _output(proc)
+    assert proc.returncode == 0, report(proc)
+    assert (root / "late" / "f_0001.png").is_file(), report(proc)
     assert "curved_glass: no GPU context at render start; reflections keep their last state" in proc.stdout, \
-        _output(proc)
+        report(proc)
 
 
 # --------------------------------------------------------------------------
@@ -362,7 +360,7 @@ def test_resave_keeps_reflection_atlas(batch):
     session, copy = batch["session"], batch["root"] / "resaved.blend"
     proc = _timed(session, "resave", ["-b", batch["scene"], "--python-exit-code", "1",
                                       "--python-expr", RESAVE, "--", copy], timeout=120, **GPU)
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     line = next(l for l in proc.stdout.splitlines() if l.startswith("CGR_RESAVE "))
     state = json.loads(line.split(" ", 1)[1])
     assert state["opened"]["packed"], state
@@ -384,7 +382,7 @@ def test_workbench_texture_mode_shows_mapped_reflection(batch):
     proc = _timed(session, "workbench uv check",
                   ["-b", batch["static"], "--python-exit-code", "1",
                    "--python", SCRIPTS / "workbench_uv_check.py", "--", out], timeout=120, **GPU)
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     info = json.loads((out / "uv_check.json").read_text())
     assert info["has_reflection_uv"], info
     d = _diff(session, out / "as_is.png", out / "reflection_uv.png")
@@ -399,15 +397,15 @@ def test_workbench_texture_mode_shows_mapped_reflection(batch):
 # --------------------------------------------------------------------------
 
 def _one_error_line(proc, *expected):
-    assert proc.returncode != 0, "bad input should fail:\n" + _output(proc)
+    assert proc.returncode != 0, "bad input should fail:\n" + report(proc)
     # Mesa's EGL prints its own diagnostics while the GPU comes up; only the
     # add-on's lines count.
     lines = [line for line in proc.stderr.splitlines() if line.strip() and not line.startswith("EGL Error")]
-    assert len(lines) == 1, "expected exactly one line on stderr:\n" + _output(proc)
-    assert lines[0].startswith("curved_glass: error: "), _output(proc)
+    assert len(lines) == 1, "expected exactly one line on stderr:\n" + report(proc)
+    assert lines[0].startswith("curved_glass: error: "), report(proc)
     for text in expected:
-        assert text in lines[0], f"{text!r} not in the error line:\n" + _output(proc)
-    assert "Traceback" not in proc.stdout, _output(proc)
+        assert text in lines[0], f"{text!r} not in the error line:\n" + report(proc)
+    assert "Traceback" not in proc.stdout, report(proc)
 
 
 def test_render_missing_file(batch):
@@ -443,6 +441,6 @@ def test_render_unknown_engine(batch):
 @pytest.mark.parametrize("args", [["--help"], ["render", "--help"]], ids=["help", "render-help"])
 def test_help(batch, args):
     proc = batch["session"].run(["-b", "--command", "curved_glass", *args], timeout=120)
-    assert proc.returncode == 0, _output(proc)
-    assert proc.stdout.lstrip().startswith("usage: curved_glass"), _output(proc)
-    assert "Traceback" not in proc.stderr, _output(proc)
+    assert proc.returncode == 0, report(proc)
+    assert proc.stdout.lstrip().startswith("usage: curved_glass"), report(proc)
+    assert "Traceback" not in proc.stderr, report(proc)

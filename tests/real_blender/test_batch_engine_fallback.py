@@ -17,11 +17,9 @@ import json
 import time
 from pathlib import Path
 
+from process_report import report
+
 SCRIPT = Path(__file__).resolve().parent / "scripts" / "engine_fallback_batch.py"
-
-
-def _output(proc) -> str:
-    return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
 
 
 NO_OPENGL = {"__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent/egl_vendor.json", "DISPLAY": ""}
@@ -29,7 +27,7 @@ NO_OPENGL = {"__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent/egl_vendor.json", "
 
 def test_background_without_opengl_renders_reflections_with_cycles(installed_addon, tmp_path):
     session = installed_addon
-    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
+    assert session.install.returncode == 0, "the extension did not install:\n" + report(session.install)
     # Control: without the switch, GPU drawing is tried. Blender 4.3 aborts;
     # should a later one fail gracefully, the add-on must fall back by itself.
     control_dir = tmp_path / "control"
@@ -38,20 +36,20 @@ def test_background_without_opengl_renders_reflections_with_cycles(installed_add
                           env={**NO_OPENGL, "CGR_FORCE_ENGINE_FALLBACK": "0"})
     control_results = control_dir / "results.json"
     if control.returncode == 0 and control_results.is_file():
-        assert json.loads(control_results.read_text())["note"].startswith("No GPU"), _output(control)
+        assert json.loads(control_results.read_text())["note"].startswith("No GPU"), report(control)
     else:
-        assert control.returncode != 0, _output(control)
+        assert control.returncode != 0, report(control)
     start = time.perf_counter()
     proc = session.run(["-b", "--python-exit-code", "1", "--python", SCRIPT, "--", tmp_path], timeout=300,
                        env={**NO_OPENGL, "CGR_FORCE_ENGINE_FALLBACK": "1"})
     elapsed = time.perf_counter() - start
     results_path = tmp_path / "results.json"
-    assert results_path.is_file(), "the script wrote no results (did Blender abort?):\n" + _output(proc)
+    assert results_path.is_file(), "the script wrote no results (did Blender abort?):\n" + report(proc)
     r = json.loads(results_path.read_text())
     print(f"\nno-OpenGL run {elapsed:.1f} s (control: rc {control.returncode}): facetize (with its first "
           f"update) {r.get('facetize_s', 0):.1f} s, a frame's update {r.get('frame_update_s', 0):.1f} s; "
           f"{r.get('note')}")
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     assert not r["errors"], "\n".join(r["errors"])
     assert r["facetize"] == ["FINISHED"]
     assert "reflections rendered with Cycles, 6 cameras, slow" in r["note"], r["note"]

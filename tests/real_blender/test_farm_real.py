@@ -22,6 +22,8 @@ from pathlib import Path
 
 import pytest
 
+from process_report import report
+
 np = pytest.importorskip("numpy")
 
 REPO = Path(__file__).resolve().parents[2]
@@ -29,10 +31,6 @@ SCRIPTS = Path(__file__).resolve().parent / "scripts"
 FRAMES = (1, 3)
 MIN_PSNR_DB = 50.0
 GPU = {"xvfb": True}
-
-
-def _output(proc) -> str:
-    return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
 
 
 def _openjd() -> str:
@@ -64,21 +62,21 @@ def _pixels(session, path):
 
 def test_openjd_bundle_runs_with_the_real_blender(installed_addon, tmp_path):
     session = installed_addon
-    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
+    assert session.install.returncode == 0, "the extension did not install:\n" + report(session.install)
     openjd = _openjd()
     scene = tmp_path / "room.blend"
     proc = session.run(["-b", "--command", "curved_glass", "sample", "paper_room", "--out", scene,
                         "--facetize", "--facets", 4, "--resolution", 32], timeout=240, **GPU)
-    assert proc.returncode == 0 and scene.is_file(), _output(proc)
+    assert proc.returncode == 0 and scene.is_file(), report(proc)
     proc = session.run(["-b", scene, "--python-exit-code", "1", "--python", SCRIPTS / "prepare_farm_scene.py"],
                        timeout=240, **GPU)
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
 
     first, last = FRAMES
     bundle = tmp_path / "bundle"
     proc = session.run(["-b", "--command", "curved_glass", "farm", "openjd", scene, "--frames", f"{first}-{last}",
                         "--chunk", 2, "--out", bundle], timeout=240, **GPU)
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     assert (bundle / "template.json").is_file() and (bundle / "scene" / "room.blend").is_file()
 
     wrapper = _blender_wrapper(session, tmp_path)
@@ -87,14 +85,14 @@ def test_openjd_bundle_runs_with_the_real_blender(installed_addon, tmp_path):
                          capture_output=True, text=True, timeout=900, env=session.env, cwd=tmp_path)
     elapsed = time.perf_counter() - start
     print(f"\nopenjd run with the real Blender (bake + 2 render chunks, 3 frames): {elapsed:.1f} s")
-    assert job.returncode == 0, _output(job)
+    assert job.returncode == 0, report(job)
     frames = bundle / "render"
     assert sorted(os.listdir(frames)) == [f"frame_{f:04d}.png" for f in range(first, last + 1)]
 
     reference = tmp_path / "one_process"
     proc = session.run(["-b", "--command", "curved_glass", "render", scene, "--frames", f"{first}-{last}",
                         "--out", reference], timeout=240, **GPU)
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     for frame in range(first, last + 1):
         name = f"frame_{frame:04d}.png"
         farm, one = _pixels(session, frames / name), _pixels(session, reference / name)

@@ -9,20 +9,18 @@ import textwrap
 import zipfile
 from pathlib import Path
 
+from process_report import report
+
 ADDON_ID = "curved_glass_reflections"
 ADDON_MODULE = f"bl_ext.user_default.{ADDON_ID}"
 
 MARKER = "CGR_REAL_BLENDER_ENABLED_OK"
 
 
-def _output(proc) -> str:
-    return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout}\n--- stderr ---\n{proc.stderr}"
-
-
 def test_blender_runs(blender_session):
     proc = blender_session.run(["-b", "--factory-startup", "--version"], timeout=120)
-    assert proc.returncode == 0, _output(proc)
-    assert "Blender " in proc.stdout, _output(proc)
+    assert proc.returncode == 0, report(proc, tail=None)
+    assert "Blender " in proc.stdout, report(proc, tail=None)
 
 
 def test_zip_contents(installed_addon):
@@ -36,8 +34,8 @@ def test_zip_contents(installed_addon):
 
 def test_extension_installs_and_enables(installed_addon):
     install = installed_addon.install
-    assert install.returncode == 0, "extension install-file failed:\n" + _output(install)
-    assert f'Installed "{ADDON_ID}"' in install.stdout + install.stderr, _output(install)
+    assert install.returncode == 0, "extension install-file failed:\n" + report(install, tail=None)
+    assert f'Installed "{ADDON_ID}"' in install.stdout + install.stderr, report(install, tail=None)
 
     ext_dir = installed_addon.user_resources / "extensions" / "user_default" / ADDON_ID
     code = textwrap.dedent(f"""
@@ -53,8 +51,8 @@ def test_extension_installs_and_enables(installed_addon):
         print({MARKER!r}, path)
     """)
     proc = installed_addon.run(["-b", "--python-exit-code", "1", "--python-expr", code], timeout=180)
-    assert proc.returncode == 0, _output(proc)
-    assert MARKER in proc.stdout, _output(proc)
+    assert proc.returncode == 0, report(proc, tail=None)
+    assert MARKER in proc.stdout, report(proc, tail=None)
 
 
 DEMO_SCRIPT = r'''
@@ -90,16 +88,16 @@ def test_ui_screenshot_mechanism(blender_session, tmp_path):
     script.write_text(DEMO_SCRIPT)
     png = Path(blender_session.workdir) / "ui_demo" / "screen.png"
     proc = blender_session.screenshot_under_xvfb(script, png, timeout=180, extra_args=["--factory-startup"])
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc, tail=None)
 
     results = png.with_name(png.name + ".json")
-    assert results.is_file(), "script did not write its results:\n" + _output(proc)
+    assert results.is_file(), "script did not write its results:\n" + report(proc, tail=None)
     info = json.loads(results.read_text())
     assert info["background"] is False, info
     assert info["windows"] >= 1, info
     assert info["import_rc"] == 0, info
 
-    assert png.is_file() and png.stat().st_size > 0, _output(proc)
+    assert png.is_file() and png.stat().st_size > 0, report(proc, tail=None)
     stats = blender_session.png_stats(png)
     assert (stats.width, stats.height) == (1280, 800), stats
     assert not stats.blank, f"screenshot is a single colour: {stats}"

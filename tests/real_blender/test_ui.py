@@ -23,6 +23,8 @@ import shutil
 import time
 from pathlib import Path
 
+from process_report import report
+
 REPO = Path(__file__).resolve().parents[2]
 SCRIPT = Path(__file__).resolve().parent / "scripts" / "ui_sidebar.py"
 DOCS_SCREENSHOT = REPO / "docs" / "images" / "ui_sidebar.png"
@@ -42,10 +44,6 @@ UI_ENV = {
 }
 
 
-def _output(proc) -> str:
-    return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
-
-
 PAPER_ROOM = ["--command", "curved_glass", "sample", "paper_room", "--out"]  # the blend's path follows
 SMALL_SCENE = ["--factory-startup", "--python", SCRIPT.parent / "small_glass_scene.py", "--"]
 
@@ -53,10 +51,10 @@ SMALL_SCENE = ["--factory-startup", "--python", SCRIPT.parent / "small_glass_sce
 def _run_sidebar_script(session, tmp_path, png_name, env, scene=PAPER_ROOM, timeout=240):
     """A scene written by Blender (`scene`: its arguments, the blend's path after them), then the sidebar script on
     it under Xvfb; returns (proc, results, png)."""
-    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
+    assert session.install.returncode == 0, "the extension did not install:\n" + report(session.install)
     blend = tmp_path / "scene.blend"
     proc = session.run(["-b", *scene, blend], timeout=120)
-    assert proc.returncode == 0 and blend.is_file(), _output(proc)
+    assert proc.returncode == 0 and blend.is_file(), report(proc)
     png = tmp_path / png_name
     # No --factory-startup: the user preferences with the extension enabled
     # load as for a user. --enable-event-simulate lets the script press keys
@@ -64,7 +62,7 @@ def _run_sidebar_script(session, tmp_path, png_name, env, scene=PAPER_ROOM, time
     proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=timeout,
                                          extra_args=[blend, "--enable-event-simulate"], env=env)
     results_path = png.with_name(png.name + ".json")
-    assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
+    assert results_path.is_file(), "the UI script wrote no results:\n" + report(proc)
     return proc, json.loads(results_path.read_text()), png
 
 
@@ -75,7 +73,7 @@ def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
     elapsed = time.perf_counter() - start
     print(f"\nUI run {elapsed:.1f} s; facetize {results.get('facetize_s', 0):.2f} s, "
           f"update {results.get('update_s', 0):.2f} s, GPU {results.get('gpu_renderer')}")
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     assert not results["errors"], "the UI script failed:\n" + "\n".join(results["errors"])
 
     # The panel: registered, in the Glass tab of the 3D Viewport's sidebar.
@@ -132,7 +130,7 @@ def test_sidebar_facetize_update_screenshot(installed_addon, tmp_path):
 
     # The screenshot.
     assert results["import_rc"] == 0, results
-    assert png.is_file() and png.stat().st_size > 0, _output(proc)
+    assert png.is_file() and png.stat().st_size > 0, report(proc)
     stats = session.png_stats(png)
     assert (stats.width, stats.height) == (1280, 800), stats
     assert not stats.blank, f"the screenshot is a single colour: {stats}"
@@ -154,7 +152,7 @@ def test_exact_from_the_sidebar(installed_addon, tmp_path):
     proc, results, png = _run_sidebar_script(session, tmp_path, "ui_exact.png", env)
     print(f"\nExact from the sidebar: update {results.get('curvature_update_s', 0):.2f} s, the image changed by "
           f"up to {results.get('curvature_changed_max')}, GPU {results.get('gpu_renderer')}")
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     assert not results["errors"], "the UI script failed:\n" + "\n".join(results["errors"])
     assert results["facetize"] == ["FINISHED"] and results["update"] == ["FINISHED"], results
     assert results["curvature_update"] == ["FINISHED"], results
@@ -189,7 +187,7 @@ def test_exact_in_material_preview(installed_addon, tmp_path):
     print(f"\nMaterial Preview with Exact: shaders compiled in {results.get('shader_wait_s', 0):.1f} s, Exact "
           f"update {results.get('curvature_update_s', 0):.2f} s, the image changed by up to "
           f"{results.get('curvature_changed_max')}")
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     assert not results["errors"], "the UI script failed:\n" + "\n".join(results["errors"])
     assert results["shading"] == "MATERIAL", results
     assert results["curvature_update"] == ["FINISHED"] and results["curvature_image_finite"], results

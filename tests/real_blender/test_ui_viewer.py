@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from test_ui import _output
+from process_report import report
 
 
 @pytest.mark.parametrize("correction", ["NONE", "PIXEL"], ids=["flat panes", "exact"])
@@ -26,13 +26,13 @@ def test_the_glass_follows_the_viewport_and_renders_use_the_camera(installed_add
     session = installed_addon
     blend = tmp_path / "paper_room.blend"
     proc = session.run(["-b", "--command", "curved_glass", "sample", "paper_room", "--out", blend], timeout=120)
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     png = tmp_path / "ui_viewer.png"
     script = Path(__file__).parent / "scripts" / "ui_viewer.py"
     proc = session.screenshot_under_xvfb(script, png, timeout=300, extra_args=[blend],
                                          env={"CGR_UI_CORRECTION": correction})
     results_path = png.with_name(png.name + ".json")
-    assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
+    assert results_path.is_file(), "the UI script wrote no results:\n" + report(proc)
     results = json.loads(results_path.read_text())
     print("\n" + json.dumps({k: v for k, v in results.items() if k not in ("steps",)}, indent=1))
     assert not results["errors"], "\n".join(results["errors"])

@@ -15,6 +15,8 @@ import json
 import time
 from pathlib import Path
 
+from process_report import report
+
 SCRIPT = Path(__file__).resolve().parent / "scripts" / "viewport_and_cancel.py"
 # Measured in Blender 4.3 under Xvfb (llvmpipe): see the printed figure. The
 # edges differ (the viewport filters textures and anti-aliases, Fast does
@@ -22,25 +24,21 @@ SCRIPT = Path(__file__).resolve().parent / "scripts" / "viewport_and_cancel.py"
 MIN_PSNR_DB = 22.0
 
 
-def _output(proc) -> str:
-    return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
-
-
 def test_viewport_mode_and_escape_in_the_ui(installed_addon, tmp_path):
     session = installed_addon
-    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
+    assert session.install.returncode == 0, "the extension did not install:\n" + report(session.install)
     png = tmp_path / "viewport.png"
     start = time.perf_counter()
     proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=240, extra_args=["--enable-event-simulate"])
     elapsed = time.perf_counter() - start
     results_path = png.with_name(png.name + ".json")
-    assert results_path.is_file(), "the script wrote no results:\n" + _output(proc)
+    assert results_path.is_file(), "the script wrote no results:\n" + report(proc)
     r = json.loads(results_path.read_text())
     print(f"\nUI run {elapsed:.1f} s; Viewport vs Fast {r.get('psnr_db', 0):.1f} dB, "
           f"{r.get('viewport_rendered')} cameras in {r.get('viewport_draw_ms', 0):.0f} ms "
           f"(update {r.get('update_viewport_s', 0):.2f} s); flat colour {r.get('flat_colour')} reads "
           f"{r.get('flat_colour_read')}; Esc after {r.get('frames_written')} of 200 frames")
-    assert proc.returncode == 0, _output(proc)
+    assert proc.returncode == 0, report(proc)
     assert not r["errors"], "\n".join(r["errors"])
 
     # The Viewport draw mode really drew with the viewport, and put everything back.

@@ -12,23 +12,21 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from process_report import report
+
 SCRIPT = Path(__file__).resolve().parent / "scripts" / "ui_world_bake.py"
 # The longest the UI may go without running a 50 ms timer while the bake runs: a bake in the UI's own
 # thread takes 1.5-3 s here; Live's redraws of the pane take a fraction of a second.
 LONGEST_GAP_S = 1.0
 
 
-def _output(proc) -> str:
-    return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
-
-
 def test_live_keeps_the_ui_running_while_a_changed_sky_is_baked(installed_addon, tmp_path):
     session = installed_addon
-    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
+    assert session.install.returncode == 0, "the extension did not install:\n" + report(session.install)
     png = tmp_path / "world_bake.png"
     proc = session.screenshot_under_xvfb(SCRIPT, png, timeout=240)
     results_path = png.with_name(png.name + ".json")
-    assert results_path.is_file(), "the UI script wrote no results:\n" + _output(proc)
+    assert results_path.is_file(), "the UI script wrote no results:\n" + report(proc)
     r = json.loads(results_path.read_text())
     print("\n" + json.dumps({k: v for k, v in r.items() if k != "steps"}, indent=1))
     assert not r["errors"], "\n".join(r["errors"])

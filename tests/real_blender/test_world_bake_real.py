@@ -12,23 +12,21 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from process_report import report
+
 SCRIPT = Path(__file__).resolve().parent / "scripts" / "world_bake_batch.py"
-
-
-def _output(proc) -> str:
-    return f"rc={proc.returncode}\n--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
 
 
 def test_a_sky_texture_is_baked_and_reflected_in_blender_b(installed_addon, tmp_path):
     session = installed_addon
-    assert session.install.returncode == 0, "the extension did not install:\n" + _output(session.install)
+    assert session.install.returncode == 0, "the extension did not install:\n" + report(session.install)
     proc = session.run(["-b", "--python-exit-code", "1", "--python", SCRIPT, "--", tmp_path], timeout=300,
                        xvfb=True)
     results_path = tmp_path / "results.json"
-    assert results_path.is_file(), "the script wrote no results:\n" + _output(proc)
+    assert results_path.is_file(), "the script wrote no results:\n" + report(proc)
     r = json.loads(results_path.read_text())
     assert not r["errors"], "\n".join(r["errors"])
-    assert r["facetize"] == ["FINISHED"], _output(proc)
+    assert r["facetize"] == ["FINISHED"], report(proc)
     assert "The world's Sky Texture is reflected from a 1024 x 512 bake by Cycles" in r["note"], r["note"]
     # The sky is blue and brighter towards the horizon: not the socket's grey, and not one colour.
     red, green, blue = r["mean"]
