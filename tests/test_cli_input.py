@@ -97,3 +97,53 @@ def test_the_command_line_leaves_nothing_in_the_temporary_folder(tmp_path):
     assert len(done.stderr.strip().splitlines()) == 1, done.stderr
     left = sorted(p.name for p in private.iterdir() if not p.name.startswith("cgr-cli-"))  # the import link stays
     assert left == [], left
+
+
+def _newer_header(header):
+    """(header, a saved file's first bytes, with its version put past this Blender's, and that version as the
+    command line writes it): the most either layout holds, 9.99 before 5.0 and 99.0 from it."""
+    from curved_glass_reflections.core import blend_header
+
+    assert blend_header.header_version(header) == tuple(bpy.app.version[:2]), header
+    if header[7:8].isdigit():  # "BLENDER17-01v0503"
+        newer = header[:13] + b"9900" + header[17:]
+    else:  # "BLENDER-v402"
+        newer = header[:9] + b"999" + header[12:]
+    major, minor = blend_header.header_version(newer)
+    return newer, f"{major}.{minor}"
+
+
+def test_a_file_from_a_newer_blender_is_named_so(addon, tmp_path, capsys):
+    """Blender opens a newer file of its own layout with a warning, and one of 5.0's layout not at all ("not
+    a blend file"): the command line says which Blender saved it, as a note or as its one error line."""
+    from curved_glass_reflections import cli_commands
+
+    scene = scene_with_camera()
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 16, 12, 100
+    saved = tmp_path / "saved.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(saved), copy=True, compress=False)
+    data = saved.read_bytes()
+    header, version = _newer_header(data[:17])
+    newer = tmp_path / "newer.blend"
+    newer.write_bytes(header + data[17:])
+    capsys.readouterr()
+    code = cli_commands.main(["render", str(newer), "--frames", "1", "--out", str(tmp_path / "frames"),
+                              "--engine", "BLENDER_WORKBENCH"])
+    captured = capsys.readouterr()
+    if code == 0:
+        assert f"was saved by Blender {version}, newer than this one" in captured.out, captured.out
+        assert (tmp_path / "frames").is_dir() and any((tmp_path / "frames").iterdir()), "no frame rendered"
+    else:
+        assert f"saved by Blender {version}, which this Blender" in _error_line_of(captured.err)
+    # A header alone (the rest of the file lost): Blender cannot read it, and the version is still named.
+    cut = tmp_path / "cut.blend"
+    cut.write_bytes(header + b"\x00" * 64)
+    assert cli_commands.main(["render", str(cut), "--frames", "1", "--out", str(tmp_path / "frames")]) == 1
+    line = _error_line_of(capsys.readouterr().err)
+    assert f"saved by Blender {version}, which this Blender" in line and "or newer" in line, line
+
+
+def _error_line_of(err):
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("curved_glass: error: "), lines
+    return lines[0]
