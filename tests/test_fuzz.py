@@ -353,6 +353,8 @@ GREPS = {
 WRITES_ALLOWED = {
     ("cli_commands.py", "os.makedirs"): "the --out folder the command line names",
     ("cli_commands.py", "bpy.ops.wm.save_as_mainfile"): "beside the output .blend the command line names",
+    ("compat.py", "shutil.rmtree"): "this Blender process's own session folder (bpy.app.tempdir, a blender_* folder) "
+                                    "as Blender's exit removes it, before a process ends with os._exit",
     ("scene/animation_render.py", ".save_render"): "the scene's output path (or the folder chosen), frame by frame",
     ("operators/render_animation.py", "os.makedirs"): "the folder Render Animation with Reflections asks for",
     ("core/frames_ahead.py", "open"): "a frame drawn ahead past the memory budget, into its tempfile.mkdtemp() folder",
