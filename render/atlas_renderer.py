@@ -18,7 +18,7 @@ from .. import compat
 from ..core import atlas, exact, pane_regions, planning
 from ..core import sky as core_sky
 from . import downsample, shaders, sky_pass
-from .gpu_context import ensure_gpu
+from .gpu_context import ensure_gpu, open_windows
 
 
 def zero_non_finite(pixels):
@@ -48,12 +48,28 @@ class RenderTimings:
 
 
 class OffscreenPool:
-    """Offscreen buffers by size, reused between updates."""
+    """Offscreen buffers by size, reused between updates while at most one window is open.
+
+    Blender keeps an offscreen buffer's framebuffer per GPU context, found
+    again by the context's address; each window has its own context, and an
+    update draws in whichever window Blender drew last. A buffer drawn into
+    while a render window was open kept a framebuffer of that window's
+    context, and after the window closed a new render window's context, made
+    at the same address, was handed it: binding it crashed Blender (helper
+    30: F12 and Render Image with Reflections, their windows closed, Live on).
+    So with more than one window open, an update's buffers are freed when it
+    ends (settle), while every context they were bound in lives.
+    """
 
     def __init__(self):
         self._buffers = {}
+        self._windows = None  # the open windows the buffers were made under
 
     def acquire(self, width, height):
+        windows = open_windows()
+        if windows != self._windows:
+            self.release()  # made under other windows: settle left them only where there was one
+            self._windows = windows
         key = (width, height)
         buffer = self._buffers.pop(key, None)
         if buffer is None:
@@ -65,6 +81,11 @@ class OffscreenPool:
             buffer = gpu.types.GPUOffScreen(width, height, format="RGBA32F")
         self._buffers[key] = buffer  # last: the most recently used
         return buffer
+
+    def settle(self):
+        """An update's end: with more than one window open, its buffers go now (see the class)."""
+        if len(open_windows()) > 1:
+            self.release()
 
     def release(self):
         for buffer in self._buffers.values():

@@ -1,9 +1,12 @@
 """One function that guarantees a GPU context, in the UI and in background mode."""
 
+import threading
+
 import bpy
 import gpu
 
 _ready = False
+_drawn_windows = None  # the open windows (their addresses) when a window's GPU context was last known active
 
 INSTALL_HINT = (
     "No OpenGL could be initialised. Install Mesa's software renderer and EGL "
@@ -45,9 +48,43 @@ def _initialise_by_render():
             bpy.data.images.remove(bpy.data.images["Render Result"])
 
 
+def open_windows():
+    """The open windows' addresses; none in background mode."""
+    manager = bpy.context.window_manager
+    return tuple(window.as_pointer() for window in manager.windows) if manager is not None else ()
+
+
+def note_drawn():
+    """From a draw callback: Blender has a window's GPU context active, with the windows open now."""
+    global _drawn_windows
+    _drawn_windows = open_windows()
+
+
+def ensure_window_context():
+    """In the UI, a window's GPU context active before a timer, handler or operator draws.
+
+    Closing a window discards its GPU context, and Blender has none active
+    until it draws a window again: drawing from a timer in between hung or
+    crashed Blender (helper 30: Live after a render window was closed).
+    Where the open windows are not those of the last draw, the first window
+    is drawn first (Blender's redraw_timer operator), which makes its
+    context the active one. Not in background mode (no windows) or off the
+    main thread (nothing is drawn there).
+    """
+    global _drawn_windows
+    windows = open_windows()
+    if windows == _drawn_windows or not windows or threading.current_thread() is not threading.main_thread():
+        return
+    window = bpy.context.window_manager.windows[0]
+    with bpy.context.temp_override(window=window, screen=window.screen):
+        bpy.ops.wm.redraw_timer(type="DRAW_WIN", iterations=1)
+    _drawn_windows = windows
+
+
 def ensure_gpu():
     """Make sure gpu drawing works, or raise GPUUnavailable with what to install."""
     global _ready
+    ensure_window_context()
     if _ready:
         return
     if _can_draw():

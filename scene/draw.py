@@ -16,7 +16,7 @@ import bpy
 from ..core import atlas
 from ..core.set_settings import NONE
 from ..core.ray_scene import RayScene
-from ..render import scene_batches, shaders, surface_looks
+from ..render import gpu_context, scene_batches, shaders, surface_looks
 from . import exact_casts, exact_image, glass_checks, material, pane_changes, ray_targets, renderers, world_sky
 from . import visibility as scene_visibility
 from .eye import current_eye, stereo_note
@@ -95,6 +95,15 @@ def render_glass(obj, scene, depsgraph, eye=None, settings=None, scene_glass=Non
     dirty) applied. scene_glass: glass_objects(scene), and members:
     set_members(obj, scene), where the caller has them.
     """
+    gpu_context.ensure_window_context()  # the shaders and images below are GPU work too
+    try:
+        return _drawn_frame(obj, scene, depsgraph, eye, settings, scene_glass, members, overrides)
+    finally:
+        if RUNTIME.offscreens is not None:
+            RUNTIME.offscreens.settle()  # while every window it drew in is open (render/atlas_renderer.py)
+
+
+def _drawn_frame(obj, scene, depsgraph, eye, settings, scene_glass, members, overrides):
     started = time.perf_counter()
     eye = current_eye(scene, depsgraph) if eye is None else eye
     engine = renderers.engine_needed()

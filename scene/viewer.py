@@ -25,6 +25,7 @@ import traceback
 import bpy
 
 from ..core.eye import ViewState
+from ..render import gpu_context
 from . import live
 from .eye import set_viewer, viewer_of
 from .glass_objects import glass_objects
@@ -93,6 +94,7 @@ def observe(context):
 
 
 def _draw_callback():
+    gpu_context.note_drawn()
     try:
         observe(bpy.context)  # the timer it may start does nothing unless Live is on
     except Exception:  # a draw callback must never raise into Blender
