@@ -68,16 +68,21 @@ def ensure_window_context():
     crashed Blender (helper 30: Live after a render window was closed).
     Where the open windows are not those of the last draw, the first window
     is drawn first (Blender's redraw_timer operator), which makes its
-    context the active one. Not in background mode (no windows) or off the
-    main thread (nothing is drawn there).
+    context the active one. Not in background mode (its one GPU context
+    stays) or off the main thread (nothing is drawn there).
     """
     global _drawn_windows
+    if bpy.app.background:  # the bpy module too, with a window of its own that is never drawn
+        return
     windows = open_windows()
     if windows == _drawn_windows or not windows or threading.current_thread() is not threading.main_thread():
         return
     window = bpy.context.window_manager.windows[0]
-    with bpy.context.temp_override(window=window, screen=window.screen):
-        bpy.ops.wm.redraw_timer(type="DRAW_WIN", iterations=1)
+    try:
+        with bpy.context.temp_override(window=window, screen=window.screen):
+            bpy.ops.wm.redraw_timer(type="DRAW_WIN", iterations=1)
+    except RuntimeError:  # refused in this state of the UI: the draw goes on as before
+        return
     _drawn_windows = windows
 
 
