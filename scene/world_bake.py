@@ -13,6 +13,7 @@ nodes: a still sky is baked once; an animated one at each frame it changes.
 import atexit
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -31,6 +32,10 @@ BAKE_WIDTH = 1024  # 0.35 degrees a texel: finer than a pane texel sees the sky 
 BAKE_SAMPLES = 4  # a sky is smooth: the samples only anti-alias the sun's disc
 TIMEOUT_S = 120.0
 KEEP = 4  # bakes kept: a sky flipped between a few states (undo, a keyed change) is not baked again
+# A bake's folder is named for the Blender process it belongs to (its pid), so that one left by a Blender that
+# was killed or crashed while it baked (about 12 MB) is found and removed by the next bake.
+FOLDER_PREFIX = "cgr_world_"
+_OWNED_FOLDER = re.compile(re.escape(FOLDER_PREFIX) + r"(\d+)_")
 
 POLL_SECONDS = 0.2  # how often Live looks for a bake running in the background
 RETRY_S = 30.0  # a failed bake (a busy or full machine) is tried again after this, not at every update
@@ -157,13 +162,46 @@ def _write_world(world, path):
     return name
 
 
+def _process_ended(pid):
+    """Whether no process has the id pid (POSIX); False where that cannot be told."""
+    try:
+        os.kill(pid, 0)  # signal 0: only asks whether it exists
+    except ProcessLookupError:
+        return True
+    except OSError:  # someone else's process
+        return False
+    return False
+
+
+def remove_stale_folders():
+    """Remove the bake folders of Blender processes that ended without removing theirs; returns how many.
+
+    Not on Windows, where os.kill(pid, 0) would signal the process, not ask about it.
+    """
+    if os.name == "nt":
+        return 0
+    base, removed = tempfile.gettempdir(), 0
+    try:
+        names = os.listdir(base)
+    except OSError:
+        return 0
+    for name in names:
+        owner = _OWNED_FOLDER.match(name)
+        if owner is None or int(owner.group(1)) == os.getpid() or not _process_ended(int(owner.group(1))):
+            continue
+        shutil.rmtree(os.path.join(base, name), ignore_errors=True)
+        removed += 1
+    return removed
+
+
 class BakeJob:
     """One bake in its own process: the world written to a temporary folder, the worker started on it."""
 
     def __init__(self, key, world, frame, what, width=BAKE_WIDTH, samples=BAKE_SAMPLES):
         self.key, self.world_name, self.what = key, world.name_full, what
         self.shape = (width // 2, width, 4)
-        self.folder = tempfile.mkdtemp(prefix="cgr_world_")
+        remove_stale_folders()
+        self.folder = tempfile.mkdtemp(prefix=f"{FOLDER_PREFIX}{os.getpid()}_")
         self.target = os.path.join(self.folder, "world.npy")
         self.log_path = os.path.join(self.folder, "log.txt")
         self.started = time.perf_counter()

@@ -383,7 +383,8 @@ WRITES_ALLOWED = {
     ("scene/world_bake.py", "bpy.data.libraries.write"): "the world to bake, a .blend in a tempfile.mkdtemp() "
                                                          "folder removed after the bake",
     ("scene/world_bake.py", "open"): "the bake's log, in that folder",
-    ("scene/world_bake.py", "shutil.rmtree"): "that folder, once the bake is read or stopped",
+    ("scene/world_bake.py", "shutil.rmtree"): "that folder, once the bake is read or stopped, and such folders "
+                                              "of Blender processes that ended without removing theirs",
     ("scene/world_bake_worker.py", "bpy.ops.render.render(write_still)"): "the world's bake, an EXR in the "
                                                                           "tempfile.mkdtemp() folder its caller "
                                                                           "made",

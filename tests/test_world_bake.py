@@ -311,3 +311,35 @@ def test_a_killed_bake_says_so(addon, bakes):
     job.process.kill()
     with pytest.raises(RuntimeError, match="stopped by signal 9"):
         job.finish()
+
+
+def test_a_bake_removes_the_folders_of_blenders_that_died_baking(addon, bakes, monkeypatch, tmp_path):
+    """A Blender killed or crashed while it baked left its bake's folder (about 12 MB) in the temporary folder:
+    the next bake removes such folders, and only those of processes that ended."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    from curved_glass_reflections.scene import world_bake
+
+    private = tmp_path / "tmp"
+    private.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(private))
+    monkeypatch.setenv("TMPDIR", str(private))
+    ended = subprocess.Popen([sys.executable, "-c", "pass"])
+    ended.wait()  # its pid names no process now
+    dead = private / f"{world_bake.FOLDER_PREFIX}{ended.pid}_x1"
+    dead.mkdir()
+    (dead / "world.blend").write_bytes(b"left behind")
+    alive = private / f"{world_bake.FOLDER_PREFIX}{os.getppid()}_x2"  # the process that started this one
+    mine = private / f"{world_bake.FOLDER_PREFIX}{os.getpid()}_x3"
+    unrelated = private / "cgr_world_notes"
+    for folder in (alive, mine, unrelated):
+        folder.mkdir()
+    scene = _scene()
+    world, _sky = _sky_world(scene)
+    sky, note = world_bake.baked_sky(world, 1.0, "Sky Texture")
+    assert sky is not None, note
+    assert not dead.exists(), "the folder of a Blender that ended was left"
+    assert alive.exists() and mine.exists() and unrelated.exists(), sorted(os.listdir(private))
