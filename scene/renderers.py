@@ -129,12 +129,17 @@ def draw_atlas(members, settings, scene, width, height, views, items, lighting, 
             pixels, timings = viewport_renderer.render_atlas(width, height, views, scene, target,
                                                              _hidden_names(scene, members),
                                                              settings.viewport_shading, background, pool)
+            said = []
             if settings.projection == "PAPER":
-                note = "Viewport draw mode with the Paper projection: objects behind the glass can show"
+                said.append("Viewport draw mode with the Paper projection: objects behind the glass can show")
+            if settings.exact:  # helper 31: a copy of the surroundings per pane, and nothing said
+                said.append("Exact in the Viewport draw mode: the viewport's drawing keeps no depth, so the "
+                            "surroundings are reflected as if far away (near objects show once per pane); the "
+                            "Fast draw mode draws Exact as renders do")
             if timings.extra.get("shading_not_offered"):
-                note = (f"The 3D Viewport offers no {settings.viewport_shading.title()} shading with this render "
-                        f"engine: drawn with its {target.space.shading.type.title()} shading")
-            set_note(names, note)
+                said.append(f"The 3D Viewport offers no {settings.viewport_shading.title()} shading with this "
+                            f"render engine: drawn with its {target.space.shading.type.title()} shading")
+            set_note(names, "; ".join(said))
             return pixels, timings
         note = "Viewport draw mode needs an open 3D Viewport (there is none here): drawn with Fast"
     pixels, timings = atlas_renderer.render_atlas(width, height, views, items, lighting, background, pool,

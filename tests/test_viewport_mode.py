@@ -239,3 +239,24 @@ def test_a_shading_the_viewport_does_not_offer_is_drawn_as_it_shades(addon, capf
         assert np.isfinite(image_pixels(glass.curved_glass.image)).all()
     finally:
         glass.curved_glass.draw_mode = "FAST"
+
+
+def test_exact_in_the_viewport_draw_mode_says_what_it_shows(addon):
+    """Helper 31: Exact glass drawn by the viewport showed a copy of the surroundings per pane, and nothing said
+    why: the viewport's drawing keeps no depth, so every ray reads its vanishing point. The note says so, and
+    Flat Panes in the same mode get no such note."""
+    from curved_glass_reflections.scene.runtime import RUNTIME
+
+    scene, glass = room()
+    glass.curved_glass.draw_mode = "VIEWPORT"
+    try:
+        glass.curved_glass.correction = "PIXEL"
+        assert bpy.ops.curved_glass.update() == {"FINISHED"}
+        note = RUNTIME.stats_for(glass.name).note
+        assert "Exact in the Viewport draw mode" in note and "keeps no depth" in note and "Fast" in note, note
+        glass.curved_glass.correction = "NONE"
+        assert bpy.ops.curved_glass.update() == {"FINISHED"}
+        assert "Exact" not in RUNTIME.stats_for(glass.name).note
+    finally:
+        glass.curved_glass.draw_mode = "FAST"
+        glass.curved_glass.correction = "NONE"
