@@ -8,6 +8,9 @@ An orthographic view has no eye point: its rays are parallel. It is drawn for
 a distant perspective eye on the view's axis (distant_eye), far enough that
 its rays differ from parallel by less than PARALLEL_TOLERANCE_DEG over the
 view; every reflection camera then stays an ordinary perspective camera.
+That eye stands at its distance behind the glass it looks at (Eye.reaching),
+not behind the view's own origin, so that views on the same axis, wherever
+along it, draw the same reflections, as parallel rays do.
 """
 
 from dataclasses import dataclass, replace
@@ -69,16 +72,26 @@ class Eye:
     source: str  # CAMERA or VIEWPORT
     label: str  # what the panel says, e.g. "Scene camera 'Camera'"
     parallel: bool = False  # an orthographic view, drawn for a distant eye
+    backwards: tuple = None  # a parallel eye's: the unit vector from the view towards its distant eye
+    distance: float = 0.0  # and how far behind what it looks at the distant eye stands (distant_eye)
 
     def reaching(self, low, high, planes):
         """This eye, its reflection cameras seeing the box (low, high) from across each of planes (reflection_far).
 
         planes: (point, normal) of every pane's plane; one without a normal (glass scaled flat) mirrors nothing.
+        A parallel eye is moved along its axis to its distance behind the panes' centre (see the module).
         """
-        mirrored = [mirror_point(self.location, point, normal) for point, normal in planes
+        eye = self
+        points = [np.asarray(point, dtype=np.float64) for point, _normal in planes]
+        if self.parallel and self.backwards is not None and points and is_finite(np.mean(points, axis=0)):
+            axis = np.asarray(self.backwards, dtype=np.float64)
+            centre = np.mean(points, axis=0)
+            foot = self.location + axis * float((centre - self.location) @ axis)  # the axis's point by the panes
+            eye = replace(self, location=foot + axis * self.distance)
+        mirrored = [mirror_point(eye.location, point, normal) for point, normal in planes
                     if np.isfinite(normal).all() and np.any(normal)]
-        far = reflection_far(mirrored, low, high, minimum=self.far)  # never less than self.far
-        return self if far == self.far else replace(self, far=far)
+        far = reflection_far(mirrored, low, high, minimum=eye.far)  # never less than the eye's far
+        return eye if far == eye.far else replace(eye, far=far)
 
     @property
     def key(self):
@@ -102,8 +115,13 @@ def distant_eye(view_to_world, view_width, tolerance_deg=PARALLEL_TOLERANCE_DEG)
     matrix = np.asarray(view_to_world, dtype=np.float64)
     width = max(float(view_width), 1e-6)
     distance = min(width / (2.0 * np.tan(np.radians(tolerance_deg))), width * MAX_DISTANCE_FACTOR)
-    backwards = matrix[:3, 2] / np.linalg.norm(matrix[:3, 2])
-    return matrix[:3, 3] + backwards * distance, distance
+    return matrix[:3, 3] + view_backwards(matrix) * distance, distance
+
+
+def view_backwards(view_to_world):
+    """The unit vector from a view towards its eye (its camera's +Z)."""
+    matrix = np.asarray(view_to_world, dtype=np.float64)
+    return matrix[:3, 2] / np.linalg.norm(matrix[:3, 2])
 
 
 def orient_towards(normal, centre, eye):
@@ -139,6 +157,7 @@ def view_eye(state, far=MIN_FAR):
     view = np.array(state.view_matrix, dtype=np.float64)
     window = np.array(state.window_matrix, dtype=np.float64)
     to_world = rigid_inverse(view)  # a viewport's view matrix is a rotation and a translation
+    backwards, distance = None, 0.0
     if state.perspective:
         location, parallel, label = to_world[:3, 3], False, state.label
     else:
@@ -146,7 +165,8 @@ def view_eye(state, far=MIN_FAR):
         width = 2.0 / abs(window[0, 0]) if window[0, 0] else 1.0
         location, distance = distant_eye(to_world, width)
         parallel, label = True, f"{state.label}, orthographic (drawn for a distant eye)"
+        backwards = tuple(view_backwards(to_world))
         far = max(far, distance * 2.0)
     return Eye(location=np.array(location), view_projection=window @ view,
                screen=(max(1, int(state.width)), max(1, int(state.height))), far=far, source=VIEWPORT,
-               label=label, parallel=parallel)
+               label=label, parallel=parallel, backwards=backwards, distance=distance)

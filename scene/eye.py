@@ -72,15 +72,16 @@ def camera_eye(scene, depsgraph):
                                                        scale_x=r.pixel_aspect_x, scale_y=r.pixel_aspect_y))
     far = scene_min_far(scene)  # render_glass lets it reach the scene (Eye.reaching)
     label = f"Scene camera '{cam.name}'"
-    location, parallel = to_world[:3, 3], False
+    location, parallel, backwards, distance = to_world[:3, 3], False, None, 0.0
     if kind == "ORTHO":
         location, distance = core_eye.distant_eye(to_world, cam.data.ortho_scale)
-        far, parallel = max(far, distance * 2.0), True
+        far, parallel, backwards = max(far, distance * 2.0), True, tuple(core_eye.view_backwards(to_world))
         label += ", orthographic (drawn for a distant eye)"
     # mathutils' inverse: LAPACK's costs up to milliseconds for one 4x4 matrix on a busy machine.
     view = np.array(mathutils.Matrix(to_world.tolist()).inverted_safe(), dtype=np.float64)
     return core_eye.Eye(location=np.array(location), view_projection=projection @ view,
-                        screen=(width, height), far=far, source=CAMERA, label=label, parallel=parallel)
+                        screen=(width, height), far=far, source=CAMERA, label=label, parallel=parallel,
+                        backwards=backwards, distance=distance)
 
 
 def viewer_of(scene):

@@ -127,6 +127,27 @@ def test_distant_eye_stands_in_for_an_orthographic_view():
     assert np.degrees(np.arctan(5.0 / distance)) <= core_eye.PARALLEL_TOLERANCE_DEG + 1e-9
 
 
+def test_a_distant_eye_stands_behind_the_glass_wherever_its_view_stands_on_the_axis():
+    """Parallel rays reflect the same from anywhere along their axis: views on one axis get one eye, at the
+    distant eye's distance behind the panes' centre; a perspective eye stays where it is."""
+    panes = [(np.array((0.5, 0.0, 0.0)), np.array((0.0, 0.0, 1.0))), (np.array((-0.5, 0.2, 0.0)), np.array((0.0, 0.0, 1.0)))]
+    eyes = []
+    for back in (3.0, 50.0, 1000.0):
+        to_world = np.eye(4)
+        to_world[:3, 3] = (0.1, 0.05, back)  # looking down -Z at the panes, from ever farther
+        location, distance = core_eye.distant_eye(to_world, 4.0)
+        eye = core_eye.Eye(location=location, view_projection=np.eye(4), screen=(64, 48), far=10.0, source="CAMERA",
+                           label="", parallel=True, backwards=tuple(core_eye.view_backwards(to_world)),
+                           distance=distance)
+        eyes.append(eye.reaching(np.full(3, -1.0), np.full(3, 1.0), panes))
+    assert np.allclose(eyes[0].location, eyes[1].location) and np.allclose(eyes[0].location, eyes[2].location)
+    assert np.allclose(eyes[0].location, (0.1, 0.05, distance))  # the panes lie at z = 0
+    assert eyes[0].far >= distance, "its cameras reach back past the glass"
+    perspective = core_eye.Eye(location=np.array((0.0, 0.0, 3.0)), view_projection=np.eye(4), screen=(64, 48),
+                               far=10.0, source="CAMERA", label="")
+    assert np.allclose(perspective.reaching(np.full(3, -1.0), np.full(3, 1.0), panes).location, (0.0, 0.0, 3.0))
+
+
 def test_view_eye_of_perspective_and_orthographic_views():
     view = np.eye(4)
     view[:3, 3] = (0.0, 0.0, -5.0)  # the eye at z = +5 looking down -Z
