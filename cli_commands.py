@@ -74,17 +74,17 @@ def writable_folder(path):
 def open_blend(path):
     if not os.path.isfile(path):
         raise CommandError(f"no such file: {path}")
+    saved = saved_version(path)
+    newer = saved is not None and saved > tuple(bpy.app.version[:2])
     try:
         bpy.ops.wm.open_mainfile(filepath=os.path.abspath(path))
     except RuntimeError as error:
-        saved, running = saved_version(path), tuple(bpy.app.version[:2])
-        if saved is not None and saved > running:  # Blender's own line says "not a blend file"
+        if newer:  # Blender's own line says "not a blend file"
             raise CommandError(f"cannot open {path}: it was saved by Blender {saved[0]}.{saved[1]}, which this "
                                f"Blender ({bpy.app.version_string}) cannot read: open it with Blender "
                                f"{saved[0]}.{saved[1]} or newer") from None
         raise CommandError(f"cannot open {path}: {str(error).splitlines()[0]}") from None
-    saved = saved_version(path)
-    if saved is not None and saved > tuple(bpy.app.version[:2]):  # Blender only warns, in its own output
+    if newer:  # Blender only warns, in its own output
         print(f"{PROG}: note: {path} was saved by Blender {saved[0]}.{saved[1]}, newer than this one "
               f"({bpy.app.version_string}): what that version added is lost here, and frames may differ")
     return bpy.context.scene

@@ -82,10 +82,9 @@ class Eye:
         A parallel eye is moved along its axis to its distance behind the panes' centre (see the module).
         """
         eye = self
-        points = [np.asarray(point, dtype=np.float64) for point, _normal in planes]
-        if self.parallel and self.backwards is not None and points and is_finite(np.mean(points, axis=0)):
+        centre = np.mean([point for point, _normal in planes], axis=0) if planes else None
+        if self.parallel and self.backwards is not None and centre is not None and is_finite(centre):
             axis = np.asarray(self.backwards, dtype=np.float64)
-            centre = np.mean(points, axis=0)
             foot = self.location + axis * float((centre - self.location) @ axis)  # the axis's point by the panes
             eye = replace(self, location=foot + axis * self.distance)
         mirrored = [mirror_point(eye.location, point, normal) for point, normal in planes

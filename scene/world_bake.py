@@ -187,7 +187,8 @@ def remove_stale_folders():
         return 0
     for name in names:
         owner = _OWNED_FOLDER.match(name)
-        if owner is None or int(owner.group(1)) == os.getpid() or not _process_ended(int(owner.group(1))):
+        pid = int(owner.group(1)) if owner is not None else None
+        if pid is None or pid == os.getpid() or not _process_ended(pid):
             continue
         shutil.rmtree(os.path.join(base, name), ignore_errors=True)
         removed += 1
