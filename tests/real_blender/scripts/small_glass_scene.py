@@ -11,25 +11,17 @@ reflection.
 """
 
 import math
+import os
 import sys
 
 import bpy
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from ui_script import emissive  # noqa: E402
+
 out = sys.argv[sys.argv.index("--") + 1]
 bpy.ops.wm.read_factory_settings(use_empty=True)
 scene = bpy.context.scene
-
-
-def emissive(name, colour):
-    material = bpy.data.materials.new(name)
-    material.use_nodes = True
-    nodes = material.node_tree.nodes
-    nodes.clear()
-    emission = nodes.new("ShaderNodeEmission")
-    emission.inputs["Color"].default_value = (*colour, 1.0)
-    output = nodes.new("ShaderNodeOutputMaterial")
-    material.node_tree.links.new(emission.outputs["Emission"], output.inputs["Surface"])
-    return material
 
 
 for index, (colour, location) in enumerate((((0.9, 0.2, 0.1), (-1.5, -5.5, 1.0)), ((0.1, 0.8, 0.2), (0.0, -6.0, 1.0)),

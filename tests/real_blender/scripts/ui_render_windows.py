@@ -17,16 +17,16 @@ buffer the reflections are drawn into).
 """
 
 import importlib
-import json
 import math
 import os
-import subprocess
 import sys
 import time
-import traceback
 
 import bpy
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from ui_script import emissive, run_steps  # noqa: E402
 
 PNG = os.environ["CGR_SCREENSHOT_PNG"]
 RESULTS = PNG + ".json"
@@ -43,18 +43,6 @@ def _pixels():
     data = np.empty(w * h * 4, dtype=np.float32)
     image.pixels.foreach_get(data)
     return data.reshape(h, w, 4)
-
-
-def _emissive(name, colour):
-    material = bpy.data.materials.new(name)
-    material.use_nodes = True
-    nodes = material.node_tree.nodes
-    nodes.clear()
-    emission = nodes.new("ShaderNodeEmission")
-    emission.inputs["Color"].default_value = (*colour, 1.0)
-    output = nodes.new("ShaderNodeOutputMaterial")
-    material.node_tree.links.new(emission.outputs[0], output.inputs["Surface"])
-    return material
 
 
 def _window_override():
@@ -77,7 +65,7 @@ def step_build():
         mesh = bpy.data.meshes.new(f"Box {i}")
         mesh.from_pydata([(x, y, z) for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)], [],
                          [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)])
-        mesh.materials.append(_emissive(f"Box {i}", colour))
+        mesh.materials.append(emissive(f"Box {i}", colour))
         box = bpy.data.objects.new(f"Box {i}", mesh)
         box.location = location
         scene.collection.objects.link(box)
@@ -124,13 +112,12 @@ def _render(kind, engine):
 
     def wait():
         if bpy.app.is_job_running("RENDER") and time.perf_counter() - state["started"] < 120.0:
-            return False  # stay on this step
+            return False  # not done: run_steps runs it again next tick
         manager = bpy.context.window_manager
         results["windows"].append(len(manager.windows))
         for window in list(manager.windows)[1:]:
             with bpy.context.temp_override(window=window):
                 bpy.ops.wm.window_close()
-        return True
 
     start.__name__, wait.__name__ = f"step_{kind}_{engine}", f"step_wait_{kind}_{engine}"
     return [start, wait, None]
@@ -151,37 +138,6 @@ def step_check():
 
 STEPS = ([None, step_build, None] + _render("f12", "CYCLES") + _render("image", "CYCLES") + _render("f12", "EEVEE")
          + _render("image", "EEVEE") + [None, step_before_move, step_move, None, None, None, step_check])
-_index = 0
-
-
-def _write():
-    with open(RESULTS, "w") as f:
-        json.dump(results, f, indent=2, default=str)
-
-
-def tick():
-    global _index
-    func = STEPS[_index]
-    failed, stay = False, False
-    if func is not None:
-        try:
-            outcome = func()
-            stay = func.__name__.startswith("step_wait") and not outcome
-            if not stay:
-                results["steps"].append(func.__name__)
-                _write()  # what got done, should Blender die in the next step
-        except Exception:
-            results["errors"].append(f"{func.__name__}: {traceback.format_exc()}")
-            failed = True
-    if not stay:
-        _index += 1
-    if failed or _index >= len(STEPS):
-        _write()
-        subprocess.run(["import", "-window", "root", PNG], capture_output=True)
-        bpy.app.timers.register(lambda: bpy.ops.wm.quit_blender() and None, first_interval=0.2)
-        return None
-    return TICK
-
 
 assert sys.argv[sys.argv.index("--") + 1] == PNG
-bpy.app.timers.register(tick, first_interval=1.0)
+run_steps(STEPS, results, RESULTS, PNG, TICK)

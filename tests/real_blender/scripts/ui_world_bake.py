@@ -16,16 +16,16 @@ UI runs its event loop in between:
 """
 
 import importlib
-import json
 import math
 import os
-import subprocess
 import sys
 import time
-import traceback
 
 import bpy
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from ui_script import run_steps  # noqa: E402
 
 PNG = os.environ["CGR_SCREENSHOT_PNG"]
 RESULTS = PNG + ".json"
@@ -34,6 +34,7 @@ PACKAGE = "bl_ext.user_default.curved_glass_reflections"
 RUNTIME = importlib.import_module(PACKAGE + ".scene.runtime").RUNTIME
 world_bake = importlib.import_module(PACKAGE + ".scene.world_bake")
 results = {"errors": [], "steps": [], "notes": []}
+first = {}  # the reflection before the sun turned (kept out of the results written after each step)
 beats = []
 
 
@@ -82,13 +83,16 @@ def step_build():
     bpy.context.view_layer.objects.active = glass
     results["facetize"] = sorted(bpy.ops.curved_glass.facetize(facets=1, resolution=64))
     results["note_after_facetize"] = _note()
-    results["first"] = _pixels()
+    first["pixels"] = _pixels()
     results["bakes_before"] = len(world_bake._bakes)
     scene.curved_glass.live = True
 
 
-def _turn(degrees):
+def _turn(degrees, last=False):
     def step():
+        if last:  # the bake of this last state is waited for, the UI watched meanwhile
+            results["turned_at"] = time.perf_counter()
+            bpy.app.timers.register(heartbeat, first_interval=0.0)
         sky = bpy.context.scene.world.node_tree.nodes["Sky"]
         sky.sun_rotation += math.radians(degrees)
         sky.sun_elevation = math.radians(10.0 + degrees / 10.0)
@@ -110,7 +114,7 @@ def step_wait():
 def step_compare():
     live = _pixels()
     results["bakes_after"] = len(world_bake._bakes)
-    results["live_vs_first_max"] = float(np.abs(live - results.pop("first")).max())
+    results["live_vs_first_max"] = float(np.abs(live - first.pop("pixels")).max())
     scene = bpy.context.scene
     scene.curved_glass.live = False
     window = bpy.context.window_manager.windows[0]
@@ -123,41 +127,7 @@ def step_compare():
     results["note_final"] = _note()
 
 
-STEPS = [None, step_build, None, _turn(40), _turn(80), _turn(120), step_wait, step_compare]
-_index = 0
-
-
-def _write():
-    with open(RESULTS, "w") as f:
-        json.dump(results, f, indent=2, default=str)
-
-
-def tick():
-    global _index
-    func = STEPS[_index]
-    failed, stay = False, False
-    if func is not None:
-        try:
-            if func.__name__ == "step_turn_120":
-                results["turned_at"] = time.perf_counter()
-                bpy.app.timers.register(heartbeat, first_interval=0.0)
-            outcome = func()
-            stay = func is step_wait and not outcome
-            if not stay:
-                results["steps"].append(func.__name__)
-        except Exception:
-            results["errors"].append(f"{func.__name__}: {traceback.format_exc()}")
-            failed = True
-    if not stay:
-        _index += 1
-    if failed or _index >= len(STEPS):
-        results.pop("first", None)
-        _write()
-        subprocess.run(["import", "-window", "root", PNG], capture_output=True)
-        bpy.app.timers.register(lambda: bpy.ops.wm.quit_blender() and None, first_interval=0.2)
-        return None
-    return TICK
-
+STEPS = [None, step_build, None, _turn(40), _turn(80), _turn(120, last=True), step_wait, step_compare]
 
 assert sys.argv[sys.argv.index("--") + 1] == PNG
-bpy.app.timers.register(tick, first_interval=1.0)
+run_steps(STEPS, results, RESULTS, PNG, TICK)
